@@ -1,0 +1,30 @@
+"""immunav's engine: world, robot, sensors, behaviours, door detection, registries and runners.
+
+It imports no concrete arbiter or scenario; those are plugins (``immunav.agents``, ``immunav.scenarios`` and
+third-party packages) found through entry points.
+"""
+
+from __future__ import annotations
+
+from .antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
+from .arbiter import Arbiter, NoConfig, Observation
+from .behaviours import N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
+from .config import ConfigError, make_config
+from .door import DoorTracker, TrackedDoor, detect_doors
+from .episode import EpisodeResult, run_episode
+from .geometry import Arena, Box, Cylinder, Rect, enclosure_walls
+from .registry import PluginError, Registry, arbiters, scenarios
+from .robot import RobotSpec
+from .scenario import Scenario, ScenarioError
+from .sensors import LaserSpec, Readings, SonarSpec
+from .simulation import RobotMetrics, SimConfig, Simulation, fitness
+from .world import Collision, World, WorldConfig
+
+__all__ = [
+    "Antigen", "AntigenParams", "Arbiter", "Arena", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
+    "Collision", "ConfigError", "Cylinder", "DoorTracker", "EpisodeResult", "LaserSpec", "N_ANTIGENS",
+    "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",
+    "RobotSpec", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
+    "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
+    "run_episode", "scenarios",
+]

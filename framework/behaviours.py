@@ -1,0 +1,262 @@
+"""The paper's 12 behaviours (SPEC §2) as motion primitives, shared by every arbiter.
+
+Each behaviour turns the robot's situation into wheel speeds at every control step until it is *done*. Speeds
+are fractions of the top wheel speed (8 rad/s = 0.2 m/s); headings come from the gyro, positions from
+odometry. With the default :class:`BehaviourParams`:
+
+| id | behaviour | wheels | ends | pre-emptible |
+|---|---|---|---|---|
+| 0 | reverse | both −0.5 (−0.1 m/s) | after 0.5 s, or when the rear sonar reads < 0.04 m clearance | no |
+| 1, 2 | stop, turn slowly right / left 25° | ±0.3 (1.2 rad/s), slowing near the target | turned 25° ± 3° (or 3 s) | no |
+| 8, 9 | stop, turn slowly right / left 45° | the same | turned 45° ± 3° (or 3 s) | no |
+| 3 | forward | both 1.0 (0.2 m/s) | after 1.0 s | yes |
+| 4, 5 | forward turning right / left 25° | 0.15 m/s on an arc of 25° per second | turned 25° (or 2 s) | yes |
+| 10, 11 | forward turning right / left 45° | 0.15 m/s on an arc of 45° per second | turned 45° (or 2 s) | yes |
+| 6 | reach target | go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame | never (runs until pre-empted or through) | yes |
+| 7 | search for the target | spin in place up to 180° (the laser sees the other half), then head for the most open direction for 1.5 s | after the drive | yes |
+
+Reach target with no recognised door behaves as search.
+
+**Arbitration.** The arbiter is consulted at every control step (10 Hz). Choosing the running behaviour again
+continues it; choosing another pre-empts it only if the running one is pre-emptible or done. Stop-and-turn and
+reverse are not pre-emptible: a turn in place cannot hit anything (the body is round), and a 45° turn needs
+~0.7 s, so a behaviour re-chosen every 0.1 s would never turn more than a few degrees (NAV-NOTES trap 4).
+A new collision ends any behaviour at once so the arbiter can respond.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from .door import TrackedDoor
+from .robot import RobotSpec
+from .sensors import Readings
+
+__all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "N_BEHAVIOURS"]
+
+
+class Behaviour(IntEnum):
+    """The paper's 12 behaviours (antibodies), in the paper's order."""
+
+    REVERSE = 0
+    TURN_RIGHT_25 = 1
+    TURN_LEFT_25 = 2
+    FORWARD = 3
+    FORWARD_RIGHT_25 = 4
+    FORWARD_LEFT_25 = 5
+    REACH_TARGET = 6
+    SEARCH = 7
+    TURN_RIGHT_45 = 8
+    TURN_LEFT_45 = 9
+    FORWARD_RIGHT_45 = 10
+    FORWARD_LEFT_45 = 11
+
+
+N_BEHAVIOURS = len(Behaviour)
+
+# Signed turn angle (degrees, left > 0) of the turning behaviours.
+_TURNS = {Behaviour.TURN_RIGHT_25: -25, Behaviour.TURN_LEFT_25: 25, Behaviour.TURN_RIGHT_45: -45,
+          Behaviour.TURN_LEFT_45: 45}
+_ARCS = {Behaviour.FORWARD_RIGHT_25: -25, Behaviour.FORWARD_LEFT_25: 25, Behaviour.FORWARD_RIGHT_45: -45,
+         Behaviour.FORWARD_LEFT_45: 45}
+_NOT_PREEMPTIBLE = {Behaviour.REVERSE, *_TURNS}
+
+
+@dataclass(frozen=True)
+class BehaviourParams:
+    """Speeds (fractions of the top wheel speed), durations (s) and tolerances of the behaviours."""
+
+    forward_speed: float = 1.0
+    forward_s: float = 1.0
+    arc_speed_mps: float = 0.15
+    arc_s: float = 1.0
+    turn_speed: float = 0.3
+    turn_tol_deg: float = 3.0
+    turn_timeout_s: float = 3.0
+    reverse_speed: float = 0.5
+    reverse_s: float = 0.5
+    reverse_stop_m: float = 0.04
+    approach_m: float = 0.15
+    approach_speed_mps: float = 0.15
+    pass_speed_mps: float = 0.1
+    lateral_ok_m: float = 0.015
+    back_out_m: float = 0.035
+    search_spin_rate: float = 1.5
+    search_drive_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if value <= 0:
+                raise ValueError(f"behaviour parameter {name} must be > 0, got {value!r}")
+        for name in ("forward_speed", "turn_speed", "reverse_speed"):
+            if getattr(self, name) > 1:
+                raise ValueError(f"behaviour parameter {name} is a fraction of top speed, must be <= 1")
+
+
+@dataclass
+class BehaviourContext:
+    """What a behaviour may use at one control step."""
+
+    readings: Readings
+    odom: np.ndarray  # (x, y, yaw)
+    door: TrackedDoor | None
+    time: float
+    new_collision: bool = False
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+class BehaviourRunner:
+    """Runs one robot's current behaviour and applies the pre-emption rule."""
+
+    def __init__(self, spec: RobotSpec, params: BehaviourParams | None = None, control_dt: float = 0.1) -> None:
+        self.spec = spec
+        self.params = params or BehaviourParams()
+        self.control_dt = control_dt
+        self.current: Behaviour | None = None
+        self.done = True
+        self._start_t = 0.0
+        self._start_yaw = 0.0
+        self._phase = ""
+        self._spun = 0.0
+        self._last_yaw = 0.0
+        self._goal_yaw = 0.0
+
+    @property
+    def preemptible(self) -> bool:
+        return self.done or self.current not in _NOT_PREEMPTIBLE
+
+    def select(self, choice: int, ctx: BehaviourContext) -> Behaviour:
+        """Apply the arbiter's choice under the pre-emption rule; returns the behaviour that will run."""
+        if ctx.new_collision:
+            self.done = True
+        b = Behaviour(int(choice))
+        if self.done or (b != self.current and self.preemptible):
+            self._start(b, ctx)
+        return self.current  # type: ignore[return-value]
+
+    def _start(self, b: Behaviour, ctx: BehaviourContext) -> None:
+        self.current, self.done = b, False
+        self._start_t, self._start_yaw, self._last_yaw = ctx.time, ctx.odom[2], ctx.odom[2]
+        self._phase, self._spun = "", 0.0
+
+    # ------------------------------------------------------------------ wheel commands
+    def command(self, ctx: BehaviourContext) -> np.ndarray:
+        """Wheel speeds (left, right) in rad/s for this control step; sets ``done`` when the behaviour ends."""
+        b, P = self.current, self.params
+        elapsed = ctx.time - self._start_t
+        vmax = self.spec.max_wheel_speed
+        if b is None:
+            return np.zeros(2)
+        if b == Behaviour.REVERSE:
+            rear = _rear_sonar(ctx.readings) - self.spec.radius
+            if elapsed >= P.reverse_s or rear < P.reverse_stop_m:
+                self.done = True
+                return np.zeros(2)
+            return np.full(2, -P.reverse_speed * vmax)
+        if b in _TURNS:
+            return self._turn_to(math.radians(_TURNS[b]), ctx, elapsed)
+        if b == Behaviour.FORWARD:
+            if elapsed >= P.forward_s:
+                self.done = True
+            return np.full(2, P.forward_speed * vmax)
+        if b in _ARCS:
+            ang = math.radians(_ARCS[b])
+            turned = _wrap(ctx.odom[2] - self._start_yaw)
+            if abs(turned) >= abs(ang) or elapsed >= 2 * P.arc_s:
+                self.done = True
+            return self._unicycle(P.arc_speed_mps, ang / P.arc_s)
+        if b == Behaviour.REACH_TARGET and ctx.door is not None:
+            return self._reach(ctx)
+        return self._search(ctx, elapsed)
+
+    def _unicycle(self, v: float, w: float) -> np.ndarray:
+        """Wheel speeds for forward speed v (m/s) and turn rate w (rad/s), scaled down to the wheels' limit."""
+        r, half = self.spec.wheel_radius, self.spec.track / 2
+        wl, wr = (v - w * half) / r, (v + w * half) / r
+        peak = max(abs(wl), abs(wr))
+        if peak > self.spec.max_wheel_speed:
+            wl, wr = wl * self.spec.max_wheel_speed / peak, wr * self.spec.max_wheel_speed / peak
+        return np.array([wl, wr])
+
+    def _spin(self, rate: float) -> np.ndarray:
+        return self._unicycle(0.0, rate)
+
+    def _turn_to(self, angle: float, ctx: BehaviourContext, elapsed: float) -> np.ndarray:
+        """Turn in place by ``angle`` from the start heading, slowing near the goal so as not to overshoot."""
+        P = self.params
+        remaining = _wrap(self._start_yaw + angle - ctx.odom[2])
+        if abs(remaining) <= math.radians(P.turn_tol_deg) or elapsed >= P.turn_timeout_s:
+            self.done = True
+            return np.zeros(2)
+        top = P.turn_speed * self.spec.max_turn_rate
+        rate = math.copysign(min(top, max(0.25, 4.0 * abs(remaining))), remaining)
+        return self._spin(rate)
+
+    def _steer(self, heading_err: float, v: float, spin_above: float = math.radians(30)) -> np.ndarray:
+        """Turn in place if far off the wanted heading, else drive on an arc that corrects it."""
+        if abs(heading_err) > spin_above:
+            return self._spin(math.copysign(min(2.0, 3.0 * abs(heading_err)), heading_err))
+        return self._unicycle(v * math.cos(heading_err), 3.0 * heading_err)
+
+    def _reach(self, ctx: BehaviourContext) -> np.ndarray:
+        """Approach point, align, drive along the door's axis (NAV-NOTES trap 1)."""
+        P, door = self.params, ctx.door
+        assert door is not None
+        pose = ctx.odom
+        along, lateral = door.local(pose)
+        tangent = np.array([-door.normal[1], door.normal[0]])
+        approach = door.centre - P.approach_m * door.normal
+        if self._phase == "back":
+            if along <= -P.approach_m:
+                self._phase = ""
+            else:  # reverse straight back, steering the tail towards the approach point
+                rel = approach - pose[:2]
+                err = _wrap(math.atan2(-rel[1], -rel[0]) - pose[2])
+                return self._unicycle(-P.pass_speed_mps, -3.0 * err)
+        near_frame = along > -P.approach_m * 0.6
+        if near_frame and abs(lateral) > P.back_out_m and along < self.spec.radius:
+            self._phase = "back"
+            return self._unicycle(-P.pass_speed_mps, 0.0)
+        if not near_frame and abs(lateral) > P.lateral_ok_m and self._phase != "pass":
+            rel = approach - pose[:2]
+            if float(np.hypot(*rel)) > 0.02:
+                err = _wrap(math.atan2(rel[1], rel[0]) - pose[2])
+                return self._steer(err, P.approach_speed_mps)
+        self._phase = "pass"
+        want = door.normal - np.clip(6.0 * lateral, -0.8, 0.8) * tangent
+        err = _wrap(math.atan2(want[1], want[0]) - pose[2])
+        return self._steer(err, P.pass_speed_mps, spin_above=math.radians(20))
+
+    def _search(self, ctx: BehaviourContext, elapsed: float) -> np.ndarray:
+        """Spin up to 180° looking for the door, then head for the most open direction."""
+        P = self.params
+        if self._phase == "":
+            self._spun += abs(_wrap(ctx.odom[2] - self._last_yaw))
+            self._last_yaw = ctx.odom[2]
+            if self._spun < math.pi:
+                return self._spin(P.search_spin_rate)
+            laser = ctx.readings.laser
+            smooth = np.convolve(laser, np.ones(9) / 9, mode="same")
+            k = int(np.argmax(smooth))
+            self._goal_yaw = ctx.odom[2] + float(ctx.readings.laser_angles[k])
+            self._phase, self._start_t = "drive", ctx.time
+            elapsed = 0.0
+        if elapsed >= P.search_drive_s:
+            self.done = True
+        err = _wrap(self._goal_yaw - ctx.odom[2])
+        return self._steer(err, self.spec.max_speed * 0.75)
+
+
+def _rear_sonar(readings: Readings) -> float:
+    """The nearest of the sonar transducers facing backwards (between 135° and 225°)."""
+    s = readings.sonar
+    n = s.size
+    idx = [k for k in range(n) if abs(_wrap(2 * math.pi * k / n - math.pi)) <= math.radians(45) + 1e-9]
+    return float(s[idx].min()) if idx else math.inf

@@ -1,0 +1,85 @@
+"""Plugin configuration: frozen dataclasses built from user options, with unknown keys and bad types rejected."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+__all__ = ["make_config", "parse_options", "ConfigError"]
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """An option that a plugin's configuration does not accept."""
+
+
+def parse_options(pairs: list[str] | None) -> dict[str, str]:
+    """``["k=v", ...]`` (from the command line) into a dict; a pair without ``=`` is an error."""
+    out: dict[str, str] = {}
+    for pair in pairs or []:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"option {pair!r} is not of the form key=value")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def make_config(cls: type[T], options: Mapping[str, Any] | None, *, owner: str = "") -> T:
+    """Build the frozen dataclass ``cls`` from ``options``; strings are converted to the field's type.
+
+    An unknown key or a value of the wrong type raises :class:`ConfigError` naming the key, the bad value and
+    what is allowed.
+    """
+    options = dict(options or {})
+    if not dataclasses.is_dataclass(cls):
+        raise TypeError(f"{cls!r} is not a dataclass")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    where = f" for {owner}" if owner else ""
+    unknown = sorted(set(options) - set(fields))
+    if unknown:
+        raise ConfigError(f"unknown option(s) {', '.join(unknown)}{where}; valid options: "
+                          f"{', '.join(sorted(fields)) or '(none)'}")
+    hints = typing.get_type_hints(cls)
+    values = {k: _coerce(k, v, hints.get(k, Any), where) for k, v in options.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"bad option{where}: {exc}") from None
+
+
+def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if hint is Any:
+        return value
+    if origin is typing.Union or (origin is not None and type(None) in args):
+        non_none = [a for a in args if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.lower() == "none"):
+            return None
+        return _coerce(key, value, non_none[0], where)
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"option {key}={value!r}{where} must be one of {', '.join(map(repr, args))}")
+        return value
+    if hint is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "1", "yes", "on", "false", "0", "no", "off"):
+            return value.lower() in ("true", "1", "yes", "on")
+        raise ConfigError(f"option {key}={value!r}{where} must be a boolean (true/false)")
+    if hint in (int, float):
+        if isinstance(value, bool):
+            raise ConfigError(f"option {key}={value!r}{where} must be a {hint.__name__}")
+        try:
+            out = hint(value)
+        except (TypeError, ValueError):
+            raise ConfigError(f"option {key}={value!r}{where} must be a {hint.__name__}") from None
+        if hint is int and isinstance(value, float) and value != out:
+            raise ConfigError(f"option {key}={value!r}{where} must be a whole number")
+        return out
+    if hint is str:
+        return str(value)
+    return value

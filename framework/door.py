@@ -1,0 +1,211 @@
+"""Finding the door in a laser scan (paper §2.1, eqs. 3–8), and tracking it between scans.
+
+A door of known width shows in a scan as a *near → far → near* pattern: a sharp jump up where a beam passes the
+right door post, beams that reach beyond both posts, and a sharp jump down at the left post. With x the left
+post's reading, y the right post's and θ the angle between those two beams:
+
+- eq. 3: the opening's width ``d = sqrt(x² + y² − 2xy cos θ)`` (law of cosines);
+- eqs. 4–6: the distance to the door's centre, the median of that triangle, ``h = sqrt(x²/2 + y²/2 − d²/4)``;
+- eq. 5: ``cos φ = (x² + d² − y²) / (2xd)``, the angle at the left post;
+- eq. 8: ``cos ω = (x² + h² − (d/2)²) / (2xh)``, the angle between the left beam and the line to the centre;
+- eq. 7: the heading correction ``μ = (γ − 180°) × 0.5 − ω``. The paper's laser has 361 beams at 0.5° over
+  180°, so ``(γ − 180) × 0.5`` is the bearing of beam index γ (the left post's jump) relative to the heading.
+  We write it for any layout as ``μ = bearing(left post) − ω``: the bearing of the door's centre.
+
+A region is a door when ``|d − width| ≤ tol``. Two filters keep false doors out (``../shared/NAV-NOTES.md``):
+every beam between the posts must reach beyond both posts by ``margin`` (walls seen at a grazing angle jump
+too), and the tracker accepts a door only after ``confirm`` consistent scans and forgets it after a contact,
+after ``forget_s`` unseen, or once the robot is through it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
+           "detect_doors", "DoorTracker", "TrackedDoor"]
+
+
+def door_width(x: float, y: float, theta: float) -> float:
+    """Paper eq. 3: the width of the gap between two beams of lengths x, y separated by angle theta (rad)."""
+    return math.sqrt(max(x * x + y * y - 2.0 * x * y * math.cos(theta), 0.0))
+
+
+def door_distance(x: float, y: float, d: float) -> float:
+    """Paper eq. 6: distance from the sensor to the gap's centre (the median h of the triangle x, y, d)."""
+    return math.sqrt(max(x * x / 2.0 + y * y / 2.0 - d * d / 4.0, 0.0))
+
+
+def angle_phi(x: float, y: float, d: float) -> float:
+    """Paper eq. 5: the triangle's angle at the left post, radians."""
+    return math.acos(_clip((x * x + d * d - y * y) / (2.0 * x * d)))
+
+
+def angle_omega(x: float, h: float, d: float) -> float:
+    """Paper eq. 8: the angle between the left beam x and the line h to the gap's centre, radians."""
+    return math.acos(_clip((x * x + h * h - (d / 2.0) ** 2) / (2.0 * x * h)))
+
+
+def heading_deviation(left_bearing: float, omega: float) -> float:
+    """Paper eq. 7, generalised: bearing of the door's centre relative to the heading, radians (left > 0)."""
+    return left_bearing - omega
+
+
+def _clip(c: float) -> float:
+    return min(1.0, max(-1.0, c))
+
+
+@dataclass(frozen=True)
+class DoorSighting:
+    """One door seen in one scan, in the robot's frame (x ahead, y to the left)."""
+
+    d: float  # estimated width (eq. 3)
+    h: float  # distance to the centre (eq. 6)
+    omega: float  # eq. 8
+    mu: float  # bearing of the centre (eq. 7)
+    left: tuple[float, float]  # the left post's point
+    right: tuple[float, float]  # the right post's point
+    left_index: int
+    right_index: int
+
+
+def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, tol: float = 0.05,
+                 jump: float = 0.12, margin: float = 0.05) -> list[DoorSighting]:
+    """All gaps in one laser scan whose width (eq. 3) is within ``tol`` of ``width``, nearest first.
+
+    ``ranges`` and ``angles`` run right to left; ``jump`` is the least change between adjacent beams that marks
+    a post; ``margin`` how far beyond both posts the beams between them must reach.
+    """
+    r = np.asarray(ranges, dtype=float)
+    diff = np.diff(r)
+    ups = np.flatnonzero(diff > jump)  # beam i near, i+1 far: a right post at i
+    downs = np.flatnonzero(diff < -jump)  # beam j far, j+1 near: a left post at j+1
+    out: list[DoorSighting] = []
+    if ups.size == 0 or downs.size == 0:
+        return out
+    for i in ups:
+        later = downs[downs > i]
+        if later.size == 0:
+            break
+        j = int(later[0]) + 1
+        y, x = float(r[i]), float(r[j])
+        inner = r[i + 1:j]
+        if inner.size == 0 or inner.min() < max(x, y) + margin:
+            continue
+        theta = float(angles[j] - angles[i])
+        d = door_width(x, y, theta)
+        if abs(d - width) > tol or x <= 0 or y <= 0:
+            continue
+        h = door_distance(x, y, d)
+        if h <= 1e-6:
+            continue
+        om = angle_omega(x, h, d)
+        left = (x * math.cos(angles[j]), x * math.sin(angles[j]))
+        right = (y * math.cos(angles[i]), y * math.sin(angles[i]))
+        out.append(DoorSighting(d, h, om, heading_deviation(float(angles[j]), om), left, right, j, int(i)))
+    out.sort(key=lambda s: s.h)
+    return out
+
+
+@dataclass(frozen=True)
+class TrackedDoor:
+    """A recognised door in the odometry frame: its centre, the unit normal pointing through it, its width."""
+
+    centre: np.ndarray
+    normal: np.ndarray
+    width: float
+    last_seen: float
+
+    def local(self, pose: np.ndarray) -> tuple[float, float]:
+        """(along, lateral) of a pose relative to the door: along < 0 before the door, lateral to its left."""
+        rel = pose[:2] - self.centre
+        tangent = np.array([-self.normal[1], self.normal[0]])
+        return float(rel @ self.normal), float(rel @ tangent)
+
+    def bearing_distance(self, pose: np.ndarray) -> tuple[float, float]:
+        """Bearing (rad, relative to the heading) and distance from a pose to the door's centre."""
+        rel = self.centre - pose[:2]
+        b = math.atan2(rel[1], rel[0]) - pose[2]
+        return math.atan2(math.sin(b), math.cos(b)), float(np.hypot(*rel))
+
+
+class DoorTracker:
+    """Turns per-scan sightings into a recognised door held in the odometry frame."""
+
+    def __init__(self, width: float = 0.22, tol: float = 0.05, confirm: int = 3, agree_m: float = 0.06,
+                 forget_s: float = 4.0, passed_m: float = 0.1) -> None:
+        self.width, self.tol, self.confirm = width, tol, confirm
+        self.agree_m, self.forget_s, self.passed_m = agree_m, forget_s, passed_m
+        self.reset()
+
+    def reset(self) -> None:
+        self.door: TrackedDoor | None = None
+        self._candidate: TrackedDoor | None = None
+        self._streak = 0
+        self.last_sighting: DoorSighting | None = None
+
+    @property
+    def known(self) -> bool:
+        return self.door is not None
+
+    def forget(self) -> None:
+        self.door, self._candidate, self._streak = None, None, 0
+
+    def update(self, pose: np.ndarray, ranges: np.ndarray, angles: np.ndarray, t: float,
+               new_collision: bool = False) -> TrackedDoor | None:
+        """Feed one scan taken at odometry ``pose``; returns the recognised door, if any."""
+        if new_collision:
+            self.forget()
+        sightings = detect_doors(ranges, angles, self.width, self.tol)
+        self.last_sighting = sightings[0] if sightings else None
+        seen = [self._to_odom(s, pose, t) for s in sightings]
+        ref = self.door or self._candidate
+        match = None
+        if seen:
+            if ref is not None:
+                dist = [float(np.hypot(*(d.centre - ref.centre))) for d in seen]
+                k = int(np.argmin(dist))
+                match = seen[k] if dist[k] <= self.agree_m else None
+            if match is None and self.door is None:
+                self._candidate, self._streak = seen[0], 1
+            elif match is not None:
+                if self.door is not None:
+                    self.door = _blend(self.door, match)
+                else:
+                    self._candidate = _blend(self._candidate, match)
+                    self._streak += 1
+        elif self.door is None:
+            self._candidate, self._streak = None, 0
+        if self.door is None and self._candidate is not None and self._streak >= self.confirm:
+            self.door = self._candidate
+        if self.door is not None:
+            along, _ = self.door.local(pose)
+            if t - self.door.last_seen > self.forget_s or along > self.passed_m:
+                self.forget()
+        return self.door
+
+    @staticmethod
+    def _to_odom(s: DoorSighting, pose: np.ndarray, t: float) -> TrackedDoor:
+        c, sn = math.cos(pose[2]), math.sin(pose[2])
+        rot = np.array([[c, -sn], [sn, c]])
+        left = pose[:2] + rot @ np.array(s.left)
+        right = pose[:2] + rot @ np.array(s.right)
+        centre = (left + right) / 2
+        tang = left - right
+        tang /= max(float(np.hypot(*tang)), 1e-9)
+        normal = np.array([tang[1], -tang[0]])
+        if normal @ (centre - pose[:2]) < 0:
+            normal = -normal
+        return TrackedDoor(centre, normal, s.d, t)
+
+
+def _blend(old: TrackedDoor, new: TrackedDoor, alpha: float = 0.5) -> TrackedDoor:
+    """Average a new sighting into a held estimate (exponential smoothing against sensor noise)."""
+    c = (1 - alpha) * old.centre + alpha * new.centre
+    nn = new.normal if new.normal @ old.normal >= 0 else -new.normal  # seen from the doorway it can flip
+    n = (1 - alpha) * old.normal + alpha * nn
+    n /= max(float(np.hypot(*n)), 1e-9)
+    return TrackedDoor(c, n, (1 - alpha) * old.width + alpha * new.width, new.last_seen)

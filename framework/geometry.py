@@ -1,0 +1,189 @@
+"""Planar description of an arena: the one source from which PyBullet bodies and sensing geometry are built.
+
+Every solid thing in an arena is an axis-aligned box or an upright cylinder standing on the floor. The same
+description is turned into PyBullet bodies by :mod:`immunav.framework.world` and into the arrays the numpy ray
+caster intersects (:mod:`immunav.framework.raycast`), so the two can never disagree about where a wall is.
+Coordinates are metres, x to the right, y up (towards the door in the paper's enclosure), yaw anticlockwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+__all__ = ["Box", "Cylinder", "Rect", "Arena", "enclosure_walls"]
+
+Kind = Literal["wall", "door_frame", "obstacle"]
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box standing on the floor: centre (cx, cy), half extents (hx, hy), height."""
+
+    name: str
+    cx: float
+    cy: float
+    hx: float
+    hy: float
+    height: float = 0.5
+    kind: Kind = "wall"
+
+    def __post_init__(self) -> None:
+        if self.hx <= 0 or self.hy <= 0 or self.height <= 0:
+            raise ValueError(f"box {self.name!r}: half extents and height must be > 0, got "
+                             f"hx={self.hx}, hy={self.hy}, height={self.height}")
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax)."""
+        return (self.cx - self.hx, self.cy - self.hy, self.cx + self.hx, self.cy + self.hy)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An upright cylinder standing on the floor: centre (cx, cy), radius, height."""
+
+    name: str
+    cx: float
+    cy: float
+    radius: float
+    height: float = 0.5
+    kind: Kind = "obstacle"
+
+    def __post_init__(self) -> None:
+        if self.radius <= 0 or self.height <= 0:
+            raise ValueError(f"cylinder {self.name!r}: radius and height must be > 0, got "
+                             f"radius={self.radius}, height={self.height}")
+
+
+@dataclass(frozen=True)
+class Rect:
+    """An axis-aligned rectangle (xmin, ymin, xmax, ymax): a start region or a goal region."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+
+    def __post_init__(self) -> None:
+        if not (self.xmin < self.xmax and self.ymin < self.ymax):
+            raise ValueError(f"rectangle needs xmin < xmax and ymin < ymax, got {self}")
+
+    def shrunk(self, margin: float) -> "Rect":
+        """The rectangle with ``margin`` taken off every side (for placing a body wholly inside)."""
+        return Rect(self.xmin + margin, self.ymin + margin, self.xmax - margin, self.ymax - margin)
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
+
+    def contains_disc(self, x: float, y: float, r: float) -> bool:
+        """True when a disc of radius r at (x, y) lies wholly inside."""
+        return self.xmin + r <= x <= self.xmax - r and self.ymin + r <= y <= self.ymax - r
+
+
+@dataclass(frozen=True)
+class Arena:
+    """Everything solid in a scenario, where robots may start, and where they must get to.
+
+    ``goals`` is a sequence of regions to reach in order (one for the paper's task, two for two rooms);
+    a robot has passed a goal when its whole body lies inside it. ``doors`` records the centre, width and
+    through-direction of each door (for tests and metrics, never for the robot's own sensing).
+    """
+
+    boxes: tuple[Box, ...]
+    cylinders: tuple[Cylinder, ...] = ()
+    start_regions: tuple[Rect, ...] = ()
+    goals: tuple[Rect, ...] = ()
+    doors: tuple[tuple[float, float, float, float], ...] = ()  # (cx, cy, width, through-yaw)
+    bounds: Rect = field(default_factory=lambda: Rect(-1.0, -1.0, 1.0, 1.0))
+
+    def __post_init__(self) -> None:
+        names = [b.name for b in self.boxes] + [c.name for c in self.cylinders]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"arena element names must be unique, repeated: {dup}")
+        if not self.start_regions:
+            raise ValueError("arena needs at least one start region")
+
+    def box_arrays(self) -> np.ndarray:
+        """Boxes as an (B, 4) array of (xmin, ymin, xmax, ymax)."""
+        if not self.boxes:
+            return np.zeros((0, 4))
+        return np.array([b.bounds for b in self.boxes], dtype=float)
+
+    def circle_arrays(self) -> np.ndarray:
+        """Cylinders as a (C, 3) array of (cx, cy, r)."""
+        if not self.cylinders:
+            return np.zeros((0, 3))
+        return np.array([(c.cx, c.cy, c.radius) for c in self.cylinders], dtype=float)
+
+    def clearance(self, x: float, y: float) -> float:
+        """Distance from a point to the nearest solid element (negative inside one)."""
+        best = np.inf
+        for xmin, ymin, xmax, ymax in self.box_arrays():
+            dx = max(xmin - x, 0.0, x - xmax)
+            dy = max(ymin - y, 0.0, y - ymax)
+            if dx == 0.0 and dy == 0.0:
+                d = -min(x - xmin, xmax - x, y - ymin, ymax - y)
+            else:
+                d = float(np.hypot(dx, dy))
+            best = min(best, d)
+        for cx, cy, r in self.circle_arrays():
+            best = min(best, float(np.hypot(x - cx, y - cy)) - r)
+        return float(best)
+
+
+def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, height: float = 0.5,
+                    doors: dict[str, list[tuple[float, float]]] | None = None,
+                    cx: float = 0.0, cy: float = 0.0, prefix: str = "") -> tuple[Box, ...]:
+    """The walls of a rectangular room whose *inside* is ``width`` × ``depth``, centred at (cx, cy).
+
+    ``doors`` maps a side (``"north"``, ``"south"``, ``"east"``, ``"west"``) to a list of openings, each
+    (offset of the opening's centre along the wall from the wall's middle, opening width). A wall with openings
+    is split into pieces; the pieces that border an opening are of kind ``door_frame``.
+    """
+    doors = doors or {}
+    unknown = set(doors) - {"north", "south", "east", "west"}
+    if unknown:
+        raise ValueError(f"unknown wall side(s) {sorted(unknown)}; allowed: north, south, east, west")
+    t = thickness
+    boxes: list[Box] = []
+    hw, hd = width / 2.0, depth / 2.0
+    # Each side: (axis along the wall, fixed coordinate, half length including the corners).
+    sides = {
+        "north": ("x", cy + hd + t / 2, hw + t),
+        "south": ("x", cy - hd - t / 2, hw + t),
+        "east": ("y", cx + hw + t / 2, hd),
+        "west": ("y", cx - hw - t / 2, hd),
+    }
+    for side, (axis, fixed, half) in sides.items():
+        centre = cx if axis == "x" else cy
+        openings = sorted(doors.get(side, []))
+        # Intervals of solid wall along the side, in absolute coordinates.
+        cuts: list[tuple[float, float]] = []
+        for off, w in openings:
+            if w <= 0:
+                raise ValueError(f"door width on {side} wall must be > 0, got {w}")
+            lo, hi = centre + off - w / 2, centre + off + w / 2
+            if lo < centre - half + t or hi > centre + half - t:
+                raise ValueError(f"door at offset {off} (width {w}) does not fit in the {side} wall")
+            cuts.append((lo, hi))
+        solid: list[tuple[float, float, bool]] = []  # (lo, hi, borders an opening)
+        start = centre - half
+        for lo, hi in cuts:
+            if lo - start > 1e-9:
+                solid.append((start, lo, True))
+            start = hi
+        if centre + half - start > 1e-9:
+            solid.append((start, centre + half, bool(cuts)))
+        for i, (lo, hi, frame) in enumerate(solid):
+            mid, h = (lo + hi) / 2, (hi - lo) / 2
+            kind: Kind = "door_frame" if frame else "wall"
+            name = f"{prefix}{side}" + (f"_{i}" if len(solid) > 1 else "")
+            if axis == "x":
+                boxes.append(Box(name, mid, fixed, h, t / 2, height, kind))
+            else:
+                boxes.append(Box(name, fixed, mid, t / 2, h, height, kind))
+    return tuple(boxes)

@@ -1,0 +1,190 @@
+"""Registries of arbiters and scenarios: objects, filled lazily from entry points on first lookup.
+
+Built-in plugins and third-party ones arrive the same way, through the entry-point groups ``immunav.arbiters``
+and ``immunav.scenarios`` (``name-vN = "module:Class"``). Nothing is imported until a registry is first asked
+for a name; a plugin that fails to load is recorded with its error and does not stop the others.
+
+Ids carry a version (``one-door-v0``); looking up the bare name (``one-door``) gives its highest version.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.metadata as md
+import logging
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+from .arbiter import Arbiter
+from .scenario import Scenario
+
+__all__ = ["Registry", "PluginInfo", "PluginError", "arbiters", "scenarios", "ARBITER_GROUP", "SCENARIO_GROUP"]
+
+log = logging.getLogger(__name__)
+
+ARBITER_GROUP = "immunav.arbiters"
+SCENARIO_GROUP = "immunav.scenarios"
+_ID = re.compile(r"^(?P<name>[a-z][a-z0-9_-]*?)-v(?P<version>\d+)$")
+
+T = TypeVar("T")
+
+
+class PluginError(LookupError):
+    """A plugin id that is unknown, duplicated, malformed or failed to load."""
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    id: str
+    origin: str  # "built in", "code", or the distribution that provides it
+    description: str = ""
+    error: str | None = None
+
+
+def _split(plugin_id: str) -> tuple[str, int]:
+    m = _ID.match(plugin_id)
+    if not m:
+        raise PluginError(f"plugin id {plugin_id!r} must look like 'name-v0' (lower case, a version suffix)")
+    return m["name"], int(m["version"])
+
+
+class Registry(Generic[T]):
+    """Plugins of one kind (``base`` subclasses), by versioned id."""
+
+    def __init__(self, kind: str, base: type, group: str | None = None,
+                 entry_points: Iterable[md.EntryPoint] | None = None) -> None:
+        self.kind, self.base, self.group = kind, base, group
+        self._explicit_eps = list(entry_points) if entry_points is not None else None
+        self._entries: dict[str, tuple[Any, str]] = {}  # id -> (class or EntryPoint, origin)
+        self._errors: dict[str, PluginInfo] = {}
+        self._scanned = group is None and entry_points is None
+
+    # ---------------------------------------------------------------- registration
+    def register(self, plugin_id: str, cls: type, *, origin: str = "code") -> None:
+        """Register ``cls`` under ``plugin_id`` now (entry points are the usual way; this is for code and tests)."""
+        self._scan()
+        _split(plugin_id)
+        self._check_class(plugin_id, cls, origin)
+        if plugin_id in self._entries:
+            raise PluginError(f"{self.kind} {plugin_id!r} from {origin} is already registered by "
+                              f"{self._entries[plugin_id][1]}")
+        self._entries[plugin_id] = (cls, origin)
+
+    def _check_class(self, plugin_id: str, cls: Any, origin: str) -> None:
+        if not (isinstance(cls, type) and issubclass(cls, self.base)):
+            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls!r} is not a subclass of "
+                              f"{self.base.__module__}.{self.base.__name__}")
+        if getattr(cls, "__abstractmethods__", None):
+            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement "
+                              f"{', '.join(sorted(cls.__abstractmethods__))}")
+
+    def _entry_points(self) -> list[md.EntryPoint]:
+        if self._explicit_eps is not None:
+            return self._explicit_eps
+        return list(md.entry_points(group=self.group))
+
+    def _scan(self) -> None:
+        """Record the entry points (not yet imported) the first time anything is asked."""
+        if self._scanned:
+            return
+        self._scanned = True
+        for ep in self._entry_points():
+            dist = getattr(ep, "dist", None)
+            dist_name = dist.metadata["Name"] if dist is not None else "unknown distribution"
+            origin = "built in" if dist_name == "immunav" else dist_name
+            try:
+                _split(ep.name)
+            except PluginError as exc:
+                self._errors[ep.name] = PluginInfo(ep.name, origin, error=str(exc))
+                continue
+            if ep.name in self._entries:
+                prev = self._entries[ep.name][1]
+                msg = f"duplicate {self.kind} id {ep.name!r}: provided by {prev} and by {origin}; keeping {prev}"
+                log.warning(msg)
+                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=msg)
+                continue
+            self._entries[ep.name] = (ep, origin)
+
+    def _load(self, plugin_id: str) -> type:
+        obj, origin = self._entries[plugin_id]
+        if isinstance(obj, md.EntryPoint):
+            try:
+                cls = obj.load()
+                self._check_class(plugin_id, cls, origin)
+            except PluginError as exc:
+                del self._entries[plugin_id]
+                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=str(exc))
+                raise
+            except Exception as exc:  # any import-time failure of a third-party module
+                del self._entries[plugin_id]
+                msg = f"{self.kind} {plugin_id!r} from {origin} failed to load ({obj.value}): " \
+                      f"{type(exc).__name__}: {exc}"
+                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=msg)
+                raise PluginError(msg) from exc
+            self._entries[plugin_id] = (cls, origin)
+            return cls
+        return obj
+
+    # ---------------------------------------------------------------- lookup
+    def resolve(self, name: str) -> str:
+        """The full id for ``name`` (a full id, or a bare name meaning its highest version)."""
+        self._scan()
+        if name in self._entries:
+            return name
+        if name in self._errors:
+            raise PluginError(self._errors[name].error or f"{self.kind} {name!r} failed to load")
+        versions = [(v, i) for i in self._entries for n, v in [_split(i)] if n == name]
+        if versions:
+            return max(versions)[1]
+        known = ", ".join(self.ids()) or "(none)"
+        raise PluginError(f"unknown {self.kind} {name!r}; known: {known}")
+
+    def get(self, name: str) -> type:
+        """The plugin class for ``name``, importing it if needed."""
+        return self._load(self.resolve(name))
+
+    def create(self, name: str, options: dict[str, Any] | None = None) -> Any:
+        """An instance of plugin ``name`` configured from ``options`` (see :func:`.config.make_config`)."""
+        from .config import make_config
+
+        plugin_id = self.resolve(name)
+        cls = self._load(plugin_id)
+        return cls(make_config(cls.Config, options, owner=f"{self.kind} {plugin_id}"))
+
+    def ids(self) -> list[str]:
+        self._scan()
+        return sorted(self._entries)
+
+    def __contains__(self, name: str) -> bool:
+        try:
+            self.resolve(name)
+        except PluginError:
+            return False
+        return True
+
+    def infos(self) -> list[PluginInfo]:
+        """Every plugin (loading each, to read its description) and every plugin that failed."""
+        out = []
+        for plugin_id in self.ids():
+            origin = self._entries[plugin_id][1]
+            try:
+                cls = self._load(plugin_id)
+            except PluginError:
+                continue
+            doc = getattr(cls, "description", "") or (cls.__doc__ or "").strip().splitlines()[0:1]
+            out.append(PluginInfo(plugin_id, origin, doc if isinstance(doc, str) else "".join(doc)))
+        return out + sorted(self._errors.values(), key=lambda i: i.id)
+
+
+@functools.cache
+def arbiters() -> Registry[Arbiter]:
+    """The default arbiter registry (entry-point group ``immunav.arbiters``)."""
+    return Registry("arbiter", Arbiter, ARBITER_GROUP)
+
+
+@functools.cache
+def scenarios() -> Registry[Scenario]:
+    """The default scenario registry (entry-point group ``immunav.scenarios``)."""
+    return Registry("scenario", Scenario, SCENARIO_GROUP)

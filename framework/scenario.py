@@ -1,0 +1,69 @@
+"""The scenario plugin interface: an arena, where robots start, and how long they have.
+
+Required hook: :meth:`Scenario.make_arena` (the arena for one episode; ``rng`` is the episode's seeded generator
+for scenarios with random layouts). Optional: :meth:`Scenario.sample_starts` (default: uniform over the arena's
+start regions, clear of walls and of each other, any heading), ``time_limit``, ``max_robots``, ``door_width``.
+Set ``Config`` to a frozen dataclass to take options (``immunav run --scenario-opt key=value``).
+:meth:`Scenario.starts` is owned by the framework: do not override it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .arbiter import NoConfig
+from .geometry import Arena
+
+__all__ = ["Scenario", "ScenarioError"]
+
+
+class ScenarioError(ValueError):
+    """A scenario cannot do what was asked (e.g. more robots than it holds)."""
+
+
+class Scenario(ABC):
+    Config: ClassVar[type] = NoConfig
+    description: ClassVar[str] = ""
+    version: ClassVar[int] = 0
+    time_limit: float = 1000.0
+    max_robots: int = 1
+    door_width: float = 0.22
+    start_clearance: float = 0.03  # metres between a starting body and the nearest wall or robot
+
+    def __init__(self, config: Any = None) -> None:
+        self.config = config if config is not None else self.Config()
+        if not isinstance(self.config, self.Config):
+            raise TypeError(f"{type(self).__name__} takes a {self.Config.__name__}, got {type(config).__name__}")
+
+    @abstractmethod
+    def make_arena(self, rng: np.random.Generator) -> Arena:
+        """The arena of one episode."""
+
+    def sample_starts(self, arena: Arena, rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
+        """(n, 3) start poses: uniform in the start regions (by area), clear of everything, any heading."""
+        regions = arena.start_regions
+        areas = np.array([(r.xmax - r.xmin) * (r.ymax - r.ymin) for r in regions])
+        poses: list[tuple[float, float, float]] = []
+        gap = radius + self.start_clearance
+        for _ in range(n):
+            for _attempt in range(10_000):
+                reg = regions[int(rng.choice(len(regions), p=areas / areas.sum()))]
+                x, y = rng.uniform(reg.xmin, reg.xmax), rng.uniform(reg.ymin, reg.ymax)
+                if arena.clearance(x, y) < gap:
+                    continue
+                if any(np.hypot(x - px, y - py) < 2 * radius + self.start_clearance for px, py, _ in poses):
+                    continue
+                poses.append((x, y, rng.uniform(-np.pi, np.pi)))
+                break
+            else:
+                raise ScenarioError(f"{type(self).__name__}: no room to start robot {len(poses)} of {n}")
+        return np.array(poses)
+
+    def starts(self, arena: Arena, rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
+        """Framework-owned: checks ``n`` against ``max_robots`` and calls :meth:`sample_starts`."""
+        if n > self.max_robots:
+            raise ScenarioError(f"{type(self).__name__} holds at most {self.max_robots} robot(s), asked for {n}")
+        return self.sample_starts(arena, rng, n, radius)

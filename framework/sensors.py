@@ -1,0 +1,129 @@
+"""Laser range finder and sonar ring: ray layouts, the two sensing backends, and noise.
+
+Both sensors are cast in one batch per control step. The default backend is the planar numpy caster over the
+arena description; ``backend="pybullet"`` casts the same rays with ``rayTestBatch`` against the PyBullet bodies
+(slower, kept as the reference the planar caster is tested against).
+
+- Laser: ``beams`` rays spread evenly over ``fov_deg`` centred on the heading, index 0 the rightmost beam
+  (angles increase anticlockwise, as in the paper's left/right reading of the array). Range ``max_range``.
+- Sonar: ``count`` transducers evenly around the body (the first straight ahead), each a cone of
+  ``cone_deg`` sampled by ``rays_per_cone`` rays; a transducer reads the nearest echo in its cone.
+- Noise: Gaussian, standard deviation ``noise_std`` in metres, drawn from the world's seeded generator;
+  readings are clipped to [0, max_range].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+__all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings"]
+
+
+@dataclass(frozen=True)
+class LaserSpec:
+    beams: int = 181
+    fov_deg: float = 180.0
+    max_range: float = 2.0
+    noise_std: float = 0.005
+
+    def __post_init__(self) -> None:
+        if self.beams < 2:
+            raise ValueError(f"laser beams must be >= 2, got {self.beams}")
+        if not 0 < self.fov_deg <= 360:
+            raise ValueError(f"laser fov_deg must be in (0, 360], got {self.fov_deg}")
+        if self.max_range <= 0 or self.noise_std < 0:
+            raise ValueError(f"laser max_range must be > 0 and noise_std >= 0, got "
+                             f"{self.max_range}, {self.noise_std}")
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Beam angles relative to the heading, radians, rightmost first."""
+        half = np.radians(self.fov_deg) / 2
+        return np.linspace(-half, half, self.beams)
+
+
+@dataclass(frozen=True)
+class SonarSpec:
+    count: int = 8
+    cone_deg: float = 25.0
+    rays_per_cone: int = 5
+    max_range: float = 1.5
+    noise_std: float = 0.01
+
+    def __post_init__(self) -> None:
+        if self.count < 1 or self.rays_per_cone < 1:
+            raise ValueError(f"sonar count and rays_per_cone must be >= 1, got {self.count}, {self.rays_per_cone}")
+        if self.max_range <= 0 or self.noise_std < 0 or not 0 <= self.cone_deg < 360:
+            raise ValueError("sonar max_range must be > 0, noise_std >= 0 and cone_deg in [0, 360)")
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Transducer axes relative to the heading, radians, anticlockwise from straight ahead."""
+        return np.arange(self.count) * (2 * np.pi / self.count)
+
+    def ray_angles(self) -> np.ndarray:
+        """All rays, (count * rays_per_cone,), grouped by transducer."""
+        if self.rays_per_cone == 1:
+            spread = np.zeros(1)
+        else:
+            spread = np.radians(np.linspace(-self.cone_deg / 2, self.cone_deg / 2, self.rays_per_cone))
+        return (self.angles[:, None] + spread[None, :]).ravel()
+
+
+@dataclass
+class Readings:
+    """One robot's readings at one control step (metres)."""
+
+    laser: np.ndarray  # (beams,)
+    sonar: np.ndarray  # (count,)
+    laser_angles: np.ndarray  # (beams,), radians relative to the heading
+    clearance: float  # noise-free distance from the body's edge to the nearest thing any ray saw
+
+
+class SensorLayout:
+    """Precomputed ray layout of laser + sonar, and the cast for either backend."""
+
+    def __init__(self, laser: LaserSpec, sonar: SonarSpec) -> None:
+        self.laser = laser
+        self.sonar = sonar
+        offsets = np.concatenate([laser.angles, sonar.ray_angles()])
+        self.offsets = offsets
+        self.cos_off = np.cos(offsets)
+        self.sin_off = np.sin(offsets)
+        self.max_ranges = np.concatenate([np.full(laser.beams, laser.max_range),
+                                          np.full(sonar.count * sonar.rays_per_cone, sonar.max_range)])
+        self.cast_range = float(self.max_ranges.max())
+        self.n_rays = offsets.size
+
+    def split(self, ranges: np.ndarray, rng: np.random.Generator | None, radius: float) -> list[Readings]:
+        """Turn a raw (N, rays) cast into per-robot readings, adding noise when ``rng`` is given."""
+        ranges = np.minimum(ranges, self.max_ranges)
+        nl = self.laser.beams
+        clearance = ranges.min(axis=1) - radius
+        laser = ranges[:, :nl]
+        sonar = ranges[:, nl:].reshape(len(ranges), self.sonar.count, self.sonar.rays_per_cone).min(axis=2)
+        if rng is not None:
+            if self.laser.noise_std > 0:
+                laser = np.clip(laser + rng.normal(0.0, self.laser.noise_std, laser.shape), 0.0,
+                                self.laser.max_range)
+            if self.sonar.noise_std > 0:
+                sonar = np.clip(sonar + rng.normal(0.0, self.sonar.noise_std, sonar.shape), 0.0,
+                                self.sonar.max_range)
+        angles = self.laser.angles
+        return [Readings(laser[i], sonar[i], angles, float(clearance[i])) for i in range(len(ranges))]
+
+    def cast_pybullet(self, client: int, poses: np.ndarray, height: float, start_radius: float) -> np.ndarray:
+        """The same rays with PyBullet's ``rayTestBatch``; rays start just outside the body (``start_radius``)."""
+        out = np.empty((len(poses), self.n_rays))
+        for i, (x, y, yaw) in enumerate(poses):
+            ang = yaw + self.offsets
+            c, s = np.cos(ang), np.sin(ang)
+            starts = np.stack([x + start_radius * c, y + start_radius * s, np.full_like(c, height)], axis=1)
+            ends = np.stack([x + self.cast_range * c, y + self.cast_range * s, np.full_like(c, height)], axis=1)
+            hits = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=client)
+            frac = np.array([h[2] if h[0] >= 0 else 1.0 for h in hits])
+            out[i] = start_radius + frac * (self.cast_range - start_radius)
+        return out

@@ -1,0 +1,217 @@
+"""One simulation code path for every front end: the episode runner, ``immunav run`` and the PettingZoo env.
+
+A :class:`Simulation` owns a :class:`~.world.World` built from a scenario, and for each robot the parts every
+arbiter shares: the behaviour runner, the door tracker, antigens and the stuck detector. Each control step it
+takes one action per active robot (a behaviour index, or wheel speeds) and produces the next observations.
+
+Seeding: ``reset(seed)`` splits one :class:`numpy.random.SeedSequence` into independent generators for the arena
+layout, the start poses, the world's noise and each robot's arbiter, so one seed fixes everything.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .antigens import Antigen, AntigenParams, compute_antigens
+from .arbiter import Observation
+from .behaviours import BehaviourContext, BehaviourParams, BehaviourRunner
+from .door import DoorTracker
+from .geometry import Arena
+from .scenario import Scenario
+from .world import World, WorldConfig
+
+__all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
+
+FAIL_PENALTY_S = 800.0  # paper §1.1: a failed cycle
+COLLISION_PENALTY_S = 500.0  # paper §1.1: per collision
+
+
+def fitness(passed: bool, time_s: float, collisions: int, time_limit: float) -> float:
+    """Paper eq. 1, ``L_f = 1 / (L_t + L_c)``.
+
+    L_t is the time to pass the door, or, for a failed cycle, the time limit plus the 800 s penalty; L_c is
+    500 s per collision.
+    """
+    lt = time_s if passed else time_limit + FAIL_PENALTY_S
+    return 1.0 / (lt + COLLISION_PENALTY_S * collisions)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Everything about a run that is not the scenario or the arbiter."""
+
+    world: WorldConfig = field(default_factory=WorldConfig)
+    behaviours: BehaviourParams = field(default_factory=BehaviourParams)
+    antigens: AntigenParams = field(default_factory=AntigenParams)
+    door_tol: float = 0.05
+    door_confirm: int = 3
+    time_limit: float | None = None  # None: the scenario's
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None and self.time_limit <= 0:
+            raise ValueError(f"time_limit must be > 0 s, got {self.time_limit}")
+
+
+@dataclass(frozen=True)
+class RobotMetrics:
+    """One robot's result for one episode (the paper's measures)."""
+
+    passed: bool
+    time_s: float  # time to pass; the time limit for a failed episode
+    collisions: int
+    path_m: float
+    fitness: float
+
+    def as_dict(self) -> dict:
+        return {"passed": self.passed, "time_s": round(self.time_s, 3), "collisions": self.collisions,
+                "path_m": round(self.path_m, 4), "fitness": self.fitness}
+
+
+class _RobotBrain:
+    """The per-robot parts shared by all arbiters."""
+
+    def __init__(self, sim: "Simulation") -> None:
+        cfg = sim.config
+        self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt)
+        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door_tol, cfg.door_confirm)
+        window = max(1, int(round(cfg.antigens.stuck_window_s * cfg.world.control_hz)))
+        self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
+        self.speeds: deque[float] = deque(maxlen=window)
+        self.contact_since: float | None = None
+        self.seen_collisions = 0
+
+
+class Simulation:
+    """A scenario's world with N robots, stepped one control period at a time."""
+
+    def __init__(self, scenario: Scenario, n_robots: int = 1, config: SimConfig | None = None) -> None:
+        self.scenario = scenario
+        self.config = config or SimConfig()
+        self.n_robots = n_robots
+        if n_robots > scenario.max_robots:
+            from .scenario import ScenarioError
+
+            raise ScenarioError(f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), "
+                                f"asked for {n_robots}")
+        self.world = World(self.config.world, n_robots)
+        self.time_limit = self.config.time_limit or scenario.time_limit
+        self.arena: Arena | None = None
+        self.arbiter_rngs: list[np.random.Generator] = []
+        self.observations: list[Observation | None] = []
+        self._brains: list[_RobotBrain] = []
+        self.seed: int | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def reset(self, seed: int) -> list[Observation | None]:
+        self.seed = seed
+        ss = np.random.SeedSequence(seed)
+        arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)
+        self.arena = self.scenario.make_arena(np.random.default_rng(arena_ss))
+        poses = self.scenario.starts(self.arena, np.random.default_rng(start_ss), self.n_robots,
+                                     self.config.world.robot.radius)
+        self.world.reset(self.arena, poses, np.random.default_rng(world_ss))
+        self.arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
+        self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
+        self._observe()
+        return self.observations
+
+    def close(self) -> None:
+        self.world.close()
+
+    @property
+    def time(self) -> float:
+        return self.world.time
+
+    @property
+    def truncated(self) -> bool:
+        return self.world.time >= self.time_limit - 1e-9
+
+    def active(self) -> list[int]:
+        return self.world.active_indices()
+
+    def passed(self, i: int) -> bool:
+        return self.world.robots[i].passed_time is not None
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, behaviours: dict[int, int] | None = None, wheels: dict[int, np.ndarray] | None = None) -> None:
+        """Advance one control period. Each active robot takes a behaviour index or wheel speeds (rad/s).
+
+        A robot given neither stands still. Robots that pass their last goal leave the world.
+        """
+        behaviours, wheels = behaviours or {}, wheels or {}
+        cmds = np.zeros((self.n_robots, 2))
+        for i in self.active():
+            obs = self.observations[i]
+            assert obs is not None
+            brain = self._brains[i]
+            if i in wheels:
+                cmds[i] = np.asarray(wheels[i], dtype=float)
+                brain.runner.done = True
+            elif i in behaviours:
+                ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision)
+                brain.runner.select(behaviours[i], ctx)
+                cmds[i] = brain.runner.command(ctx)
+            brain.speeds.append(abs(float(cmds[i].mean())) * self.config.world.robot.wheel_radius)
+        self.world.step(cmds)
+        for i in self.active():
+            if self.passed(i):
+                self.world.deactivate(i)
+        self._observe()
+
+    def _observe(self) -> None:
+        readings = self.world.sense()
+        cfg = self.config
+        t = self.world.time
+        out: list[Observation | None] = [None] * self.n_robots
+        for i, rd in enumerate(readings):
+            if rd is None:
+                continue
+            st, brain = self.world.robots[i], self._brains[i]
+            new_collision = len(st.collisions) > brain.seen_collisions
+            brain.seen_collisions = len(st.collisions)
+            door = brain.tracker.update(st.odom, rd.laser, rd.laser_angles, t, new_collision)
+            stuck = self._stuck(brain, rd, st.in_contact, t)
+            dist = door.bearing_distance(st.odom)[1] if door is not None else None
+            antigens = compute_antigens(rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck)
+            runner = brain.runner
+            out[i] = Observation(
+                readings=rd, antigens=antigens, door=door, sighting=brain.tracker.last_sighting,
+                odom=st.odom.copy(), time=t, running=runner.current, preemptible=runner.preemptible,
+                in_contact=st.in_contact, new_collision=new_collision, collisions=len(st.collisions),
+                stuck=stuck, door_width=self.scenario.door_width)
+        self.observations = out
+
+    def _stuck(self, brain: _RobotBrain, rd, in_contact: bool, t: float) -> bool:
+        P = self.config.antigens
+        if in_contact:
+            brain.contact_since = t if brain.contact_since is None else brain.contact_since
+        else:
+            brain.contact_since = None
+        brain.scans.append(rd.laser)
+        if brain.contact_since is not None and t - brain.contact_since >= P.stuck_contact_s:
+            return True
+        if len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen:
+            driven = float(np.mean(brain.speeds)) > 0.05
+            change = float(np.mean(np.abs(brain.scans[-1] - brain.scans[0])))
+            return driven and change < P.stuck_scan_m
+        return False
+
+    # ------------------------------------------------------------------ results
+    def metrics(self, i: int) -> RobotMetrics:
+        st = self.world.robots[i]
+        passed = st.passed_time is not None
+        time_s = st.passed_time if passed else self.time_limit
+        n = len(st.collisions)
+        return RobotMetrics(passed, float(time_s), n, st.path_m, fitness(passed, float(time_s), n, self.time_limit))
+
+    def done(self) -> bool:
+        return not self.active() or self.truncated
+
+
+def antigen_names(flags: np.ndarray) -> list[str]:
+    """Names of the antigens present, for traces."""
+    return [Antigen(k).name.lower() for k in np.flatnonzero(flags)]
+
