@@ -33,7 +33,7 @@ import numpy as np
 
 from .sensors import Readings
 
-__all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant"]
+__all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant", "make_sectors"]
 
 
 class Antigen(IntEnum):
@@ -82,26 +82,26 @@ def d_mro(params: AntigenParams, door_distance: float | None) -> float:
 
 
 def compute_antigens(readings: Readings, radius: float, params: AntigenParams, door_known: bool,
-                     door_distance: float | None, stuck: bool) -> np.ndarray:
-    """The 9 antigen flags (bool array indexed by :class:`Antigen`)."""
+                     door_distance: float | None, stuck: bool, sectors: Sectors | None = None) -> np.ndarray:
+    """The 9 antigen flags (bool array indexed by :class:`Antigen`).
+
+    ``sectors`` (from :func:`sectors`) saves recomputing the beam ranges of each sector at every call.
+    """
     a = np.zeros(N_ANTIGENS, dtype=bool)
-    laser, ang = readings.laser, readings.laser_angles
-    mean = float(laser.mean())
+    laser = readings.laser
+    left, centre, right, rear = sectors or make_sectors(readings.laser_angles, readings.sonar.size,
+                                                        params.side_deg)
+    mean = float(laser.sum()) / laser.size
     a[Antigen.OPEN_SPACE] = mean > params.avtol
     a[Antigen.CLUTTERED] = not a[Antigen.OPEN_SPACE]
     a[Antigen.TARGET_KNOWN] = door_known
     a[Antigen.TARGET_UNKNOWN] = not door_known
     lim = d_mro(params, door_distance) + radius
-    side = math.radians(params.side_deg)
-    a[Antigen.OBJECT_LEFT] = _sector_min(laser, ang, side, math.pi / 2) < lim
-    a[Antigen.OBJECT_CENTRE] = _sector_min(laser, ang, -side, side) < lim
-    a[Antigen.OBJECT_RIGHT] = _sector_min(laser, ang, -math.pi / 2, -side) < lim
+    a[Antigen.OBJECT_LEFT] = laser[left].min() < lim
+    a[Antigen.OBJECT_CENTRE] = laser[centre].min() < lim
+    a[Antigen.OBJECT_RIGHT] = laser[right].min() < lim
     a[Antigen.STUCK] = stuck
-    s = readings.sonar
-    n = s.size
-    rear = [k for k in range(n) if abs(math.remainder(2 * math.pi * k / n - math.pi, 2 * math.pi))
-            <= math.radians(45) + 1e-9]
-    a[Antigen.OBSTACLE_BEHIND] = bool(rear) and float(s[rear].min()) < lim
+    a[Antigen.OBSTACLE_BEHIND] = readings.sonar[rear].min() < lim
     return a
 
 
@@ -111,6 +111,21 @@ def dominant(antigens: np.ndarray) -> int:
     return int(present[-1]) if present.size else int(Antigen.OPEN_SPACE)
 
 
-def _sector_min(laser: np.ndarray, ang: np.ndarray, lo: float, hi: float) -> float:
-    m = (ang >= lo - 1e-9) & (ang <= hi + 1e-9)
-    return float(laser[m].min()) if m.any() else math.inf
+Sectors = tuple  # (left slice, centre slice, right slice, rear sonar indices)
+
+
+def make_sectors(angles: np.ndarray, n_sonar: int, side_deg: float) -> Sectors:
+    """Index ranges of the left, centre and right laser sectors and the rear-facing sonar transducers."""
+    side = math.radians(side_deg)
+
+    def sector(lo: float, hi: float) -> slice:
+        idx = np.flatnonzero((angles >= lo - 1e-9) & (angles <= hi + 1e-9))
+        if idx.size == 0:
+            raise ValueError(f"the laser has no beam between {math.degrees(lo):.0f}° and {math.degrees(hi):.0f}°")
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+
+    rear = np.array([k for k in range(n_sonar) if abs(math.remainder(2 * math.pi * k / n_sonar - math.pi,
+                                                                     2 * math.pi)) <= math.radians(45) + 1e-9])
+    if rear.size == 0:
+        raise ValueError(f"a sonar ring of {n_sonar} has no transducer facing backwards")
+    return sector(side, math.pi / 2), sector(-side, side), sector(-math.pi / 2, -side), rear

@@ -80,20 +80,21 @@ def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, to
     a post; ``margin`` how far beyond both posts the beams between them must reach.
     """
     r = np.asarray(ranges, dtype=float)
-    diff = np.diff(r)
-    ups = np.flatnonzero(diff > jump)  # beam i near, i+1 far: a right post at i
-    downs = np.flatnonzero(diff < -jump)  # beam j far, j+1 near: a left post at j+1
+    diff = r[1:] - r[:-1]
+    ups = np.flatnonzero(diff > jump).tolist()  # beam i near, i+1 far: a right post at i
+    downs = np.flatnonzero(diff < -jump).tolist()  # beam j far, j+1 near: a left post at j+1
     out: list[DoorSighting] = []
-    if ups.size == 0 or downs.size == 0:
+    if not ups or not downs:
         return out
+    k = 0
     for i in ups:
-        later = downs[downs > i]
-        if later.size == 0:
+        while k < len(downs) and downs[k] <= i:
+            k += 1
+        if k == len(downs):
             break
-        j = int(later[0]) + 1
+        j = downs[k] + 1
         y, x = float(r[i]), float(r[j])
-        inner = r[i + 1:j]
-        if inner.size == 0 or inner.min() < max(x, y) + margin:
+        if r[i + 1:j].min() < max(x, y) + margin:
             continue
         theta = float(angles[j] - angles[i])
         d = door_width(x, y, theta)
@@ -103,9 +104,10 @@ def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, to
         if h <= 1e-6:
             continue
         om = angle_omega(x, h, d)
-        left = (x * math.cos(angles[j]), x * math.sin(angles[j]))
-        right = (y * math.cos(angles[i]), y * math.sin(angles[i]))
-        out.append(DoorSighting(d, h, om, heading_deviation(float(angles[j]), om), left, right, j, int(i)))
+        aj, ai = float(angles[j]), float(angles[i])
+        left = (x * math.cos(aj), x * math.sin(aj))
+        right = (y * math.cos(ai), y * math.sin(ai))
+        out.append(DoorSighting(d, h, om, heading_deviation(aj, om), left, right, j, i))
     out.sort(key=lambda s: s.h)
     return out
 
@@ -114,22 +116,31 @@ def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, to
 class TrackedDoor:
     """A recognised door in the odometry frame: its centre, the unit normal pointing through it, its width."""
 
-    centre: np.ndarray
-    normal: np.ndarray
+    cx: float
+    cy: float
+    nx: float
+    ny: float
     width: float
     last_seen: float
 
-    def local(self, pose: np.ndarray) -> tuple[float, float]:
-        """(along, lateral) of a pose relative to the door: along < 0 before the door, lateral to its left."""
-        rel = pose[:2] - self.centre
-        tangent = np.array([-self.normal[1], self.normal[0]])
-        return float(rel @ self.normal), float(rel @ tangent)
+    @property
+    def centre(self) -> np.ndarray:
+        return np.array([self.cx, self.cy])
 
-    def bearing_distance(self, pose: np.ndarray) -> tuple[float, float]:
+    @property
+    def normal(self) -> np.ndarray:
+        return np.array([self.nx, self.ny])
+
+    def local(self, pose) -> tuple[float, float]:
+        """(along, lateral) of a pose relative to the door: along < 0 before the door, lateral to its left."""
+        rx, ry = pose[0] - self.cx, pose[1] - self.cy
+        return rx * self.nx + ry * self.ny, -rx * self.ny + ry * self.nx
+
+    def bearing_distance(self, pose) -> tuple[float, float]:
         """Bearing (rad, relative to the heading) and distance from a pose to the door's centre."""
-        rel = self.centre - pose[:2]
-        b = math.atan2(rel[1], rel[0]) - pose[2]
-        return math.atan2(math.sin(b), math.cos(b)), float(np.hypot(*rel))
+        rx, ry = self.cx - pose[0], self.cy - pose[1]
+        b = math.atan2(ry, rx) - pose[2]
+        return math.atan2(math.sin(b), math.cos(b)), math.hypot(rx, ry)
 
 
 class DoorTracker:
@@ -154,20 +165,20 @@ class DoorTracker:
     def forget(self) -> None:
         self.door, self._candidate, self._streak = None, None, 0
 
-    def update(self, pose: np.ndarray, ranges: np.ndarray, angles: np.ndarray, t: float,
+    def update(self, pose, ranges: np.ndarray, angles: np.ndarray, t: float,
                new_collision: bool = False) -> TrackedDoor | None:
         """Feed one scan taken at odometry ``pose``; returns the recognised door, if any."""
         if new_collision:
             self.forget()
         sightings = detect_doors(ranges, angles, self.width, self.tol)
         self.last_sighting = sightings[0] if sightings else None
-        seen = [self._to_odom(s, pose, t) for s in sightings]
         ref = self.door or self._candidate
         match = None
-        if seen:
+        if sightings:
+            seen = [self._to_odom(s, pose, t) for s in sightings]
             if ref is not None:
-                dist = [float(np.hypot(*(d.centre - ref.centre))) for d in seen]
-                k = int(np.argmin(dist))
+                dist = [math.hypot(d.cx - ref.cx, d.cy - ref.cy) for d in seen]
+                k = min(range(len(dist)), key=dist.__getitem__)
                 match = seen[k] if dist[k] <= self.agree_m else None
             if match is None and self.door is None:
                 self._candidate, self._streak = seen[0], 1
@@ -188,24 +199,24 @@ class DoorTracker:
         return self.door
 
     @staticmethod
-    def _to_odom(s: DoorSighting, pose: np.ndarray, t: float) -> TrackedDoor:
+    def _to_odom(s: DoorSighting, pose, t: float) -> TrackedDoor:
         c, sn = math.cos(pose[2]), math.sin(pose[2])
-        rot = np.array([[c, -sn], [sn, c]])
-        left = pose[:2] + rot @ np.array(s.left)
-        right = pose[:2] + rot @ np.array(s.right)
-        centre = (left + right) / 2
-        tang = left - right
-        tang /= max(float(np.hypot(*tang)), 1e-9)
-        normal = np.array([tang[1], -tang[0]])
-        if normal @ (centre - pose[:2]) < 0:
-            normal = -normal
-        return TrackedDoor(centre, normal, s.d, t)
+        lx, ly = pose[0] + c * s.left[0] - sn * s.left[1], pose[1] + sn * s.left[0] + c * s.left[1]
+        rx, ry = pose[0] + c * s.right[0] - sn * s.right[1], pose[1] + sn * s.right[0] + c * s.right[1]
+        cx, cy = (lx + rx) / 2, (ly + ry) / 2
+        tx, ty = lx - rx, ly - ry
+        norm = max(math.hypot(tx, ty), 1e-9)
+        nx, ny = ty / norm, -tx / norm
+        if nx * (cx - pose[0]) + ny * (cy - pose[1]) < 0:
+            nx, ny = -nx, -ny
+        return TrackedDoor(cx, cy, nx, ny, s.d, t)
 
 
 def _blend(old: TrackedDoor, new: TrackedDoor, alpha: float = 0.5) -> TrackedDoor:
     """Average a new sighting into a held estimate (exponential smoothing against sensor noise)."""
-    c = (1 - alpha) * old.centre + alpha * new.centre
-    nn = new.normal if new.normal @ old.normal >= 0 else -new.normal  # seen from the doorway it can flip
-    n = (1 - alpha) * old.normal + alpha * nn
-    n /= max(float(np.hypot(*n)), 1e-9)
-    return TrackedDoor(c, n, (1 - alpha) * old.width + alpha * new.width, new.last_seen)
+    sign = 1.0 if new.nx * old.nx + new.ny * old.ny >= 0 else -1.0  # seen from the doorway it can flip
+    nx = (1 - alpha) * old.nx + alpha * sign * new.nx
+    ny = (1 - alpha) * old.ny + alpha * sign * new.ny
+    norm = max(math.hypot(nx, ny), 1e-9)
+    return TrackedDoor((1 - alpha) * old.cx + alpha * new.cx, (1 - alpha) * old.cy + alpha * new.cy,
+                       nx / norm, ny / norm, (1 - alpha) * old.width + alpha * new.width, new.last_seen)

@@ -97,23 +97,27 @@ class SensorLayout:
                                           np.full(sonar.count * sonar.rays_per_cone, sonar.max_range)])
         self.cast_range = float(self.max_ranges.max())
         self.n_rays = offsets.size
+        self.laser_angles = laser.angles
+        self.laser_angles.flags.writeable = False
+        self._noise_std = np.concatenate([np.full(laser.beams, laser.noise_std), np.full(sonar.count, sonar.noise_std)])
+        self._reading_max = np.concatenate([np.full(laser.beams, laser.max_range),
+                                            np.full(sonar.count, sonar.max_range)])
+        self._noisy = bool(self._noise_std.any())
 
     def split(self, ranges: np.ndarray, rng: np.random.Generator | None, radius: float) -> list[Readings]:
         """Turn a raw (N, rays) cast into per-robot readings, adding noise when ``rng`` is given."""
-        ranges = np.minimum(ranges, self.max_ranges)
-        nl = self.laser.beams
+        np.minimum(ranges, self.max_ranges, out=ranges)
+        nl, ns = self.laser.beams, self.sonar.count
+        n = len(ranges)
         clearance = ranges.min(axis=1) - radius
-        laser = ranges[:, :nl]
-        sonar = ranges[:, nl:].reshape(len(ranges), self.sonar.count, self.sonar.rays_per_cone).min(axis=2)
-        if rng is not None:
-            if self.laser.noise_std > 0:
-                laser = np.clip(laser + rng.normal(0.0, self.laser.noise_std, laser.shape), 0.0,
-                                self.laser.max_range)
-            if self.sonar.noise_std > 0:
-                sonar = np.clip(sonar + rng.normal(0.0, self.sonar.noise_std, sonar.shape), 0.0,
-                                self.sonar.max_range)
-        angles = self.laser.angles
-        return [Readings(laser[i], sonar[i], angles, float(clearance[i])) for i in range(len(ranges))]
+        out = np.empty((n, nl + ns))
+        out[:, :nl] = ranges[:, :nl]
+        out[:, nl:] = ranges[:, nl:].reshape(n, ns, self.sonar.rays_per_cone).min(axis=2)
+        if rng is not None and self._noisy:
+            out += rng.standard_normal(out.shape) * self._noise_std
+            np.maximum(out, 0.0, out=out)
+            np.minimum(out, self._reading_max, out=out)
+        return [Readings(out[i, :nl], out[i, nl:], self.laser_angles, float(clearance[i])) for i in range(n)]
 
     def cast_pybullet(self, client: int, poses: np.ndarray, height: float, start_radius: float) -> np.ndarray:
         """The same rays with PyBullet's ``rayTestBatch``; rays start just outside the body (``start_radius``)."""

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .antigens import Antigen, AntigenParams, compute_antigens
+from .antigens import Antigen, AntigenParams, compute_antigens, make_sectors
 from .arbiter import Observation
 from .behaviours import BehaviourContext, BehaviourParams, BehaviourRunner
 from .door import DoorTracker
@@ -80,6 +80,7 @@ class _RobotBrain:
         window = max(1, int(round(cfg.antigens.stuck_window_s * cfg.world.control_hz)))
         self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
         self.speeds: deque[float] = deque(maxlen=window)
+        self.speed_sum = 0.0
         self.contact_since: float | None = None
         self.seen_collisions = 0
 
@@ -97,6 +98,8 @@ class Simulation:
             raise ScenarioError(f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), "
                                 f"asked for {n_robots}")
         self.world = World(self.config.world, n_robots)
+        lay = self.world.layout
+        self._sectors = make_sectors(lay.laser_angles, lay.sonar.count, self.config.antigens.side_deg)
         self.time_limit = self.config.time_limit or scenario.time_limit
         self.arena: Arena | None = None
         self.arbiter_rngs: list[np.random.Generator] = []
@@ -154,7 +157,11 @@ class Simulation:
                 ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision)
                 brain.runner.select(behaviours[i], ctx)
                 cmds[i] = brain.runner.command(ctx)
-            brain.speeds.append(abs(float(cmds[i].mean())) * self.config.world.robot.wheel_radius)
+            v = abs(cmds[i, 0] + cmds[i, 1]) * 0.5 * self.config.world.robot.wheel_radius
+            if len(brain.speeds) == brain.speeds.maxlen:
+                brain.speed_sum -= brain.speeds[0]
+            brain.speeds.append(v)
+            brain.speed_sum += v
         self.world.step(cmds)
         for i in self.active():
             if self.passed(i):
@@ -175,7 +182,8 @@ class Simulation:
             door = brain.tracker.update(st.odom, rd.laser, rd.laser_angles, t, new_collision)
             stuck = self._stuck(brain, rd, st.in_contact, t)
             dist = door.bearing_distance(st.odom)[1] if door is not None else None
-            antigens = compute_antigens(rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck)
+            antigens = compute_antigens(rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck,
+                                        self._sectors)
             runner = brain.runner
             out[i] = Observation(
                 readings=rd, antigens=antigens, door=door, sighting=brain.tracker.last_sighting,
@@ -193,11 +201,11 @@ class Simulation:
         brain.scans.append(rd.laser)
         if brain.contact_since is not None and t - brain.contact_since >= P.stuck_contact_s:
             return True
-        if len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen:
-            driven = float(np.mean(brain.speeds)) > 0.05
-            change = float(np.mean(np.abs(brain.scans[-1] - brain.scans[0])))
-            return driven and change < P.stuck_scan_m
-        return False
+        full = len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen
+        if not full or brain.speed_sum / len(brain.speeds) <= 0.05:  # not driven for the whole window
+            return False
+        change = float(np.abs(brain.scans[-1] - brain.scans[0]).sum()) / rd.laser.size
+        return change < P.stuck_scan_m
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:

@@ -47,6 +47,9 @@ class WorldConfig:
     - ``wheel_noise``: each wheel's speed is multiplied by (1 + N(0, wheel_noise)) at every control step.
     - ``contact_release_s``: a contact counts as over only after this long without touching, so a robot
       grinding along a wall makes one collision, not one per physics step.
+    - ``contact_check_every``: contacts are read every this many physics steps (2: at 30 Hz with dt = 1/60),
+      and only for robots that were within reach of something at the last sensing; a touch shorter than
+      that (33 ms) can go unseen.
     """
 
     dt: float = 1.0 / 60.0
@@ -56,6 +59,7 @@ class WorldConfig:
     sensing: Sensing = "planar"
     wheel_noise: float = 0.02
     contact_release_s: float = 0.2
+    contact_check_every: int = 2
     gui: bool = False
     robot: RobotSpec = field(default_factory=RobotSpec)
     laser: LaserSpec = field(default_factory=LaserSpec)
@@ -72,6 +76,8 @@ class WorldConfig:
             raise ValueError(f"motion must be 'dynamic' or 'kinematic', got {self.motion!r}")
         if self.sensing not in ("planar", "pybullet"):
             raise ValueError(f"sensing must be 'planar' or 'pybullet', got {self.sensing!r}")
+        if self.contact_check_every < 1:
+            raise ValueError(f"contact_check_every must be >= 1, got {self.contact_check_every}")
         if self.solver_iterations < 1:
             raise ValueError(f"solver_iterations must be >= 1, got {self.solver_iterations}")
         if not 0 <= self.wheel_noise < 1:
@@ -230,18 +236,20 @@ class World:
     def clearance(self, i: int) -> float:
         """Exact distance from robot i's body edge to the nearest arena element or other active robot."""
         x, y = self.robots[i].pose[:2]
-        best = np.inf
+        best = math.inf
         if self._boxes.size:
             b = self._boxes
             dx = np.maximum(np.maximum(b[:, 0] - x, x - b[:, 2]), 0.0)
             dy = np.maximum(np.maximum(b[:, 1] - y, y - b[:, 3]), 0.0)
-            best = float(np.min(np.hypot(dx, dy)))
+            best = math.sqrt(float((dx * dx + dy * dy).min()))
         if self._circles.size:
             c = self._circles
-            best = min(best, float(np.min(np.hypot(c[:, 0] - x, c[:, 1] - y) - c[:, 2])))
-        for j, other in enumerate(self.robots):
-            if j != i and other.active:
-                best = min(best, float(np.hypot(*(other.pose[:2] - (x, y)))) - self.config.robot.radius)
+            best = min(best, float((np.hypot(c[:, 0] - x, c[:, 1] - y) - c[:, 2]).min()))
+        if self.n_robots > 1:
+            rad = self.config.robot.radius
+            for j, other in enumerate(self.robots):
+                if j != i and other.active:
+                    best = min(best, math.hypot(other.pose[0] - x, other.pose[1] - y) - rad)
         return best - self.config.robot.radius
 
     # ----------------------------------------------------------------- stepping
@@ -272,10 +280,13 @@ class World:
                                         targetVelocities=cmd[i].tolist(), forces=force, physicsClientId=cid)
         reach = cfg.robot.max_speed * cfg.control_dt * 1.5 + 0.01
         near = [i for i in idx if self.clearance(i) < reach]
+        every, last = cfg.contact_check_every, cfg.substeps - 1
         for s in range(cfg.substeps):
             p.stepSimulation(physicsClientId=cid)
-            for i in near:
-                self._check_contacts(i, self.time + (s + 1) * cfg.dt)
+            if near and ((s + 1) % every == 0 or s == last):
+                t = self.time + (s + 1) * cfg.dt
+                for i in near:
+                    self._check_contacts(i, t)
         r = cfg.robot.wheel_radius
         for i in idx:
             st = self.robots[i]

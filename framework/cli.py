@@ -1,0 +1,278 @@
+"""The ``immunav`` command line.
+
+    immunav run --scenario one-door-v0 --arbiter random --seed 0 [--episodes N] [--json]
+    immunav plugins
+
+Every user error (an unknown name, a bad number, an impossible setting) prints one line saying what is
+allowed and exits with code 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import statistics
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from .config import ConfigError, parse_options
+from .registry import PluginError, arbiters, scenarios
+from .scenario import ScenarioError
+from .sensors import LaserSpec, SonarSpec
+from .simulation import SimConfig, Simulation
+from .world import WorldConfig
+
+__all__ = ["main", "build_parser", "UsageError", "add_command"]
+
+log = logging.getLogger(__name__)
+
+
+class UsageError(Exception):
+    """A mistake in what the user asked for: printed as one line, exit code 2."""
+
+
+# Subcommands register here: name -> (configure parser, handler). Kept as a table so that modules adding a
+# command (``graph``, ``bench``) need not edit the others.
+_COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
+
+
+def add_command(name: str, help_text: str, configure: Callable[[argparse.ArgumentParser], None],
+                handler: Callable[[argparse.Namespace], int]) -> None:
+    """Register a subcommand of ``immunav``."""
+    _COMMANDS[name] = (help_text, configure, handler)
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not v >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"seeds are >= 0, got {v}")
+    return v
+
+
+def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
+    """The options that choose a scenario, an arbiter and simulation settings (shared by run and bench)."""
+    ap.add_argument("--scenario", default="one-door-v0", help="scenario id (default: %(default)s)")
+    ap.add_argument("--arbiter", default="random", help="arbiter id (default: %(default)s)")
+    ap.add_argument("--scenario-opt", action="append", metavar="KEY=VALUE", default=[],
+                    help="set a scenario option (repeatable)")
+    ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
+                    help="set an arbiter option (repeatable)")
+    ap.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic",
+                    help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
+    ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
+                    help="numpy planar ray caster or PyBullet rayTestBatch (default: %(default)s)")
+    ap.add_argument("--laser-noise", type=_non_negative_float, default=None, metavar="SIGMA",
+                    help=f"laser noise std, m (default: {LaserSpec().noise_std})")
+    ap.add_argument("--sonar-noise", type=_non_negative_float, default=None, metavar="SIGMA",
+                    help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
+    ap.add_argument("--wheel-noise", type=_non_negative_float, default=None, metavar="FRACTION",
+                    help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
+    ap.add_argument("--time-limit", type=_non_negative_float, default=None, metavar="S",
+                    help="episode time limit, simulated seconds (default: the scenario's)")
+
+
+def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
+    """A :class:`SimConfig` from the shared options; invalid values raise :class:`UsageError`."""
+    try:
+        laser, sonar = LaserSpec(), SonarSpec()
+        if a.laser_noise is not None:
+            laser = replace(laser, noise_std=a.laser_noise)
+        if a.sonar_noise is not None:
+            sonar = replace(sonar, noise_std=a.sonar_noise)
+        world = WorldConfig(motion=a.motion, sensing=a.sensing, laser=laser, sonar=sonar,
+                            gui=getattr(a, "gui", False),
+                            **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}))
+        return SimConfig(world=world, time_limit=a.time_limit or None)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def make_plugins(a: argparse.Namespace) -> tuple[Any, Any]:
+    """(scenario, arbiter) instances from the shared options."""
+    scen = scenarios().create(a.scenario, parse_options(a.scenario_opt))
+    arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
+    return scen, arb
+
+
+# ---------------------------------------------------------------------------------------------- run
+def _configure_run(ap: argparse.ArgumentParser) -> None:
+    add_sim_arguments(ap)
+    ap.add_argument("--seed", type=_seed, default=0, help="seed of the (first) episode (default: 0)")
+    ap.add_argument("--episodes", type=_positive_int, default=1, metavar="N",
+                    help="run seeds seed .. seed+N-1 and print a summary (default: 1)")
+    ap.add_argument("--json", action="store_true", help="print JSON (one object; with --episodes, one per "
+                                                        "line then the summary)")
+    ap.add_argument("--trace", type=Path, metavar="FILE",
+                    help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl")
+    ap.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
+
+
+class _TraceWriter:
+    """Writes decision records as JSON lines or CSV (columns fixed by the first record)."""
+
+    def __init__(self, path: Path) -> None:
+        if path.suffix not in (".csv", ".jsonl"):
+            raise UsageError(f"--trace file must end in .csv or .jsonl, got {path.name!r}")
+        try:
+            self._fh = path.open("w", newline="")
+        except OSError as exc:
+            raise UsageError(f"cannot write trace file {str(path)!r}: {exc.strerror}") from None
+        self._csv = path.suffix == ".csv"
+        self._writer: csv.DictWriter | None = None
+
+    def __call__(self, rec: dict[str, Any]) -> None:
+        if not self._csv:
+            self._fh.write(json.dumps(rec) + "\n")
+            return
+        flat = {k: (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v) for k, v in rec.items()}
+        if self._writer is None:
+            self._writer = csv.DictWriter(self._fh, fieldnames=list(flat), extrasaction="ignore")
+            self._writer.writeheader()
+        self._writer.writerow(flat)
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def _run(a: argparse.Namespace) -> int:
+    from .episode import run_episode
+
+    cfg = sim_config_from_args(a)
+    scen, arb = make_plugins(a)
+    trace = _TraceWriter(a.trace) if a.trace else None
+    sim = Simulation(scen, 1, cfg)
+    results = []
+    try:
+        for seed in range(a.seed, a.seed + a.episodes):
+            def tagged(rec: dict[str, Any], seed: int = seed) -> None:
+                trace({"seed": seed, **rec})  # type: ignore[misc]
+
+            res = run_episode(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
+            m = res.metrics.as_dict()
+            results.append(m)
+            row = {"scenario": a.scenario, "arbiter": a.arbiter, "seed": seed, **m}
+            if a.json:
+                if a.episodes > 1:
+                    print(json.dumps(row), flush=True)
+            else:
+                print(_format_row(row), flush=True)
+    finally:
+        sim.close()
+        if trace:
+            trace.close()
+    if a.episodes == 1:
+        if a.json:
+            print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
+        return 0
+    summary = _summary(results)
+    print(json.dumps({"summary": summary}) if a.json else _format_summary(summary))
+    return 0
+
+
+def _format_row(r: dict[str, Any]) -> str:
+    status = "passed" if r["passed"] else "FAILED"
+    return (f"seed {r['seed']:>4}  {status:<6}  time {r['time_s']:8.1f} s  collisions {r['collisions']:>3}  "
+            f"path {r['path_m']:6.2f} m  L_f {r['fitness']:.3e}")
+
+
+def _summary(results: list[dict[str, Any]]) -> dict[str, Any]:
+    times = [r["time_s"] for r in results]
+    return {"episodes": len(results), "success_rate": sum(r["passed"] for r in results) / len(results),
+            "mean_time_s": statistics.fmean(times), "median_time_s": statistics.median(times),
+            "collisions_per_episode": statistics.fmean(r["collisions"] for r in results),
+            "mean_fitness": statistics.fmean(r["fitness"] for r in results)}
+
+
+def _format_summary(s: dict[str, Any]) -> str:
+    return (f"summary: {s['episodes']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
+            f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
+            f"{s['collisions_per_episode']:.2f}, mean L_f {s['mean_fitness']:.3e}")
+
+
+# ---------------------------------------------------------------------------------------------- plugins
+def _plugins(a: argparse.Namespace) -> int:
+    for title, reg in (("arbiters", arbiters()), ("scenarios", scenarios())):
+        print(f"{title}:")
+        for info in reg.infos():
+            if info.error:
+                print(f"  {info.id:<22} {info.origin:<18} FAILED TO LOAD: {info.error}")
+            else:
+                print(f"  {info.id:<22} {info.origin:<18} {info.description}")
+    return 0
+
+
+add_command("run", "run episodes and print their metrics", _configure_run, _run)
+add_command("plugins", "list arbiters and scenarios with their origin", lambda ap: None, _plugins)
+
+
+# ---------------------------------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    _load_extra_commands()
+    ap = argparse.ArgumentParser(prog="immunav", description="Robots that find and pass a door, choosing "
+                                 "behaviours through pluggable arbiters (idiotypic immune network, ...).")
+    ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, (help_text, configure, _handler) in _COMMANDS.items():
+        sp = sub.add_parser(name, help=help_text, description=help_text)
+        configure(sp)
+    return ap
+
+
+def _load_extra_commands() -> None:
+    """Import the modules that add subcommands of their own (kept out of this module to keep it small)."""
+    import importlib
+
+    for mod in _EXTRA_COMMAND_MODULES:
+        importlib.import_module(mod)
+
+
+_EXTRA_COMMAND_MODULES: list[str] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
+                        format="%(levelname)s %(name)s: %(message)s")
+    handler = _COMMANDS[a.command][2]
+    try:
+        return handler(a)
+    except (UsageError, ConfigError, PluginError, ScenarioError) as exc:
+        print(f"immunav {a.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
