@@ -89,7 +89,7 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic",
                     help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
     ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
-                    help="numpy planar ray caster or PyBullet rayTestBatch (default: %(default)s)")
+                    help="planar ray caster or PyBullet rayTestBatch (default: %(default)s)")
     ap.add_argument("--laser-noise", type=_non_negative_float, default=None, metavar="SIGMA",
                     help=f"laser noise std, m (default: {LaserSpec().noise_std})")
     ap.add_argument("--sonar-noise", type=_non_negative_float, default=None, metavar="SIGMA",
@@ -220,13 +220,13 @@ def _format_summary(s: dict[str, Any]) -> str:
 
 # ---------------------------------------------------------------------------------------------- plugins
 def _plugins(a: argparse.Namespace) -> int:
+    """Every arbiter and scenario: id, version, origin, description; a plugin that failed, with its error."""
     for title, reg in (("arbiters", arbiters()), ("scenarios", scenarios())):
         print(f"{title}:")
         for info in reg.infos():
-            if info.error:
-                print(f"  {info.id:<22} {info.origin:<18} FAILED TO LOAD: {info.error}")
-            else:
-                print(f"  {info.id:<22} {info.origin:<18} {info.description}")
+            version = "?" if info.version is None else f"v{info.version}"
+            text = f"FAILED TO LOAD: {info.error}" if info.error else info.description
+            print(f"  {info.id:<20} {version:<4} {info.origin:<26} {text}")
     return 0
 
 

@@ -2,7 +2,7 @@
 
 Every solid thing in an arena is an axis-aligned box or an upright cylinder standing on the floor. The same
 description is turned into PyBullet bodies by :mod:`immunav.framework.world` and into the arrays the numpy ray
-caster intersects (:mod:`immunav.framework.raycast`), so the two can never disagree about where a wall is.
+caster intersects (:func:`immunav.framework._kernels.cast_rays`), so the two can never disagree about where a wall is.
 Coordinates are metres, x to the right, y up (towards the door in the paper's enclosure), yaw anticlockwise.
 """
 
@@ -13,7 +13,8 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["Box", "Cylinder", "Rect", "Arena", "enclosure_walls"]
+__all__ = ["Box", "Cylinder", "Rect", "Arena", "enclosure_walls", "clearance_grid", "free_grid", "flood",
+           "unreachable_stages"]
 
 Kind = Literal["wall", "door_frame", "obstacle"]
 
@@ -137,15 +138,17 @@ class Arena:
 
 def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, height: float = 0.5,
                     doors: dict[str, list[tuple[float, float]]] | None = None,
-                    cx: float = 0.0, cy: float = 0.0, prefix: str = "") -> tuple[Box, ...]:
+                    cx: float = 0.0, cy: float = 0.0, prefix: str = "",
+                    omit: tuple[str, ...] = ()) -> tuple[Box, ...]:
     """The walls of a rectangular room whose *inside* is ``width`` × ``depth``, centred at (cx, cy).
 
     ``doors`` maps a side (``"north"``, ``"south"``, ``"east"``, ``"west"``) to a list of openings, each
     (offset of the opening's centre along the wall from the wall's middle, opening width). A wall with openings
-    is split into pieces; the pieces that border an opening are of kind ``door_frame``.
+    is split into pieces; the pieces that border an opening are of kind ``door_frame``. ``omit`` leaves sides
+    out (a room that shares a wall with a neighbour built first).
     """
     doors = doors or {}
-    unknown = set(doors) - {"north", "south", "east", "west"}
+    unknown = (set(doors) | set(omit)) - {"north", "south", "east", "west"}
     if unknown:
         raise ValueError(f"unknown wall side(s) {sorted(unknown)}; allowed: north, south, east, west")
     t = thickness
@@ -159,6 +162,8 @@ def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, heig
         "west": ("y", cx - hw - t / 2, hd),
     }
     for side, (axis, fixed, half) in sides.items():
+        if side in omit:
+            continue
         centre = cx if axis == "x" else cy
         openings = sorted(doors.get(side, []))
         # Intervals of solid wall along the side, in absolute coordinates.
@@ -187,3 +192,88 @@ def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, heig
             else:
                 boxes.append(Box(name, fixed, mid, t / 2, h, height, kind))
     return tuple(boxes)
+
+
+# ------------------------------------------------------------------------------------------ free space
+def clearance_grid(arena: Arena, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+    """:meth:`Arena.clearance` at every point of the grid ``xs`` × ``ys``, shape (len(ys), len(xs))."""
+    X, Y = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
+    best = np.full(X.shape, np.inf)
+    for xmin, ymin, xmax, ymax in arena.box_arrays():
+        dx = np.maximum(np.maximum(xmin - X, 0.0), X - xmax)
+        dy = np.maximum(np.maximum(ymin - Y, 0.0), Y - ymax)
+        inside = (dx == 0.0) & (dy == 0.0)
+        depth = -np.minimum(np.minimum(X - xmin, xmax - X), np.minimum(Y - ymin, ymax - Y))
+        best = np.minimum(best, np.where(inside, depth, np.hypot(dx, dy)))
+    for cx, cy, r in arena.circle_arrays():
+        best = np.minimum(best, np.hypot(X - cx, Y - cy) - r)
+    return best
+
+
+def free_grid(arena: Arena, radius: float, resolution: float = 0.01
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(free, xs, ys): the cells of ``arena.bounds`` where a disc of ``radius`` fits (configuration space).
+
+    A cell is free when its centre's clearance is at least ``radius + resolution / 2``: every point of the
+    segment between two adjacent free centres is then at least ``radius`` from everything, so a 4-connected
+    chain of free cells is a path the whole body can follow.
+    """
+    b = arena.bounds
+    xs = np.arange(b.xmin + resolution / 2, b.xmax, resolution)
+    ys = np.arange(b.ymin + resolution / 2, b.ymax, resolution)
+    return clearance_grid(arena, xs, ys) >= radius + resolution / 2, xs, ys
+
+
+def flood(free: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    """The free cells 4-connected to ``seed`` (a boolean mask of the same shape) through ``free``."""
+    reached = seed & free
+    while True:
+        grown = reached.copy()
+        grown[1:] |= reached[:-1]
+        grown[:-1] |= reached[1:]
+        grown[:, 1:] |= reached[:, :-1]
+        grown[:, :-1] |= reached[:, 1:]
+        grown &= free
+        if np.array_equal(grown, reached):
+            return reached
+        reached = grown
+
+
+def _rect_mask(rect: Rect, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
+    X, Y = np.meshgrid(xs, ys)
+    return ((X >= rect.xmin + margin) & (X <= rect.xmax - margin) & (Y >= rect.ymin + margin)
+            & (Y <= rect.ymax - margin))
+
+
+def unreachable_stages(arena: Arena, radius: float, *, start_clearance: float = 0.0,
+                       resolution: float = 0.01) -> list[str]:
+    """Why a robot of ``radius`` could fail to reach the arena's goals in order, as messages (empty: it can).
+
+    Stage 0 starts from every free cell of the start regions where a robot may be placed (clearance
+    ``radius + start_clearance``); each stage requires every one of its cells to be connected, through the free
+    space, to the cells where the body lies wholly inside the next goal, which then start the next stage.
+    Only ``arena.bounds`` is searched, so a goal must overlap the bounds by more than the body's diameter.
+    """
+    free, xs, ys = free_grid(arena, radius, resolution)
+    start_free, _, _ = free_grid(arena, radius + start_clearance, resolution)
+    stage = np.zeros_like(free)
+    for reg in arena.start_regions:
+        stage |= _rect_mask(reg, xs, ys, 0.0)
+    stage &= start_free
+    if not stage.any():
+        return [f"no start region has room for a body of radius {radius} m"]
+    problems = []
+    for k, goal in enumerate(arena.goals):
+        target = _rect_mask(goal, xs, ys, radius) & free
+        if not target.any():
+            problems.append(f"goal {k} {goal} has no free cell inside the bounds {arena.bounds}")
+            break
+        reach = flood(free, target)
+        cut = stage & ~reach
+        if cut.any():
+            iy, ix = np.argwhere(cut)[0]
+            problems.append(f"{int(cut.sum())} of {int(stage.sum())} cells of stage {k} cannot reach goal {k}, "
+                            f"e.g. ({xs[ix]:.2f}, {ys[iy]:.2f})")
+            break
+        stage = target
+    return problems

@@ -9,6 +9,7 @@ Ids carry a version (``one-door-v0``); looking up the bare name (``one-door``) g
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib.metadata as md
 import logging
@@ -20,7 +21,8 @@ from typing import Any, Generic, TypeVar
 from .arbiter import Arbiter
 from .scenario import Scenario
 
-__all__ = ["Registry", "PluginInfo", "PluginError", "arbiters", "scenarios", "ARBITER_GROUP", "SCENARIO_GROUP"]
+__all__ = ["Registry", "PluginInfo", "PluginError", "arbiters", "scenarios", "ARBITER_GROUP", "SCENARIO_GROUP",
+           "split_id"]
 
 log = logging.getLogger(__name__)
 
@@ -37,17 +39,46 @@ class PluginError(LookupError):
 
 @dataclass(frozen=True)
 class PluginInfo:
+    """One line of ``immunav plugins``: a plugin that loaded (``error`` None) or one that failed."""
+
     id: str
-    origin: str  # "built in", "code", or the distribution that provides it
+    origin: str  # "built in", "code", or the distribution that provides it (with its version)
     description: str = ""
     error: str | None = None
+    version: int | None = None  # from the id; None when the id itself is malformed
 
 
-def _split(plugin_id: str) -> tuple[str, int]:
+def split_id(plugin_id: str) -> tuple[str, int]:
+    """``"one-door-v0"`` -> ``("one-door", 0)``; a malformed id raises :class:`PluginError`."""
     m = _ID.match(plugin_id)
     if not m:
         raise PluginError(f"plugin id {plugin_id!r} must look like 'name-v0' (lower case, a version suffix)")
     return m["name"], int(m["version"])
+
+
+_split = split_id
+
+
+def _origin(ep: md.EntryPoint) -> str:
+    """Who provides an entry point: "built in" for immunav itself, else "<distribution> <version>"."""
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return "unknown distribution"
+    try:
+        name = dist.metadata["Name"] or "unknown distribution"
+        version = dist.metadata["Version"]
+    except Exception:  # a broken METADATA file must not break the registry
+        return "unknown distribution"
+    if name.lower().replace("_", "-") == "immunav":
+        return "built in"
+    return f"{name} {version}" if version else name
+
+
+def _version_of(plugin_id: str) -> int | None:
+    try:
+        return split_id(plugin_id)[1]
+    except PluginError:
+        return None
 
 
 class Registry(Generic[T]):
@@ -79,6 +110,11 @@ class Registry(Generic[T]):
         if getattr(cls, "__abstractmethods__", None):
             raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement "
                               f"{', '.join(sorted(cls.__abstractmethods__))}")
+        config = getattr(cls, "Config", None)
+        if not (isinstance(config, type) and dataclasses.is_dataclass(config)
+                and config.__dataclass_params__.frozen):
+            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__}.Config must be a frozen "
+                              f"dataclass, got {config!r}")
 
     def _entry_points(self) -> list[md.EntryPoint]:
         if self._explicit_eps is not None:
@@ -90,20 +126,30 @@ class Registry(Generic[T]):
         if self._scanned:
             return
         self._scanned = True
-        for ep in self._entry_points():
-            dist = getattr(ep, "dist", None)
-            dist_name = dist.metadata["Name"] if dist is not None else "unknown distribution"
-            origin = "built in" if dist_name == "immunav" else dist_name
+        try:
+            eps = self._entry_points()
+        except Exception as exc:  # a broken installed distribution must not take the registry down
+            log.warning("cannot list entry points of %s: %s", self.group, exc)
+            self._errors[f"({self.group})"] = PluginInfo(f"({self.group})", "entry points",
+                                                         error=f"cannot list entry points: {exc}")
+            return
+        for ep in eps:
+            origin = _origin(ep)
             try:
-                _split(ep.name)
+                split_id(ep.name)
             except PluginError as exc:
-                self._errors[ep.name] = PluginInfo(ep.name, origin, error=str(exc))
+                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=f"{self.kind} from "
+                                                                   f"{origin} ({ep.value}): {exc}")
                 continue
             if ep.name in self._entries:
-                prev = self._entries[ep.name][1]
-                msg = f"duplicate {self.kind} id {ep.name!r}: provided by {prev} and by {origin}; keeping {prev}"
+                prev_obj, prev = self._entries[ep.name]
+                if prev == origin and getattr(prev_obj, "value", None) == ep.value:
+                    continue  # the same distribution seen twice on sys.path (e.g. an editable install)
+                msg = (f"duplicate {self.kind} id {ep.name!r}: provided by {prev} and by {origin} "
+                       f"({ep.value}); keeping the one from {prev}")
                 log.warning(msg)
-                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=msg)
+                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=msg,
+                                                                   version=_version_of(ep.name))
                 continue
             self._entries[ep.name] = (ep, origin)
 
@@ -115,13 +161,15 @@ class Registry(Generic[T]):
                 self._check_class(plugin_id, cls, origin)
             except PluginError as exc:
                 del self._entries[plugin_id]
-                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=str(exc))
+                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=str(exc),
+                                                     version=_version_of(plugin_id))
                 raise
             except Exception as exc:  # any import-time failure of a third-party module
                 del self._entries[plugin_id]
                 msg = f"{self.kind} {plugin_id!r} from {origin} failed to load ({obj.value}): " \
                       f"{type(exc).__name__}: {exc}"
-                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=msg)
+                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=msg, version=_version_of(plugin_id))
+                log.warning(msg)
                 raise PluginError(msg) from exc
             self._entries[plugin_id] = (cls, origin)
             return cls
@@ -138,6 +186,9 @@ class Registry(Generic[T]):
         versions = [(v, i) for i in self._entries for n, v in [_split(i)] if n == name]
         if versions:
             return max(versions)[1]
+        failed = [i for i in self._errors.values() if i.id.rsplit("-v", 1)[0] == name]
+        if failed:
+            raise PluginError(failed[0].error or f"{self.kind} {name!r} failed to load")
         known = ", ".join(self.ids()) or "(none)"
         raise PluginError(f"unknown {self.kind} {name!r}; known: {known}")
 
@@ -173,9 +224,14 @@ class Registry(Generic[T]):
                 cls = self._load(plugin_id)
             except PluginError:
                 continue
-            doc = getattr(cls, "description", "") or (cls.__doc__ or "").strip().splitlines()[0:1]
-            out.append(PluginInfo(plugin_id, origin, doc if isinstance(doc, str) else "".join(doc)))
+            doc = getattr(cls, "description", "") or "".join((cls.__doc__ or "").strip().splitlines()[0:1])
+            out.append(PluginInfo(plugin_id, origin, str(doc), version=_version_of(plugin_id)))
         return out + sorted(self._errors.values(), key=lambda i: i.id)
+
+    def errors(self) -> list[PluginInfo]:
+        """The plugins that failed (so far: entry points are imported on first lookup, or by :meth:`infos`)."""
+        self._scan()
+        return sorted(self._errors.values(), key=lambda i: i.id)
 
 
 @functools.cache

@@ -1,0 +1,103 @@
+"""``cluttered-v0``: the paper's enclosure and door with seeded random obstacles inside.
+
+1 m × 1 m, one 0.22 m door centred in the north wall, as ``one-door-v0``; inside it ``obstacles`` (3) upright
+cylinders and boxes, 0.06–0.12 m across, drawn from the episode's generator (so one seed gives one layout).
+No obstacle comes within ``door_clear_m`` of the door's centre, and a layout is kept only if every place a
+robot may start is connected to the goal through free space wide enough for its body: a 4-connected flood
+fill over a 1 cm grid of the free space, walls and obstacles dilated by the robot's radius
+(:func:`immunav.framework.geometry.unreachable_stages`). A rejected layout is redrawn; after ``max_tries``
+the scenario raises rather than hand out a blocked room.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, Scenario, ScenarioError, enclosure_walls
+from immunav.framework.geometry import unreachable_stages
+
+__all__ = ["Cluttered", "ClutteredConfig"]
+
+
+@dataclass(frozen=True)
+class ClutteredConfig:
+    """Room size, door width, the number and size of obstacles, the obstacle-free disc around the door."""
+
+    width: float = 1.0
+    depth: float = 1.0
+    door_width: float = 0.22
+    obstacles: int = 3
+    min_size: float = 0.06
+    max_size: float = 0.12
+    door_clear_m: float = 0.3
+    robot_radius: float = RobotSpec().radius
+    max_tries: int = 200
+    wall_height: float = 0.5
+    wall_thickness: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.width <= 0.3 or self.depth <= 0.3:
+            raise ValueError(f"room must be larger than 0.3 m a side, got {self.width} x {self.depth}")
+        if not 0.05 < self.door_width < self.width - 0.05:
+            raise ValueError(f"door_width must be in (0.05, width - 0.05), got {self.door_width}")
+        if self.obstacles < 0:
+            raise ValueError(f"obstacles must be >= 0, got {self.obstacles}")
+        if not 0 < self.min_size <= self.max_size:
+            raise ValueError(f"need 0 < min_size <= max_size, got {self.min_size}, {self.max_size}")
+        if self.robot_radius <= 0 or self.max_tries < 1:
+            raise ValueError(f"robot_radius must be > 0 and max_tries >= 1, got {self.robot_radius}, "
+                             f"{self.max_tries}")
+
+
+class Cluttered(Scenario):
+    """The paper's room with a few random obstacles that never cut the start off from the door."""
+
+    Config = ClutteredConfig
+    description = "The paper's enclosure with seeded random obstacles that never block every route to the door."
+    version = 0
+    time_limit = 1000.0
+    max_robots = 4
+
+    def __init__(self, config: ClutteredConfig | None = None) -> None:
+        super().__init__(config)
+        self.door_width = self.config.door_width
+
+    def _layout(self, rng: np.random.Generator, walls: tuple[Box, ...], **arena: object) -> Arena:
+        c = self.config
+        hw, hd = c.width / 2, c.depth / 2
+        door = np.array([0.0, hd])
+        boxes: list[Box] = []
+        cylinders: list[Cylinder] = []
+        while len(boxes) + len(cylinders) < c.obstacles:
+            size = float(rng.uniform(c.min_size, c.max_size))
+            x = float(rng.uniform(-hw + size / 2, hw - size / 2))
+            y = float(rng.uniform(-hd + size / 2, hd - size / 2))
+            if np.hypot(x - door[0], y - door[1]) < c.door_clear_m + size / 2:
+                continue
+            k = len(boxes) + len(cylinders)
+            if rng.random() < 0.5:
+                cylinders.append(Cylinder(f"obstacle_{k}", x, y, size / 2, c.wall_height, "obstacle"))
+            else:
+                boxes.append(Box(f"obstacle_{k}", x, y, size / 2, float(rng.uniform(c.min_size, c.max_size)) / 2,
+                                 c.wall_height, "obstacle"))
+        return Arena(boxes=walls + tuple(boxes), cylinders=tuple(cylinders), **arena)  # type: ignore[arg-type]
+
+    def make_arena(self, rng: np.random.Generator) -> Arena:
+        c = self.config
+        hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
+        walls = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
+                                doors={"north": [(0.0, c.door_width)]})
+        fixed = dict(start_regions=(Rect(-hw, -hd, hw, 0.0),),
+                     goals=(Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + 10.0),),
+                     doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
+                     bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5))
+        problems: list[str] = []
+        for _ in range(c.max_tries):
+            arena = self._layout(rng, walls, **fixed)
+            problems = unreachable_stages(arena, c.robot_radius, start_clearance=self.start_clearance)
+            if not problems:
+                return arena
+        raise ScenarioError(f"cluttered-v0: no layout of {c.obstacles} obstacles out of {c.max_tries} leaves a "
+                            f"route to the door ({problems[0]}); use fewer or smaller obstacles")

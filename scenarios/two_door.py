@@ -1,0 +1,71 @@
+"""``two-door-v0``: the paper's enclosure with two doors in the north wall, opening into a closed corridor.
+
+1 m × 1 m inside, walls 0.5 m high and 0.02 m thick (as ``one-door-v0``); two 0.22 m doors in the north wall,
+0.25 m either side of its middle; beyond them a corridor 0.4 m deep, as wide as the room and closed at both
+ends, so that beams through a door hit the corridor's far wall instead of nothing (NAV-NOTES). The robot starts
+in the half of the room away from the doors and has passed when its whole body is in the corridor, through
+either door.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from immunav.framework import Arena, Rect, Scenario, enclosure_walls
+
+__all__ = ["TwoDoor", "TwoDoorConfig"]
+
+
+@dataclass(frozen=True)
+class TwoDoorConfig:
+    """Room size, the doors' width and offsets along the north wall, the corridor's depth (metres)."""
+
+    width: float = 1.0
+    depth: float = 1.0
+    door_width: float = 0.22
+    left_door_offset: float = -0.25
+    right_door_offset: float = 0.25
+    corridor_depth: float = 0.4
+    wall_height: float = 0.5
+    wall_thickness: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.width <= 0.3 or self.depth <= 0.3:
+            raise ValueError(f"room must be larger than 0.3 m a side, got {self.width} x {self.depth}")
+        if not 0.05 < self.door_width < self.width / 2:
+            raise ValueError(f"door_width must be in (0.05, width / 2), got {self.door_width}")
+        if self.right_door_offset - self.left_door_offset < self.door_width + 0.05:
+            raise ValueError(f"the doors overlap or touch: offsets {self.left_door_offset} and "
+                             f"{self.right_door_offset} with width {self.door_width}")
+        if self.corridor_depth < 0.2:
+            raise ValueError(f"corridor_depth must be >= 0.2 m (room for the body), got {self.corridor_depth}")
+
+
+class TwoDoor(Scenario):
+    """Two doors into a closed corridor: either one will do."""
+
+    Config = TwoDoorConfig
+    description = "The paper's enclosure with two 0.22 m doors opening into a closed corridor."
+    version = 0
+    time_limit = 1000.0
+    max_robots = 4
+
+    def __init__(self, config: TwoDoorConfig | None = None) -> None:
+        super().__init__(config)
+        self.door_width = self.config.door_width
+
+    def make_arena(self, rng: np.random.Generator) -> Arena:
+        c = self.config
+        hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
+        offsets = (c.left_door_offset, c.right_door_offset)
+        room = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
+                               doors={"north": [(o, c.door_width) for o in offsets]})
+        corridor_y = hd + t + c.corridor_depth / 2  # centre of the corridor's inside
+        corridor = enclosure_walls(c.width, c.corridor_depth, thickness=t, height=c.wall_height,
+                                   cy=corridor_y, prefix="corridor_", omit=("south",))
+        goal = Rect(-hw, hd + t, hw, hd + t + c.corridor_depth)
+        return Arena(boxes=room + corridor, start_regions=(Rect(-hw, -hd, hw, 0.0),), goals=(goal,),
+                     doors=tuple((o, hd + t / 2, c.door_width, np.pi / 2) for o in offsets),
+                     bounds=Rect(-hw - t, -hd - t, hw + t, hd + 2 * t + c.corridor_depth))

@@ -1,0 +1,72 @@
+"""``two-room-v0``: pass two doors in sequence, from a first room into a second and out of it.
+
+Two 1 m × 1 m rooms (walls 0.5 m high, 0.02 m thick) share a wall. The first door (0.22 m) is in the shared
+wall, 0.25 m right of its middle; the second in the far wall of the second room, 0.25 m left of its middle, so
+the robot cannot see the second door straight through the first and must search again. The robot starts in
+the half of the first room away from the first door. The arena's goals are, in order, the whole body inside
+the second room, then the whole body beyond its far wall. Beams through the first door hit the second room's
+walls: the first door has something beyond it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from immunav.framework import Arena, Rect, Scenario, enclosure_walls
+
+__all__ = ["TwoRoom", "TwoRoomConfig"]
+
+
+@dataclass(frozen=True)
+class TwoRoomConfig:
+    """Both rooms' size, the doors' width and their offsets from the middle of their walls (metres)."""
+
+    width: float = 1.0
+    depth: float = 1.0
+    door_width: float = 0.22
+    first_door_offset: float = 0.25
+    second_door_offset: float = -0.25
+    wall_height: float = 0.5
+    wall_thickness: float = 0.02
+
+    def __post_init__(self) -> None:
+        if self.width <= 0.3 or self.depth <= 0.3:
+            raise ValueError(f"rooms must be larger than 0.3 m a side, got {self.width} x {self.depth}")
+        if not 0.05 < self.door_width < self.width - 0.05:
+            raise ValueError(f"door_width must be in (0.05, width - 0.05), got {self.door_width}")
+        for name in ("first_door_offset", "second_door_offset"):
+            off = getattr(self, name)
+            if abs(off) + self.door_width / 2 > self.width / 2 - 0.02:
+                raise ValueError(f"{name}={off} puts a {self.door_width} m door outside a {self.width} m wall")
+
+
+class TwoRoom(Scenario):
+    """Room, door, room, door: the tracker must forget the first door once through it."""
+
+    Config = TwoRoomConfig
+    description = "Two rooms in a row: pass the door into the second room, then the second room's door."
+    version = 0
+    time_limit = 1000.0
+    max_robots = 4
+
+    def __init__(self, config: TwoRoomConfig | None = None) -> None:
+        super().__init__(config)
+        self.door_width = self.config.door_width
+
+    def make_arena(self, rng: np.random.Generator) -> Arena:
+        c = self.config
+        hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
+        first = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
+                                doors={"north": [(c.first_door_offset, c.door_width)]}, prefix="a_")
+        cy2 = hd + t + hd  # the second room's centre: its inside starts at the shared wall's far face
+        second = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height, cy=cy2,
+                                 doors={"north": [(c.second_door_offset, c.door_width)]}, prefix="b_",
+                                 omit=("south",))
+        top = cy2 + hd  # inside face of the second room's far wall
+        goals = (Rect(-hw, hd + t, hw, top), Rect(-hw - 10.0, top + t, hw + 10.0, top + t + 10.0))
+        doors = ((c.first_door_offset, hd + t / 2, c.door_width, np.pi / 2),
+                 (c.second_door_offset, top + t / 2, c.door_width, np.pi / 2))
+        return Arena(boxes=first + second, start_regions=(Rect(-hw, -hd, hw, 0.0),), goals=goals, doors=doors,
+                     bounds=Rect(-hw - t, -hd - t, hw + t, top + t + 0.5))
