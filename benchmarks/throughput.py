@@ -77,6 +77,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     full, bare, kinematic = [], [], []
     sim_s = 0.0
     try:
+        _full(kin, arbiter, seeds[:1], None)  # warm-up: compiles the numba kernels (cached on disk after)
         for _ in range(repeats):
             recorded: list = []
             s, w = _full(dyn, arbiter, seeds, recorded)

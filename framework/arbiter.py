@@ -26,7 +26,7 @@ class NoConfig:
     """The configuration of a plugin that takes no options."""
 
 
-@dataclass
+@dataclass(slots=True)
 class Observation:
     """Everything a robot knows at one decision.
 

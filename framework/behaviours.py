@@ -97,7 +97,7 @@ class BehaviourParams:
                 raise ValueError(f"behaviour parameter {name} is a fraction of top speed, must be <= 1")
 
 
-@dataclass
+@dataclass(slots=True)
 class BehaviourContext:
     """What a behaviour may use at one control step."""
 

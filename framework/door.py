@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._kernels import door_candidates
+
 __all__ = ["door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
            "detect_doors", "DoorTracker", "TrackedDoor"]
 
@@ -80,22 +82,10 @@ def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, to
     a post; ``margin`` how far beyond both posts the beams between them must reach.
     """
     r = np.asarray(ranges, dtype=float)
-    diff = r[1:] - r[:-1]
-    ups = np.flatnonzero(diff > jump).tolist()  # beam i near, i+1 far: a right post at i
-    downs = np.flatnonzero(diff < -jump).tolist()  # beam j far, j+1 near: a left post at j+1
     out: list[DoorSighting] = []
-    if not ups or not downs:
-        return out
-    k = 0
-    for i in ups:
-        while k < len(downs) and downs[k] <= i:
-            k += 1
-        if k == len(downs):
-            break
-        j = downs[k] + 1
+    # Each rising jump paired with the first falling jump after it, beams between reaching beyond both posts.
+    for i, j in door_candidates(r, jump, margin).tolist():
         y, x = float(r[i]), float(r[j])
-        if r[i + 1:j].min() < max(x, y) + margin:
-            continue
         theta = float(angles[j] - angles[i])
         d = door_width(x, y, theta)
         if abs(d - width) > tol or x <= 0 or y <= 0:

@@ -1,7 +1,7 @@
 """Laser range finder and sonar ring: ray layouts, the two sensing backends, and noise.
 
-Both sensors are cast in one batch per control step. The default backend is the planar numpy caster over the
-arena description; ``backend="pybullet"`` casts the same rays with ``rayTestBatch`` against the PyBullet bodies
+Both sensors are cast in one batch per control step. The default backend is the planar ray caster (compiled loops over the
+arena description, :mod:`._kernels`); ``sensing="pybullet"`` casts the same rays with ``rayTestBatch`` against the PyBullet bodies
 (slower, kept as the reference the planar caster is tested against).
 
 - Laser: ``beams`` rays spread evenly over ``fov_deg`` centred on the heading, index 0 the rightmost beam
@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
+
+from . import _kernels as _k
 
 __all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings"]
 
@@ -73,14 +75,14 @@ class SonarSpec:
         return (self.angles[:, None] + spread[None, :]).ravel()
 
 
-@dataclass
+@dataclass(slots=True)
 class Readings:
     """One robot's readings at one control step (metres)."""
 
     laser: np.ndarray  # (beams,)
     sonar: np.ndarray  # (count,)
     laser_angles: np.ndarray  # (beams,), radians relative to the heading
-    clearance: float  # noise-free distance from the body's edge to the nearest thing any ray saw
+    clearance: float  # exact distance from the body's edge to the nearest obstacle (ground truth, for tests)
 
 
 class SensorLayout:
@@ -104,19 +106,19 @@ class SensorLayout:
                                             np.full(sonar.count, sonar.max_range)])
         self._noisy = bool(self._noise_std.any())
 
-    def split(self, ranges: np.ndarray, rng: np.random.Generator | None, radius: float) -> list[Readings]:
-        """Turn a raw (N, rays) cast into per-robot readings, adding noise when ``rng`` is given."""
-        np.minimum(ranges, self.max_ranges, out=ranges)
-        nl, ns = self.laser.beams, self.sonar.count
+    def split(self, ranges: np.ndarray, rng: np.random.Generator | None, clearance: np.ndarray) -> list[Readings]:
+        """Turn a raw (N, rays) cast into per-robot readings, adding noise when ``rng`` is given.
+
+        ``clearance`` (N,) is each body's exact distance to the nearest obstacle, kept with the readings.
+        """
         n = len(ranges)
-        clearance = ranges.min(axis=1) - radius
-        out = np.empty((n, nl + ns))
-        out[:, :nl] = ranges[:, :nl]
-        out[:, nl:] = ranges[:, nl:].reshape(n, ns, self.sonar.rays_per_cone).min(axis=2)
         if rng is not None and self._noisy:
-            out += rng.standard_normal(out.shape) * self._noise_std
-            np.maximum(out, 0.0, out=out)
-            np.minimum(out, self._reading_max, out=out)
+            z = rng.standard_normal((n, self._noise_std.size))
+        else:
+            z = np.zeros((n, self._noise_std.size))
+        out = _k.postprocess(ranges, self.laser.beams, self.sonar.count, self.sonar.rays_per_cone, z,
+                             self._noise_std, self._reading_max)
+        nl = self.laser.beams
         return [Readings(out[i, :nl], out[i, nl:], self.laser_angles, float(clearance[i])) for i in range(n)]
 
     def cast_pybullet(self, client: int, poses: np.ndarray, height: float, start_radius: float) -> np.ndarray:

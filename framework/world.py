@@ -18,8 +18,8 @@ from typing import Literal
 import numpy as np
 import pybullet as p
 
+from . import _kernels as _k
 from .geometry import Arena
-from .raycast import PlanarCaster
 from .robot import RobotSpec, build_kinematic_body, build_wheeled_body
 from .sensors import LaserSpec, Readings, SensorLayout, SonarSpec
 
@@ -43,13 +43,13 @@ class WorldConfig:
     - ``motion``: ``"dynamic"`` drives the wheel joints under PyBullet dynamics; ``"kinematic"`` integrates
       the unicycle model and moves the body by pose resets, rejecting moves that would overlap a body
       (found with PyBullet's ``getOverlappingObjects`` and ``getClosestPoints``).
-    - ``sensing``: ``"planar"`` (numpy caster, default) or ``"pybullet"`` (``rayTestBatch``).
+    - ``sensing``: ``"planar"`` (compiled planar caster, default) or ``"pybullet"`` (``rayTestBatch``).
     - ``wheel_noise``: each wheel's speed is multiplied by (1 + N(0, wheel_noise)) at every control step.
     - ``contact_release_s``: a contact counts as over only after this long without touching, so a robot
       grinding along a wall makes one collision, not one per physics step.
-    - ``contact_check_every``: contacts are read every this many physics steps (2: at 30 Hz with dt = 1/60),
-      and only for robots that were within reach of something at the last sensing; a touch shorter than
-      that (33 ms) can go unseen.
+    - ``contact_check_every``: contacts are read every this many physics steps (3: at 20 Hz with dt = 1/60)
+      and at the end of each control period, only for robots that were within reach of something at the last
+      sensing, and only where the exact planar gap is under 2 mm; a touch shorter than 50 ms can go unseen.
     """
 
     dt: float = 1.0 / 60.0
@@ -59,7 +59,7 @@ class WorldConfig:
     sensing: Sensing = "planar"
     wheel_noise: float = 0.02
     contact_release_s: float = 0.2
-    contact_check_every: int = 2
+    contact_check_every: int = 3
     gui: bool = False
     robot: RobotSpec = field(default_factory=RobotSpec)
     laser: LaserSpec = field(default_factory=LaserSpec)
@@ -129,7 +129,6 @@ class World:
         self.n_robots = n_robots
         self.layout = SensorLayout(self.config.laser, self.config.sonar)
         self.arena: Arena | None = None
-        self.caster: PlanarCaster | None = None
         self.rng = np.random.default_rng(0)
         self.time = 0.0
         self.robots: list[RobotState] = []
@@ -137,6 +136,12 @@ class World:
         self._bodies: list[int] = []
         self._names: dict[int, str] = {}
         self._floor = -1
+        self._active: list[int] = []
+        self._poses = np.zeros((n_robots, 3))
+        self._odoms = np.zeros((n_robots, 3))
+        self._all_true = np.ones(n_robots, dtype=bool)
+        self._clear = np.zeros(n_robots)
+        self._stale: set[int] = set()
         self._boxes = np.zeros((0, 4))
         self._circles = np.zeros((0, 3))
 
@@ -155,7 +160,6 @@ class World:
         self.rng = rng
         if arena is not self.arena:
             self.arena = arena
-            self.caster = PlanarCaster(arena)
             self._boxes = arena.box_arrays()
             self._circles = arena.circle_arrays()
         cfg = self.config
@@ -182,14 +186,22 @@ class World:
             bid = p.createMultiBody(0, col, vis, basePosition=[c.cx, c.cy, c.height / 2], physicsClientId=cid)
             self._names[bid] = c.name
         build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
+        # Poses live in two (N, 3) arrays; each RobotState's pose and odom are views of one row.
+        self._poses = np.zeros((self.n_robots, 3))
+        self._odoms = np.zeros((self.n_robots, 3))
         self._bodies = []
         self.robots = []
         for i, (x, y, yaw) in enumerate(poses):
             bid = build(cid, cfg.robot, float(x), float(y), float(yaw))
             self._bodies.append(bid)
             self._names[bid] = f"robot_{i}"
-            self.robots.append(RobotState(pose=np.array([x, y, yaw]), odom=np.array([x, y, yaw])))
+            self._poses[i] = (x, y, yaw)
+            self._odoms[i] = (x, y, yaw)
+            self.robots.append(RobotState(pose=self._poses[i], odom=self._odoms[i]))
         self._body_index = {b: i for i, b in enumerate(self._bodies)}
+        self._active = list(range(self.n_robots))
+        self._clear = np.zeros(self.n_robots)  # unknown until the first sensing: assume contact is possible
+        self._stale: set[int] = set()
         if cfg.motion == "dynamic":
             for bid in self._bodies:
                 p.setJointMotorControlArray(bid, [0, 1], p.VELOCITY_CONTROL, targetVelocities=[0, 0],
@@ -213,55 +225,57 @@ class World:
 
     # ----------------------------------------------------------------- sensing
     def active_indices(self) -> list[int]:
-        return [i for i, r in enumerate(self.robots) if r.active]
+        """Indices of the robots still in the world (a copy)."""
+        return list(self._active)
 
     def sense(self) -> list[Readings | None]:
         """Laser and sonar readings for every robot (None for robots that have left the world)."""
-        idx = self.active_indices()
+        idx = self._active
         out: list[Readings | None] = [None] * self.n_robots
         if not idx:
             return out
-        poses = np.array([self.robots[i].pose for i in idx])
+        poses = self._poses if len(idx) == self.n_robots else self._poses[idx]
         rs = self.config.robot.radius
+        clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[:len(idx)])
+        self._clear[idx] = clear
+        lay = self.layout
         if self.config.sensing == "planar":
-            radii = np.full(len(idx), rs) if len(idx) > 1 else None
-            ranges = self.caster.cast(poses[:, :2], poses[:, 2], self.layout.cos_off, self.layout.sin_off,
-                                      self.layout.cast_range, radii)
+            ranges = _k.cast_rays(poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles,
+                                  rs, len(idx) > 1)
         else:
-            ranges = self.layout.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
-        for i, r in zip(idx, self.layout.split(ranges, self.rng, rs)):
+            self.sync_bodies()
+            ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
+        for i, r in zip(idx, lay.split(ranges, self.rng, clear)):
             out[i] = r
         return out
 
     def clearance(self, i: int) -> float:
         """Exact distance from robot i's body edge to the nearest arena element or other active robot."""
-        x, y = self.robots[i].pose[:2]
-        best = math.inf
-        if self._boxes.size:
-            b = self._boxes
-            dx = np.maximum(np.maximum(b[:, 0] - x, x - b[:, 2]), 0.0)
-            dy = np.maximum(np.maximum(b[:, 1] - y, y - b[:, 3]), 0.0)
-            best = math.sqrt(float((dx * dx + dy * dy).min()))
-        if self._circles.size:
-            c = self._circles
-            best = min(best, float((np.hypot(c[:, 0] - x, c[:, 1] - y) - c[:, 2]).min()))
-        if self.n_robots > 1:
-            rad = self.config.robot.radius
-            for j, other in enumerate(self.robots):
-                if j != i and other.active:
-                    best = min(best, math.hypot(other.pose[0] - x, other.pose[1] - y) - rad)
-        return best - self.config.robot.radius
+        poses = np.array([r.pose for r in self.robots])
+        active = np.array([r.active for r in self.robots])
+        return float(_k.clearances(poses, self._boxes, self._circles, self.config.robot.radius, active)[i])
+
+    def sync_bodies(self) -> None:
+        """Move kinematic bodies to their robots' poses (they are moved lazily, only when a query needs it)."""
+        if not self._stale:
+            return
+        z, cid = self.config.robot.base_z, self.client
+        for i in self._stale:
+            x, y, yaw = self.robots[i].pose
+            p.resetBasePositionAndOrientation(self._bodies[i], [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]),
+                                              physicsClientId=cid)
+        self._stale.clear()
 
     # ----------------------------------------------------------------- stepping
     def step(self, wheel_speeds: np.ndarray) -> None:
         """Advance one control period with target wheel speeds (N, 2) in rad/s, (left, right)."""
         cfg = self.config
-        cmd = np.asarray(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
         vmax = cfg.robot.max_wheel_speed
-        cmd = np.clip(cmd, -vmax, vmax)
+        cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
+        np.minimum(np.maximum(cmd, -vmax, out=cmd), vmax, out=cmd)
         if cfg.wheel_noise > 0:
-            cmd = cmd * (1.0 + self.rng.normal(0.0, cfg.wheel_noise, cmd.shape))
-        idx = self.active_indices()
+            cmd *= 1.0 + cfg.wheel_noise * self.rng.standard_normal(cmd.shape)
+        idx = self._active
         for i in idx:
             self.robots[i].wheel_cmd = cmd[i]
         if cfg.motion == "dynamic":
@@ -269,8 +283,19 @@ class World:
         else:
             self._step_kinematic(idx, cmd)
         self.time += cfg.control_dt
+        goals = self.arena.goals
+        rad = cfg.robot.radius
         for i in idx:
-            self._update_goal(i)
+            st = self.robots[i]
+            if st.goal_index < len(goals) and goals[st.goal_index].contains_disc(st.pose[0], st.pose[1], rad):
+                st.goal_index += 1
+                if st.goal_index == len(goals):
+                    st.passed_time = self.time
+
+    def _reach(self) -> float:
+        """How close (m) something must be for a contact to be possible within one control period."""
+        travel = self.config.robot.max_speed * self.config.control_dt * 1.5  # wheel noise can exceed top speed
+        return (2 * travel if self.n_robots > 1 else travel) + 0.005
 
     def _step_dynamic(self, idx: list[int], cmd: np.ndarray) -> None:
         cfg, cid = self.config, self.client
@@ -278,57 +303,83 @@ class World:
         for i in idx:
             p.setJointMotorControlArray(self._bodies[i], [0, 1], p.VELOCITY_CONTROL,
                                         targetVelocities=cmd[i].tolist(), forces=force, physicsClientId=cid)
-        reach = cfg.robot.max_speed * cfg.control_dt * 1.5 + 0.01
-        near = [i for i in idx if self.clearance(i) < reach]
+        reach = self._reach()
+        near = [i for i in idx if self._clear[i] < reach]
+        # Robots that may touch another robot this step; the others touch only static elements, which the
+        # exact planar clearance rules out cheaply before asking PyBullet for contact points.
+        crowd = set(near) if len(idx) > 1 else set()
         every, last = cfg.contact_check_every, cfg.substeps - 1
+        boxes, circles, rad = self._boxes, self._circles, cfg.robot.radius
         for s in range(cfg.substeps):
             p.stepSimulation(physicsClientId=cid)
             if near and ((s + 1) % every == 0 or s == last):
                 t = self.time + (s + 1) * cfg.dt
                 for i in near:
+                    if i not in crowd:
+                        pos = p.getBasePositionAndOrientation(self._bodies[i], physicsClientId=cid)[0]
+                        if _k.static_clearance(pos[0], pos[1], boxes, circles, rad) > _CONTACT_SLOP:
+                            if self.robots[i]._touching:
+                                self._release(i, t)
+                            continue
                     self._check_contacts(i, t)
+        for i in idx:
+            if i not in near and self.robots[i]._touching:
+                self._release(i, self.time + cfg.control_dt)
         r = cfg.robot.wheel_radius
         for i in idx:
-            st = self.robots[i]
-            pos, q = p.getBasePositionAndOrientation(self._bodies[i], physicsClientId=cid)
-            yaw = p.getEulerFromQuaternion(q)[2]
-            wl, wr = (js[1] for js in p.getJointStates(self._bodies[i], [0, 1], physicsClientId=cid))
-            self._advance(st, pos[0], pos[1], yaw, r * (wl + wr) / 2)
+            bid = self._bodies[i]
+            pos, q = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
+            js = p.getJointStates(bid, [0, 1], physicsClientId=cid)
+            self._advance(self.robots[i], pos[0], pos[1], p.getEulerFromQuaternion(q)[2],
+                          r * (js[0][1] + js[1][1]) * 0.5)
 
     def _step_kinematic(self, idx: list[int], cmd: np.ndarray) -> None:
-        cfg, cid = self.config, self.client
+        """Unicycle motion. A move is checked with PyBullet only when the exact planar clearance at the last
+        sensing says a contact is possible; then the largest free fraction of it (1, 1/2, 1/4) is taken."""
+        cfg = self.config
         r, track, T = cfg.robot.wheel_radius, cfg.robot.track, cfg.control_dt
-        z = cfg.robot.base_z
+        reach = self._reach()
+        t_end = self.time + T
         for i in idx:
             st = self.robots[i]
-            v = r * (cmd[i, 0] + cmd[i, 1]) / 2
+            v = r * (cmd[i, 0] + cmd[i, 1]) * 0.5
             w = r * (cmd[i, 1] - cmd[i, 0]) / track
             x, y, yaw = st.pose
-            moved = False
-            for frac in (1.0, 0.5, 0.25):
-                nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T * frac)
-                p.resetBasePositionAndOrientation(self._bodies[i], [nx, ny, z],
-                                                  p.getQuaternionFromEuler([0, 0, nyaw]), physicsClientId=cid)
-                hits = self._overlaps(i)
-                if not hits:
-                    moved = True
-                    break
-                self._touch(i, hits, self.time + T * frac)
-            if not moved:  # not even a quarter of the move is free: turn only if that is free, else stay
-                nyaw = yaw + w * T
-                p.resetBasePositionAndOrientation(self._bodies[i], [x, y, z],
-                                                  p.getQuaternionFromEuler([0, 0, nyaw]), physicsClientId=cid)
-                nx, ny = x, y
-            self._release(i, self.time + T)
+            if self._clear[i] >= reach:
+                nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T)
+            else:
+                self.sync_bodies()
+                for frac in (1.0, 0.5, 0.25):
+                    nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T * frac)
+                    self._place(i, nx, ny, nyaw)
+                    hits = self._overlaps(i)
+                    if not hits:
+                        break
+                    self._touch(i, hits, self.time + T * frac)
+                else:  # not even a quarter of the move is free: turn on the spot (a disc always can)
+                    nx, ny, nyaw = x, y, yaw + w * T
+                    self._place(i, nx, ny, nyaw)
+            self._stale.add(i)
+            if st._touching:
+                self._release(i, t_end)
             self._advance(st, nx, ny, nyaw, v)
+
+    def _place(self, i: int, x: float, y: float, yaw: float) -> None:
+        p.resetBasePositionAndOrientation(self._bodies[i], [x, y, self.config.robot.base_z],
+                                          p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=self.client)
 
     def _advance(self, st: RobotState, x: float, y: float, yaw: float, v_enc: float) -> None:
         """Record the new true pose and integrate odometry (encoder speed along the gyro heading)."""
         T = self.config.control_dt
-        st.path_m += float(math.hypot(x - st.pose[0], y - st.pose[1]))
-        mid = (st.odom[2] + yaw) / 2 if abs(yaw - st.odom[2]) < math.pi else yaw
-        st.odom = np.array([st.odom[0] + v_enc * T * math.cos(mid), st.odom[1] + v_enc * T * math.sin(mid), yaw])
-        st.pose = np.array([x, y, math.atan2(math.sin(yaw), math.cos(yaw))])
+        pose, odom = st.pose, st.odom
+        st.path_m += math.hypot(x - pose[0], y - pose[1])
+        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
+        oyaw = odom[2]
+        mid = (oyaw + yaw) / 2 if abs(yaw - oyaw) < math.pi else yaw
+        odom[0] += v_enc * T * math.cos(mid)
+        odom[1] += v_enc * T * math.sin(mid)
+        odom[2] = yaw
+        pose[0], pose[1], pose[2] = x, y, yaw
 
     # ----------------------------------------------------------------- contacts
     def _overlaps(self, i: int) -> list[tuple[str, float, float]]:
@@ -381,20 +432,13 @@ class World:
         st.in_contact = bool(st._touching) and t - st.last_contact_time <= self.config.control_dt + 1e-9
 
     # ----------------------------------------------------------------- goals
-    def _update_goal(self, i: int) -> None:
-        st = self.robots[i]
-        goals = self.arena.goals
-        if st.goal_index < len(goals) and goals[st.goal_index].contains_disc(
-                st.pose[0], st.pose[1], self.config.robot.radius):
-            st.goal_index += 1
-            if st.goal_index == len(goals):
-                st.passed_time = self.time
-
     def deactivate(self, i: int) -> None:
         """Take robot i out of the world (it has finished): its body is removed and no longer sensed."""
         st = self.robots[i]
         if st.active:
             st.active = False
+            self._active.remove(i)
+            self._stale.discard(i)
             p.removeBody(self._bodies[i], physicsClientId=self.client)
 
     def bare_step(self) -> None:
@@ -411,5 +455,7 @@ def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> t
     rad = v / w
     return x + rad * (math.sin(nyaw) - math.sin(yaw)), y - rad * (math.cos(nyaw) - math.cos(yaw)), nyaw
 
+
+_CONTACT_SLOP = 0.002  # m: planar gaps above this cannot be a contact (PyBullet's margins are smaller)
 
 _COLOURS = {"wall": [0.75, 0.75, 0.72, 1], "door_frame": [0.55, 0.35, 0.2, 1], "obstacle": [0.3, 0.6, 0.3, 1]}

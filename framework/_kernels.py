@@ -1,0 +1,160 @@
+"""Compiled inner loops of the per-step hot path (numba), each a plain loop over robots × rays × elements.
+
+The control loop runs these once per robot per 0.1 simulated second; written as numpy array expressions they
+cost ~30 numpy calls per step whose fixed overhead (not arithmetic) dominated the loop (see
+``benchmarks/throughput.py``). Compiled once per machine (``cache=True`` keeps the machine code on disk).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["cast_rays", "clearances", "postprocess", "door_candidates", "static_clearance"]
+
+
+@njit(cache=True, nogil=True)
+def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, robots_block):
+    """Ranges (n, K): rays from each robot's centre against boxes (B, 4: xmin, ymin, xmax, ymax), circles
+    (C, 3: cx, cy, r) and, when ``robots_block``, the other robots' discs. No hit reads ``ray_max[k]``."""
+    n, K, B, C = poses.shape[0], cos_off.shape[0], boxes.shape[0], circles.shape[0]
+    out = np.empty((n, K))
+    r2 = robot_radius * robot_radius
+    for i in range(n):
+        ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
+        ch, sh = math.cos(yaw), math.sin(yaw)
+        for k in range(K):
+            dx = ch * cos_off[k] - sh * sin_off[k]
+            dy = sh * cos_off[k] + ch * sin_off[k]
+            best = ray_max[k]
+            ix = 1.0 / dx if dx != 0.0 else 1e300
+            iy = 1.0 / dy if dy != 0.0 else 1e300
+            for b in range(B):
+                t1 = (boxes[b, 0] - ox) * ix
+                t2 = (boxes[b, 2] - ox) * ix
+                t3 = (boxes[b, 1] - oy) * iy
+                t4 = (boxes[b, 3] - oy) * iy
+                tnear = max(min(t1, t2), min(t3, t4))
+                tfar = min(max(t1, t2), max(t3, t4))
+                if tnear <= tfar and 0.0 < tnear < best:
+                    best = tnear
+            for c in range(C):
+                fx, fy = ox - circles[c, 0], oy - circles[c, 1]
+                bb = dx * fx + dy * fy
+                disc = bb * bb - (fx * fx + fy * fy - circles[c, 2] * circles[c, 2])
+                if disc >= 0.0:
+                    t = -bb - math.sqrt(disc)
+                    if 0.0 < t < best:
+                        best = t
+            if robots_block:
+                for j in range(n):
+                    if j == i:
+                        continue
+                    fx, fy = ox - poses[j, 0], oy - poses[j, 1]
+                    bb = dx * fx + dy * fy
+                    disc = bb * bb - (fx * fx + fy * fy - r2)
+                    if disc >= 0.0:
+                        t = -bb - math.sqrt(disc)
+                        if 0.0 < t < best:
+                            best = t
+            out[i, k] = best
+    return out
+
+
+@njit(cache=True, nogil=True)
+def clearances(poses, boxes, circles, robot_radius, active):
+    """Exact distance (n,) from each robot's body edge to the nearest box, circle or other active robot."""
+    n = poses.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        x, y = poses[i, 0], poses[i, 1]
+        best = 1e300
+        for b in range(boxes.shape[0]):
+            dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
+            dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < best:
+                best = d
+        for c in range(circles.shape[0]):
+            d = math.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2]
+            if d < best:
+                best = d
+        for j in range(n):
+            if j != i and active[j]:
+                d = math.hypot(x - poses[j, 0], y - poses[j, 1]) - robot_radius
+                if d < best:
+                    best = d
+        out[i] = best - robot_radius
+    return out
+
+
+@njit(cache=True, nogil=True)
+def postprocess(ranges, n_laser, n_sonar, rays_per_cone, z, noise_std, reading_max):
+    """Readings (n, n_laser + n_sonar): laser beams as cast, each sonar the nearest ray of its cone, plus
+    Gaussian noise ``noise_std * z`` (z standard normal, same shape), clipped to [0, reading_max]."""
+    n = ranges.shape[0]
+    out = np.empty((n, n_laser + n_sonar))
+    for i in range(n):
+        for k in range(n_laser):
+            out[i, k] = ranges[i, k]
+        for s in range(n_sonar):
+            m = 1e300
+            base = n_laser + s * rays_per_cone
+            for r in range(rays_per_cone):
+                if ranges[i, base + r] < m:
+                    m = ranges[i, base + r]
+            out[i, n_laser + s] = m
+        for k in range(n_laser + n_sonar):
+            v = min(out[i, k], reading_max[k]) + noise_std[k] * z[i, k]
+            out[i, k] = min(max(v, 0.0), reading_max[k])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def door_candidates(r, jump, margin):
+    """(right, left) beam index pairs of near → far → near patterns: beam ``right`` near and ``right + 1``
+    far, beam ``left - 1`` far and ``left`` near (the first such after ``right``), every beam strictly between
+    reaching ``margin`` beyond both."""
+    n = r.shape[0]
+    out = np.empty((n, 2), dtype=np.int64)
+    m = 0
+    i = 0
+    while i < n - 1:
+        if r[i + 1] - r[i] > jump:
+            j = i + 1
+            while j < n - 1 and not (r[j] - r[j + 1] > jump):
+                j += 1
+            if j >= n - 1:
+                break
+            left = j + 1
+            lim = max(r[i], r[left]) + margin
+            ok = True
+            for k in range(i + 1, left):
+                if r[k] < lim:
+                    ok = False
+                    break
+            if ok:
+                out[m, 0] = i
+                out[m, 1] = left
+                m += 1
+        i += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def static_clearance(x, y, boxes, circles, robot_radius):
+    """Distance from a body of ``robot_radius`` at (x, y) to the nearest box or circle (negative: overlap)."""
+    best = 1e300
+    for b in range(boxes.shape[0]):
+        dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
+        dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
+        d = math.sqrt(dx * dx + dy * dy)
+        if d < best:
+            best = d
+    for c in range(circles.shape[0]):
+        d = math.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2]
+        if d < best:
+            best = d
+    return best - robot_radius
