@@ -1,0 +1,176 @@
+"""The paratope and idiotope mappings, and their file format.
+
+A mapping is two matrices over the 12 antibodies (the behaviours, :class:`~immunav.framework.Behaviour`) and the
+9 antigens (:class:`~immunav.framework.Antigen`):
+
+- ``paratope[i, p]``: antibody i's affinity for antigen p (how strongly the antigen stimulates it; negative: the
+  antigen inhibits it);
+- ``idiotope[j, i]``: how strongly antibody i's paratope recognises antibody j's idiotope. In eq. 2 this
+  stimulates i (the recogniser) and suppresses j (the recognised), the latter weighed by k1.
+
+The file is JSON that a person can edit (the shipped default is ``default_mapping.json`` next to this module)::
+
+    {
+      "format": "immunav-idiotypic-mapping", "version": 1,
+      "description": "free text",
+      "paratope": {"reverse": {"stuck": 6.0, "obstacle_behind": -8.0}, ...},   # antibody -> antigen -> affinity
+      "paratope_why": {"reverse": "why these numbers", ...},                  # optional
+      "idiotope": [{"recogniser": "turn_left_45", "recognised": "reverse", "affinity": 0.8, "why": "..."}]
+    }
+
+Names are the lower-case enum names (``turn_left_45``, ``object_centre``). An antibody or antigen left out has
+affinity 0; an unknown name, a duplicate idiotope pair or a non-finite number is an error naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, Antigen, Behaviour
+
+__all__ = ["Mapping", "MappingError", "ANTIBODY_NAMES", "ANTIGEN_NAMES", "FORMAT", "default_mapping"]
+
+FORMAT = "immunav-idiotypic-mapping"
+ANTIBODY_NAMES = tuple(b.name.lower() for b in Behaviour)
+ANTIGEN_NAMES = tuple(a.name.lower() for a in Antigen)
+_DEFAULT_FILE = "default_mapping.json"
+
+
+class MappingError(ValueError):
+    """A mapping file or dict that does not follow the format."""
+
+
+@dataclass
+class Mapping:
+    """Paratope (12 × 9) and idiotope (12 × 12) affinities, with the designer's reasons."""
+
+    paratope: np.ndarray
+    idiotope: np.ndarray
+    description: str = ""
+    paratope_why: dict[str, str] = field(default_factory=dict)
+    idiotope_why: dict[tuple[str, str], str] = field(default_factory=dict)  # (recogniser, recognised) -> why
+
+    def __post_init__(self) -> None:
+        self.paratope = np.array(self.paratope, dtype=float)
+        self.idiotope = np.array(self.idiotope, dtype=float)
+        if self.paratope.shape != (N_BEHAVIOURS, N_ANTIGENS):
+            raise MappingError(f"paratope must be {N_BEHAVIOURS} x {N_ANTIGENS}, got {self.paratope.shape}")
+        if self.idiotope.shape != (N_BEHAVIOURS, N_BEHAVIOURS):
+            raise MappingError(f"idiotope must be {N_BEHAVIOURS} x {N_BEHAVIOURS}, got {self.idiotope.shape}")
+        if not (np.isfinite(self.paratope).all() and np.isfinite(self.idiotope).all()):
+            raise MappingError("affinities must be finite numbers")
+
+    def copy(self) -> "Mapping":
+        return Mapping(self.paratope.copy(), self.idiotope.copy(), self.description, dict(self.paratope_why),
+                       dict(self.idiotope_why))
+
+    def without_idiotope(self) -> "Mapping":
+        """The same paratope with every antibody–antibody affinity 0 (the ablation)."""
+        m = self.copy()
+        m.idiotope[:] = 0.0
+        m.idiotope_why = {}
+        return m
+
+    # ------------------------------------------------------------------ the file format
+    def to_dict(self) -> dict[str, Any]:
+        para = {ab: {ag: _num(self.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if self.paratope[i, p]}
+                for i, ab in enumerate(ANTIBODY_NAMES)}
+        idio = []
+        for j, i in zip(*np.nonzero(self.idiotope)):
+            rec, red = ANTIBODY_NAMES[i], ANTIBODY_NAMES[j]
+            entry = {"recogniser": rec, "recognised": red, "affinity": _num(self.idiotope[j, i])}
+            if (rec, red) in self.idiotope_why:
+                entry["why"] = self.idiotope_why[(rec, red)]
+            idio.append(entry)
+        out: dict[str, Any] = {"format": FORMAT, "version": 1, "description": self.description,
+                               "paratope": para}
+        if self.paratope_why:
+            out["paratope_why"] = dict(self.paratope_why)
+        out["idiotope"] = idio
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str = "mapping") -> "Mapping":
+        if not isinstance(data, dict):
+            raise MappingError(f"{source}: expected a JSON object, got {type(data).__name__}")
+        if data.get("format") != FORMAT:
+            raise MappingError(f"{source}: 'format' must be {FORMAT!r}, got {data.get('format')!r}")
+        if data.get("version", 1) != 1:
+            raise MappingError(f"{source}: unsupported version {data.get('version')!r} (this reader knows 1)")
+        allowed = {"format", "version", "description", "paratope", "paratope_why", "idiotope"}
+        extra = sorted(set(data) - allowed)
+        if extra:
+            raise MappingError(f"{source}: unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
+        para = np.zeros((N_BEHAVIOURS, N_ANTIGENS))
+        p_data = data.get("paratope", {})
+        if not isinstance(p_data, dict):
+            raise MappingError(f"{source}: 'paratope' must map antibody names to {{antigen: affinity}}")
+        for ab, row in p_data.items():
+            i = _index(ab, ANTIBODY_NAMES, "antibody", source)
+            if not isinstance(row, dict):
+                raise MappingError(f"{source}: paratope[{ab!r}] must map antigen names to affinities")
+            for ag, v in row.items():
+                para[i, _index(ag, ANTIGEN_NAMES, "antigen", source)] = _finite(v, f"paratope[{ab!r}][{ag!r}]", source)
+        idio = np.zeros((N_BEHAVIOURS, N_BEHAVIOURS))
+        why: dict[tuple[str, str], str] = {}
+        entries = data.get("idiotope", [])
+        if not isinstance(entries, list):
+            raise MappingError(f"{source}: 'idiotope' must be a list of {{recogniser, recognised, affinity}}")
+        for n, e in enumerate(entries):
+            if not isinstance(e, dict) or not {"recogniser", "recognised", "affinity"} <= set(e):
+                raise MappingError(f"{source}: idiotope entry {n} needs 'recogniser', 'recognised' and 'affinity'")
+            i = _index(e["recogniser"], ANTIBODY_NAMES, "antibody", source)
+            j = _index(e["recognised"], ANTIBODY_NAMES, "antibody", source)
+            if (e["recogniser"], e["recognised"]) in why or idio[j, i]:
+                raise MappingError(f"{source}: idiotope pair {e['recogniser']!r} -> {e['recognised']!r} given twice")
+            idio[j, i] = _finite(e["affinity"], f"idiotope entry {n}", source)
+            why[(e["recogniser"], e["recognised"])] = str(e.get("why", ""))
+        return cls(para, idio, str(data.get("description", "")), dict(data.get("paratope_why", {})),
+                   {k: v for k, v in why.items() if v})
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Mapping":
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise MappingError(f"cannot read mapping file {str(path)!r}: {exc.strerror}") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise MappingError(f"{path}: not valid JSON: {exc}") from None
+        return cls.from_dict(data, str(path))
+
+
+def default_mapping() -> Mapping:
+    """The hand-designed mapping shipped with the package (``default_mapping.json``)."""
+    text = resources.files(__package__).joinpath(_DEFAULT_FILE).read_text()
+    return Mapping.from_dict(json.loads(text), _DEFAULT_FILE)
+
+
+def _index(name: Any, names: tuple[str, ...], kind: str, source: str) -> int:
+    try:
+        return names.index(name)
+    except ValueError:
+        raise MappingError(f"{source}: unknown {kind} {name!r}; valid: {', '.join(names)}") from None
+
+
+def _finite(v: Any, where: str, source: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise MappingError(f"{source}: {where} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _num(v: float) -> float | int:
+    v = float(v)
+    return int(v) if v.is_integer() else round(v, 6)

@@ -1,0 +1,144 @@
+"""Farmer's idiotypic network dynamics (paper eq. 2; Farmer, Packard & Perelson 1986).
+
+For N antibodies of concentration ``c`` and L antigens of concentration ``y`` (1 when present, 0 when not)::
+
+    dc_i/dt = b [ Σ_j m_ji c_i c_j  −  k1 Σ_m m_im c_i c_m  +  Σ_p m_pi c_i y_p ]  −  k2 c_i
+
+``idiotope[j, i]`` (m_ji) is how strongly antibody i's paratope recognises antibody j's idiotope: recognising j
+stimulates i, and being recognised by i suppresses j (weighed by k1). ``paratope[i, p]`` (m_pi) is antibody i's
+affinity for antigen p (negative: the antigen inhibits it). Written with one matrix, the bracket is
+``c_i (W c + P y)_i`` with ``W = Mᵀ − k1 M``.
+
+Keeping concentrations finite and non-negative for any input:
+
+- each sub-step is a *multiplicative* Euler step, ``c ← c · exp(h · rate)`` with ``rate = dc/dt / c`` held over
+  the step: it is exact when the stimulation is constant, and a positive concentration stays positive whatever
+  ``h`` or the affinities are;
+- a floor ``c_min`` (> 0): the equation is multiplicative in c_i, so an antibody at 0 could never be stimulated
+  again; the floor keeps every antibody able to respond;
+- a ceiling on the total, ``c_total``: when the sum exceeds it, all are scaled down together (a finite pool of
+  resources; this keeps the ratios, so it never changes which antibody leads);
+- non-finite inputs are rejected.
+
+``time_scale`` is the network time integrated per decision (in ``substeps`` steps): SPEC §4's time-scale factor.
+Too small and a new antigen cannot raise its antibody above the current winner before the robot acts; too large
+and the network over-reacts to every flicker of a sensor flag (and, with strong idiotope terms, coarse steps
+oscillate).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Dynamics", "Network"]
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Parameters of eq. 2 and of its integration."""
+
+    b: float = 1.0
+    k1: float = 1.0
+    k2: float = 0.1
+    time_scale: float = 3.0
+    substeps: int = 6
+    c_min: float = 0.01
+    c_total: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("b", "time_scale", "c_min", "c_total"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"dynamics parameter {name} must be a finite number > 0, got {v!r}")
+        for name in ("k1", "k2"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"dynamics parameter {name} must be a finite number >= 0, got {v!r}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps!r}")
+        if self.c_min * 12 >= self.c_total:
+            raise ValueError(f"c_min ({self.c_min}) must be well below c_total / 12 ({self.c_total / 12:.3g})")
+
+    @property
+    def h(self) -> float:
+        """The sub-step, network time units."""
+        return self.time_scale / self.substeps
+
+
+class Network:
+    """Antibody concentrations evolving under eq. 2; the antibody of highest concentration is the winner."""
+
+    def __init__(self, paratope: np.ndarray, idiotope: np.ndarray, dynamics: Dynamics | None = None) -> None:
+        self.paratope = np.array(paratope, dtype=float)
+        self.idiotope = np.array(idiotope, dtype=float)
+        n = self.paratope.shape[0]
+        if self.paratope.ndim != 2 or self.idiotope.shape != (n, n):
+            raise ValueError(f"paratope must be (N, L) and idiotope (N, N); got {self.paratope.shape} and "
+                             f"{self.idiotope.shape}")
+        if not (np.isfinite(self.paratope).all() and np.isfinite(self.idiotope).all()):
+            raise ValueError("affinities must be finite")
+        self.dynamics = dynamics or Dynamics()
+        self.n_antibodies, self.n_antigens = self.paratope.shape
+        self._refresh()
+        self.reset()
+
+    def _refresh(self) -> None:
+        """Recompute the combined antibody–antibody matrix (after an affinity changed)."""
+        self._w = self.idiotope.T - self.dynamics.k1 * self.idiotope
+
+    def reset(self) -> None:
+        """Every antibody at the same concentration (no antibody favoured before the first antigen)."""
+        self.c = np.full(self.n_antibodies, self.dynamics.c_total / self.n_antibodies)
+
+    # ------------------------------------------------------------------ eq. 2
+    def antigen_stimulation(self, y: np.ndarray) -> np.ndarray:
+        """Σ_p m_pi y_p for every antibody."""
+        return self.paratope @ np.asarray(y, dtype=float)
+
+    def rates(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True) -> np.ndarray:
+        """Per-capita growth rates (dc_i/dt)/c_i; ``idiotope=False`` drops the antibody–antibody terms."""
+        D = self.dynamics
+        s = self.antigen_stimulation(y)
+        if idiotope:
+            s = s + self._w @ c
+        return D.b * s - D.k2
+
+    def derivative(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True) -> np.ndarray:
+        """dc/dt of eq. 2 at concentrations ``c``."""
+        c = np.asarray(c, dtype=float)
+        return c * self.rates(c, y, idiotope)
+
+    def advance(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True, time: float | None = None) -> np.ndarray:
+        """The concentrations after integrating ``time`` (default: one decision's ``time_scale``) from ``c``.
+
+        Pure: ``c`` is not changed. See the module docstring for how the result stays finite and >= 0.
+        """
+        D = self.dynamics
+        y = np.asarray(y, dtype=float)
+        if not np.isfinite(y).all():
+            raise ValueError(f"antigen concentrations must be finite, got {y!r}")
+        steps = D.substeps if time is None else max(1, int(math.ceil(time / D.h - 1e-9)))
+        h = D.h if time is None else time / steps
+        base = D.b * (self.paratope @ y) - D.k2
+        w = self._w * D.b
+        c = np.asarray(c, dtype=float)
+        for _ in range(steps):
+            r = base + w @ c if idiotope else base
+            c = c * np.exp(np.minimum(h * r, 50.0))
+            total = c.sum()
+            if total > D.c_total:
+                c *= D.c_total / total
+            np.maximum(c, D.c_min, out=c)
+        return c
+
+    def step(self, y: np.ndarray, idiotope: bool = True) -> int:
+        """Integrate one decision with antigens ``y``; returns the winner (highest concentration)."""
+        self.c = self.advance(self.c, y, idiotope)
+        return int(np.argmax(self.c))
+
+    @property
+    def winner(self) -> int:
+        return int(np.argmax(self.c))
