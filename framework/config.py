@@ -71,12 +71,13 @@ def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:
             return value.lower() in ("true", "1", "yes", "on")
         raise ConfigError(f"option {key}={value!r}{where} must be a boolean (true/false)")
     if hint in (int, float):
+        kind = "a whole number" if hint is int else "a number"
         if isinstance(value, bool):
-            raise ConfigError(f"option {key}={value!r}{where} must be a {hint.__name__}")
+            raise ConfigError(f"option {key}={value!r}{where} must be {kind}")
         try:
             out = hint(value)
         except (TypeError, ValueError):
-            raise ConfigError(f"option {key}={value!r}{where} must be a {hint.__name__}") from None
+            raise ConfigError(f"option {key}={value!r}{where} must be {kind}") from None
         if hint is int and isinstance(value, float) and value != out:
             raise ConfigError(f"option {key}={value!r}{where} must be a whole number")
         return out
