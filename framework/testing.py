@@ -231,7 +231,10 @@ def check_scenario(scenario: type[Scenario] | Scenario, *, plugin_id: str | None
         if problems:
             _fail(who, f"seed {seed}: " + "; ".join(problems))
         bodies = len(arena.boxes) + len(arena.cylinders)
-        poses = scen.starts(arena, np.random.default_rng(seed), n, r)
+        try:
+            poses = scen.starts(arena, np.random.default_rng(seed), n, r)
+        except ScenarioError as exc:
+            _fail(who, f"seed {seed}: cannot start max_robots = {n} robots: {exc}")
         if np.shape(poses) != (n, 3):
             _fail(who, f"sample_starts must return an ({n}, 3) array, got shape {np.shape(poses)}")
         if not np.array_equal(poses, scen.starts(arena, np.random.default_rng(seed), n, r)):

@@ -1,0 +1,141 @@
+"""Scenario variants: one-door-v0 is exactly the paper's; the variants have what they promise; cluttered-v0 never
+blocks every route (proved by flood fill on every seed tried); and every registered scenario is solvable by a
+built-in arbiter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from immunav.framework import (Arena, Box, Rect, RobotSpec, ScenarioError, SimConfig, WorldConfig, arbiters,
+                               enclosure_walls, run_episode, scenarios)
+from immunav.framework.geometry import unreachable_stages
+
+R = RobotSpec().radius
+
+
+def arena_of(name: str, seed: int = 0, **opts) -> Arena:
+    return scenarios().create(name, opts).make_arena(np.random.default_rng(seed))
+
+
+def test_one_door_is_exactly_the_papers_enclosure():
+    scen = scenarios().create("one-door-v0")
+    a = scen.make_arena(np.random.default_rng(0))
+    assert (scen.time_limit, scen.door_width) == (1000.0, 0.22)
+    assert all(b.height == 0.5 and min(b.hx, b.hy) == pytest.approx(0.01) for b in a.boxes)
+    by = {b.name: b for b in a.boxes}
+    # inside 1 m x 1 m: the walls' inner faces are at +-0.5
+    assert by["west"].bounds[2] == pytest.approx(-0.5) and by["east"].bounds[0] == pytest.approx(0.5)
+    assert by["south"].bounds[3] == pytest.approx(-0.5)
+    assert by["north_0"].bounds[1] == pytest.approx(0.5) and by["north_1"].bounds[1] == pytest.approx(0.5)
+    # one door 0.22 m wide in the middle of the north wall, framed by the two north pieces
+    north = sorted((b for b in a.boxes if b.name.startswith("north")), key=lambda b: b.cx)
+    assert len(north) == 2 and {b.kind for b in north} == {"door_frame"}
+    assert north[1].bounds[0] - north[0].bounds[2] == pytest.approx(0.22)
+    assert (north[0].bounds[2] + north[1].bounds[0]) / 2 == pytest.approx(0.0)
+    assert a.doors == ((0.0, 0.51, 0.22, pytest.approx(np.pi / 2)),)
+    assert len(a.boxes) == 5 and not a.cylinders  # four walls, one split by the door; nothing beyond it
+    assert a.start_regions == (Rect(-0.5, -0.5, 0.5, 0.0),)  # region B: the half away from the door
+    assert a.goals[0].ymin == pytest.approx(0.52)  # passed: whole body beyond the wall's outer face
+
+
+def _something_beyond(a: Arena, door: int, within: float) -> bool:
+    """Whether a box lies straight beyond the door (the way beams through it go), within ``within`` metres."""
+    x, y, _w, _yaw = a.doors[door]
+    return any(b.bounds[0] <= x <= b.bounds[2] and y + 0.02 < b.bounds[1] <= y + within for b in a.boxes)
+
+
+@pytest.mark.parametrize("name, door", [("two-door-v0", 0), ("two-door-v0", 1), ("two-room-v0", 0),
+                                        ("arena-v0", 0)])
+def test_variants_put_something_beyond_the_door(name, door):
+    assert _something_beyond(arena_of(name), door, within=1.1)
+
+
+def test_one_door_has_nothing_beyond_its_door():
+    assert not _something_beyond(arena_of("one-door-v0"), 0, within=10.0)
+
+
+def test_two_door_has_two_doors_of_the_papers_width():
+    a = arena_of("two-door-v0")
+    assert [(x, w) for x, _y, w, _ in a.doors] == [(-0.25, 0.22), (0.25, 0.22)]
+    assert len(a.goals) == 1
+
+
+def test_two_room_goals_are_the_second_room_then_beyond_it():
+    a = arena_of("two-room-v0")
+    assert len(a.goals) == 2 and len(a.doors) == 2
+    first, second = a.goals
+    assert first.ymin == pytest.approx(a.doors[0][1] + 0.01) and first.ymax == pytest.approx(a.doors[1][1] - 0.01)
+    assert second.ymin == pytest.approx(a.doors[1][1] + 0.01)
+    assert a.doors[0][0] != a.doors[1][0]  # the second door is not straight through the first
+
+
+def test_arena_holds_sixteen_robots():
+    scen = scenarios().create("arena-v0")
+    a = scen.make_arena(np.random.default_rng(0))
+    assert scen.max_robots >= 16
+    poses = scen.starts(a, np.random.default_rng(3), 16, R)
+    d = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1))
+    assert (d[~np.eye(16, dtype=bool)] >= 2 * R).all()
+    with pytest.raises(ScenarioError, match="at most 16"):
+        scen.starts(a, np.random.default_rng(3), 17, R)
+
+
+# ---------------------------------------------------------------------------------------------- cluttered
+def test_cluttered_never_blocks_every_route_to_the_door():
+    """For each of 100 seeds the layout is re-checked here, independently of the generator's own check."""
+    scen = scenarios().create("cluttered-v0")
+    layouts = set()
+    for seed in range(100):
+        a = scen.make_arena(np.random.default_rng(seed))
+        obstacles = [b for b in a.boxes if b.kind == "obstacle"] + list(a.cylinders)
+        assert len(obstacles) == 3
+        assert unreachable_stages(a, R, start_clearance=scen.start_clearance) == [], seed
+        for o in obstacles:
+            assert np.hypot(o.cx - 0.0, o.cy - 0.5) >= 0.3 and abs(o.cx) < 0.5 and abs(o.cy) < 0.5
+        layouts.add(tuple(round(o.cx, 6) for o in obstacles))
+        assert a == scen.make_arena(np.random.default_rng(seed))  # one seed, one layout
+    assert len(layouts) == 100
+
+
+def test_cluttered_rejects_layouts_that_block_and_says_so_when_none_is_left():
+    # a dense room: many layouts are rejected, the ones handed out are all still connected
+    dense = scenarios().create("cluttered-v0", {"obstacles": "14", "min_size": "0.1", "max_size": "0.16"})
+    kept = 0
+    for seed in range(10):
+        try:
+            a = dense.make_arena(np.random.default_rng(seed))
+        except ScenarioError as exc:
+            assert "no layout of 14 obstacles" in str(exc)
+            continue
+        kept += 1
+        assert unreachable_stages(a, R, start_clearance=dense.start_clearance) == []
+    assert kept > 0
+    impossible = scenarios().create("cluttered-v0", {"obstacles": "60", "min_size": "0.15", "max_size": "0.2",
+                                                     "max_tries": "3"})
+    with pytest.raises(ScenarioError, match="no layout of 60 obstacles out of 3 leaves a route to the door"):
+        impossible.make_arena(np.random.default_rng(0))
+
+
+@pytest.mark.parametrize("gap, open_", [(2 * R + 0.03, True), (2 * R - 0.005, False)], ids=["wide", "narrow"])
+def test_flood_fill_finds_a_gap_only_if_the_body_fits(gap, open_):
+    walls = enclosure_walls(1.0, 1.0, doors={"north": [(0.0, 0.22)]})
+    # a wall across the room with one gap of the given width
+    left, right = -0.5, 0.5
+    barrier = (Box("bar_l", (left + (-gap / 2)) / 2, 0.2, ((-gap / 2) - left) / 2, 0.01),
+               Box("bar_r", ((gap / 2) + right) / 2, 0.2, (right - gap / 2) / 2, 0.01))
+    a = Arena(boxes=walls + barrier, start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
+              goals=(Rect(-10, 0.52, 10, 10),), doors=((0.0, 0.51, 0.22, np.pi / 2),),
+              bounds=Rect(-0.52, -0.52, 0.52, 1.02))
+    assert (unreachable_stages(a, R) == []) is open_
+
+
+# ---------------------------------------------------------------------------------------------- solvability
+@pytest.mark.parametrize("scenario_id", scenarios().ids())
+def test_every_scenario_is_solved_by_the_subsumption_arbiter(scenario_id):
+    """Kinematic motion, 3 seeds, 200 s each at most: the built-in subsumption arbiter passes every one."""
+    scen = scenarios().create(scenario_id)
+    cfg = SimConfig(world=WorldConfig(motion="kinematic"), time_limit=200.0)
+    for seed in range(3):
+        m = run_episode(scen, arbiters().create("subsumption-v0"), seed, cfg).metrics
+        assert m.passed, f"{scenario_id} seed {seed}: not passed in 200 s ({m})"
