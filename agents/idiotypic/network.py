@@ -16,8 +16,8 @@ Keeping concentrations finite and non-negative for any input:
   ``h`` or the affinities are;
 - a floor ``c_min`` (> 0): the equation is multiplicative in c_i, so an antibody at 0 could never be stimulated
   again; the floor keeps every antibody able to respond;
-- a ceiling on the total, ``c_total``: when the sum exceeds it, all are scaled down together (a finite pool of
-  resources; this keeps the ratios, so it never changes which antibody leads);
+- a ceiling on the total, ``c_total``: when the sum exceeds it, every antibody's part above the floor is scaled
+  down by the same factor (a finite pool of resources); this never changes which antibody leads;
 - non-finite inputs are rejected.
 
 ``time_scale`` is the network time integrated per decision (in ``substeps`` steps): SPEC §4's time-scale factor.
@@ -88,6 +88,8 @@ class Network:
     def _refresh(self) -> None:
         """Recompute the combined antibody–antibody matrix (after an affinity changed)."""
         self._w = self.idiotope.T - self.dynamics.k1 * self.idiotope
+        self._floor = self.dynamics.c_min * self.n_antibodies
+        self._free = self.dynamics.c_total - self._floor
 
     def reset(self) -> None:
         """Every antibody at the same concentration (no antibody favoured before the first antigen)."""
@@ -127,11 +129,10 @@ class Network:
         c = np.asarray(c, dtype=float)
         for _ in range(steps):
             r = base + w @ c if idiotope else base
-            c = c * np.exp(np.minimum(h * r, 50.0))
+            c = np.maximum(c * np.exp(np.minimum(h * r, 50.0)), D.c_min)
             total = c.sum()
-            if total > D.c_total:
-                c *= D.c_total / total
-            np.maximum(c, D.c_min, out=c)
+            if total > D.c_total:  # shrink the part above the floor: keeps the order, the floor and the total
+                c = D.c_min + (c - D.c_min) * (self._free / (total - self._floor))
         return c
 
     def step(self, y: np.ndarray, idiotope: bool = True) -> int:

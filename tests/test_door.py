@@ -1,0 +1,79 @@
+"""Door detection, paper eqs. 3–8, on scans cast in the test against a wall with a gap of known width."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from immunav.framework import detect_doors
+from immunav.framework.door import (DoorTracker, angle_omega, angle_phi, door_distance, door_width,
+                                    heading_deviation)
+
+ANGLES = np.radians(np.linspace(-90, 90, 181))
+
+
+def _scan(pose, gap: float, wall_y: float = 0.5, half_len: float = 0.5, max_range: float = 2.0) -> np.ndarray:
+    """Ranges from ``pose`` to a wall along y = wall_y, x in [-half_len, half_len], with a centred gap."""
+    x0, y0, yaw = pose
+    a = yaw + ANGLES
+    c, s = np.cos(a), np.sin(a)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (wall_y - y0) / s
+    hx = x0 + t * c
+    hit = (t > 0) & (np.abs(hx) <= half_len) & (np.abs(hx) >= gap / 2)
+    return np.where(hit, np.minimum(t, max_range), max_range)
+
+
+def test_formulas_on_a_known_triangle():
+    x, y, theta = 0.5, 0.6, math.radians(20)
+    d = door_width(x, y, theta)
+    assert d == pytest.approx(math.sqrt(x * x + y * y - 2 * x * y * math.cos(theta)))
+    h = door_distance(x, y, d)
+    # eq. 6 equals eq. 4 with eq. 5's phi (the median of the triangle)
+    phi = angle_phi(x, y, d)
+    assert h == pytest.approx(math.sqrt(x * x + (d / 2) ** 2 - 2 * x * (d / 2) * math.cos(phi)))
+    om = angle_omega(x, h, d)
+    assert 0 < om < theta
+    assert heading_deviation(0.3, om) == pytest.approx(0.3 - om)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_door_width_and_distance_from_random_poses(seed):
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for _ in range(40):
+        pose = (rng.uniform(-0.35, 0.35), rng.uniform(-0.45, 0.2), 0.0)
+        centre = np.array([0.0, 0.5])
+        bearing = math.atan2(centre[1] - pose[1], centre[0] - pose[0])
+        pose = (pose[0], pose[1], bearing + rng.uniform(-0.5, 0.5))
+        r = _scan(pose, 0.22) + rng.normal(0, 0.002, ANGLES.size)
+        found = detect_doors(r, ANGLES, 0.22)
+        assert found, pose
+        s = found[0]
+        true_h = float(np.hypot(*(centre - pose[:2])))
+        assert abs(s.d - 0.22) <= 0.05  # the acceptance band; beam quantisation makes d a little short
+        assert abs(s.h - true_h) <= 0.04, (pose, s.h, true_h)
+        true_bearing = math.remainder(bearing - pose[2], 2 * math.pi)
+        assert abs(s.mu - true_bearing) <= math.radians(5)
+        checked += 1
+    assert checked == 40
+
+
+@pytest.mark.parametrize("gap", [0.08, 0.45])
+def test_gaps_much_narrower_or_wider_are_not_doors(gap):
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        pose = (rng.uniform(-0.3, 0.3), rng.uniform(-0.45, 0.1), math.pi / 2 + rng.uniform(-0.4, 0.4))
+        assert detect_doors(_scan(pose, gap), ANGLES, 0.22) == []
+
+
+def test_tracker_confirms_then_forgets_on_contact():
+    tr = DoorTracker(0.22, confirm=3)
+    pose = np.array([0.0, 0.0, math.pi / 2])
+    r = _scan(pose, 0.22)
+    assert tr.update(pose, r, ANGLES, 0.0) is None and tr.update(pose, r, ANGLES, 0.1) is None
+    door = tr.update(pose, r, ANGLES, 0.2)
+    assert door is not None and abs(door.cy - 0.5) < 0.03 and abs(door.cx) < 0.03 and door.ny > 0.99
+    assert tr.update(pose, r, ANGLES, 0.3, new_collision=True) is None

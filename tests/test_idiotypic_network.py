@@ -1,0 +1,112 @@
+"""Farmer's dynamics (paper eq. 2) and the default mapping's antigen-only behaviour."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from immunav.agents.idiotypic import Dynamics, Network, default_mapping
+from immunav.framework import Antigen, Behaviour
+
+A = Antigen
+
+
+def _net(P, M=None, **dyn):
+    P = np.asarray(P, dtype=float)
+    M = np.zeros((P.shape[0], P.shape[0])) if M is None else M
+    return Network(P, M, Dynamics(**dyn))
+
+
+def test_without_stimulation_concentration_decays_at_rate_k2():
+    net = _net(np.zeros((3, 2)), k2=0.3, c_min=1e-6, c_total=3.0)
+    c0 = np.array([0.5, 0.2, 0.1])
+    c = net.advance(c0, np.zeros(2), time=2.0)
+    np.testing.assert_allclose(c, c0 * math.exp(-0.3 * 2.0), rtol=1e-9)
+    np.testing.assert_allclose(net.derivative(c0, np.zeros(2)), -0.3 * c0)
+
+
+def test_suppression_lowers_and_stimulation_raises():
+    # antibody 0 recognises antibody 1 (idiotope[1, 0] > 0): 0 is stimulated by 1, 1 is suppressed by 0.
+    M = np.zeros((2, 2))
+    M[1, 0] = 0.5
+    net = _net(np.zeros((2, 1)), M, k2=0.0, c_min=1e-6)
+    c0 = np.array([0.3, 0.3])
+    d = net.derivative(c0, [0.0])
+    assert d[0] > 0 and d[1] < 0
+    none = _net(np.zeros((2, 1)), k2=0.0, c_min=1e-6).derivative(c0, [0.0])
+    assert d[0] > none[0] and d[1] < none[1]
+    # an antigen with positive affinity raises its antibody, a negative one lowers it
+    net2 = _net([[1.0], [-1.0]], k2=0.0, c_min=1e-6)
+    d2 = net2.derivative(c0, [1.0])
+    assert d2[0] > 0 > d2[1]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_concentrations_stay_finite_and_non_negative_for_any_input(seed):
+    rng = np.random.default_rng(seed)
+    P = rng.normal(0, 50, (12, 9))
+    M = rng.normal(0, 50, (12, 12))
+    net = Network(P, M, Dynamics(time_scale=20.0, substeps=2, k1=3.0))
+    for _ in range(50):
+        net.step(rng.uniform(0, 10, 9))
+        assert np.isfinite(net.c).all() and (net.c >= net.dynamics.c_min - 1e-12).all()
+        assert net.c.sum() <= net.dynamics.c_total + 1e-9
+    with pytest.raises(ValueError, match="finite"):
+        net.advance(net.c, np.full(9, np.nan))
+    with pytest.raises(ValueError, match="k2"):
+        Dynamics(k2=-1.0)
+
+
+def test_at_equilibrium_the_best_matching_antibody_wins():
+    P = np.array([[1.0, 0.0], [0.4, 0.9], [0.0, 0.5]])
+    net = _net(P)
+    for _ in range(30):
+        w = net.step([1.0, 0.0])
+    assert w == 0 and net.c[0] > 0.9
+    for _ in range(30):
+        w = net.step([0.0, 1.0])
+    assert w == 1
+
+
+def _reference(a: set[Antigen]) -> set[Behaviour]:
+    """What a careful reactive controller does (the design target of the default paratope)."""
+    B = Behaviour
+    if A.STUCK in a:
+        return {B.REVERSE} if A.OBSTACLE_BEHIND not in a else {B.TURN_LEFT_45, B.TURN_RIGHT_45}
+    if A.OBJECT_CENTRE in a:
+        if A.OBJECT_LEFT in a and A.OBJECT_RIGHT not in a:
+            return {B.TURN_RIGHT_45}
+        return {B.TURN_LEFT_45}
+    if A.OBJECT_LEFT in a:
+        return {B.FORWARD_RIGHT_25}
+    if A.OBJECT_RIGHT in a:
+        return {B.FORWARD_LEFT_25}
+    return {B.REACH_TARGET} if A.TARGET_KNOWN in a else {B.SEARCH}
+
+
+def _situations():
+    for known, open_, left, centre, right, stuck, behind in itertools.product([0, 1], repeat=7):
+        a = {A.TARGET_KNOWN if known else A.TARGET_UNKNOWN, A.OPEN_SPACE if open_ else A.CLUTTERED}
+        a |= {x for x, on in ((A.OBJECT_LEFT, left), (A.OBJECT_CENTRE, centre), (A.OBJECT_RIGHT, right),
+                              (A.STUCK, stuck), (A.OBSTACLE_BEHIND, behind)) if on}
+        yield a
+
+
+def test_default_paratope_alone_encodes_the_reactive_priorities():
+    """In every one of the 128 consistent antigen combinations, the antigen-only equilibrium winner is the
+    behaviour a reactive controller would pick (the dominant antigen's best match)."""
+    m = default_mapping()
+    net = Network(m.paratope, np.zeros_like(m.idiotope))
+    bad = []
+    for a in _situations():
+        y = np.zeros(9)
+        y[list(a)] = 1.0
+        net.reset()
+        for _ in range(20):
+            w = net.step(y, idiotope=False)
+        if Behaviour(w) not in _reference(a):
+            bad.append((sorted(x.name for x in a), Behaviour(w).name))
+    assert not bad, bad
