@@ -11,6 +11,7 @@ from .arbiter import Arbiter, NoConfig, Observation
 from .behaviours import N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
 from .config import ConfigError, make_config
 from .door import DoorTracker, TrackedDoor, detect_doors
+from .graph import analyse as analyse_graph, build_graph, export_graph
 from .episode import EpisodeResult, run_episode
 from .geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from .registry import PluginError, Registry, arbiters, scenarios
@@ -26,5 +27,5 @@ __all__ = [
     "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",
     "RobotSpec", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
     "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
-    "run_episode", "scenarios",
+    "run_episode", "scenarios", "analyse_graph", "build_graph", "export_graph",
 ]
