@@ -226,7 +226,7 @@ def _plugins(a: argparse.Namespace) -> int:
         for info in reg.infos():
             version = "?" if info.version is None else f"v{info.version}"
             text = f"FAILED TO LOAD: {info.error}" if info.error else info.description
-            print(f"  {info.id:<20} {version:<4} {info.origin:<26} {text}")
+            print(f"  {info.id:<20} {version:<4} {info.origin:<28} {text}")
     return 0
 
 
