@@ -154,24 +154,27 @@ class BehaviourRunner:
         vmax = self.spec.max_wheel_speed
         if b is None:
             return np.zeros(2)
+        last = elapsed + self.control_dt  # the time this step's command has run for at its end
         if b == Behaviour.REVERSE:
             rear = _rear_sonar(ctx.readings) - self.spec.radius
-            if elapsed >= P.reverse_s or rear < P.reverse_stop_m:
+            if rear < P.reverse_stop_m:
                 self.done = True
                 return np.zeros(2)
+            self.done = last >= P.reverse_s - 1e-9
             return np.full(2, -P.reverse_speed * vmax)
         if b in _TURNS:
             return self._turn_to(math.radians(_TURNS[b]), ctx, elapsed)
         if b == Behaviour.FORWARD:
-            if elapsed >= P.forward_s:
-                self.done = True
+            self.done = last >= P.forward_s - 1e-9
             return np.full(2, P.forward_speed * vmax)
         if b in _ARCS:
             ang = math.radians(_ARCS[b])
-            turned = _wrap(ctx.odom[2] - self._start_yaw)
-            if abs(turned) >= abs(ang) or elapsed >= 2 * P.arc_s:
-                self.done = True
-            return self._unicycle(P.arc_speed_mps, ang / P.arc_s)
+            rate = ang / P.arc_s
+            remaining = abs(ang) - abs(_wrap(ctx.odom[2] - self._start_yaw))
+            if remaining <= abs(rate) * self.control_dt or last >= 2 * P.arc_s - 1e-9:
+                self.done = True  # the last step turns only what is left
+                rate = math.copysign(max(remaining, 0.0) / self.control_dt, ang)
+            return self._unicycle(P.arc_speed_mps, rate)
         if b == Behaviour.REACH_TARGET and ctx.door is not None:
             return self._reach(ctx)
         return self._search(ctx, elapsed)
@@ -248,7 +251,7 @@ class BehaviourRunner:
             self._goal_yaw = ctx.odom[2] + float(ctx.readings.laser_angles[k])
             self._phase, self._start_t = "drive", ctx.time
             elapsed = 0.0
-        if elapsed >= P.search_drive_s:
+        if elapsed + self.control_dt >= P.search_drive_s - 1e-9:
             self.done = True
         err = _wrap(self._goal_yaw - ctx.odom[2])
         return self._steer(err, self.spec.max_speed * 0.75)

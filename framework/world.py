@@ -207,6 +207,7 @@ class World:
                 p.setJointMotorControlArray(bid, [0, 1], p.VELOCITY_CONTROL, targetVelocities=[0, 0],
                                             forces=[cfg.robot.motor_force] * 2, physicsClientId=cid)
         self.time = 0.0
+        self._steps = 0
 
     def close(self) -> None:
         """Disconnect the physics client; safe to call twice."""
@@ -282,7 +283,8 @@ class World:
             self._step_dynamic(idx, cmd)
         else:
             self._step_kinematic(idx, cmd)
-        self.time += cfg.control_dt
+        self._steps += 1
+        self.time = self._steps * cfg.control_dt  # exact multiples, no drift from repeated addition
         goals = self.arena.goals
         rad = cfg.robot.radius
         for i in idx:
@@ -398,7 +400,7 @@ class World:
             pts = p.getClosestPoints(bid, other, 0.0, physicsClientId=cid)
             for pt in pts:
                 if pt[8] < 0.0:
-                    hits.append((self._names.get(other, str(other)), pt[5][0], pt[5][1]))
+                    hits.append((self._names.get(other, str(other)), pt[6][0], pt[6][1]))
                     break
         return hits
 
@@ -411,7 +413,7 @@ class World:
             if other == self._floor or other == bid or other in seen or pt[8] > 1e-4:
                 continue
             seen.add(other)
-            hits.append((self._names.get(other, str(other)), pt[5][0], pt[5][1]))
+            hits.append((self._names.get(other, str(other)), pt[6][0], pt[6][1]))
         self._touch(i, hits, t)
         self._release(i, t)
 

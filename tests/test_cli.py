@@ -1,0 +1,55 @@
+"""The command line: metrics out, one clear line and exit code 2 for every user error."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from immunav.framework.cli import main
+
+
+def _immunav(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "immunav.framework.cli", *args], capture_output=True, text=True)
+
+
+def test_run_json_has_the_metrics(capsys) -> None:
+    assert main(["run", "--scenario", "one-door-v0", "--arbiter", "random", "--seed", "0", "--json",
+                 "--motion", "kinematic"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {"passed", "time_s", "collisions", "path_m", "fitness", "seed"} <= set(out)
+    assert out["seed"] == 0 and out["arbiter"] == "random"
+
+
+def test_run_episodes_prints_each_and_a_summary(capsys) -> None:
+    assert main(["run", "--episodes", "3", "--seed", "4", "--motion", "kinematic", "--time-limit", "20"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split()[1] for ln in lines[:3]] == ["4", "5", "6"]
+    assert lines[3].startswith("summary: 3 episodes")
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["run", "--arbiter", "nope"], "unknown arbiter 'nope'; known: "),
+    (["run", "--scenario", "moon-v0"], "unknown scenario 'moon-v0'"),
+    (["run", "--seed", "-1"], "seeds are >= 0"),
+    (["run", "--episodes", "0"], "must be >= 1"),
+    (["run", "--arbiter-opt", "hold_s=abc"], "hold_s='abc'"),
+    (["run", "--arbiter-opt", "colour=red"], "valid options: hold_s"),
+    (["run", "--laser-noise", "x"], "is not a number"),
+    (["run", "--trace", "t.txt"], "must end in .csv or .jsonl"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(args, needle) -> None:
+    r = _immunav(*args)
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert "Traceback" not in r.stderr
+    assert len([ln for ln in r.stderr.splitlines() if "error:" in ln]) == 1
+
+
+def test_trace_writes_every_decision(tmp_path) -> None:
+    path = tmp_path / "t.jsonl"
+    assert main(["run", "--time-limit", "3", "--trace", str(path), "--motion", "kinematic"]) == 0
+    rows = [json.loads(ln) for ln in path.read_text().splitlines()]
+    assert len(rows) == 30 and {"t", "antigens", "chosen", "seed"} <= set(rows[0])

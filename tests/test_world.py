@@ -1,0 +1,101 @@
+"""World invariants: rates, collisions as events, reproducibility, goals, episodes and their metrics."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from immunav.framework import (Behaviour, SimConfig, Simulation, WorldConfig, arbiters, fitness, run_episode,
+                               scenarios)
+
+
+def test_physics_rate_must_be_a_whole_multiple_of_control_rate() -> None:
+    with pytest.raises(ValueError, match="whole multiple of control_hz"):
+        WorldConfig(dt=1 / 60, control_hz=7)
+    assert WorldConfig(dt=1 / 240, control_hz=10).substeps == 24
+
+
+@pytest.mark.parametrize("motion", ["dynamic", "kinematic"])
+def test_a_lasting_contact_is_one_collision(motion) -> None:
+    sim = Simulation(scenarios().create("one-door-v0"), 1, SimConfig(world=WorldConfig(motion=motion)))
+    try:
+        sim.reset(0)
+        w = sim.world
+        w.reset(sim.arena, np.array([(0.3, -0.2, 0.0)]), np.random.default_rng(0))  # facing the east wall
+        sim._observe()
+        for _ in range(40):  # 4 s pushing into the wall
+            sim.step(behaviours={0: Behaviour.FORWARD})
+        cols = w.robots[0].collisions
+        assert len(cols) == 1
+        c = cols[0]
+        assert c.other == "east" and c.x == pytest.approx(0.5, abs=0.01) and c.time < 1.5
+        for _ in range(15):  # back off, then hit again: a second collision
+            sim.step(behaviours={0: Behaviour.REVERSE})
+        for _ in range(20):
+            sim.step(behaviours={0: Behaviour.FORWARD})
+        assert len(w.robots[0].collisions) == 2
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("motion", ["dynamic", "kinematic"])
+def test_one_seed_gives_an_identical_trajectory_at_every_step(motion) -> None:
+    sc = scenarios().create("one-door-v0")
+    cfg = SimConfig(world=WorldConfig(motion=motion), time_limit=30)
+    runs = [run_episode(sc, arbiters().create("random"), 5, cfg, record=True) for _ in range(2)]
+    a, b = runs[0].trajectory, runs[1].trajectory
+    assert a.shape == b.shape and len(a) > 100
+    assert np.array_equal(a, b)
+    assert runs[0].behaviours == runs[1].behaviours
+    assert runs[0].metrics == runs[1].metrics
+
+
+def test_two_seeds_start_differently() -> None:
+    sc = scenarios().create("one-door-v0")
+    sim = Simulation(sc)
+    try:
+        starts = {tuple(sim.reset(s)[0].odom.round(6)) for s in range(5)}
+    finally:
+        sim.close()
+    assert len(starts) == 5
+
+
+def test_random_episode_ends_with_valid_metrics() -> None:
+    sc = scenarios().create("one-door-v0")
+    res = run_episode(sc, arbiters().create("random"), 0, SimConfig(world=WorldConfig(motion="kinematic")))
+    m = res.metrics
+    assert isinstance(m.passed, bool) and 0 < m.time_s <= 1000 and m.collisions >= 0 and m.path_m > 0
+    assert m.fitness == pytest.approx(fitness(m.passed, m.time_s, m.collisions, 1000.0))
+    assert m.fitness == pytest.approx(1 / ((m.time_s if m.passed else 1800.0) + 500 * m.collisions))
+
+
+def test_fitness_is_the_papers() -> None:
+    assert fitness(True, 100.0, 0, 1000.0) == pytest.approx(1 / 100)
+    assert fitness(True, 100.0, 2, 1000.0) == pytest.approx(1 / 1100)
+    assert fitness(False, 1000.0, 1, 1000.0) == pytest.approx(1 / (1000 + 800 + 500))
+
+
+def test_driving_straight_through_the_door_passes_it() -> None:
+    sim = Simulation(scenarios().create("one-door-v0"))
+    try:
+        sim.reset(0)
+        sim.world.reset(sim.arena, np.array([(0.0, 0.2, math.pi / 2)]), np.random.default_rng(0))
+        sim._observe()
+        while not sim.done() and sim.time < 5:
+            sim.step(behaviours={0: Behaviour.FORWARD})
+        m = sim.metrics(0)
+        assert m.passed and m.collisions == 0 and m.time_s < 3
+        assert not sim.world.robots[0].active  # a robot that has passed leaves the world
+    finally:
+        sim.close()
+
+
+def test_close_is_safe_twice() -> None:
+    sim = Simulation(scenarios().create("one-door-v0"))
+    sim.reset(0)
+    sim.close()
+    sim.close()
+    with pytest.raises(RuntimeError, match="reset"):
+        _ = sim.world.client
