@@ -7,8 +7,9 @@ robot"). The layers, highest first:
 | layer | fires when | behaviour |
 |---|---|---|
 | 1 escape | the robot is stuck (antigen 7) or has just hit something | reverse, then stop-and-turn 45° towards the more open side; the two run to completion |
-| 2 avoid | an object is closer than d_mro ahead (antigen 4) | stop-and-turn 45° towards the more open side |
+| 2 avoid | an object is closer than d_mro ahead (antigen 4) | stop-and-turn 45° towards the more open side (kept while the turns go on) |
 | | an object on the left (antigen 3) / right (antigen 5) only | forward turning right / left 25° |
+| | after it has turned the robot a full circle on the spot (nowhere is clear by d_mro) | reverse twice, then silent for ``hemmed_s`` (3 s) so that the layers below pick the most open way |
 | 3 pass door | the door tracker holds a door not already passed | reach target (go to the door's approach point, drive through along its axis) |
 | 4 explore | always | search (spin up to 180° looking for the door, then head for the most open direction) |
 
@@ -38,14 +39,18 @@ LAYERS = ("escape", "avoid", "pass door", "explore")
 class SubsumptionConfig:
     """``escape_turn_deg``: the turn after reversing out (25 or 45); ``remember_passed``: skip passed doors;
     ``passed_m``: how far beyond a door's centre (along its axis) counts as through it; ``match_m``: how close a
-    recognised door must be to a passed one to be taken for it."""
+    recognised door must be to a passed one to be taken for it; ``hemmed_s``: how long the avoid layer stays
+    silent once it has spun the robot a full circle without finding a clear way."""
 
     escape_turn_deg: int = 45
     remember_passed: bool = True
     passed_m: float = 0.06
     match_m: float = 0.15
+    hemmed_s: float = 3.0
 
     def __post_init__(self) -> None:
+        if self.hemmed_s < 0:
+            raise ValueError(f"hemmed_s must be >= 0, got {self.hemmed_s}")
         if self.escape_turn_deg not in (25, 45):
             raise ValueError(f"escape_turn_deg must be 25 or 45, got {self.escape_turn_deg!r}")
         if self.passed_m <= 0 or self.match_m <= 0:
@@ -65,6 +70,10 @@ class SubsumptionArbiter(Arbiter):
         self._issued = False  # whether the plan's first step has been handed to the runner
         self._passed: list[tuple[np.ndarray, np.ndarray]] = []  # (centre, normal) of doors passed, odom frame
         self._layer = LAYERS[-1]
+        self._avoid_spin = 0.0  # radians turned on the spot by consecutive avoid decisions
+        self._avoid_from = (0.0, 0.0, 0.0)  # the pose of the last avoid decision
+        self._avoid_left: bool | None = None  # the side the current run of avoid turns goes to
+        self._hemmed_until = -1.0
 
     # ------------------------------------------------------------------ helpers
     @staticmethod
@@ -96,6 +105,29 @@ class SubsumptionArbiter(Arbiter):
                 return None
         return door
 
+    def _avoid(self, obs: Observation) -> Behaviour | None:
+        a = obs.antigens
+        if a[Antigen.OBJECT_CENTRE]:
+            x, y, yaw = obs.odom
+            px, py, pyaw = self._avoid_from
+            if self._avoid_left is not None and math.hypot(x - px, y - py) < 0.03:
+                self._avoid_spin += abs(math.remainder(yaw - pyaw, 2 * math.pi))
+            else:
+                self._avoid_spin, self._avoid_left = 0.0, self._open_left(obs)
+            self._avoid_from = (float(x), float(y), float(yaw))
+            if self._avoid_spin > 2 * math.pi:  # a full circle and nowhere clear: back out, then let the
+                self._hemmed_until = obs.time + self.config.hemmed_s  # lower layers move for a while
+                self._avoid_spin, self._avoid_left = 0.0, None
+                self._plan, self._issued = [Behaviour.REVERSE, Behaviour.REVERSE], False
+                return None
+            return Behaviour.TURN_LEFT_45 if self._avoid_left else Behaviour.TURN_RIGHT_45
+        self._avoid_spin, self._avoid_left = 0.0, None
+        if a[Antigen.OBJECT_LEFT] and not a[Antigen.OBJECT_RIGHT]:
+            return Behaviour.FORWARD_RIGHT_25
+        if a[Antigen.OBJECT_RIGHT] and not a[Antigen.OBJECT_LEFT]:
+            return Behaviour.FORWARD_LEFT_25
+        return None
+
     # ------------------------------------------------------------------ the layers
     def decide(self, obs: Observation) -> int:
         a = obs.antigens
@@ -116,16 +148,14 @@ class SubsumptionArbiter(Arbiter):
                 return int(step)  # still running
             self._plan.pop(0)
             self._issued = False
-        # Layer 2, avoid.
-        if a[Antigen.OBJECT_CENTRE]:
+        # Layer 2, avoid (unless it has been found hemmed in: then it backs out and falls silent for a while).
+        choice = self._avoid(obs) if obs.time >= self._hemmed_until else None
+        if choice is not None:
             self._layer = LAYERS[1]
-            return int(self._turn_open(obs, 45))
-        if a[Antigen.OBJECT_LEFT] and not a[Antigen.OBJECT_RIGHT]:
-            self._layer = LAYERS[1]
-            return int(Behaviour.FORWARD_RIGHT_25)
-        if a[Antigen.OBJECT_RIGHT] and not a[Antigen.OBJECT_LEFT]:
-            self._layer = LAYERS[1]
-            return int(Behaviour.FORWARD_LEFT_25)
+            return int(choice)
+        if self._plan:
+            return self.decide(obs)
+        self._avoid_spin, self._avoid_left = 0.0, None
         # Layer 3, pass the door.
         if door is not None:
             self._layer = LAYERS[2]
