@@ -28,4 +28,16 @@ __all__ = [
     "RobotSpec", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
     "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
     "run_episode", "scenarios", "analyse_graph", "build_graph", "export_graph",
+    "parallel_env", "env", "gym_env", "ArbiterPolicy",
 ]
+
+# The PettingZoo and Gymnasium front ends import those libraries; load them on first use only.
+_LAZY = {"parallel_env": ".pz_env", "env": ".pz_env", "gym_env": ".gym_wrapper", "ArbiterPolicy": ".policies"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

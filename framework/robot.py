@@ -77,8 +77,7 @@ def build_wheeled_body(client: int, spec: RobotSpec, x: float, y: float, yaw: fl
         collisionFramePositions=[[0, 0, 0], [0.75 * spec.radius, 0, caster_r - zc],
                                  [-0.75 * spec.radius, 0, caster_r - zc]],
         physicsClientId=client)
-    vis = p.createVisualShape(p.GEOM_CYLINDER, radius=spec.radius, length=spec.body_height,
-                              rgbaColor=[0.2, 0.4, 0.9, 1], physicsClientId=client)
+    vis = _body_visual(client, spec, [0.2, 0.4, 0.9, 1])
     axle = p.getQuaternionFromEuler([math.pi / 2, 0, 0])
     wheel = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.wheel_radius, height=spec.wheel_width,
                                    collisionFrameOrientation=axle, physicsClientId=client)
@@ -106,8 +105,17 @@ def build_kinematic_body(client: int, spec: RobotSpec, x: float, y: float, yaw: 
     """
     col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height,
                                  physicsClientId=client)
-    vis = p.createVisualShape(p.GEOM_CYLINDER, radius=spec.radius, length=spec.body_height,
-                              rgbaColor=[0.9, 0.4, 0.2, 1], physicsClientId=client)
+    vis = _body_visual(client, spec, [0.9, 0.4, 0.2, 1])
     return p.createMultiBody(baseMass=spec.body_mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
                              basePosition=[x, y, spec.base_z],
                              baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=client)
+
+
+def _body_visual(client: int, spec: RobotSpec, rgba: list[float]) -> int:
+    """The body's look: a cylinder with a light mark on top at the front, so pictures show the heading."""
+    mark = spec.radius * 0.35
+    return p.createVisualShapeArray(
+        [p.GEOM_CYLINDER, p.GEOM_BOX], radii=[spec.radius, 0], lengths=[spec.body_height, 0],
+        halfExtents=[[0, 0, 0], [mark, mark / 2, 0.002]],
+        visualFramePositions=[[0, 0, 0], [spec.radius - mark, 0, spec.body_height / 2 + 0.002]],
+        rgbaColors=[rgba, [1, 1, 0.3, 1]], physicsClientId=client)
