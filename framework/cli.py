@@ -255,7 +255,7 @@ def _load_extra_commands() -> None:
         importlib.import_module(mod)
 
 
-_EXTRA_COMMAND_MODULES: list[str] = ["immunav.framework.graph_cli"]
+_EXTRA_COMMAND_MODULES: list[str] = ["immunav.framework.graph_cli", "immunav.framework.bench_cli"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

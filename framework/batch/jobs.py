@@ -1,0 +1,204 @@
+"""What one batch episode is: a :class:`Job` (arbiter, scenario, their options, simulation settings, seed).
+
+A job is plain JSON so it can travel to a worker process or a Ray task, be stored with its result, and be run
+again later. Its identity is ``(config_key, seed)``, where ``config_key`` hashes the *resolved* configuration:
+full plugin ids (``random`` -> ``random-v0``) and every option with its default filled in, so ``hold_s=1.0``
+and no option at all are the same experiment.
+"""
+
+from __future__ import annotations
+
+import atexit
+import dataclasses
+import hashlib
+import json
+import platform
+import time
+import typing
+from dataclasses import dataclass
+from functools import cache
+from importlib import metadata
+from typing import Any
+
+from ..config import ConfigError, parse_options
+from ..registry import arbiters, scenarios
+from ..simulation import SimConfig, Simulation
+
+__all__ = ["Job", "plan_jobs", "parse_spec", "run_job", "sim_config_to_dict", "sim_config_from_dict",
+           "package_versions"]
+
+
+def parse_spec(spec: str) -> tuple[str, dict[str, str]]:
+    """``"id[:key=value,...]"`` (the form ``benchmarks/compare.py`` uses) into a name and its options."""
+    name, _, opts = spec.strip().partition(":")
+    if not name:
+        raise ConfigError(f"empty plugin name in {spec!r}; expected id[:key=value,...]")
+    return name, parse_options([o for o in opts.split(",") if o.strip()])
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run. ``config`` is the resolved configuration (JSON-able), ``seed`` the episode's seed."""
+
+    config: dict[str, Any]
+    seed: int
+
+    @property
+    def config_json(self) -> str:
+        return _canonical(self.config)
+
+    @property
+    def config_key(self) -> str:
+        return hashlib.sha256(self.config_json.encode()).hexdigest()[:32]
+
+    @property
+    def label(self) -> tuple[str, str, str]:
+        """(arbiter, scenario, settings) as short readable names: ids plus the options that differ from defaults."""
+        c = self.config
+        return (_label(c["arbiter"], c["arbiter_options"], c.get("arbiter_defaults", {})),
+                _label(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {})),
+                sim_label(c["sim"]))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"config": self.config, "seed": self.seed}
+
+
+def _label(plugin_id: str, options: dict[str, Any], defaults: dict[str, Any]) -> str:
+    diff = [f"{k}={v}" for k, v in sorted(options.items()) if defaults.get(k, object()) != v]
+    return plugin_id + (":" + ",".join(diff) if diff else "")
+
+
+def sim_label(sim: dict[str, Any]) -> str:
+    """The simulation settings that differ from :class:`SimConfig`'s defaults, e.g. ``motion=kinematic``."""
+    diff: list[str] = []
+
+    def walk(prefix: str, ours: dict[str, Any], base: dict[str, Any]) -> None:
+        for k in sorted(ours):
+            if isinstance(ours[k], dict) and isinstance(base.get(k), dict):
+                walk(f"{prefix}{k}.", ours[k], base[k])
+            elif base.get(k, object()) != ours[k]:
+                diff.append(f"{prefix}{k}={ours[k]}")
+
+    walk("", sim, sim_config_to_dict(SimConfig()))
+    return ",".join(d.removeprefix("world.") for d in diff) or "default"
+
+
+# ---------------------------------------------------------------------------------------------- SimConfig <-> JSON
+def sim_config_to_dict(cfg: SimConfig) -> dict[str, Any]:
+    return json.loads(_canonical(dataclasses.asdict(cfg)))
+
+
+def sim_config_from_dict(data: dict[str, Any], cls: type = SimConfig) -> Any:
+    """Rebuild a (nested, frozen) dataclass from :func:`sim_config_to_dict`; unknown fields are an error."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - fields)
+    if unknown:
+        raise ConfigError(f"{cls.__name__} has no field(s) {', '.join(unknown)} (recorded by another version?)")
+    values: dict[str, Any] = {}
+    for k, v in data.items():
+        hint = hints.get(k)
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint) and isinstance(v, dict):
+            values[k] = sim_config_from_dict(v, hint)
+        elif isinstance(v, list) and typing.get_origin(hint) is tuple:
+            values[k] = tuple(v)
+        else:
+            values[k] = v
+    return cls(**values)
+
+
+# ---------------------------------------------------------------------------------------------- planning
+def _resolve(registry: Any, spec: str) -> tuple[str, dict[str, Any], dict[str, Any]]:
+    """(full id, every option resolved, the defaults); unknown names and options raise here, before any run."""
+    name, opts = parse_spec(spec)
+    plugin = registry.create(name, opts)  # validates name and options
+    plugin_id = registry.resolve(name)
+    resolved = json.loads(_canonical(dataclasses.asdict(plugin.config)))
+    defaults = json.loads(_canonical(dataclasses.asdict(type(plugin.config)())))
+    return plugin_id, resolved, defaults
+
+
+def plan_jobs(arbiter_specs: list[str], scenario_specs: list[str], seeds: list[int],
+              sim: SimConfig | None = None) -> list[Job]:
+    """Every (arbiter, scenario, seed) as a :class:`Job`, in a stable order. Validates every name and option."""
+    if not arbiter_specs or not scenario_specs:
+        raise ConfigError("give at least one arbiter and one scenario")
+    if not seeds:
+        raise ConfigError("no seeds to run (--seeds must be >= 1)")
+    simd = sim_config_to_dict(sim or SimConfig())
+    arbs = [_resolve(arbiters(), s) for s in arbiter_specs]
+    scens = [_resolve(scenarios(), s) for s in scenario_specs]
+    jobs: list[Job] = []
+    for scen_id, scen_opts, scen_def in scens:
+        for arb_id, arb_opts, arb_def in arbs:
+            config = {"arbiter": arb_id, "arbiter_options": arb_opts, "arbiter_defaults": arb_def,
+                      "scenario": scen_id, "scenario_options": scen_opts, "scenario_defaults": scen_def,
+                      "sim": simd, "robots": 1}
+            jobs.extend(Job(config, s) for s in seeds)
+    seen: set[tuple[str, int]] = set()
+    unique = []
+    for j in jobs:  # the same spec given twice is one experiment
+        if (j.config_key, j.seed) not in seen:
+            seen.add((j.config_key, j.seed))
+            unique.append(j)
+    return unique
+
+
+# ---------------------------------------------------------------------------------------------- running
+@cache
+def package_versions() -> dict[str, str]:
+    """Versions of Python and of the packages that decide an episode's outcome, in this process."""
+    out = {"python": platform.python_version()}
+    names = ["immunav", "pybullet", "numpy", "numba"]
+    try:
+        names += sorted({ep.dist.name for group in ("immunav.arbiters", "immunav.scenarios")
+                         for ep in metadata.entry_points(group=group) if ep.dist is not None} - set(names))
+    except Exception:  # pragma: no cover - broken metadata must not stop a batch
+        pass
+    for name in names:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+_SIMS: dict[str, Simulation] = {}  # per worker process: one PyBullet client per (scenario, settings)
+
+
+def _close_sims() -> None:
+    for sim in _SIMS.values():
+        sim.close()
+    _SIMS.clear()
+
+
+atexit.register(_close_sims)
+
+
+def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
+    """Run one job (a :meth:`Job.to_dict`) and return its metrics, wall time and this process's versions.
+
+    A top-level function so worker processes and Ray tasks can import it. The arbiter and scenario are built
+    fresh for every episode (an arbiter that learns cannot carry anything over), the PyBullet client is reused
+    (``reuse``): a world rebuilt from a seed is bit-identical (PERF-NOTES, Determinism).
+    """
+    from ..episode import run_episode
+
+    c, seed = job["config"], int(job["seed"])
+    scen = scenarios().create(c["scenario"], c["scenario_options"])
+    arb = arbiters().create(c["arbiter"], c["arbiter_options"])
+    cfg = sim_config_from_dict(c["sim"])
+    key = _canonical([c["scenario"], c["scenario_options"], c["sim"], c.get("robots", 1)])
+    t0 = time.perf_counter()
+    if reuse:
+        sim = _SIMS.get(key)
+        if sim is None:
+            sim = _SIMS[key] = Simulation(scen, c.get("robots", 1), cfg)
+        res = run_episode(sim.scenario, arb, seed, cfg, sim=sim)
+    else:
+        res = run_episode(scen, arb, seed, cfg)
+    return {"metrics": res.metrics.as_dict(), "wall_s": time.perf_counter() - t0, "versions": package_versions()}

@@ -1,0 +1,114 @@
+"""Figures of stored episodes, to PNG and SVG: time-to-pass distributions, success rates, collisions.
+
+One figure per measure, one panel per (scenario, settings), one box/bar per arbiter. Drawn with matplotlib's
+Agg backend (headless).
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .summary import GroupSummary
+
+__all__ = ["write_plots"]
+
+
+def _panels(groups: Sequence[GroupSummary]) -> dict[tuple[str, str], list[GroupSummary]]:
+    out: dict[tuple[str, str], list[GroupSummary]] = defaultdict(list)
+    for g in groups:
+        out[(g.scenario, g.settings)].append(g)
+    return dict(out)
+
+
+def _title(scen: str, settings: str) -> str:
+    return scen if settings == "default" else f"{scen}\n({settings})"
+
+
+def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: str | Path,
+                formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+    """Write ``times``, ``success`` and ``collisions`` figures to ``out_dir``; returns the files written."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    times: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    colls: dict[tuple[str, str, str], list[int]] = defaultdict(list)
+    for r in rows:
+        if r.metrics["passed"]:
+            times[(r.arbiter, r.scenario, r.settings)].append(r.metrics["time_s"])
+        colls[(r.arbiter, r.scenario, r.settings)].append(r.metrics["collisions"])
+    panels = _panels(groups)
+    n = len(panels)
+    width = max(4.5, 1.1 * max(len(gs) for gs in panels.values()) + 2.5) if panels else 5
+    written: list[Path] = []
+
+    def save(fig: Any, stem: str) -> None:
+        fig.tight_layout()
+        for fmt in formats:
+            path = out_dir / f"{stem}.{fmt}"
+            fig.savefig(path, dpi=130)
+            written.append(path)
+        plt.close(fig)
+
+    # time to pass: box plot with every episode as a dot; log scale when times span decades
+    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.2), squeeze=False)
+    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+        data = [times.get((g.arbiter, scen, settings), []) for g in gs]
+        labels = [f"{g.arbiter}\n{g.passed}/{g.episodes} passed" for g in gs]
+        pos = range(1, len(gs) + 1)
+        ax.boxplot([d if d else [float("nan")] for d in data], positions=list(pos), widths=0.5, showfliers=False)
+        for x, d in zip(pos, data):
+            jitter = [x + 0.18 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))]
+            ax.scatter(jitter, d, s=9, alpha=0.5, color="tab:blue", zorder=3)
+        flat = [t for d in data for t in d]
+        if flat and min(flat) > 0 and max(flat) / min(flat) > 30:
+            ax.set_yscale("log")
+        ax.set_xticks(list(pos), labels, fontsize=8)
+        ax.set_ylabel("time to pass the door (simulated s)")
+        ax.set_title(_title(scen, settings), fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle("Time to pass (episodes that passed)", fontsize=11)
+    save(fig, "times")
+
+    # success rate with the 95 % Wilson interval
+    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
+    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+        x = range(len(gs))
+        rates = [100 * g.success_rate for g in gs]
+        err = [[100 * (g.success_rate - g.success_low) for g in gs], [100 * (g.success_high - g.success_rate)
+                                                                       for g in gs]]
+        ax.bar(list(x), rates, yerr=err, capsize=4, color="tab:green", alpha=0.8)
+        for xi, g in zip(x, gs):
+            ax.text(xi, 2, f"{g.passed}/{g.episodes}", ha="center", fontsize=8, color="white")
+        ax.set_xticks(list(x), [g.arbiter for g in gs], fontsize=8)
+        ax.set_ylim(0, 105)
+        ax.set_ylabel("episodes passed (%), 95 % Wilson interval")
+        ax.set_title(_title(scen, settings), fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle("Success rate", fontsize=11)
+    save(fig, "success")
+
+    # collisions per episode: mean bar with the spread of episodes as dots
+    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
+    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+        x = list(range(len(gs)))
+        ax.bar(x, [g.collisions_per_episode for g in gs], color="tab:red", alpha=0.6, label="mean")
+        for xi, g in zip(x, gs):
+            d = colls.get((g.arbiter, scen, settings), [])
+            ax.scatter([xi + 0.3 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))], d, s=8, alpha=0.5,
+                       color="black", zorder=3)
+            ax.text(xi, g.collisions_per_episode, f"{g.collisions_per_episode:.2f}", ha="center", va="bottom",
+                    fontsize=8)
+        ax.set_xticks(x, [g.arbiter for g in gs], fontsize=8)
+        ax.set_ylabel("collisions per episode")
+        ax.set_title(_title(scen, settings), fontsize=10)
+        ax.grid(axis="y", alpha=0.3)
+    fig.suptitle("Collisions (bar: mean; dots: episodes)", fontsize=11)
+    save(fig, "collisions")
+    return written

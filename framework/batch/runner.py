@@ -1,0 +1,88 @@
+"""Run the missing jobs of a batch on an executor and store each result as it arrives (in this process)."""
+
+from __future__ import annotations
+
+import logging
+import subprocess
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from .executor import Executor
+from .jobs import Job, run_job
+from .store import ResultStore
+
+__all__ = ["run_batch", "BatchReport", "git_commit", "replay"]
+
+log = logging.getLogger(__name__)
+
+
+@cache
+def git_commit() -> str | None:
+    """The commit of the source tree immunav runs from (``+dirty`` when it has uncommitted changes), if any."""
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+                               cwd=here.parent.parent, capture_output=True, text=True, timeout=10)
+        return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+@dataclass
+class BatchReport:
+    planned: int
+    already: int  # stored before this run
+    ran: int = 0
+    stored: int = 0
+    failed: list[tuple[Job, str]] = field(default_factory=list)
+
+
+def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progress: bool = True) -> BatchReport:
+    """Run the jobs ``store`` does not hold yet; each result is committed before the next is awaited.
+
+    A :class:`~.store.StoreError` (disk full, ...) stops the batch and propagates: what was stored stays, and the
+    same call later runs only what is missing. An episode that raises is reported in ``failed`` and not stored.
+    """
+    todo = store.missing(jobs)
+    report = BatchReport(planned=len(jobs), already=len(jobs) - len(todo))
+    if not todo:
+        return report
+    commit = git_commit()
+    bar = _bar(len(todo), progress)
+    items = [j.to_dict() for j in todo]
+    by_id = {id(d): j for d, j in zip(items, todo)}
+    outcomes = executor.imap_unordered(run_job, items)
+    try:
+        for out in outcomes:
+            job = by_id.get(id(out.item)) or Job(out.item["config"], out.item["seed"])
+            report.ran += 1
+            if out.ok:
+                report.stored += store.add(job, out.value, backend=executor.name, git_commit=commit)
+            else:
+                report.failed.append((job, out.error or "?"))
+                log.error("%s seed %d failed: %s", "/".join(job.label), job.seed, out.error)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        outcomes.close()
+        if bar is not None:
+            bar.close()
+    return report
+
+
+def _bar(total: int, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="ep", desc="bench", dynamic_ncols=True, smoothing=0.1)
+
+
+def replay(row: Any) -> dict[str, Any]:
+    """Run a stored row's episode again in this process (a fresh PyBullet client) and return its metrics."""
+    return run_job(row.job.to_dict(), reuse=False)["metrics"]

@@ -1,0 +1,223 @@
+"""The results store: one SQLite file, one row per finished episode, safe to kill at any moment.
+
+- WAL journal, one transaction per episode: a ``kill -9`` loses at most the episodes that had not finished;
+  a row is either wholly there or not at all.
+- ``UNIQUE(config_key, seed)``: running the same batch again stores only what is missing, and two processes
+  writing the same episode store it once (``ON CONFLICT DO NOTHING``); ``busy_timeout`` lets several writers
+  queue instead of failing.
+- The file is checked before anything is written to it: a file that is not SQLite, an SQLite file of another
+  application or of another schema version, a read-only file: a :class:`StoreError` naming the file and the
+  reason, and the file is left exactly as it was.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import logging
+import os
+import sqlite3
+import stat
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .jobs import Job
+
+__all__ = ["ResultStore", "StoreError", "StoredRow", "SCHEMA_VERSION", "APPLICATION_ID"]
+
+log = logging.getLogger(__name__)
+
+APPLICATION_ID = 0x494D4E56  # "IMNV": marks the file as ours (PRAGMA application_id)
+SCHEMA_VERSION = 1  # PRAGMA user_version; bump on any change to the table below
+
+_SCHEMA = """
+CREATE TABLE episodes (
+    id           INTEGER PRIMARY KEY,
+    config_key   TEXT    NOT NULL,
+    seed         INTEGER NOT NULL,
+    arbiter      TEXT    NOT NULL,   -- readable labels, for grouping and queries
+    scenario     TEXT    NOT NULL,
+    settings     TEXT    NOT NULL,
+    passed       INTEGER NOT NULL,
+    time_s       REAL    NOT NULL,
+    collisions   INTEGER NOT NULL,
+    path_m       REAL    NOT NULL,
+    fitness      REAL    NOT NULL,
+    metrics_json TEXT    NOT NULL,   -- RobotMetrics.as_dict()
+    config_json  TEXT    NOT NULL,   -- everything needed to run the episode again
+    versions_json TEXT   NOT NULL,   -- python and package versions of the process that ran it
+    git_commit   TEXT,
+    backend      TEXT    NOT NULL,
+    wall_s       REAL    NOT NULL,
+    finished_at  TEXT    NOT NULL,
+    UNIQUE (config_key, seed)
+);
+"""
+_COLUMNS = ("id", "config_key", "seed", "arbiter", "scenario", "settings", "passed", "time_s", "collisions",
+            "path_m", "fitness", "metrics_json", "config_json", "versions_json", "git_commit", "backend", "wall_s",
+            "finished_at")
+
+
+class StoreError(Exception):
+    """The database cannot be used as asked; the message names the file and why."""
+
+
+@dataclass(frozen=True)
+class StoredRow:
+    id: int
+    seed: int
+    arbiter: str
+    scenario: str
+    settings: str
+    metrics: dict[str, Any]
+    config: dict[str, Any]
+    versions: dict[str, str]
+    git_commit: str | None
+    backend: str
+    wall_s: float
+
+    @property
+    def job(self) -> Job:
+        return Job(self.config, self.seed)
+
+
+def _read_only_file(path: Path) -> bool:
+    # The mode bits too, not only access(): root may write anywhere, but a file marked read-only is a request.
+    return not os.access(path, os.W_OK) or not path.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH)
+
+
+class ResultStore:
+    """Episodes stored in ``path``. ``readonly`` opens an existing file for summaries only."""
+
+    def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False, busy_timeout_s: float = 30.0) -> None:
+        self.path = Path(path)
+        self.readonly = readonly
+        where = f"results database {str(self.path)!r}"
+        if readonly:
+            if not self.path.is_file():
+                raise StoreError(f"{where} does not exist")
+            self._con = self._connect(f"file:{self.path.resolve()}?mode=ro", where, uri=True)
+            self._check(where, allow_empty=False)
+            return
+        if self.path.is_dir():
+            raise StoreError(f"{where} is a directory")
+        exists = self.path.exists()
+        if exists and _read_only_file(self.path):
+            raise StoreError(f"{where} is read-only; results cannot be added (use --summary-only to read it, or "
+                             f"give another --db)")
+        parent = self.path.parent if str(self.path.parent) else Path(".")
+        if not parent.is_dir():
+            raise StoreError(f"{where}: folder {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK):
+            raise StoreError(f"{where}: folder {str(parent)!r} is not writable (SQLite needs it for its journal)")
+        self._con = self._connect(str(self.path), where)
+        self._con.execute(f"PRAGMA busy_timeout = {int(busy_timeout_s * 1000)}")
+        fresh = self._check(where, allow_empty=True)
+        try:
+            self._con.execute("PRAGMA journal_mode = WAL")
+            self._con.execute("PRAGMA synchronous = NORMAL")  # with WAL: durable per transaction across crashes
+            if fresh:
+                with self._con:
+                    self._con.executescript(
+                        f"BEGIN; {_SCHEMA} CREATE INDEX episodes_group ON episodes(scenario, arbiter, settings);"
+                        f"PRAGMA application_id = {APPLICATION_ID}; PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;")
+        except sqlite3.Error as exc:
+            self._con.close()
+            raise StoreError(f"cannot initialise {where}: {exc}") from None
+
+    @staticmethod
+    def _connect(target: str, where: str, uri: bool = False) -> sqlite3.Connection:
+        try:
+            con = sqlite3.connect(target, uri=uri, isolation_level=None, timeout=30.0)
+        except sqlite3.Error as exc:
+            raise StoreError(f"cannot open {where}: {exc}") from None
+        return con
+
+    def _check(self, where: str, allow_empty: bool) -> bool:
+        """Is the file ours and of this schema? Returns True for a brand-new (empty) database. Reads only."""
+        try:
+            tables = {r[0] for r in self._con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            app = self._con.execute("PRAGMA application_id").fetchone()[0]
+            version = self._con.execute("PRAGMA user_version").fetchone()[0]
+            cols = [r[1] for r in self._con.execute("PRAGMA table_info(episodes)")] if "episodes" in tables else []
+        except sqlite3.DatabaseError as exc:
+            self._con.close()
+            raise StoreError(f"{where} is not a usable SQLite database ({exc}); it was left untouched") from None
+        if not tables and app == 0 and version == 0:
+            if not allow_empty:
+                self._con.close()
+                raise StoreError(f"{where} holds no results")
+            return True
+        if app != APPLICATION_ID:
+            self._con.close()
+            raise StoreError(f"{where} is not an immunav results database (tables: {', '.join(sorted(tables))}); "
+                             f"it was left untouched")
+        if version != SCHEMA_VERSION or tuple(cols) != _COLUMNS:
+            self._con.close()
+            raise StoreError(f"{where} has schema version {version}, this immunav reads version {SCHEMA_VERSION}; "
+                             f"it was left untouched (give another --db)")
+        return False
+
+    # ------------------------------------------------------------------ writing
+    def add(self, job: Job, result: dict[str, Any], *, backend: str, git_commit: str | None) -> bool:
+        """Store one finished episode in its own transaction. False if it was already there."""
+        m = result["metrics"]
+        arb, scen, settings = job.label
+        row = (job.config_key, job.seed, arb, scen, settings, int(bool(m["passed"])), float(m["time_s"]),
+               int(m["collisions"]), float(m["path_m"]), float(m["fitness"]), json.dumps(m, sort_keys=True),
+               job.config_json, json.dumps(result.get("versions", {}), sort_keys=True), git_commit, backend,
+               float(result.get("wall_s", 0.0)), _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+        try:
+            with self._con:  # BEGIN ... COMMIT (ROLLBACK on error): one transaction per episode
+                self._con.execute("BEGIN IMMEDIATE")
+                cur = self._con.execute(
+                    f"INSERT INTO episodes ({', '.join(_COLUMNS[1:])}) VALUES ({', '.join('?' * (len(_COLUMNS) - 1))}) "
+                    "ON CONFLICT (config_key, seed) DO NOTHING", row)
+        except sqlite3.Error as exc:
+            raise StoreError(f"cannot write to results database {str(self.path)!r}: {exc}") from None
+        return cur.rowcount == 1
+
+    # ------------------------------------------------------------------ reading
+    def done_keys(self) -> set[tuple[str, int]]:
+        return {(k, s) for k, s in self._con.execute("SELECT config_key, seed FROM episodes")}
+
+    def missing(self, jobs: Iterable[Job]) -> list[Job]:
+        done = self.done_keys()
+        return [j for j in jobs if (j.config_key, j.seed) not in done]
+
+    def count(self) -> int:
+        return self._con.execute("SELECT count(*) FROM episodes").fetchone()[0]
+
+    def rows(self, config_keys: Iterable[str] | None = None) -> list[StoredRow]:
+        """Stored episodes (all, or those of the given configurations), in id order."""
+        sql = ("SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
+               "backend, wall_s, config_key FROM episodes ORDER BY id")
+        keys = None if config_keys is None else set(config_keys)
+        return [StoredRow(r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8],
+                          r[9], r[10])
+                for r in self._con.execute(sql) if keys is None or r[11] in keys]
+
+    def row(self, row_id: int) -> StoredRow:
+        found = [r for r in self._rows_where("id = ?", (row_id,))]
+        if not found:
+            n = self.count()
+            raise StoreError(f"results database {str(self.path)!r} has no row {row_id} "
+                             f"({n} rows{'; ids from 1' if n else ''})")
+        return found[0]
+
+    def _rows_where(self, where: str, args: tuple) -> list[StoredRow]:
+        sql = ("SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
+               f"backend, wall_s FROM episodes WHERE {where}")
+        return [StoredRow(r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8],
+                          r[9], r[10]) for r in self._con.execute(sql, args)]
+
+    def close(self) -> None:
+        self._con.close()
+
+    def __enter__(self) -> "ResultStore":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,159 @@
+"""Statistics of stored episodes: per arbiter × scenario, and pairwise tests between arbiters.
+
+Per group (arbiter, scenario, settings): the success rate with its 95 % Wilson score interval, the mean and
+median time to pass *of the episodes that passed*, collisions per episode and the mean of the paper's fitness
+L_f (eq. 1). Pairwise, within one scenario and settings: two-sided Mann–Whitney U on the time of every episode
+(a failure counts as the time limit, which ranks it after every pass) and on L_f, with Holm-adjusted p-values
+over all the pairs and both measures.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import statistics
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
+from itertools import combinations
+from pathlib import Path
+from typing import Any
+
+__all__ = ["GroupSummary", "PairTest", "summarise", "pairwise", "wilson_interval", "format_table",
+           "format_pairs", "write_csv"]
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval for a binomial proportion (95 % by default)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class GroupSummary:
+    arbiter: str
+    scenario: str
+    settings: str
+    episodes: int
+    passed: int
+    success_rate: float
+    success_low: float
+    success_high: float
+    mean_time_s: float | None  # of the passes
+    median_time_s: float | None
+    collisions_per_episode: float
+    total_collisions: int
+    mean_fitness: float
+
+
+@dataclass(frozen=True)
+class PairTest:
+    scenario: str
+    settings: str
+    a: str
+    b: str
+    measure: str  # "time" or "fitness"
+    n_a: int
+    n_b: int
+    u: float
+    p: float
+    p_holm: float
+
+
+def _groups(rows: Iterable[Any]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
+    out: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        out[(r.arbiter, r.scenario, r.settings)].append(r.metrics)
+    return dict(out)
+
+
+def summarise(rows: Iterable[Any]) -> list[GroupSummary]:
+    """One :class:`GroupSummary` per (arbiter, scenario, settings) of the stored rows, sorted by scenario."""
+    out = []
+    for (arb, scen, settings), ms in _groups(rows).items():
+        n = len(ms)
+        k = sum(bool(m["passed"]) for m in ms)
+        times = [m["time_s"] for m in ms if m["passed"]]
+        lo, hi = wilson_interval(k, n)
+        out.append(GroupSummary(
+            arb, scen, settings, n, k, k / n, lo, hi, statistics.fmean(times) if times else None,
+            statistics.median(times) if times else None, statistics.fmean(m["collisions"] for m in ms),
+            sum(m["collisions"] for m in ms), statistics.fmean(m["fitness"] for m in ms)))
+    return sorted(out, key=lambda g: (g.scenario, g.settings, g.arbiter))
+
+
+def _holm(ps: Sequence[float]) -> list[float]:
+    order = sorted(range(len(ps)), key=lambda i: ps[i])
+    adj = [1.0] * len(ps)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (len(ps) - rank) * ps[i]))
+        adj[i] = running
+    return adj
+
+
+def pairwise(rows: Iterable[Any]) -> list[PairTest]:
+    """Mann–Whitney U between every two arbiters of one scenario and settings, on time and on fitness."""
+    from scipy.stats import mannwhitneyu
+
+    groups = _groups(rows)
+    raw: list[tuple[str, str, str, str, str, int, int, float, float]] = []
+    by_cond: dict[tuple[str, str], list[str]] = defaultdict(list)
+    for arb, scen, settings in sorted(groups):
+        by_cond[(scen, settings)].append(arb)
+    for (scen, settings), arbs in by_cond.items():
+        for a, b in combinations(arbs, 2):
+            ma, mb = groups[(a, scen, settings)], groups[(b, scen, settings)]
+            for measure, key in (("time", "time_s"), ("fitness", "fitness")):
+                xa, xb = [m[key] for m in ma], [m[key] for m in mb]
+                if len(set(xa) | set(xb)) == 1:  # all equal: no evidence of a difference
+                    u, p = len(xa) * len(xb) / 2, 1.0
+                else:
+                    res = mannwhitneyu(xa, xb, alternative="two-sided")
+                    u, p = float(res.statistic), float(res.pvalue)
+                raw.append((scen, settings, a, b, measure, len(xa), len(xb), u, p))
+    adj = _holm([r[-1] for r in raw])
+    return [PairTest(*r, p_holm=h) for r, h in zip(raw, adj)]
+
+
+def _fmt_time(t: float | None) -> str:
+    return "-" if t is None else f"{t:.1f} s"
+
+
+def format_table(groups: Sequence[GroupSummary]) -> str:
+    """A Markdown table, one line per group."""
+    head = ["scenario", "settings", "arbiter", "n", "passed", "95 % CI", "mean time", "median", "collisions/ep",
+            "mean L_f"]
+    body = [[g.scenario, g.settings, g.arbiter, str(g.episodes), f"{100 * g.success_rate:.1f} %",
+             f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %", _fmt_time(g.mean_time_s),
+             _fmt_time(g.median_time_s), f"{g.collisions_per_episode:.2f}", f"{g.mean_fitness:.3e}"] for g in groups]
+    return _markdown(head, body)
+
+
+def format_pairs(tests: Sequence[PairTest]) -> str:
+    head = ["scenario", "settings", "a", "b", "measure", "U", "p", "p (Holm)"]
+    body = [[t.scenario, t.settings, t.a, t.b, t.measure, f"{t.u:.1f}", f"{t.p:.3g}", f"{t.p_holm:.3g}"]
+            for t in tests]
+    return _markdown(head, body)
+
+
+def _markdown(head: list[str], body: list[list[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(head)]
+    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
+    return "\n".join([line(head), "|" + "|".join("-" * (w + 2) for w in widths) + "|", *map(line, body)])
+
+
+def write_csv(path: str | Path, items: Sequence[Any]) -> None:
+    """Dataclass rows (summaries or tests) to CSV, one column per field."""
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        if not items:
+            return
+        w = csv.DictWriter(fh, fieldnames=list(asdict(items[0])))
+        w.writeheader()
+        w.writerows(asdict(i) for i in items)
