@@ -11,7 +11,13 @@ RTF = simulated seconds per wall-clock second. Each figure is the median of ``--
 episodes, measured side by side in one process. Targets (2-core CI machine): full >= 250x, ratio >= 0.6,
 kinematic >= 1000x.
 
-    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--json]
+``--robots 1,2,4,8,16`` adds the multi-robot table (issue 5 §9): N robots with full sensing (each sees the
+others) and ``random`` arbiters in ``arena-v0`` (3 m × 3 m, the scenario that holds 16), for both motion
+modes, ``--multi-seconds`` simulated seconds each; it prints the real-time factor and robot-seconds per wall
+second (N × RTF). Targets: 16 robots >= 10x with wheel dynamics, >= 100x kinematic; robot-seconds per wall
+second at 16 robots >= 0.5 of that at 1 robot (sensing grows linearly with the robots).
+
+    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--robots 1,2,4,8,16] [--json]
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import pybullet as p
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
+MULTI_TARGETS = {"dynamic": 10.0, "kinematic": 100.0, "scaling": 0.5}
 
 
 def _full(sim: Simulation, arbiter, seeds: list[int], record: list | None) -> tuple[float, float]:
@@ -97,6 +104,51 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     return out
 
 
+def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0) -> dict:
+    """RTF and robot-seconds per wall second for N robots in arena-v0, per motion mode (medians)."""
+    scenario = scenarios().create("arena-v0")
+    out: dict = {}
+    for motion in ("dynamic", "kinematic"):
+        rows = []
+        for n in robots:
+            sim = Simulation(scenario, n, SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=seconds))
+            arbs = [arbiters().create("random") for _ in range(n)]
+            rtfs, robot_s = [], []
+            try:
+                for _ in range(repeats):
+                    sim.reset(seed)
+                    for a, rng in zip(arbs, sim.arbiter_rngs):
+                        a.reset(rng)
+                    active_s = 0.0
+                    t0 = time.perf_counter()
+                    while not sim.done():
+                        act = sim.active()
+                        sim.step(behaviours={i: arbs[i].decide(sim.observations[i]) for i in act})
+                        active_s += len(act) * sim.config.world.control_dt
+                    wall = time.perf_counter() - t0
+                    rtfs.append(sim.time / wall)
+                    robot_s.append(active_s / wall)
+            finally:
+                sim.close()
+            rows.append({"robots": n, "rtf": statistics.median(rtfs), "robot_s_per_s": statistics.median(robot_s)})
+        base = rows[0]["robot_s_per_s"]
+        for r in rows:
+            r["scaling"] = r["robot_s_per_s"] / base
+        out[motion] = rows
+    return out
+
+
+def _multi_table(multi: dict) -> str:
+    lines = [f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}", "-" * 51]
+    for motion, rows in multi.items():
+        for r in rows:
+            lines.append(f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}"
+                         f"{r['scaling']:>11.2f}x")
+    lines.append(f"targets at 16 robots: RTF >= {MULTI_TARGETS['dynamic']:g}x dynamic, "
+                 f">= {MULTI_TARGETS['kinematic']:g}x kinematic; robot-s/s >= {MULTI_TARGETS['scaling']:g} of 1 robot's")
+    return "\n".join(lines)
+
+
 def _table(res: dict) -> str:
     rows = [("full loop (dynamic, laser+sonar, 10 Hz)", "rtf_full", "x"),
             ("bare physics (same commands replayed)", "rtf_bare", "x"),
@@ -118,10 +170,29 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=120.0, help="cap per episode, simulated seconds")
+    ap.add_argument("--robots", default=None, metavar="N,N,...",
+                    help="also measure N robots in arena-v0, e.g. 1,2,4,8,16")
+    ap.add_argument("--multi-seconds", type=float, default=30.0, help="simulated seconds per multi-robot run")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = ap.parse_args(argv)
+    robots = None
+    if a.robots:
+        try:
+            robots = [int(x) for x in a.robots.split(",")]
+        except ValueError:
+            ap.error(f"--robots takes whole numbers separated by commas, got {a.robots!r}")
+        if not robots or min(robots) < 1 or max(robots) > 16:
+            ap.error(f"--robots: each count must be in 1..16 (arena-v0 holds 16), got {a.robots!r}")
     res = run(a.episodes, a.repeats, a.seed, a.time_limit)
-    print(json.dumps(res) if a.json else _table(res))
+    if robots:
+        res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed)
+    if a.json:
+        print(json.dumps(res))
+    else:
+        print(_table(res))
+        if robots:
+            print()
+            print(_multi_table(res["multi"]))
 
 
 if __name__ == "__main__":

@@ -12,7 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["cast_rays", "clearances", "postprocess", "door_candidates", "static_clearance"]
+__all__ = ["cast_rays", "clearances", "postprocess", "door_candidates", "static_clearance", "antigen_flags",
+           "mean_abs_diff"]
 
 
 @njit(cache=True, nogil=True)
@@ -158,3 +159,34 @@ def static_clearance(x, y, boxes, circles, robot_radius):
         if d < best:
             best = d
     return best - robot_radius
+
+
+@njit(cache=True, nogil=True)
+def antigen_flags(laser, sonar, left0, left1, centre0, centre1, right0, right1, rear, lim, avtol, door_known,
+                  stuck):
+    """The 9 antigen flags of :mod:`.antigens` (see its table) from one robot's readings."""
+    a = np.zeros(9, dtype=np.bool_)
+    mean = laser.sum() / laser.shape[0]
+    a[0] = mean > avtol
+    a[6] = not a[0]
+    a[1] = door_known
+    a[2] = not door_known
+    a[3] = laser[left0:left1].min() < lim
+    a[4] = laser[centre0:centre1].min() < lim
+    a[5] = laser[right0:right1].min() < lim
+    a[7] = stuck
+    m = 1e300
+    for k in rear:
+        if sonar[k] < m:
+            m = sonar[k]
+    a[8] = m < lim
+    return a
+
+
+@njit(cache=True, nogil=True)
+def mean_abs_diff(a, b):
+    """Mean of |a - b| over two equal-length arrays."""
+    s = 0.0
+    for k in range(a.shape[0]):
+        s += abs(a[k] - b[k])
+    return s / a.shape[0]

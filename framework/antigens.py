@@ -31,6 +31,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from ._kernels import antigen_flags
 from .sensors import Readings
 
 __all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant", "make_sectors"]
@@ -87,22 +88,12 @@ def compute_antigens(readings: Readings, radius: float, params: AntigenParams, d
 
     ``sectors`` (from :func:`sectors`) saves recomputing the beam ranges of each sector at every call.
     """
-    a = np.zeros(N_ANTIGENS, dtype=bool)
-    laser = readings.laser
     left, centre, right, rear = sectors or make_sectors(readings.laser_angles, readings.sonar.size,
                                                         params.side_deg)
-    mean = float(laser.sum()) / laser.size
-    a[Antigen.OPEN_SPACE] = mean > params.avtol
-    a[Antigen.CLUTTERED] = not a[Antigen.OPEN_SPACE]
-    a[Antigen.TARGET_KNOWN] = door_known
-    a[Antigen.TARGET_UNKNOWN] = not door_known
     lim = d_mro(params, door_distance) + radius
-    a[Antigen.OBJECT_LEFT] = laser[left].min() < lim
-    a[Antigen.OBJECT_CENTRE] = laser[centre].min() < lim
-    a[Antigen.OBJECT_RIGHT] = laser[right].min() < lim
-    a[Antigen.STUCK] = stuck
-    a[Antigen.OBSTACLE_BEHIND] = readings.sonar[rear].min() < lim
-    return a
+    # One compiled call (framework/_kernels.py) for the rules in the table above.
+    return antigen_flags(readings.laser, readings.sonar, left.start, left.stop, centre.start, centre.stop,
+                         right.start, right.stop, rear, lim, params.avtol, door_known, stuck)
 
 
 def dominant(antigens: np.ndarray) -> int:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._kernels import mean_abs_diff
 from .antigens import Antigen, AntigenParams, compute_antigens, make_sectors
 from .arbiter import Observation
 from .behaviours import BehaviourContext, BehaviourParams, BehaviourRunner
@@ -204,8 +205,7 @@ class Simulation:
         full = len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen
         if not full or brain.speed_sum / len(brain.speeds) <= 0.05:  # not driven for the whole window
             return False
-        change = float(np.abs(brain.scans[-1] - brain.scans[0]).sum()) / rd.laser.size
-        return change < P.stuck_scan_m
+        return mean_abs_diff(brain.scans[-1], brain.scans[0]) < P.stuck_scan_m
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:

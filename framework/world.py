@@ -273,7 +273,7 @@ class World:
         cfg = self.config
         vmax = cfg.robot.max_wheel_speed
         cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
-        np.minimum(np.maximum(cmd, -vmax, out=cmd), vmax, out=cmd)
+        np.clip(cmd, -vmax, vmax, out=cmd)
         if cfg.wheel_noise > 0:
             cmd *= 1.0 + cfg.wheel_noise * self.rng.standard_normal(cmd.shape)
         idx = self._active
