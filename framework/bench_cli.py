@@ -115,7 +115,7 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _run(a: argparse.Namespace) -> int:
-    from .batch import BackendError, ResultStore, make_executor, plan_jobs, run_batch
+    from .batch import BackendError, ResultStore, StoreError, make_executor, plan_jobs, run_batch
 
     if a.seeds < 1:
         raise UsageError(f"--seeds must be >= 1, got {a.seeds}")

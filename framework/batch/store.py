@@ -98,7 +98,11 @@ class ResultStore:
         if readonly:
             if not self.path.is_file():
                 raise StoreError(f"{where} does not exist")
-            self._con = self._connect(f"file:{self.path.resolve()}?mode=ro", where, uri=True)
+            if _read_only_file(self.path) or not os.access(self.path.parent, os.W_OK):
+                self._con = self._connect(f"file:{self.path.resolve()}?mode=ro", where, uri=True)
+            else:  # a read-write connection that refuses writes: it can remove the WAL files it opens on close
+                self._con = self._connect(str(self.path), where)
+                self._con.execute("PRAGMA query_only = 1")
             self._check(where, allow_empty=False)
             return
         if self.path.is_dir():
