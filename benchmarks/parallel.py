@@ -1,0 +1,71 @@
+"""Episodes per second of the batch runner with 1 and with 2 worker processes, measured in one run (issue 6 §6).
+
+The episodes are the random arbiter in ``one-door-v0`` with kinematic motion and a 300 s limit (~0.1–0.4 s of
+wall time each), so pool start-up does not dominate. Each pool is started and warmed up first (every worker
+imports immunav and builds a PyBullet client), then timed over the same seeds; start-up is reported apart.
+Target on the 2-core machine: speed-up >= 1.8×.
+
+    python benchmarks/parallel.py [--episodes 24] [--workers 1 2] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+
+from immunav.framework import SimConfig, WorldConfig
+from immunav.framework.batch import ProcessExecutor, plan_jobs, run_job
+
+TARGET = 1.8
+
+
+def _measure(jobs: list[dict], workers: int) -> dict:
+    t0 = time.perf_counter()
+    ex = ProcessExecutor(workers)
+    try:
+        warm = [dict(jobs[i % len(jobs)], seed=10_000 + i) for i in range(workers * 2)]
+        list(ex.imap_unordered(run_job, warm))  # every worker started, imported, connected
+        startup = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        outs = list(ex.imap_unordered(run_job, jobs))
+        wall = time.perf_counter() - t1
+    finally:
+        ex.close()
+    bad = [o.error for o in outs if not o.ok]
+    if bad:
+        raise RuntimeError(f"{len(bad)} episodes failed: {bad[0]}")
+    sim_s = sum(o.value["metrics"]["time_s"] for o in outs)
+    return {"workers": workers, "episodes": len(jobs), "wall_s": round(wall, 3), "startup_s": round(startup, 3),
+            "episodes_per_s": round(len(jobs) / wall, 3), "simulated_s_per_s": round(sim_s / wall, 1)}
+
+
+def run(episodes: int = 24, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0) -> dict:
+    """Throughput per worker count; ``speedup`` is the largest count's episodes/s over the first's."""
+    cfg = SimConfig(world=replace(WorldConfig(), motion="kinematic"), time_limit=time_limit)
+    jobs = [j.to_dict() for j in plan_jobs(["random"], ["one-door-v0"], list(range(episodes)), cfg)]
+    rows = [_measure(jobs, w) for w in workers]
+    speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
+    return {"rows": rows, "speedup": round(speedup, 2), "target": TARGET, "meets_target": speedup >= TARGET}
+
+
+def _main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=24)
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--time-limit", type=float, default=300.0)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    res = run(a.episodes, tuple(a.workers), a.time_limit)
+    if a.json:
+        print(json.dumps(res))
+        return
+    for r in res["rows"]:
+        print(f"{r['workers']} worker(s): {r['episodes_per_s']:6.2f} episodes/s  ({r['episodes']} episodes in "
+              f"{r['wall_s']:.2f} s, {r['simulated_s_per_s']:.0f} simulated s/s; start-up {r['startup_s']:.2f} s)")
+    print(f"speed-up {res['speedup']:.2f}x (target >= {TARGET}x): {'met' if res['meets_target'] else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    _main()
