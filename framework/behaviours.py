@@ -13,7 +13,7 @@ odometry. With the default :class:`BehaviourParams`:
 | 4, 5 | forward turning right / left 25° | 0.15 m/s on an arc of 25° per second | turned 25° (or 2 s) | yes |
 | 10, 11 | forward turning right / left 45° | 0.15 m/s on an arc of 45° per second | turned 45° (or 2 s) | yes |
 | 6 | reach target | go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame | never (runs until pre-empted or through) | yes |
-| 7 | search for the target | spin in place up to 180° (the laser sees the other half), then head for the most open direction for 1.5 s | after the drive | yes |
+| 7 | search for the target | spin in place up to 180° (the laser sees the other half), then head for the most open direction (the widest clear window, at least the body's width) for 1.5 s | after the drive | yes |
 
 Reach target with no recognised door behaves as search.
 
@@ -245,9 +245,7 @@ class BehaviourRunner:
             self._last_yaw = ctx.odom[2]
             if self._spun < math.pi:
                 return self._spin(P.search_spin_rate)
-            laser = ctx.readings.laser
-            smooth = np.convolve(laser, np.ones(9) / 9, mode="same")
-            k = int(np.argmax(smooth))
+            k = _widest_opening(ctx.readings.laser, ctx.readings.laser_angles, self.spec.radius)
             self._goal_yaw = ctx.odom[2] + float(ctx.readings.laser_angles[k])
             self._phase, self._start_t = "drive", ctx.time
             elapsed = 0.0
@@ -255,6 +253,17 @@ class BehaviourRunner:
             self.done = True
         err = _wrap(self._goal_yaw - ctx.odom[2])
         return self._steer(err, self.spec.max_speed * 0.75)
+
+
+def _widest_opening(laser: np.ndarray, angles: np.ndarray, radius: float, reach: float = 0.5) -> int:
+    """The beam to head for: the one whose clear distance, taken as the least reading over a window as wide as
+    the body at ``reach`` metres, is largest (a single long beam through a gap narrower than the body is not a
+    way out)."""
+    step = float(angles[1] - angles[0])
+    half = max(1, int(math.ceil(math.atan2(radius * 1.2, reach) / step)))
+    padded = np.pad(laser, half, mode="edge")
+    clear = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).min(axis=1)
+    return int(np.argmax(clear))
 
 
 def _rear_sonar(readings: Readings) -> float:

@@ -15,7 +15,8 @@ post's reading, y the right post's and θ the angle between those two beams:
 A region is a door when ``|d − width| ≤ tol``. Two filters keep false doors out (``../shared/NAV-NOTES.md``):
 every beam between the posts must reach beyond both posts by ``margin`` (walls seen at a grazing angle jump
 too), and the tracker accepts a door only after ``confirm`` consistent scans and forgets it after a contact,
-after ``forget_s`` unseen, or once the robot is through it.
+after ``forget_s`` unseen, or once the robot is through it; a door it has been through is remembered, and
+sightings of it from the far side are ignored (so a robot in the second of two rooms does not turn back).
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ class DoorTracker:
         self._candidate: TrackedDoor | None = None
         self._streak = 0
         self.last_sighting: DoorSighting | None = None
+        self.passed: list[TrackedDoor] = []  # doors gone through; seen again from the far side, they are ignored
 
     @property
     def known(self) -> bool:
@@ -164,8 +166,10 @@ class DoorTracker:
         self.last_sighting = sightings[0] if sightings else None
         ref = self.door or self._candidate
         match = None
-        if sightings:
-            seen = [self._to_odom(s, pose, t) for s in sightings]
+        seen = [self._to_odom(s, pose, t) for s in sightings]
+        if self.passed:
+            seen = [d for d in seen if all(math.hypot(d.cx - p.cx, d.cy - p.cy) > self.agree_m for p in self.passed)]
+        if seen:
             if ref is not None:
                 dist = [math.hypot(d.cx - ref.cx, d.cy - ref.cy) for d in seen]
                 k = min(range(len(dist)), key=dist.__getitem__)
@@ -184,7 +188,10 @@ class DoorTracker:
             self.door = self._candidate
         if self.door is not None:
             along, _ = self.door.local(pose)
-            if t - self.door.last_seen > self.forget_s or along > self.passed_m:
+            if along > self.passed_m:
+                self.passed.append(self.door)
+                self.forget()
+            elif t - self.door.last_seen > self.forget_s:
                 self.forget()
         return self.door
 

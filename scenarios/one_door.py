@@ -34,6 +34,10 @@ class OneDoorConfig:
         if not 0.05 < self.door_width < self.width - 0.05:
             raise ValueError(f"door_width must be between 0.05 m and the wall's length less 0.05 m, "
                              f"got {self.door_width}")
+        room = (self.width - self.door_width) / 2 - 0.02
+        if abs(self.door_offset) > room:
+            raise ValueError(f"door_offset must be within ±{room:.3f} m for a {self.door_width} m door in a "
+                             f"{self.width} m wall, got {self.door_offset}")
 
 
 class OneDoor(Scenario):

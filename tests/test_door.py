@@ -77,3 +77,36 @@ def test_tracker_confirms_then_forgets_on_contact():
     door = tr.update(pose, r, ANGLES, 0.2)
     assert door is not None and abs(door.cy - 0.5) < 0.03 and abs(door.cx) < 0.03 and door.ny > 0.99
     assert tr.update(pose, r, ANGLES, 0.3, new_collision=True) is None
+
+
+def test_a_door_gone_through_is_not_taken_again_from_the_far_side() -> None:
+    import math
+
+    from immunav.framework import LaserSpec, SonarSpec, World, WorldConfig, scenarios
+    from immunav.framework.door import DoorTracker
+
+    arena = scenarios().create("one-door-v0").make_arena(np.random.default_rng(0))
+    w = World(WorldConfig(laser=LaserSpec(noise_std=0.0), sonar=SonarSpec(noise_std=0.0)))
+    tr = DoorTracker()
+
+    def scan(pose):
+        w.reset(arena, np.array([pose]), np.random.default_rng(0))
+        return w.sense()[0]
+
+    try:
+        before = np.array([0.0, 0.2, math.pi / 2])
+        for k in range(3):
+            rd = scan(before)
+            tr.update(before, rd.laser, rd.laser_angles, 0.1 * k)
+        assert tr.known
+        beyond = np.array([0.0, 0.7, -math.pi / 2])  # through the door, looking back at it
+        rd = scan(beyond)
+        fresh = DoorTracker()
+        for k in range(3):  # a tracker that never went through sees a door here
+            fresh.update(beyond, rd.laser, rd.laser_angles, 0.1 * k)
+        assert fresh.known
+        for k in range(3):
+            tr.update(beyond, rd.laser, rd.laser_angles, 1.0 + 0.1 * k)
+        assert not tr.known and len(tr.passed) == 1
+    finally:
+        w.close()
