@@ -154,7 +154,8 @@ def _run(a: argparse.Namespace) -> int:
                                  f"{todo - stored} were not: run the same command again to resume") from None
             for job, err in report.failed:
                 print(f"bench: FAILED {'/'.join(job.label)} seed {job.seed}: {err}", file=sys.stderr)
-        rows = store.rows({j.config_key for j in jobs})
+        planned = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
+        rows = [r for r in store.rows({k for k, _ in planned}) if (r.job.config_key, r.seed) in planned]
     _report(a, rows, extra={"planned": len(jobs), "already_stored": len(jobs) - todo,
                             "ran": report.ran if report else 0, "stored": report.stored if report else 0,
                             "failed": len(report.failed) if report else 0})
