@@ -5,7 +5,7 @@ wall time each), so pool start-up does not dominate. Each pool is started and wa
 imports immunav and builds a PyBullet client), then timed over the same seeds; start-up is reported apart.
 Target on the 2-core machine: speed-up >= 1.8×.
 
-    python benchmarks/parallel.py [--episodes 24] [--workers 1 2] [--json]
+    python benchmarks/parallel.py [--episodes 40] [--workers 1 2] [--json]
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ def _measure(jobs: list[dict], workers: int) -> dict:
             "episodes_per_s": round(len(jobs) / wall, 3), "simulated_s_per_s": round(sim_s / wall, 1)}
 
 
-def run(episodes: int = 24, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0) -> dict:
+def run(episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0) -> dict:
     """Throughput per worker count; ``speedup`` is the largest count's episodes/s over the first's."""
     cfg = SimConfig(world=replace(WorldConfig(), motion="kinematic"), time_limit=time_limit)
     jobs = [j.to_dict() for j in plan_jobs(["random"], ["one-door-v0"], list(range(episodes)), cfg)]
@@ -52,7 +52,7 @@ def run(episodes: int = 24, workers: tuple[int, ...] = (1, 2), time_limit: float
 
 def _main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=24)
+    ap.add_argument("--episodes", type=int, default=40)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--json", action="store_true")
