@@ -184,8 +184,9 @@ def test_full_disk_stops_with_one_line_and_keeps_what_was_stored(db, tmp_path, c
 def test_kill_9_mid_batch_then_the_same_command_runs_only_what_is_missing(tmp_path):
     path = tmp_path / "k.sqlite"
     cli = "import sys; from immunav.framework.cli import main; sys.exit(main())"  # the `immunav` script
-    cmd = [sys.executable, "-c", cli, "bench", "--arbiters", "random", "--seeds", "12", "--workers", "1", "--db", str(path), "--motion", "kinematic", "--time-limit", "60", "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    cmd = [sys.executable, "-c", cli, "bench", "--arbiters", "random", "--seeds", "12", "--workers", "1",
+           "--db", str(path), "--motion", "kinematic", "--time-limit", "60", "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
         n = 0
