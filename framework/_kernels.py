@@ -65,23 +65,30 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
 
 
 @njit(cache=True, nogil=True)
+def static_clearance(x, y, boxes, circles, robot_radius):
+    """Distance from a body of ``robot_radius`` at (x, y) to the nearest box or circle (negative: overlap)."""
+    best = 1e300
+    for b in range(boxes.shape[0]):
+        dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
+        dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
+        d = math.sqrt(dx * dx + dy * dy)
+        if d < best:
+            best = d
+    for c in range(circles.shape[0]):
+        d = math.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2]
+        if d < best:
+            best = d
+    return best - robot_radius
+
+
+@njit(cache=True, nogil=True)
 def clearances(poses, boxes, circles, robot_radius, active):
     """Exact distance (n,) from each robot's body edge to the nearest box, circle or other active robot."""
     n = poses.shape[0]
     out = np.empty(n)
     for i in range(n):
         x, y = poses[i, 0], poses[i, 1]
-        best = 1e300
-        for b in range(boxes.shape[0]):
-            dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
-            dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
-            d = math.sqrt(dx * dx + dy * dy)
-            if d < best:
-                best = d
-        for c in range(circles.shape[0]):
-            d = math.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2]
-            if d < best:
-                best = d
+        best = static_clearance(x, y, boxes, circles, 0.0)
         for j in range(n):
             if j != i and active[j]:
                 d = math.hypot(x - poses[j, 0], y - poses[j, 1]) - robot_radius
@@ -142,23 +149,6 @@ def door_candidates(r, jump, margin):
                 m += 1
         i += 1
     return out[:m]
-
-
-@njit(cache=True, nogil=True)
-def static_clearance(x, y, boxes, circles, robot_radius):
-    """Distance from a body of ``robot_radius`` at (x, y) to the nearest box or circle (negative: overlap)."""
-    best = 1e300
-    for b in range(boxes.shape[0]):
-        dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
-        dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
-        d = math.sqrt(dx * dx + dy * dy)
-        if d < best:
-            best = d
-    for c in range(circles.shape[0]):
-        d = math.hypot(x - circles[c, 0], y - circles[c, 1]) - circles[c, 2]
-        if d < best:
-            best = d
-    return best - robot_radius
 
 
 @njit(cache=True, nogil=True)
