@@ -19,7 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .cli import UsageError, add_command, sim_config_from_args
+from .cli import UsageError, add_command, non_negative_float, sim_config_from_args
 from .config import ConfigError
 from .registry import scenarios
 from .sensors import LaserSpec, SonarSpec
@@ -37,16 +37,6 @@ def _int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
 
 
-def _float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return v
-
-
 def _configure(ap: argparse.ArgumentParser) -> None:
     what = ap.add_argument_group("what to run")
     what.add_argument("--arbiters", nargs="+", default=["idiotypic", "random"], metavar="SPEC",
@@ -57,13 +47,13 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
     what.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic")
     what.add_argument("--sensing", choices=["planar", "pybullet"], default="planar")
-    what.add_argument("--laser-noise", type=_float, default=None, metavar="SIGMA",
+    what.add_argument("--laser-noise", type=non_negative_float, default=None, metavar="SIGMA",
                       help=f"laser noise std, m (default: {LaserSpec().noise_std})")
-    what.add_argument("--sonar-noise", type=_float, default=None, metavar="SIGMA",
+    what.add_argument("--sonar-noise", type=non_negative_float, default=None, metavar="SIGMA",
                       help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
-    what.add_argument("--wheel-noise", type=_float, default=None, metavar="FRACTION",
+    what.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
                       help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
-    what.add_argument("--time-limit", type=_float, default=None, metavar="S",
+    what.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
                       help="episode time limit, simulated s (default: the scenario's)")
     how = ap.add_argument_group("how")
     how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")

@@ -58,7 +58,8 @@ def _positive_int(text: str) -> int:
     return v
 
 
-def _non_negative_float(text: str) -> float:
+def non_negative_float(text: str) -> float:
+    """argparse type: a number >= 0."""
     try:
         v = float(text)
     except ValueError:
@@ -90,13 +91,13 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
                     help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
     ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
                     help="planar ray caster or PyBullet rayTestBatch (default: %(default)s)")
-    ap.add_argument("--laser-noise", type=_non_negative_float, default=None, metavar="SIGMA",
+    ap.add_argument("--laser-noise", type=non_negative_float, default=None, metavar="SIGMA",
                     help=f"laser noise std, m (default: {LaserSpec().noise_std})")
-    ap.add_argument("--sonar-noise", type=_non_negative_float, default=None, metavar="SIGMA",
+    ap.add_argument("--sonar-noise", type=non_negative_float, default=None, metavar="SIGMA",
                     help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
-    ap.add_argument("--wheel-noise", type=_non_negative_float, default=None, metavar="FRACTION",
+    ap.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
                     help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
-    ap.add_argument("--time-limit", type=_non_negative_float, default=None, metavar="S",
+    ap.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
                     help="episode time limit, simulated seconds (default: the scenario's)")
 
 
@@ -275,4 +276,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Run as ``python -m immunav.framework.cli``: this file is then ``__main__``, a second copy of the module
+    # that the command modules (which import ``immunav.framework.cli``) do not register into. Use that one.
+    from immunav.framework.cli import main as _main
+
+    sys.exit(_main())
