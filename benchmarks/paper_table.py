@@ -1,14 +1,15 @@
 """The paper's comparison (SPEC §5), ours beside it: the immune network against the random baseline.
 
-Guo, Liu & Cui (2012), 10 runs each on a real robot: the immune network took **17 min** on average with **no
+Guo, Liu & Cui (2012), 10 runs each in their Webots simulation (§3): the immune network took **17 min** on average with **no
 collisions**; the random algorithm took **25 min** on average and collided **7 times**. We run the same two
 arbiters in ``one-door-v0`` (the paper's room and door, wheel dynamics, default noise) on seeds 0–9 (the paper's
 size) and 0–99, through the batch runner and its SQLite store (so a second call only summarises).
 
 How the measures differ:
 
-- **time**: the paper's minutes are wall-clock time of a physical robot, and the paper does not say whether a
-  run that never passed is included; ours are *simulated seconds to pass the door*, the mean over the episodes
+- **time**: the paper's minutes are the average time its Webots robot took to "complete the path-planning
+  task" (the paper says no more: not whether that is simulated or wall-clock time, nor whether a run that never
+  passed is included); ours are *simulated seconds to pass the door*, the mean over the episodes
   that passed (failures are counted in the success rate; ``mean time (fail = limit)`` counts them at the
   1000 s limit). Only the ratio random / immune is comparable.
 - **collisions**: the paper's "collided 7 times" reads as a total over its 10 runs (it may be a per-run mean);
@@ -94,8 +95,9 @@ def format_result(res: dict[str, Any]) -> str:
         lines.append(_markdown(head, body))
         lines.append(f"time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, "
                      f"ours {block['time_ratio_random_over_immune']:.1f}x")
-    lines.append("\nNote: the paper's times are real minutes of a physical robot; ours are simulated seconds to "
-                 "pass the door (see the module docstring). Compare the direction and the ratio, not the units.")
+    lines.append("\nNote: the paper's times are minutes its Webots robot took to complete the task, measured in a "
+                 "way it does not state; ours are simulated seconds to pass the door (see the module docstring). "
+                 "Compare the direction and the ratio, not the units.")
     return "\n".join(lines)
 
 
