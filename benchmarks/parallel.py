@@ -3,7 +3,9 @@
 The episodes are the random arbiter in ``one-door-v0`` with kinematic motion and a 300 s limit (~0.1–0.4 s of
 wall time each), so pool start-up does not dominate. Each pool is started and warmed up first (every worker
 imports immunav and builds a PyBullet client), then timed over the same seeds; start-up is reported apart.
-Target on the 2-core machine: speed-up >= 1.8×.
+Target on the 2-core machine: speed-up >= 1.8×. As a yardstick the same pools also time plain CPU-bound
+work, ``sum(range(n))`` (no simulation): the speed-up the machine itself gives two processes, which on shared 2-core
+machines was seen between 1.6× and 1.9×.
 
     python benchmarks/parallel.py [--episodes 40] [--workers 1 2] [--json]
 """
@@ -41,13 +43,31 @@ def _measure(jobs: list[dict], workers: int) -> dict:
             "episodes_per_s": round(len(jobs) / wall, 3), "simulated_s_per_s": round(sim_s / wall, 1)}
 
 
+def _yardstick(workers: int, tasks: int = 16, n: int = 15_000_000) -> float:
+    """Tasks/s of a CPU-bound builtin (``sum(range(n))``, no simulation) on ``workers`` processes."""
+    ex = ProcessExecutor(workers)
+    try:
+        list(ex.imap_unordered(sum, [range(10)] * (2 * workers)))
+        t0 = time.perf_counter()
+        outs = list(ex.imap_unordered(sum, [range(n)] * tasks))
+        wall = time.perf_counter() - t0
+    finally:
+        ex.close()
+    if not all(o.ok for o in outs):
+        raise RuntimeError(f"yardstick task failed: {next(o.error for o in outs if not o.ok)}")
+    return tasks / wall
+
+
 def run(episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0) -> dict:
-    """Throughput per worker count; ``speedup`` is the largest count's episodes/s over the first's."""
+    """Throughput per worker count; ``speedup`` is the largest count's episodes/s over the first's, and
+    ``machine_speedup`` the same for the yardstick loop, measured alongside."""
     cfg = SimConfig(world=replace(WorldConfig(), motion="kinematic"), time_limit=time_limit)
     jobs = [j.to_dict() for j in plan_jobs(["random"], ["one-door-v0"], list(range(episodes)), cfg)]
     rows = [_measure(jobs, w) for w in workers]
     speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
-    return {"rows": rows, "speedup": round(speedup, 2), "target": TARGET, "meets_target": speedup >= TARGET}
+    machine = _yardstick(workers[-1]) / _yardstick(workers[0])
+    return {"rows": rows, "speedup": round(speedup, 2), "target": TARGET, "meets_target": speedup >= TARGET,
+            "machine_speedup": round(machine, 2)}
 
 
 def _main() -> None:
@@ -65,6 +85,8 @@ def _main() -> None:
         print(f"{r['workers']} worker(s): {r['episodes_per_s']:6.2f} episodes/s  ({r['episodes']} episodes in "
               f"{r['wall_s']:.2f} s, {r['simulated_s_per_s']:.0f} simulated s/s; start-up {r['startup_s']:.2f} s)")
     print(f"speed-up {res['speedup']:.2f}x (target >= {TARGET}x): {'met' if res['meets_target'] else 'NOT met'}")
+    print(f"yardstick: plain CPU-bound work (sum over a range) gets {res['machine_speedup']:.2f}x from the same pools on this "
+          f"machine")
 
 
 if __name__ == "__main__":

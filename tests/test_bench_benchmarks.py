@@ -21,7 +21,7 @@ def test_parallel_benchmark_reports_both_worker_counts():
     res = _load("parallel").run(episodes=4, workers=(1, 2), time_limit=20.0)
     assert [r["workers"] for r in res["rows"]] == [1, 2]
     assert all(r["episodes"] == 4 and r["episodes_per_s"] > 0 for r in res["rows"])
-    assert res["speedup"] > 0 and isinstance(res["meets_target"], bool)
+    assert res["speedup"] > 0 and isinstance(res["meets_target"], bool) and res["machine_speedup"] > 0
 
 
 def test_paper_table_puts_the_paper_beside_ours(tmp_path):
