@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import functools
 import math
+from dataclasses import replace
 from typing import Any
 
 import gymnasium
@@ -59,7 +60,6 @@ from .behaviours import N_BEHAVIOURS
 from .registry import scenarios as _scenarios
 from .scenario import Scenario, ScenarioError
 from .simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
-from .world import WorldConfig
 
 __all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT"]
 
@@ -106,12 +106,9 @@ class ImmunavParallelEnv(ParallelEnv):
                                 f"robot(s), asked for {n_robots}")
         cfg = config or SimConfig()
         if motion is not None:
-            cfg = SimConfig(world=_replace(cfg.world, motion=motion), behaviours=cfg.behaviours,
-                            antigens=cfg.antigens, door_tol=cfg.door_tol, door_confirm=cfg.door_confirm,
-                            time_limit=cfg.time_limit)
+            cfg = replace(cfg, world=replace(cfg.world, motion=motion))
         if render_mode == "human":
-            cfg = SimConfig(world=_replace(cfg.world, gui=True), behaviours=cfg.behaviours, antigens=cfg.antigens,
-                            door_tol=cfg.door_tol, door_confirm=cfg.door_confirm, time_limit=cfg.time_limit)
+            cfg = replace(cfg, world=replace(cfg.world, gui=True))
         self.render_mode = render_mode
         self.render_size = render_size
         self.action_type, self.obs_type, self.max_cycles = action_type, obs_type, max_cycles
@@ -266,12 +263,6 @@ class ImmunavParallelEnv(ParallelEnv):
         from .render import top_down
 
         return top_down(self.sim.world, *self.render_size)
-
-
-def _replace(world: WorldConfig, **changes) -> WorldConfig:
-    from dataclasses import replace
-
-    return replace(world, **changes)
 
 
 def _zeros(space: spaces.Dict) -> dict:

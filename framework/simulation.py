@@ -21,7 +21,7 @@ from .arbiter import Observation
 from .behaviours import BehaviourContext, BehaviourParams, BehaviourRunner
 from .door import DoorTracker
 from .geometry import Arena
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError
 from .world import World, WorldConfig
 
 __all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
@@ -94,8 +94,6 @@ class Simulation:
         self.config = config or SimConfig()
         self.n_robots = n_robots
         if n_robots > scenario.max_robots:
-            from .scenario import ScenarioError
-
             raise ScenarioError(f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), "
                                 f"asked for {n_robots}")
         self.world = World(self.config.world, n_robots)
