@@ -25,7 +25,7 @@ from .registry import PluginError, arbiters, scenarios
 from .scenario import ScenarioError
 from .sensors import LaserSpec, SonarSpec
 from .simulation import SimConfig, Simulation
-from .world import WorldConfig
+from .world import DisplayError, WorldConfig
 
 __all__ = ["main", "build_parser", "UsageError", "add_command"]
 
@@ -267,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     handler = _COMMANDS[a.command][2]
     try:
         return handler(a)
-    except (UsageError, ConfigError, PluginError, ScenarioError) as exc:
+    except (UsageError, ConfigError, PluginError, ScenarioError, DisplayError) as exc:
         print(f"immunav {a.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import logging
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -23,9 +25,13 @@ from .geometry import Arena
 from .robot import RobotSpec, build_kinematic_body, build_wheeled_body
 from .sensors import LaserSpec, Readings, SensorLayout, SonarSpec
 
-__all__ = ["WorldConfig", "World", "Collision", "RobotState"]
+__all__ = ["WorldConfig", "World", "Collision", "RobotState", "DisplayError"]
 
 log = logging.getLogger(__name__)
+
+class DisplayError(RuntimeError):
+    """A GUI was asked for where there is no display."""
+
 
 Motion = Literal["dynamic", "kinematic"]
 Sensing = Literal["planar", "pybullet"]
@@ -164,6 +170,10 @@ class World:
             self._circles = arena.circle_arrays()
         cfg = self.config
         if self._client is None:
+            if cfg.gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+                # PyBullet would end the whole process ("cannot connect to X server"): refuse instead.
+                raise DisplayError("the PyBullet GUI needs a display and DISPLAY is not set; run headless "
+                                   "(gui=False, render_mode='rgb_array') or under xvfb-run")
             self._client = p.connect(p.GUI if cfg.gui else p.DIRECT)
         cid = self._client
         p.resetSimulation(physicsClientId=cid)

@@ -53,3 +53,11 @@ def test_trace_writes_every_decision(tmp_path) -> None:
     assert main(["run", "--time-limit", "3", "--trace", str(path), "--motion", "kinematic"]) == 0
     rows = [json.loads(ln) for ln in path.read_text().splitlines()]
     assert len(rows) == 30 and {"t", "antigens", "chosen", "seed"} <= set(rows[0])
+
+
+def test_gui_without_a_display_is_a_clear_error(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    r = subprocess.run([sys.executable, "-m", "immunav.framework.cli", "run", "--gui", "--time-limit", "1"],
+                       capture_output=True, text=True, env={k: v for k, v in __import__("os").environ.items()
+                                                            if k != "DISPLAY"})
+    assert r.returncode == 2 and "needs a display" in r.stderr and "Traceback" not in r.stderr
