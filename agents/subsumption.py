@@ -130,7 +130,6 @@ class SubsumptionArbiter(Arbiter):
 
     # ------------------------------------------------------------------ the layers
     def decide(self, obs: Observation) -> int:
-        a = obs.antigens
         door = self._door_to_pass(obs)
         # Layer 1, escape: a plan in progress runs to completion; being stuck or a new hit starts one.
         if obs.new_collision or obs.stuck:

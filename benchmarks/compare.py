@@ -25,7 +25,7 @@ import time
 from dataclasses import replace
 from typing import Any
 
-from immunav.framework import LaserSpec, SimConfig, Simulation, WorldConfig, arbiters, run_episode, scenarios
+from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, run_episode, scenarios
 from immunav.framework.config import parse_options
 
 DEFAULT_ROWS = ("random", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")

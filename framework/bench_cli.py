@@ -19,11 +19,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .cli import UsageError, add_command, non_negative_float, sim_config_from_args
+from .cli import UsageError, add_command, add_world_arguments, sim_config_from_args
 from .config import ConfigError
 from .registry import scenarios
-from .sensors import LaserSpec, SonarSpec
-from .world import WorldConfig
 
 __all__: list[str] = []
 
@@ -45,16 +43,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
                       help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)")
     what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds per combination (default: 10)")
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
-    what.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic")
-    what.add_argument("--sensing", choices=["planar", "pybullet"], default="planar")
-    what.add_argument("--laser-noise", type=non_negative_float, default=None, metavar="SIGMA",
-                      help=f"laser noise std, m (default: {LaserSpec().noise_std})")
-    what.add_argument("--sonar-noise", type=non_negative_float, default=None, metavar="SIGMA",
-                      help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
-    what.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
-                      help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
-    what.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
-                      help="episode time limit, simulated s (default: the scenario's)")
+    add_world_arguments(what)
     how = ap.add_argument_group("how")
     how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
     how.add_argument("--workers", type=_int, default=None, metavar="N", help="parallel workers (default: one per core)")

@@ -87,6 +87,11 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
                     help="set a scenario option (repeatable)")
     ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
                     help="set an arbiter option (repeatable)")
+    add_world_arguments(ap)
+
+
+def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """Motion, sensing, noise and time limit: what :func:`sim_config_from_args` reads (run and bench)."""
     ap.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic",
                     help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
     ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
