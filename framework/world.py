@@ -260,12 +260,6 @@ class World:
             out[i] = r
         return out
 
-    def clearance(self, i: int) -> float:
-        """Exact distance from robot i's body edge to the nearest arena element or other active robot."""
-        poses = np.array([r.pose for r in self.robots])
-        active = np.array([r.active for r in self.robots])
-        return float(_k.clearances(poses, self._boxes, self._circles, self.config.robot.radius, active)[i])
-
     def sync_bodies(self) -> None:
         """Move kinematic bodies to their robots' poses (they are moved lazily, only when a query needs it)."""
         if not self._stale:
@@ -452,11 +446,6 @@ class World:
             self._active.remove(i)
             self._stale.discard(i)
             p.removeBody(self._bodies[i], physicsClientId=self.client)
-
-    def bare_step(self) -> None:
-        """Advance physics one control period with no sensing, control or bookkeeping (for benchmarks)."""
-        for _ in range(self.config.substeps):
-            p.stepSimulation(physicsClientId=self.client)
 
 
 def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> tuple[float, float, float]:
