@@ -48,35 +48,25 @@ def add_command(name: str, help_text: str, configure: Callable[[argparse.Argumen
 
 
 # ---------------------------------------------------------------------------------------------- helpers
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
+def _bounded(convert: Callable[[str], float], minimum: float, below: str) -> Callable[[str], Any]:
+    """An argparse type: ``convert`` the text, refuse values under ``minimum`` with ``below`` (``{v}``: the text)."""
+    noun = "whole number" if convert is int else "number"
+
+    def parse(text: str):
+        try:
+            v = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a {noun}") from None
+        if not v >= minimum:  # also refuses NaN
+            raise argparse.ArgumentTypeError(below.format(v=text))
+        return v
+
+    return parse
 
 
-def non_negative_float(text: str) -> float:
-    """argparse type: a number >= 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"seeds are >= 0, got {v}")
-    return v
+_positive_int = _bounded(int, 1, "must be >= 1, got {v}")
+_seed = _bounded(int, 0, "seeds are >= 0, got {v}")
+non_negative_float = _bounded(float, 0.0, "must be >= 0, got {v}")  # public: bench uses it too
 
 
 def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
