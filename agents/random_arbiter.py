@@ -1,12 +1,23 @@
-"""``random``: the paper's baseline (SPEC §5), a uniformly random behaviour at each decision."""
+"""``random`` and ``random-stimulated``: the paper's baseline and the one that separates antigens from network.
+
+- ``random`` (paper §3): a uniformly random behaviour out of all 12, re-drawn every ``hold_s`` seconds.
+- ``random-stimulated``: uniformly random among the behaviours that the present antigens *stimulate* (net
+  paratope stimulation ``Σ_p m_ip y_p > 0`` under the idiotypic arbiter's hand-designed mapping for the
+  simulation's behaviour set), re-drawn every ``hold_s`` seconds and whenever the set of stimulated behaviours
+  changes; uniform over all 12 when none is stimulated. The same behaviours and antigens as the network, no
+  concentrations and no antibody–antibody terms: a comparison with it tells what the network's dynamics add to
+  "what the antigens say".
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from immunav.framework import N_BEHAVIOURS, Arbiter, Observation
+import numpy as np
 
-__all__ = ["RandomArbiter", "RandomConfig"]
+from immunav.framework import N_BEHAVIOURS, Arbiter, ArbiterContext, ConfigError, Observation
+
+__all__ = ["RandomArbiter", "RandomConfig", "RandomStimulatedArbiter", "RandomStimulatedConfig"]
 
 
 @dataclass(frozen=True)
@@ -20,7 +31,7 @@ class RandomConfig:
     hold_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.hold_s < 0:
+        if not self.hold_s >= 0:
             raise ValueError(f"hold_s must be >= 0, got {self.hold_s}")
 
 
@@ -41,3 +52,65 @@ class RandomArbiter(Arbiter):
             self._choice = int(self.rng.integers(N_BEHAVIOURS))
             self._until = obs.time + self.config.hold_s
         return self._choice
+
+
+@dataclass(frozen=True)
+class RandomStimulatedConfig:
+    """``hold_s`` as for ``random``; ``mapping``: a mapping file whose paratope says which antigen stimulates
+    which behaviour (empty: the idiotypic arbiter's hand-designed one for the simulation's behaviour set)."""
+
+    hold_s: float = 1.0
+    mapping: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.hold_s >= 0:
+            raise ValueError(f"hold_s must be >= 0, got {self.hold_s}")
+
+
+class RandomStimulatedArbiter(Arbiter):
+    """Uniformly random among the behaviours the present antigens stimulate (module docstring)."""
+
+    Config = RandomStimulatedConfig
+    description = "Uniformly random among the behaviours the present antigens stimulate (no network dynamics)."
+    version = 0
+
+    def __init__(self, config: RandomStimulatedConfig | None = None) -> None:
+        super().__init__(config)
+        self._paratope: np.ndarray | None = None
+        self._load(self.context)
+
+    def _load(self, context: ArbiterContext) -> None:
+        from immunav.agents.idiotypic.mappings import Mapping, MappingError, default_mapping
+
+        try:
+            m = Mapping.load(self.config.mapping) if self.config.mapping else default_mapping(context.behaviour_set)
+        except MappingError as exc:
+            raise ConfigError(str(exc)) from None
+        if m.behaviours not in (None, context.behaviour_set):
+            raise ConfigError(f"the mapping {self.config.mapping!r} is for the {m.behaviours} behaviour set, but the "
+                              f"simulation runs the {context.behaviour_set} set")
+        self._paratope = m.paratope
+
+    def setup(self, context: ArbiterContext) -> None:
+        if context != self.context:
+            self._load(context)
+        super().setup(context)
+
+    def reset(self, rng) -> None:
+        super().reset(rng)
+        self._choice = 0
+        self._until = -1.0
+        self._stimulated: tuple[int, ...] = ()
+
+    def decide(self, obs: Observation) -> int:
+        s = self._paratope @ obs.antigens.astype(float)
+        stimulated = tuple(int(i) for i in np.flatnonzero(s > 0))
+        if obs.time >= self._until - 1e-9 or stimulated != self._stimulated:
+            pool = stimulated or tuple(range(N_BEHAVIOURS))
+            self._choice = int(pool[int(self.rng.integers(len(pool)))])
+            self._until = obs.time + self.config.hold_s
+            self._stimulated = stimulated
+        return self._choice
+
+    def trace(self) -> dict:
+        return {"stimulated": list(self._stimulated)}

@@ -7,12 +7,12 @@ third-party packages) found through entry points.
 from __future__ import annotations
 
 from .antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
-from .arbiter import Arbiter, NoConfig, Observation
-from .behaviours import N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
+from .arbiter import Arbiter, ArbiterContext, NoConfig, Observation
+from .behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
 from .config import ConfigError, make_config
 from .door import DoorTracker, TrackedDoor, detect_doors
 from .graph import analyse as analyse_graph, build_graph, export_graph
-from .episode import EpisodeResult, run_episode
+from .episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
 from .geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from .registry import PluginError, Registry, arbiters, scenarios
 from .robot import RobotSpec
@@ -22,12 +22,12 @@ from .simulation import RobotMetrics, SimConfig, Simulation, fitness
 from .world import Collision, World, WorldConfig
 
 __all__ = [
-    "Antigen", "AntigenParams", "Arbiter", "Arena", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
+    "Antigen", "AntigenParams", "Arbiter", "ArbiterContext", "Arena", "BEHAVIOUR_SETS", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
     "Collision", "ConfigError", "Cylinder", "DoorTracker", "EpisodeResult", "LaserSpec", "N_ANTIGENS",
     "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",
     "RobotSpec", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
     "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
-    "run_episode", "scenarios", "analyse_graph", "build_graph", "export_graph",
+    "run_episode", "run_cycles", "RunMetrics", "RunResult", "scenarios", "analyse_graph", "build_graph", "export_graph",
     "parallel_env", "env", "gym_env", "ArbiterPolicy",
 ]
 

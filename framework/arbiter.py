@@ -1,8 +1,10 @@
 """The arbiter plugin interface: given what its robot senses, an arbiter returns the behaviour to run.
 
-To write one, subclass :class:`Arbiter` and implement :meth:`Arbiter.decide`. Optional hooks: :meth:`reset`
-(called at the start of every episode with the arbiter's own seeded generator) and :meth:`trace` (the internals
-of the last decision, written by ``immunav run --trace``). Set ``Config`` to a frozen dataclass to take options
+To write one, subclass :class:`Arbiter` and implement :meth:`Arbiter.decide`. Optional hooks: :meth:`setup`
+(what the simulation it will drive is like, before its first episode: the behaviour set, the control period),
+:meth:`reset` (called at the start of every episode, and of every cycle of a run, with the arbiter's own seeded
+generator; what the arbiter has learnt is its own to keep), :meth:`trace` (the internals of the last decision,
+written by ``immunav run --trace``) and :meth:`stats` (figures about its decisions, stored with a run's result). Set ``Config`` to a frozen dataclass to take options
 (``immunav run --arbiter-opt key=value``), and ``description`` and ``version`` for ``immunav plugins``.
 """
 
@@ -18,7 +20,7 @@ from .behaviours import Behaviour
 from .door import DoorSighting, TrackedDoor
 from .sensors import Readings
 
-__all__ = ["Arbiter", "Observation", "NoConfig"]
+__all__ = ["Arbiter", "ArbiterContext", "Observation", "NoConfig"]
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,8 @@ class Observation:
     - ``antigens``: the 9 antigen flags of the paper's table 1, by priority (see :mod:`.antigens`).
     - ``door``: the recognised door in the odometry frame, or None; ``sighting``: the door seen in this scan.
     - ``odom``: the robot's own pose estimate (x, y, yaw); ``time``: seconds since the start.
-    - ``running``: the behaviour now running, ``preemptible``: whether choosing another will replace it.
+    - ``running``: the behaviour now running, ``running_since``: when it started (with ``running``, it tells one
+      run of a behaviour from the next), ``preemptible``: whether choosing another will replace it.
     - ``in_contact``/``new_collision``/``collisions``: what the bumper says.
     """
 
@@ -45,12 +48,23 @@ class Observation:
     odom: np.ndarray
     time: float
     running: Behaviour | None
+    running_since: float
     preemptible: bool
     in_contact: bool
     new_collision: bool
     collisions: int
     stuck: bool
     door_width: float
+
+
+@dataclass(frozen=True)
+class ArbiterContext:
+    """What an arbiter is told about the simulation it will drive (:meth:`Arbiter.setup`)."""
+
+    behaviour_set: str = "primitive"
+    control_dt: float = 0.1
+    door_width: float = 0.22
+    side_deg: float = 30.0  # where the antigens' side sectors begin (AntigenParams.side_deg)
 
 
 class Arbiter(ABC):
@@ -65,6 +79,15 @@ class Arbiter(ABC):
         if not isinstance(self.config, self.Config):
             raise TypeError(f"{type(self).__name__} takes a {self.Config.__name__}, got {type(config).__name__}")
         self.rng = np.random.default_rng(0)
+        self.context = ArbiterContext()
+
+    def setup(self, context: ArbiterContext) -> None:
+        """Before the first episode, and again whenever the simulation changes (optional hook).
+
+        Framework-owned part: stores ``context``; override (and call ``super().setup``) to check or adapt to it.
+        Raise :class:`~.config.ConfigError` if the arbiter cannot drive such a simulation.
+        """
+        self.context = context
 
     def reset(self, rng: np.random.Generator) -> None:
         """Start of an episode. Framework-owned part: stores ``rng``; override and call ``super().reset``."""
@@ -76,4 +99,8 @@ class Arbiter(ABC):
 
     def trace(self) -> dict[str, Any]:
         """Internals of the last decision for ``--trace`` (optional)."""
+        return {}
+
+    def stats(self) -> dict[str, Any]:
+        """JSON-able figures about the decisions since the arbiter was made (optional), kept with a run's result."""
         return {}

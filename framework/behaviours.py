@@ -1,8 +1,8 @@
-"""The paper's 12 behaviours (SPEC §2) as motion primitives, shared by every arbiter.
+"""The paper's 12 behaviours (paper §2) as motion primitives, shared by every arbiter, in two sets.
 
 Each behaviour turns the robot's situation into wheel speeds at every control step until it is *done*. Speeds
 are fractions of the top wheel speed (8 rad/s = 0.2 m/s); headings come from the gyro, positions from
-odometry. With the default :class:`BehaviourParams`:
+odometry. Ten behaviours are the same in both sets; with the default :class:`BehaviourParams`:
 
 | id | behaviour | wheels | ends | pre-emptible |
 |---|---|---|---|---|
@@ -12,16 +12,27 @@ odometry. With the default :class:`BehaviourParams`:
 | 3 | forward | both 1.0 (0.2 m/s) | after 1.0 s | yes |
 | 4, 5 | forward turning right / left 25° | 0.15 m/s on an arc of 25° per second | turned 25° (or 2 s) | yes |
 | 10, 11 | forward turning right / left 45° | 0.15 m/s on an arc of 45° per second | turned 45° (or 2 s) | yes |
-| 6 | reach target | go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame | never (runs until pre-empted or through) | yes |
-| 7 | search for the target | spin in place up to 180° (the laser sees the other half), then head for the most open direction (the widest clear window, at least the body's width) for 1.5 s | after the drive | yes |
 
-Reach target with no recognised door behaves as search.
+Reach target (6) and search (7) differ (``SimConfig.behaviour_set``):
+
+| set | id | behaviour | ends | pre-emptible |
+|---|---|---|---|---|
+| ``primitive`` (default) | 6 | reach target: forward at 0.15 m/s, turning at ``reach_gain`` (2/s) × μ, μ the paper's heading deviation (eq. 7) of the door seen in this scan, or the tracked door's bearing when it is out of view; straight on when the door is behind (\|μ\| > 90°) and its centre within 0.15 m (the robot is in the doorway); straight on when no door is recognised. No approach point, no back-out, no obstacle avoidance | never (runs until pre-empted) | yes |
+| ``primitive`` | 7 | search: turn in place at the slow turn speed (1.2 rad/s) up to 360° so that the laser sweeps the whole room, the way the robot last turned (left at first) | turned 360° | yes |
+| ``assisted`` | 6 | reach target: go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame; with no door, as search | never | yes |
+| ``assisted`` | 7 | search: spin up to 180°, then head for the most open direction (the widest clear window, at least the body's width) for 1.5 s | after the drive | yes |
+
+``assisted`` is the set of the first version: its two composite behaviours are planners that pass the door on
+their own ("search, then reach target" passes every seed of ``one-door-v0``), so with them every arbiter
+looks alike. ``primitive`` leaves obstacle avoidance and the door-frame negotiation to the antigens (d_mro
+shrinks from 0.15 m to 0.02 m as the door nears) and to the arbiter: it is the set the framework measures
+arbitration with, and the one behind every figure quoted against the paper.
 
 **Arbitration.** The arbiter is consulted at every control step (10 Hz). Choosing the running behaviour again
 continues it; choosing another pre-empts it only if the running one is pre-emptible or done. Stop-and-turn and
 reverse are not pre-emptible: a turn in place cannot hit anything (the body is round), and a 45° turn needs
-~0.7 s, so a behaviour re-chosen every 0.1 s would never turn more than a few degrees (NAV-NOTES trap 4).
-A new collision ends any behaviour at once so the arbiter can respond.
+~0.7 s, so a behaviour re-chosen every 0.1 s would never turn more than a few degrees. A new collision ends any
+behaviour at once so the arbiter can respond.
 """
 
 from __future__ import annotations
@@ -29,14 +40,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Literal
 
 import numpy as np
 
-from .door import TrackedDoor
+from .door import DoorSighting, TrackedDoor
 from .robot import RobotSpec
 from .sensors import Readings
 
-__all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "N_BEHAVIOURS"]
+__all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "BehaviourSet", "BEHAVIOUR_SETS",
+           "N_BEHAVIOURS"]
+
+BehaviourSet = Literal["primitive", "assisted"]
+BEHAVIOUR_SETS: tuple[str, ...] = ("primitive", "assisted")
 
 
 class Behaviour(IntEnum):
@@ -68,7 +84,12 @@ _NOT_PREEMPTIBLE = {Behaviour.REVERSE, *_TURNS}
 
 @dataclass(frozen=True)
 class BehaviourParams:
-    """Speeds (fractions of the top wheel speed), durations (s) and tolerances of the behaviours."""
+    """Speeds (fractions of the top wheel speed), durations (s) and tolerances of the behaviours.
+
+    ``reach_*``, ``doorway_m`` and ``search_turn_deg`` are the primitive set's (module docstring);
+    ``approach_*``, ``pass_speed_mps``, ``lateral_ok_m``, ``back_out_m`` and ``search_spin_rate``/``search_drive_s``
+    the assisted set's.
+    """
 
     forward_speed: float = 1.0
     forward_s: float = 1.0
@@ -87,6 +108,10 @@ class BehaviourParams:
     back_out_m: float = 0.035
     search_spin_rate: float = 1.5
     search_drive_s: float = 1.5
+    reach_speed_mps: float = 0.15
+    reach_gain: float = 2.0
+    doorway_m: float = 0.15
+    search_turn_deg: float = 360.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -106,6 +131,7 @@ class BehaviourContext:
     door: TrackedDoor | None
     time: float
     new_collision: bool = False
+    sighting: DoorSighting | None = None  # the door seen in this scan, if any
 
 
 def _wrap(a: float) -> float:
@@ -115,16 +141,23 @@ def _wrap(a: float) -> float:
 class BehaviourRunner:
     """Runs one robot's current behaviour and applies the pre-emption rule."""
 
-    def __init__(self, spec: RobotSpec, params: BehaviourParams | None = None, control_dt: float = 0.1) -> None:
+    def __init__(self, spec: RobotSpec, params: BehaviourParams | None = None, control_dt: float = 0.1,
+                 behaviour_set: str = "primitive") -> None:
+        if behaviour_set not in BEHAVIOUR_SETS:
+            raise ValueError(f"unknown behaviour set {behaviour_set!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
         self.spec = spec
         self.params = params or BehaviourParams()
         self.control_dt = control_dt
+        self.behaviour_set = behaviour_set
         self.current: Behaviour | None = None
+        self.started_at = 0.0  # when the running behaviour started (identifies one run of it)
+        self._turn_sign = 1.0  # the way the robot last turned (primitive search keeps turning that way)
         self.done = True
         self._start_t = 0.0
         self._start_yaw = 0.0
         self._phase = ""
         self._spun = 0.0
+        self._dir = 1.0
         self._last_yaw = 0.0
         self._goal_yaw = 0.0
 
@@ -143,8 +176,10 @@ class BehaviourRunner:
 
     def _start(self, b: Behaviour, ctx: BehaviourContext) -> None:
         self.current, self.done = b, False
+        self.started_at = ctx.time
         self._start_t, self._start_yaw, self._last_yaw = ctx.time, ctx.odom[2], ctx.odom[2]
         self._phase, self._spun = "", 0.0
+        self._dir = self._turn_sign  # primitive search: the way the robot last turned, fixed for the whole scan
 
     # ------------------------------------------------------------------ wheel commands
     def command(self, ctx: BehaviourContext) -> np.ndarray:
@@ -175,12 +210,18 @@ class BehaviourRunner:
                 self.done = True  # the last step turns only what is left
                 rate = math.copysign(max(remaining, 0.0) / self.control_dt, ang)
             return self._unicycle(P.arc_speed_mps, rate)
+        if self.behaviour_set == "primitive":
+            if b == Behaviour.REACH_TARGET:
+                return self._reach_primitive(ctx)
+            return self._search_primitive(ctx)
         if b == Behaviour.REACH_TARGET and ctx.door is not None:
             return self._reach(ctx)
         return self._search(ctx, elapsed)
 
     def _unicycle(self, v: float, w: float) -> np.ndarray:
         """Wheel speeds for forward speed v (m/s) and turn rate w (rad/s), scaled down to the wheels' limit."""
+        if abs(w) > 1e-9:
+            self._turn_sign = math.copysign(1.0, w)
         r, half = self.spec.wheel_radius, self.spec.track / 2
         wl, wr = (v - w * half) / r, (v + w * half) / r
         peak = max(abs(wl), abs(wr))
@@ -237,6 +278,34 @@ class BehaviourRunner:
         err = _wrap(math.atan2(want[1], want[0]) - pose[2])
         return self._steer(err, P.pass_speed_mps, spin_above=math.radians(20))
 
+    # ------------------------------------------------------------------ the primitive set
+    def _reach_primitive(self, ctx: BehaviourContext) -> np.ndarray:
+        """Forward, turning at ``reach_gain`` × μ towards the recognised door (paper eq. 7)."""
+        P, door = self.params, ctx.door
+        if door is None:
+            return self._unicycle(P.reach_speed_mps, 0.0)
+        bearing, dist = door.bearing_distance(ctx.odom)
+        mu = bearing
+        s = ctx.sighting
+        if s is not None and _sighting_is(s, door, ctx.odom):
+            mu = s.mu  # eq. 7 on this scan's posts
+        if abs(mu) > math.pi / 2 and dist < P.doorway_m:
+            return self._unicycle(P.reach_speed_mps, 0.0)  # in the doorway: the centre is behind, keep going
+        return self._unicycle(P.reach_speed_mps, P.reach_gain * mu)
+
+    def _search_primitive(self, ctx: BehaviourContext) -> np.ndarray:
+        """Turn in place up to ``search_turn_deg`` so the laser sweeps the room, then end."""
+        P = self.params
+        self._spun += abs(_wrap(ctx.odom[2] - self._last_yaw))
+        self._last_yaw = ctx.odom[2]
+        rate = P.turn_speed * self.spec.max_turn_rate
+        left = math.radians(P.search_turn_deg) - self._spun
+        if left <= rate * self.control_dt:
+            self.done = True
+            rate = max(left, 0.0) / self.control_dt
+        return self._spin(self._dir * rate)
+
+    # ------------------------------------------------------------------ the assisted set
     def _search(self, ctx: BehaviourContext, elapsed: float) -> np.ndarray:
         """Spin up to 180° looking for the door, then head for the most open direction."""
         P = self.params
@@ -264,6 +333,13 @@ def _widest_opening(laser: np.ndarray, angles: np.ndarray, radius: float, reach:
     padded = np.pad(laser, half, mode="edge")
     clear = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).min(axis=1)
     return int(np.argmax(clear))
+
+
+def _sighting_is(s: DoorSighting, door: TrackedDoor, pose, agree_m: float = 0.06) -> bool:
+    """Whether a sighting (robot frame) is the tracked door (odometry frame)."""
+    c, sn = math.cos(pose[2]), math.sin(pose[2])
+    mx, my = (s.left[0] + s.right[0]) / 2, (s.left[1] + s.right[1]) / 2
+    return math.hypot(pose[0] + c * mx - sn * my - door.cx, pose[1] + sn * mx + c * my - door.cy) <= agree_m
 
 
 def _rear_sonar(readings: Readings) -> float:

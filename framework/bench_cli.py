@@ -1,10 +1,13 @@
 """``immunav bench``: every arbiter × scenario × seed, in parallel, into a crash-safe SQLite file, summarised.
 
+A row is one run of the paper's protocol (``--cycles K`` / ``--budget-s T``; by default a single pass).
+
     immunav bench --arbiters idiotypic,random,subsumption --scenarios one-door-v0 --seeds 100 --db results.sqlite
+    immunav bench --arbiters idiotypic:learn=true,random-stimulated --cycles 10 --seeds 30 --db runs.sqlite
     immunav bench --summary-only --db results.sqlite [--csv summary.csv] [--plots figs/]
     immunav bench --replay ROW --db results.sqlite
 
-Killed at any moment and started again with the same command, a batch runs only the episodes that are missing.
+Killed at any moment and started again with the same command, a batch runs only the runs that are missing.
 See docs/batch.md.
 """
 
@@ -41,7 +44,8 @@ def _configure(ap: argparse.ArgumentParser) -> None:
                       help="arbiter specs id[:key=value,...], comma- or space-separated (default: idiotypic,random)")
     what.add_argument("--scenarios", nargs="+", default=["one-door-v0"], metavar="SPEC",
                       help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)")
-    what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds per combination (default: 10)")
+    what.add_argument("--seeds", type=_int, default=10, metavar="N",
+                      help="seeds (runs) per combination (default: 10)")
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
     add_world_arguments(what)
     how = ap.add_argument_group("how")
@@ -113,7 +117,7 @@ def _run(a: argparse.Namespace) -> int:
                      sim_config_from_args(a))  # every name and option checked before the file is touched
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))
-        print(f"bench: {len(jobs)} episodes planned, {len(jobs) - todo} already in {a.db}, {todo} to run",
+        print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run",
               file=sys.stderr)
         report = None
         if todo:
@@ -129,7 +133,7 @@ def _run(a: argparse.Namespace) -> int:
                     report = run_batch(jobs, store, executor, progress=not a.no_progress)
             except StoreError as exc:
                 stored = store.count() - before
-                raise UsageError(f"{exc}; {stored} episode(s) of this run were stored and are kept, "
+                raise UsageError(f"{exc}; {stored} run(s) of this batch were stored and are kept, "
                                  f"{todo - stored} were not: run the same command again to resume") from None
             for job, err in report.failed:
                 print(f"bench: FAILED {'/'.join(job.label)} seed {job.seed}: {err}", file=sys.stderr)
@@ -147,7 +151,7 @@ def _summary_only(a: argparse.Namespace) -> int:
     with ResultStore(a.db, readonly=True) as store:
         rows = store.rows()
     if not rows:
-        raise UsageError(f"results database {str(a.db)!r} holds no episodes")
+        raise UsageError(f"results database {str(a.db)!r} holds no runs")
     _report(a, rows)
     return 0
 
@@ -176,7 +180,7 @@ def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None
         return
     print(format_table(groups))
     if tests:
-        print("\nMann–Whitney U, two-sided (time: every episode, a failure at the time limit):")
+        print("\nMann–Whitney U, two-sided (time: every run's simulated time, a failed cycle at the time limit):")
         print(format_pairs(tests))
     for w in written:
         print(f"wrote {w}", file=sys.stderr)
@@ -191,7 +195,7 @@ def _replay(a: argparse.Namespace) -> int:
         metrics = replay(row)
     except ConfigError as exc:
         raise UsageError(f"row {row.id} cannot be re-run with this immunav: {exc}") from None
-    same = metrics == row.metrics
+    same = all(metrics.get(k) == v for k, v in row.metrics.items())  # what was stored is reproduced
     now = package_versions()
     drift = {k: (v, now.get(k)) for k, v in row.versions.items() if now.get(k) != v}
     if a.json:

@@ -1,6 +1,6 @@
 """The ``immunav`` command line.
 
-    immunav run --scenario one-door-v0 --arbiter random --seed 0 [--episodes N] [--json]
+    immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --budget-s T] [--episodes N] [--json]
     immunav plugins
 
 Every user error (an unknown name, a bad number, an impossible setting) prints one line saying what is
@@ -20,6 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from .behaviours import BEHAVIOUR_SETS
 from .config import ConfigError, parse_options
 from .registry import PluginError, arbiters, scenarios
 from .scenario import ScenarioError
@@ -65,6 +66,7 @@ def _bounded(convert: Callable[[str], float], minimum: float, below: str) -> Cal
 
 
 _positive_int = _bounded(int, 1, "must be >= 1, got {v}")
+_positive_float = _bounded(float, 1e-300, "must be > 0, got {v}")
 _seed = _bounded(int, 0, "seeds are >= 0, got {v}")
 non_negative_float = _bounded(float, 0.0, "must be >= 0, got {v}")  # public: bench uses it too
 
@@ -80,8 +82,23 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
     add_world_arguments(ap)
 
 
+def _behaviour_set(text: str) -> str:
+    if text not in BEHAVIOUR_SETS:
+        raise argparse.ArgumentTypeError(f"unknown behaviour set {text!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
+    return text
+
+
 def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """Motion, sensing, noise and time limit: what :func:`sim_config_from_args` reads (run and bench)."""
+    """Behaviours, protocol, motion, sensing, noise and time limit: what :func:`sim_config_from_args` reads (run
+    and bench)."""
+    ap.add_argument("--behaviours", type=_behaviour_set, default="primitive", metavar="SET",
+                    help="behaviour set: primitive (reach target steers by eq. 7, search turns on the spot) or "
+                         "assisted (the two are planners) (default: %(default)s)")
+    ap.add_argument("--cycles", type=_positive_int, default=None, metavar="K",
+                    help="a run of K cycles, each from a fresh start pose, learning carried across (default: 1, "
+                         "or as many as --budget-s allows)")
+    ap.add_argument("--budget-s", type=_positive_float, default=None, metavar="T",
+                    help="end the run after T simulated seconds in all (the paper's fixed time)")
     ap.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic",
                     help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
     ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
@@ -92,8 +109,10 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
                     help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
     ap.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
                     help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
+    ap.add_argument("--laser-beams", type=_bounded(int, 2, "must be >= 2, got {v}"), default=None, metavar="N",
+                    help=f"laser beams over its field of view (default: {LaserSpec().beams}; the paper's is 361)")
     ap.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
-                    help="episode time limit, simulated seconds (default: the scenario's)")
+                    help="one cycle's time limit, simulated seconds (default: the scenario's)")
 
 
 def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
@@ -102,12 +121,16 @@ def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
         laser, sonar = LaserSpec(), SonarSpec()
         if a.laser_noise is not None:
             laser = replace(laser, noise_std=a.laser_noise)
+        if a.laser_beams is not None:
+            laser = replace(laser, beams=a.laser_beams)
         if a.sonar_noise is not None:
             sonar = replace(sonar, noise_std=a.sonar_noise)
         world = WorldConfig(motion=a.motion, sensing=a.sensing, laser=laser, sonar=sonar,
                             gui=getattr(a, "gui", False),
                             **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}))
-        return SimConfig(world=world, time_limit=a.time_limit or None)
+        cycles = a.cycles if a.cycles is not None or a.budget_s is not None else 1
+        return SimConfig(world=world, time_limit=a.time_limit or None, behaviour_set=a.behaviours, cycles=cycles,
+                         budget_s=a.budget_s)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -124,7 +147,7 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
     add_sim_arguments(ap)
     ap.add_argument("--seed", type=_seed, default=0, help="seed of the (first) episode (default: 0)")
     ap.add_argument("--episodes", type=_positive_int, default=1, metavar="N",
-                    help="run seeds seed .. seed+N-1 and print a summary (default: 1)")
+                    help="run seeds seed .. seed+N-1 (one run of --cycles each) and print a summary (default: 1)")
     ap.add_argument("--json", action="store_true", help="print JSON (one object; with --episodes, one per "
                                                         "line then the summary)")
     ap.add_argument("--trace", type=Path, metavar="FILE",
@@ -160,10 +183,11 @@ class _TraceWriter:
 
 
 def _run(a: argparse.Namespace) -> int:
-    from .episode import run_episode
+    from .episode import run_cycles
 
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
+    single = cfg.cycles == 1
     trace = _TraceWriter(a.trace) if a.trace else None
     sim = Simulation(scen, 1, cfg)
     results = []
@@ -172,15 +196,17 @@ def _run(a: argparse.Namespace) -> int:
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
                 trace({"seed": seed, **rec})  # type: ignore[misc]
 
-            res = run_episode(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
+            res = run_cycles(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
             m = res.metrics.as_dict()
+            if res.arbiter_stats[0]:
+                m["arbiter_stats"] = res.arbiter_stats[0]
             results.append(m)
             row = {"scenario": a.scenario, "arbiter": a.arbiter, "seed": seed, **m}
             if a.json:
                 if a.episodes > 1:
                     print(json.dumps(row), flush=True)
             else:
-                print(_format_row(row), flush=True)
+                print(_format_row(row) if single else _format_run(row), flush=True)
     finally:
         sim.close()
         if trace:
@@ -190,7 +216,7 @@ def _run(a: argparse.Namespace) -> int:
             print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
         return 0
     summary = _summary(results)
-    print(json.dumps({"summary": summary}) if a.json else _format_summary(summary))
+    print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, single))
     return 0
 
 
@@ -200,18 +226,35 @@ def _format_row(r: dict[str, Any]) -> str:
             f"path {r['path_m']:6.2f} m  L_f {r['fitness']:.3e}")
 
 
+def _format_run(r: dict[str, Any]) -> str:
+    per = "-" if r["mean_pass_time_s"] is None else f"{r['mean_pass_time_s']:.1f} s"
+    return (f"seed {r['seed']:>4}  passes {r['passes']:>3}/{r['cycles']:<3}  time per pass {per:>8}  collisions "
+            f"{r['collisions']:>3}  run {r['time_s']:8.1f} s ({r['time_s'] / 60:.1f} min)  L_f {r['fitness']:.3e}")
+
+
 def _summary(results: list[dict[str, Any]]) -> dict[str, Any]:
     times = [r["time_s"] for r in results]
-    return {"episodes": len(results), "success_rate": sum(r["passed"] for r in results) / len(results),
+    pass_times = [c["time_s"] for r in results for c in r["per_cycle"] if c["passed"]]
+    cycles = sum(r["cycles"] for r in results)
+    return {"runs": len(results), "episodes": len(results), "cycles": cycles,
+            "passes": sum(r["passes"] for r in results),
+            "success_rate": sum(r["passes"] for r in results) / cycles if cycles else 0.0,
             "mean_time_s": statistics.fmean(times), "median_time_s": statistics.median(times),
+            "mean_pass_time_s": statistics.fmean(pass_times) if pass_times else None,
             "collisions_per_episode": statistics.fmean(r["collisions"] for r in results),
             "mean_fitness": statistics.fmean(r["fitness"] for r in results)}
 
 
-def _format_summary(s: dict[str, Any]) -> str:
-    return (f"summary: {s['episodes']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
-            f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
-            f"{s['collisions_per_episode']:.2f}, mean L_f {s['mean_fitness']:.3e}")
+def _format_summary(s: dict[str, Any], single: bool = True) -> str:
+    if single:
+        return (f"summary: {s['episodes']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
+                f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
+                f"{s['collisions_per_episode']:.2f}, mean L_f {s['mean_fitness']:.3e}")
+    per = "-" if s["mean_pass_time_s"] is None else f"{s['mean_pass_time_s']:.1f} s"
+    return (f"summary: {s['runs']} runs, {s['passes']}/{s['cycles']} cycles passed "
+            f"({100 * s['success_rate']:.0f} %), time per pass {per}, mean run {s['mean_time_s']:.1f} s "
+            f"({s['mean_time_s'] / 60:.1f} min), collisions/run {s['collisions_per_episode']:.2f}, mean L_f "
+            f"{s['mean_fitness']:.3e}")
 
 
 # ---------------------------------------------------------------------------------------------- plugins

@@ -12,7 +12,13 @@ post's reading, y the right post's and θ the angle between those two beams:
   180°, so ``(γ − 180) × 0.5`` is the bearing of beam index γ (the left post's jump) relative to the heading.
   We write it for any layout as ``μ = bearing(left post) − ω``: the bearing of the door's centre.
 
-A region is a door when ``|d − width| ≤ tol``. Two filters keep false doors out (``../shared/NAV-NOTES.md``):
+A region is a door when ``|d − (width + bias_k · h · Δθ)| ≤ tol``, Δθ the angle between adjacent beams. The
+estimate's error is one-sided: the two posts' beams are the last ones that still hit the wall, so each lies up to
+one beam's arc (h · Δθ) outside the true edge and d reads long, the more so the farther the door. Measured with
+the default laser (σ 0.005 m) over 600 scans from region B per gap, d − width averaged +0.6 h·Δθ with a residual
+spread (1–99 %) of about ±0.012 m, for 181 and 361 beams alike (``docs/idiotypic.md`` §4): so the band is centred on
+the expected overshoot (``bias_k`` = 0.6) with half-width ``tol`` = 0.02 m, which accepts a 0.22 m door in
+≥ 99 % of scans and rejects 0.18 m and 0.26 m gaps in ≥ 99 %. Two filters keep false doors out (``../shared/NAV-NOTES.md``):
 every beam between the posts must reach beyond both posts by ``margin`` (walls seen at a grazing angle jump
 too), and the tracker accepts a door only after ``confirm`` consistent scans and forgets it after a contact,
 after ``forget_s`` unseen, or once the robot is through it; a door it has been through is remembered, and
@@ -28,7 +34,7 @@ import numpy as np
 
 from ._kernels import door_candidates
 
-__all__ = ["door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
+__all__ = ["DOOR_TOL", "DOOR_BIAS_K", "door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
            "detect_doors", "DoorTracker", "TrackedDoor"]
 
 
@@ -75,24 +81,30 @@ class DoorSighting:
     right_index: int
 
 
-def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, tol: float = 0.05,
-                 jump: float = 0.12, margin: float = 0.05) -> list[DoorSighting]:
-    """All gaps in one laser scan whose width (eq. 3) is within ``tol`` of ``width``, nearest first.
+DOOR_TOL = 0.02  # m, half-width of the acceptance band (see the module docstring)
+DOOR_BIAS_K = 0.6  # expected overshoot of eq. 3, in beam arcs at the door's distance
+
+
+def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, tol: float = DOOR_TOL,
+                 jump: float = 0.12, margin: float = 0.05, bias_k: float = DOOR_BIAS_K) -> list[DoorSighting]:
+    """All gaps in one laser scan whose width (eq. 3) is within ``tol`` of ``width`` plus the expected
+    overshoot ``bias_k · h · Δθ`` (see the module docstring), nearest first.
 
     ``ranges`` and ``angles`` run right to left; ``jump`` is the least change between adjacent beams that marks
     a post; ``margin`` how far beyond both posts the beams between them must reach.
     """
     r = np.asarray(ranges, dtype=float)
+    step = abs(float(angles[1] - angles[0])) if len(angles) > 1 else 0.0
     out: list[DoorSighting] = []
     # Each rising jump paired with the first falling jump after it, beams between reaching beyond both posts.
     for i, j in door_candidates(r, jump, margin).tolist():
         y, x = float(r[i]), float(r[j])
         theta = float(angles[j] - angles[i])
-        d = door_width(x, y, theta)
-        if abs(d - width) > tol or x <= 0 or y <= 0:
+        if x <= 0 or y <= 0:
             continue
+        d = door_width(x, y, theta)
         h = door_distance(x, y, d)
-        if h <= 1e-6:
+        if h <= 1e-6 or abs(d - width - bias_k * h * step) > tol:
             continue
         om = angle_omega(x, h, d)
         aj, ai = float(angles[j]), float(angles[i])
@@ -137,9 +149,9 @@ class TrackedDoor:
 class DoorTracker:
     """Turns per-scan sightings into a recognised door held in the odometry frame."""
 
-    def __init__(self, width: float = 0.22, tol: float = 0.05, confirm: int = 3, agree_m: float = 0.06,
-                 forget_s: float = 4.0, passed_m: float = 0.1) -> None:
-        self.width, self.tol, self.confirm = width, tol, confirm
+    def __init__(self, width: float = 0.22, tol: float = DOOR_TOL, confirm: int = 3, agree_m: float = 0.06,
+                 forget_s: float = 4.0, passed_m: float = 0.1, bias_k: float = DOOR_BIAS_K) -> None:
+        self.width, self.tol, self.confirm, self.bias_k = width, tol, confirm, bias_k
         self.agree_m, self.forget_s, self.passed_m = agree_m, forget_s, passed_m
         self.reset()
 
@@ -162,7 +174,7 @@ class DoorTracker:
         """Feed one scan taken at odometry ``pose``; returns the recognised door, if any."""
         if new_collision:
             self.forget()
-        sightings = detect_doors(ranges, angles, self.width, self.tol)
+        sightings = detect_doors(ranges, angles, self.width, self.tol, bias_k=self.bias_k)
         self.last_sighting = sightings[0] if sightings else None
         ref = self.door or self._candidate
         match = None

@@ -1,19 +1,33 @@
-"""Run whole episodes: each robot's arbiter decides at every control step until all pass or time runs out."""
+"""Run episodes and runs of cycles: each robot's arbiter decides at every control step.
+
+- :func:`run_episode`: one *cycle*, from a seeded start until every robot has passed or the time limit.
+- :func:`run_cycles`: the paper's protocol (paper §1.1), a *run*: a sequence of cycles in one arena, each from a
+  fresh seeded start pose, until ``SimConfig.cycles`` cycles have been run or ``SimConfig.budget_s`` simulated
+  seconds have passed. The arbiters are the same objects throughout, so whatever they learn is carried from
+  cycle to cycle; :meth:`~.arbiter.Arbiter.reset` is called at the start of every cycle (the idiotypic arbiter
+  resets its concentrations there and keeps its learnt affinities).
+
+A run's fitness is the paper's L_f over the whole run, ``1 / (Σ L_t + Σ L_c)``: L_t of a cycle is its time to
+pass, or the time limit plus the 800 s penalty when it failed; L_c is 500 s per collision. A last cycle cut
+short by the budget counts its time and no penalty, and is not counted among the cycles.
+"""
 
 from __future__ import annotations
 
 import logging
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .arbiter import Arbiter
+from .arbiter import Arbiter, ArbiterContext
 from .scenario import Scenario
-from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names
+from .simulation import (COLLISION_PENALTY_S, FAIL_PENALTY_S, RobotMetrics, SimConfig, Simulation,
+                         antigen_names)
 
-__all__ = ["run_episode", "EpisodeResult", "TraceFn"]
+__all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn"]
 
 log = logging.getLogger(__name__)
 
@@ -22,10 +36,13 @@ TraceFn = Callable[[dict[str, Any]], None]
 
 @dataclass
 class EpisodeResult:
+    """One cycle: each robot's metrics, and, when recorded, the true poses and the behaviours chosen."""
+
     seed: int
     robots: list[RobotMetrics]
     trajectory: np.ndarray | None = None  # (steps + 1, N, 3) true poses, when recorded
     behaviours: list[list[int]] = field(default_factory=list)  # per step, per robot (-1: inactive)
+    cut: bool = False  # ended by a run's budget before the time limit
 
     @property
     def metrics(self) -> RobotMetrics:
@@ -33,42 +50,172 @@ class EpisodeResult:
         return self.robots[0]
 
 
+@dataclass(frozen=True)
+class RunMetrics:
+    """One robot's result over a run of cycles.
+
+    ``cycles`` counts the cycles that ended (passed, or failed at the time limit); a last cycle cut short by the
+    budget is in ``per_cycle`` (marked ``cut``) but not in ``cycles``.
+    """
+
+    cycles: int
+    passes: int
+    collisions: int
+    time_s: float  # total simulated time of the run
+    path_m: float
+    fitness: float  # the paper's L_f over the run
+    stuck_s: float
+    per_cycle: tuple[dict[str, Any], ...]
+
+    @property
+    def pass_rate(self) -> float:
+        return self.passes / self.cycles if self.cycles else 0.0
+
+    @property
+    def pass_times(self) -> list[float]:
+        return [c["time_s"] for c in self.per_cycle if c["passed"]]
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-able; for a single cycle ``passed`` is that cycle's, for a run whether every cycle passed."""
+        times = self.pass_times
+        return {"passed": self.cycles > 0 and self.passes == self.cycles, "time_s": round(self.time_s, 3),
+                "collisions": self.collisions, "path_m": round(self.path_m, 4), "fitness": self.fitness,
+                "stuck_s": round(self.stuck_s, 3), "cycles": self.cycles, "passes": self.passes,
+                "pass_rate": self.pass_rate,
+                "mean_pass_time_s": round(statistics.fmean(times), 3) if times else None,
+                "per_cycle": list(self.per_cycle)}
+
+
+@dataclass
+class RunResult:
+    """A run of cycles: per robot :class:`RunMetrics`, every cycle's :class:`EpisodeResult`, and each
+    arbiter's :meth:`~.arbiter.Arbiter.stats` at the end."""
+
+    seed: int
+    robots: list[RunMetrics]
+    cycles: list[EpisodeResult]
+    arbiter_stats: list[dict[str, Any]]
+
+    @property
+    def metrics(self) -> RunMetrics:
+        return self.robots[0]
+
+
+def _setup(sim: Simulation, arbs: Sequence[Arbiter]) -> None:
+    cfg = sim.config
+    ctx = ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, sim.scenario.door_width, cfg.antigens.side_deg)
+    for arb in arbs:
+        arb.setup(ctx)
+
+
+def _arbiters(arbiters: Arbiter | Sequence[Arbiter]) -> list[Arbiter]:
+    return [arbiters] if isinstance(arbiters, Arbiter) else list(arbiters)
+
+
+def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, trace: TraceFn | None) -> EpisodeResult:
+    """Run the cycle the simulation has just placed, until all pass, the time limit or ``limit`` (the budget)."""
+    for arb, rng in zip(arbs, sim.arbiter_rngs):
+        arb.reset(rng)
+    poses = [np.array([r.pose for r in sim.world.robots])] if record else None
+    chosen_log: list[list[int]] = []
+    while not sim.done() and sim.time < limit - 1e-9:
+        choices: dict[int, int] = {}
+        for i in sim.active():
+            obs = sim.observations[i]
+            choices[i] = int(arbs[i].decide(obs))
+            if trace is not None:
+                trace({"cycle": sim.cycle, "t": round(obs.time, 3), "robot": i,
+                       "antigens": antigen_names(obs.antigens), "chosen": choices[i], **arbs[i].trace()})
+        sim.step(behaviours=choices)
+        if record:
+            poses.append(np.array([r.pose for r in sim.world.robots]))
+            chosen_log.append([choices.get(i, -1) for i in range(sim.n_robots)])
+    cut = not sim.done()
+    robots = [sim.metrics(i) for i in range(sim.n_robots)]
+    if cut:  # stopped by the budget: the time actually spent, no failure
+        robots = [m if m.passed else RobotMetrics(False, sim.time, m.collisions, m.path_m, 0.0, m.stuck_s)
+                  for m in robots]
+    return EpisodeResult(sim.seed or 0, robots, np.array(poses) if record else None, chosen_log, cut)
+
+
 def run_episode(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: int,
                 config: SimConfig | None = None, *, record: bool = False, trace: TraceFn | None = None,
                 sim: Simulation | None = None) -> EpisodeResult:
-    """One episode of ``scenario`` from ``seed`` with one arbiter per robot.
+    """One cycle of ``scenario`` from ``seed`` with one arbiter per robot (``config.cycles`` is not read).
 
     ``record`` keeps every true pose and chosen behaviour; ``trace`` is called with one dict per robot per
     decision (time, antigens present, the behaviour chosen and the arbiter's own :meth:`~Arbiter.trace`).
     A ``sim`` may be passed to reuse its PyBullet client across episodes.
     """
-    arbs = [arbiters] if isinstance(arbiters, Arbiter) else list(arbiters)
+    arbs = _arbiters(arbiters)
     own = sim is None
     sim = sim or Simulation(scenario, len(arbs), config)
     if sim.n_robots != len(arbs):
         raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
     try:
+        _setup(sim, arbs)
         sim.reset(seed)
-        for arb, rng in zip(arbs, sim.arbiter_rngs):
-            arb.reset(rng)
-        poses = [np.array([r.pose for r in sim.world.robots])] if record else None
-        chosen_log: list[list[int]] = []
-        while not sim.done():
-            choices: dict[int, int] = {}
-            for i in sim.active():
-                obs = sim.observations[i]
-                choices[i] = int(arbs[i].decide(obs))
-                if trace is not None:
-                    trace({"t": round(obs.time, 3), "robot": i, "antigens": antigen_names(obs.antigens),
-                           "chosen": choices[i], **arbs[i].trace()})
-            sim.step(behaviours=choices)
-            if record:
-                poses.append(np.array([r.pose for r in sim.world.robots]))
-                chosen_log.append([choices.get(i, -1) for i in range(sim.n_robots)])
-        result = EpisodeResult(seed, [sim.metrics(i) for i in range(sim.n_robots)],
-                               np.array(poses) if record else None, chosen_log)
+        result = _cycle(sim, arbs, float("inf"), record, trace)
         log.info("seed %d: %s", seed, [m.as_dict() for m in result.robots])
         return result
     finally:
         if own:
             sim.close()
+
+
+def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: int,
+               config: SimConfig | None = None, *, record: bool = False, trace: TraceFn | None = None,
+               sim: Simulation | None = None) -> RunResult:
+    """A run of the paper's protocol from ``seed``: cycles until ``config.cycles`` or ``config.budget_s``.
+
+    Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
+    ``record`` and ``trace`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
+    """
+    arbs = _arbiters(arbiters)
+    own = sim is None
+    sim = sim or Simulation(scenario, len(arbs), config)
+    cfg = sim.config
+    if sim.n_robots != len(arbs):
+        raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
+    budget = cfg.budget_s if cfg.budget_s is not None else float("inf")
+    max_cycles = cfg.cycles if cfg.cycles is not None else None
+    results: list[EpisodeResult] = []
+    used = 0.0
+    try:
+        _setup(sim, arbs)
+        sim.reset(seed)
+        while True:
+            res = _cycle(sim, arbs, budget - used, record, trace)
+            results.append(res)
+            used += sim.time
+            if res.cut or used >= budget - 1e-9 or (max_cycles is not None and len(results) >= max_cycles):
+                break
+            sim.next_cycle()
+        run = RunResult(seed, [_run_metrics([c.robots[i] for c in results], results, sim.time_limit)
+                               for i in range(sim.n_robots)], results, [a.stats() for a in arbs])
+        log.info("seed %d: %s", seed, [m.as_dict() for m in run.robots])
+        return run
+    finally:
+        if own:
+            sim.close()
+
+
+def _run_metrics(per: list[RobotMetrics], cycles: list[EpisodeResult], limit: float) -> RunMetrics:
+    lt = lc = 0.0
+    rows = []
+    ended = 0
+    for m, c in zip(per, cycles):
+        if c.cut and not m.passed:
+            lt += m.time_s
+        else:
+            ended += 1
+            lt += m.time_s if m.passed else limit + FAIL_PENALTY_S
+        lc += COLLISION_PENALTY_S * m.collisions
+        row = m.as_dict()
+        if c.cut and not m.passed:
+            row["cut"] = True
+        rows.append(row)
+    total = lt + lc
+    return RunMetrics(ended, sum(m.passed for m in per), sum(m.collisions for m in per),
+                      float(sum(m.time_s for m in per)), float(sum(m.path_m for m in per)),
+                      1.0 / total if total > 0 else 0.0, float(sum(m.stuck_s for m in per)), tuple(rows))

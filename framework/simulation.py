@@ -18,8 +18,8 @@ import numpy as np
 from ._kernels import mean_abs_diff
 from .antigens import Antigen, AntigenParams, compute_antigens, make_sectors
 from .arbiter import Observation
-from .behaviours import BehaviourContext, BehaviourParams, BehaviourRunner
-from .door import DoorTracker
+from .behaviours import BEHAVIOUR_SETS, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
+from .door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from .geometry import Arena
 from .scenario import Scenario, ScenarioError
 from .world import World, WorldConfig
@@ -42,18 +42,43 @@ def fitness(passed: bool, time_s: float, collisions: int, time_limit: float) -> 
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Everything about a run that is not the scenario or the arbiter."""
+    """Everything about a run that is not the scenario or the arbiter.
+
+    - ``behaviour_set``: ``"primitive"`` (default) or ``"assisted"`` (:mod:`.behaviours`).
+    - ``door_tol``, ``door_bias_k``, ``door_confirm``: the door detector's band and the tracker's confirmation
+      (:mod:`.door`).
+    - ``time_limit``: one cycle's limit in simulated seconds (None: the scenario's, 1000 s for the paper's).
+    - ``cycles``, ``budget_s``: the protocol of a *run* (:func:`~.episode.run_cycles`): up to ``cycles`` cycles,
+      or as many as fit in ``budget_s`` simulated seconds, whichever ends first. A single pass is
+      ``cycles=1``.
+    """
 
     world: WorldConfig = field(default_factory=WorldConfig)
     behaviours: BehaviourParams = field(default_factory=BehaviourParams)
     antigens: AntigenParams = field(default_factory=AntigenParams)
-    door_tol: float = 0.05
+    behaviour_set: BehaviourSet = "primitive"
+    door_tol: float = DOOR_TOL
+    door_bias_k: float = DOOR_BIAS_K
     door_confirm: int = 3
     time_limit: float | None = None  # None: the scenario's
+    cycles: int | None = 1
+    budget_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.time_limit is not None and self.time_limit <= 0:
+        if self.time_limit is not None and not self.time_limit > 0:
             raise ValueError(f"time_limit must be > 0 s, got {self.time_limit}")
+        if self.behaviour_set not in BEHAVIOUR_SETS:
+            raise ValueError(f"unknown behaviour set {self.behaviour_set!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
+        if self.cycles is not None and (isinstance(self.cycles, bool) or not isinstance(self.cycles, int)
+                                        or self.cycles < 1):
+            raise ValueError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
+        if self.budget_s is not None and not self.budget_s > 0:
+            raise ValueError(f"budget_s must be > 0 simulated seconds, got {self.budget_s!r}")
+        if self.cycles is None and self.budget_s is None:
+            raise ValueError("a run needs cycles or budget_s (or both)")
+        if not self.door_tol > 0 or self.door_bias_k < 0 or self.door_confirm < 1:
+            raise ValueError(f"need door_tol > 0, door_bias_k >= 0 and door_confirm >= 1, got {self.door_tol}, "
+                             f"{self.door_bias_k}, {self.door_confirm}")
 
 
 @dataclass(frozen=True)
@@ -65,10 +90,11 @@ class RobotMetrics:
     collisions: int
     path_m: float
     fitness: float
+    stuck_s: float = 0.0  # time with the 'stuck' antigen present
 
     def as_dict(self) -> dict:
         return {"passed": self.passed, "time_s": round(self.time_s, 3), "collisions": self.collisions,
-                "path_m": round(self.path_m, 4), "fitness": self.fitness}
+                "path_m": round(self.path_m, 4), "fitness": self.fitness, "stuck_s": round(self.stuck_s, 3)}
 
 
 class _RobotBrain:
@@ -76,8 +102,10 @@ class _RobotBrain:
 
     def __init__(self, sim: "Simulation") -> None:
         cfg = sim.config
-        self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt)
-        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door_tol, cfg.door_confirm)
+        self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt, cfg.behaviour_set)
+        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door_tol, cfg.door_confirm,
+                                   bias_k=cfg.door_bias_k)
+        self.stuck_s = 0.0
         window = max(1, int(round(cfg.antigens.stuck_window_s * cfg.world.control_hz)))
         self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
         self.speeds: deque[float] = deque(maxlen=window)
@@ -105,13 +133,29 @@ class Simulation:
         self.observations: list[Observation | None] = []
         self._brains: list[_RobotBrain] = []
         self.seed: int | None = None
+        self.cycle = 0
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
+        """A new arena from ``seed`` and the first cycle in it."""
         self.seed = seed
         ss = np.random.SeedSequence(seed)
         arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)
         self.arena = self.scenario.make_arena(np.random.default_rng(arena_ss))
+        self.cycle = 0
+        return self._place(start_ss, world_ss, arb_ss)
+
+    def next_cycle(self) -> list[Observation | None]:
+        """The next cycle of a run (:func:`~.episode.run_cycles`): the same arena, every robot at a fresh start
+        pose drawn from the run's seed, the clock at 0, the door tracker and behaviours reset."""
+        if self.seed is None or self.arena is None:
+            raise RuntimeError("next_cycle() before reset(seed)")
+        self.cycle += 1
+        # Cycle k > 0 draws from its own stream of the run's seed (cycle 0's are the first four children).
+        start_ss, world_ss, arb_ss = np.random.SeedSequence(self.seed, spawn_key=(3 + self.cycle,)).spawn(3)
+        return self._place(start_ss, world_ss, arb_ss)
+
+    def _place(self, start_ss, world_ss, arb_ss) -> list[Observation | None]:
         poses = self.scenario.starts(self.arena, np.random.default_rng(start_ss), self.n_robots,
                                      self.config.world.robot.radius)
         self.world.reset(self.arena, poses, np.random.default_rng(world_ss))
@@ -153,7 +197,7 @@ class Simulation:
                 cmds[i] = np.asarray(wheels[i], dtype=float)
                 brain.runner.done = True
             elif i in behaviours:
-                ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision)
+                ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
                 brain.runner.select(behaviours[i], ctx)
                 cmds[i] = brain.runner.command(ctx)
             v = abs(cmds[i, 0] + cmds[i, 1]) * 0.5 * self.config.world.robot.wheel_radius
@@ -180,13 +224,16 @@ class Simulation:
             brain.seen_collisions = len(st.collisions)
             door = brain.tracker.update(st.odom, rd.laser, rd.laser_angles, t, new_collision)
             stuck = self._stuck(brain, rd, st.in_contact, t)
+            if stuck and t > 0:
+                brain.stuck_s += cfg.world.control_dt
             dist = door.bearing_distance(st.odom)[1] if door is not None else None
             antigens = compute_antigens(rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck,
                                         self._sectors)
             runner = brain.runner
             out[i] = Observation(
                 readings=rd, antigens=antigens, door=door, sighting=brain.tracker.last_sighting,
-                odom=st.odom.copy(), time=t, running=runner.current, preemptible=runner.preemptible,
+                odom=st.odom.copy(), time=t, running=runner.current, running_since=runner.started_at,
+                preemptible=runner.preemptible,
                 in_contact=st.in_contact, new_collision=new_collision, collisions=len(st.collisions),
                 stuck=stuck, door_width=self.scenario.door_width)
         self.observations = out
@@ -211,7 +258,8 @@ class Simulation:
         passed = st.passed_time is not None
         time_s = st.passed_time if passed else self.time_limit
         n = len(st.collisions)
-        return RobotMetrics(passed, float(time_s), n, st.path_m, fitness(passed, float(time_s), n, self.time_limit))
+        return RobotMetrics(passed, float(time_s), n, st.path_m, fitness(passed, float(time_s), n, self.time_limit),
+                            self._brains[i].stuck_s)
 
     def done(self) -> bool:
         return not self.active() or self.truncated

@@ -62,9 +62,9 @@ def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):
                   "--plots", str(tmp_path / "figs")) == 0
     out = json.loads(capsys.readouterr().out)
     by_arb = {g["arbiter"]: g for g in out["summary"]}
-    assert by_arb["idiotypic-v0"]["episodes"] == 3 and by_arb["idiotypic-v0"]["passed"] == 3
+    assert by_arb["idiotypic-v0"]["runs"] == 3 and by_arb["idiotypic-v0"]["passed"] == 3
     assert [t["measure"] for t in out["pairwise"]] == ["time", "fitness"]
-    assert (tmp_path / "s.csv").read_text().startswith("arbiter,scenario,settings,episodes,passed")
+    assert (tmp_path / "s.csv").read_text().startswith("arbiter,scenario,settings,runs,cycles,passed")
     assert (tmp_path / "s_pairwise.csv").exists()
     for stem in ("times", "success", "collisions"):
         for ext in ("png", "svg"):

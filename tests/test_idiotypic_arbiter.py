@@ -85,7 +85,7 @@ def test_learning_changes_the_mapping_and_it_reloads(scen, tmp_path):
     before = arb.mapping.paratope.copy()
     for seed in range(2):
         assert run_episode(scen, arb, seed).metrics.passed
-    assert arb.reinforcer.rewards + arb.reinforcer.penalties > 0
+    assert arb.reinforcer.counts["rewards"] + arb.reinforcer.counts["penalties"] > 0
     assert not np.array_equal(before, arb.mapping.paratope)
     path = tmp_path / "learned.json"
     arb.save_mapping(path)

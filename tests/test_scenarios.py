@@ -133,9 +133,10 @@ def test_flood_fill_finds_a_gap_only_if_the_body_fits(gap, open_):
 # ---------------------------------------------------------------------------------------------- solvability
 @pytest.mark.parametrize("scenario_id", scenarios().ids())
 def test_every_scenario_is_solved_by_the_subsumption_arbiter(scenario_id):
-    """Kinematic motion, 3 seeds, 200 s each at most: the built-in subsumption arbiter passes every one."""
+    """Kinematic motion, 3 seeds, 200 s each at most: the built-in subsumption arbiter over the assisted behaviours
+    (whose search and reach target are planners) passes every one, so every scenario can be solved."""
     scen = scenarios().create(scenario_id)
-    cfg = SimConfig(world=WorldConfig(motion="kinematic"), time_limit=200.0)
+    cfg = SimConfig(world=WorldConfig(motion="kinematic"), time_limit=200.0, behaviour_set="assisted")
     for seed in range(3):
         m = run_episode(scen, arbiters().create("subsumption-v0"), seed, cfg).metrics
         assert m.passed, f"{scenario_id} seed {seed}: not passed in 200 s ({m})"

@@ -1,4 +1,4 @@
-"""``idiotypic``: the paper's idiotypic immune-network arbiter (SPEC §2–§4).
+"""``idiotypic``: the paper's idiotypic immune-network arbiter (paper §2).
 
 Antigens (the 9 situations of :mod:`immunav.framework.antigens`) stimulate antibodies (the 12 behaviours) through
 the paratope mapping; antibodies stimulate and suppress each other through the idiotope mapping; concentrations
@@ -11,9 +11,9 @@ follow Farmer's equation (paper eq. 2) and the antibody of highest concentration
 from __future__ import annotations
 
 from .arbiter import IdiotypicArbiter, IdiotypicConfig
-from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping
+from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping, naive_mapping
 from .network import Dynamics, Network
 from .reinforcement import ReinforcementParams, Reinforcer, situation_measure
 
 __all__ = ["ANTIBODY_NAMES", "ANTIGEN_NAMES", "Dynamics", "IdiotypicArbiter", "IdiotypicConfig", "Mapping",
-           "MappingError", "Network", "ReinforcementParams", "Reinforcer", "default_mapping", "situation_measure"]
+           "MappingError", "Network", "ReinforcementParams", "Reinforcer", "default_mapping", "naive_mapping", "situation_measure"]

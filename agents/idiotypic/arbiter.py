@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from immunav.framework import Arbiter, ConfigError, Observation
+from immunav.framework import Arbiter, ArbiterContext, ConfigError, Observation
 from immunav.framework.antigens import dominant
 
-from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping
+from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping, naive_mapping
 from .network import Dynamics, Network
 from .reinforcement import ReinforcementParams, Reinforcer
 
@@ -22,17 +22,22 @@ __all__ = ["IdiotypicArbiter", "IdiotypicConfig"]
 class IdiotypicConfig:
     """Options of the idiotypic arbiter (``--arbiter-opt key=value``).
 
-    - ``mapping``: a mapping file (JSON, see :mod:`.mappings`); empty: the shipped default.
+    - ``mapping``: empty (or ``hand``): the shipped hand-designed mapping of the simulation's behaviour set;
+      ``naive``: :func:`~.mappings.naive_mapping` from ``naive_seed`` and ``naive_scale``; anything else: a
+      mapping file (JSON, see :mod:`.mappings`; write ``./naive`` for a file of that name).
     - ``idiotope``: False switches the antibody–antibody terms off (antigen stimulation only: the ablation).
     - ``b``, ``k1``, ``k2``, ``time_scale``, ``substeps``, ``c_min``, ``c_total``: eq. 2 and its integration
       (:class:`~.network.Dynamics`).
-    - ``learn``: reinforce the paratope mapping on line (paper §2.2; off by default: see docs/idiotypic.md);
-      ``learning_rate``, ``reinforce_delay_s``, ``affinity_limit``: :class:`~.reinforcement.ReinforcementParams`.
+    - ``learn``: reinforce the paratope mapping on line (paper §2.2; off by default: see docs/idiotypic.md §5);
+      ``learning_rate``, ``learning_decay``, ``tie_tol``, ``affinity_limit``:
+      :class:`~.reinforcement.ReinforcementParams`.
     - ``measure_influence``: at each decision also integrate without the idiotope terms from the same
       concentrations, to count the decisions in which the antibody–antibody interaction changed the winner.
     """
 
     mapping: str = ""
+    naive_seed: int = 0
+    naive_scale: float = 0.1
     idiotope: bool = True
     b: float = 1.0
     k1: float = 1.0
@@ -43,8 +48,9 @@ class IdiotypicConfig:
     c_total: float = 1.0
     learn: bool = False
     learning_rate: float = 0.02
-    reinforce_delay_s: float = 0.5
-    affinity_limit: float = 10.0
+    learning_decay: float = 0.01
+    tie_tol: float = 0.005
+    affinity_limit: float = 20.0
     measure_influence: bool = True
 
     def __post_init__(self) -> None:
@@ -55,11 +61,11 @@ class IdiotypicConfig:
         return Dynamics(self.b, self.k1, self.k2, self.time_scale, self.substeps, self.c_min, self.c_total)
 
     def reinforcement(self) -> ReinforcementParams:
-        return ReinforcementParams(self.learning_rate, self.reinforce_delay_s, self.affinity_limit)
+        return ReinforcementParams(self.learning_rate, self.learning_decay, self.tie_tol, self.affinity_limit)
 
 
 class IdiotypicArbiter(Arbiter):
-    """Farmer's idiotypic network over the paper's 9 antigens and 12 antibodies (SPEC §2)."""
+    """Farmer's idiotypic network over the paper's 9 antigens and 12 antibodies (paper §2)."""
 
     Config = IdiotypicConfig
     description = "The paper's idiotypic immune network: Farmer dynamics over 9 antigens and 12 antibodies."
@@ -68,17 +74,45 @@ class IdiotypicArbiter(Arbiter):
     def __init__(self, config: IdiotypicConfig | None = None, mapping: Mapping | None = None) -> None:
         super().__init__(config)
         cfg = self.config
-        if mapping is None:
-            try:
-                mapping = Mapping.load(cfg.mapping) if cfg.mapping else default_mapping()
-            except MappingError as exc:
-                raise ConfigError(str(exc)) from None
+        self._hand = mapping is None and cfg.mapping in ("", "hand")  # follows the simulation's behaviour set
+        try:
+            if mapping is None:
+                if self._hand:
+                    mapping = default_mapping(self.context.behaviour_set)
+                elif cfg.mapping == "naive":
+                    mapping = naive_mapping(cfg.naive_seed, cfg.naive_scale)
+                else:
+                    mapping = Mapping.load(cfg.mapping)
+        except MappingError as exc:
+            raise ConfigError(str(exc)) from None
+        self._use(mapping)
+        self._counts = {"decisions": 0, "changed": 0, "effective": 0, "changed_effective": 0, "stuck": 0,
+                       "changed_stuck": 0}
+        self._last: dict[str, Any] = {}
+
+    def _use(self, mapping: Mapping) -> None:
+        cfg = self.config
         self.mapping = mapping.copy()
         self.network = Network(self.mapping.paratope, self.mapping.idiotope, cfg.dynamics())
         self.mapping.paratope = self.network.paratope  # learning updates the network's matrix, seen here too
-        self.reinforcer = Reinforcer(self.network.paratope, cfg.reinforcement()) if cfg.learn else None
-        self.stats = {"decisions": 0, "changed": 0, "effective": 0, "changed_effective": 0}
-        self._last: dict[str, Any] = {}
+        try:
+            self.reinforcer = Reinforcer(self.network.paratope, cfg.reinforcement()) if cfg.learn else None
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+
+    def setup(self, context: ArbiterContext) -> None:
+        """Take the hand-designed mapping of the simulation's behaviour set, or check that the given one fits."""
+        super().setup(context)
+        want = context.behaviour_set
+        if self._hand:
+            if self.mapping.behaviours != want:
+                self._use(default_mapping(want))
+        elif self.mapping.behaviours not in (None, want):
+            raise ConfigError(f"the mapping {self.config.mapping or '(given)'!r} is for the {self.mapping.behaviours} "
+                              f"behaviour set, but the simulation runs the {want} set; give a mapping for {want} "
+                              f"(or the simulation --behaviours {self.mapping.behaviours})")
+        if self.reinforcer is not None:
+            self.reinforcer.side_deg = context.side_deg
 
     def reset(self, rng: np.random.Generator) -> None:
         super().reset(rng)
@@ -89,6 +123,9 @@ class IdiotypicArbiter(Arbiter):
 
     def decide(self, obs: Observation) -> int:
         cfg, net = self.config, self.network
+        dom = dominant(obs.antigens)
+        if self.reinforcer is not None:
+            self.reinforcer.update(obs, dom)
         y = obs.antigens.astype(float)
         before = net.c
         net.c = net.advance(before, y, idiotope=cfg.idiotope)
@@ -97,16 +134,16 @@ class IdiotypicArbiter(Arbiter):
         if cfg.measure_influence and cfg.idiotope:
             alone = int(np.argmax(net.advance(before, y, idiotope=False)))
             changed = alone != winner
-            s = self.stats
+            s = self._counts
             s["decisions"] += 1
             s["changed"] += changed
             # A choice takes effect only if the running behaviour can be replaced (or is the one chosen).
             if obs.preemptible or obs.running is None:
                 s["effective"] += 1
                 s["changed_effective"] += changed
-        dom = dominant(obs.antigens)
-        if self.reinforcer is not None:
-            self.reinforcer.update(obs, dom, winner)
+            if obs.stuck:
+                s["stuck"] += 1
+                s["changed_stuck"] += changed
         self._last = {"winner": winner, "dominant": dom, "changed": changed, "y": y, "c": net.c}
         return winner
 
@@ -124,11 +161,22 @@ class IdiotypicArbiter(Arbiter):
     # ------------------------------------------------------------------ introspection
     @property
     def influence(self) -> dict[str, float]:
-        """Share of decisions (all, and those whose choice took effect) where idiotope terms changed the winner."""
-        s = self.stats
-        return {"decisions": s["decisions"],
-                "changed_share": s["changed"] / s["decisions"] if s["decisions"] else 0.0,
-                "changed_effective_share": s["changed_effective"] / s["effective"] if s["effective"] else 0.0}
+        """Share of decisions where the idiotope terms changed the winner: of all, of those whose choice took
+        effect, and of those taken while stuck."""
+        s = self._counts
+        share = lambda k, n: s[k] / s[n] if s[n] else 0.0  # noqa: E731
+        return {"decisions": s["decisions"], "changed_share": share("changed", "decisions"),
+                "changed_effective_share": share("changed_effective", "effective"),
+                "stuck_decisions": s["stuck"], "changed_stuck_share": share("changed_stuck", "stuck")}
+
+    def stats(self) -> dict[str, Any]:
+        """The idiotope's influence (:attr:`influence`) and, when learning, the reinforcement's counts and drift."""
+        out: dict[str, Any] = dict(self.influence)
+        if self.reinforcer is not None:
+            out.update(self.reinforcer.counts)
+            out["max_drift"] = self.reinforcer.drift
+            out["at_limit"] = int(np.sum(np.abs(self.network.paratope) >= self.reinforcer.params.limit - 1e-12))
+        return out
 
     def save_mapping(self, path: str | Path) -> None:
         """Write the current (possibly learned) mapping in the file format of :mod:`.mappings`."""

@@ -8,18 +8,21 @@ A mapping is two matrices over the 12 antibodies (the behaviours, :class:`~immun
 - ``idiotope[j, i]``: how strongly antibody i's paratope recognises antibody j's idiotope. In eq. 2 this
   stimulates i (the recogniser) and suppresses j (the recognised), the latter weighed by k1.
 
-The file is JSON that a person can edit (the shipped default is ``default_mapping.json`` next to this module)::
+The file is JSON that a person can edit. Two hand-designed mappings ship next to this module, one per behaviour
+set (:mod:`immunav.framework.behaviours`): ``primitive_mapping.json`` and ``assisted_mapping.json``::
 
     {
       "format": "immunav-idiotypic-mapping", "version": 1,
       "description": "free text",
+      "behaviours": "primitive",                                               # optional: the set it is for
       "paratope": {"reverse": {"stuck": 6.0, "obstacle_behind": -8.0}, ...},   # antibody -> antigen -> affinity
       "paratope_why": {"reverse": "why these numbers", ...},                  # optional
       "idiotope": [{"recogniser": "turn_left_45", "recognised": "reverse", "affinity": 0.8, "why": "..."}]
     }
 
 Names are the lower-case enum names (``turn_left_45``, ``object_centre``). An antibody or antigen left out has
-affinity 0; an unknown name, a duplicate idiotope pair or a non-finite number is an error naming it.
+affinity 0; an unknown name, a duplicate idiotope pair or a non-finite number is an error naming it. A mapping
+that names its behaviour set is refused by a simulation running the other set; one that does not is taken by both.
 """
 
 from __future__ import annotations
@@ -35,12 +38,12 @@ import numpy as np
 
 from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, Antigen, Behaviour
 
-__all__ = ["Mapping", "MappingError", "ANTIBODY_NAMES", "ANTIGEN_NAMES", "FORMAT", "default_mapping"]
+__all__ = ["Mapping", "MappingError", "ANTIBODY_NAMES", "ANTIGEN_NAMES", "FORMAT", "default_mapping", "naive_mapping"]
 
 FORMAT = "immunav-idiotypic-mapping"
 ANTIBODY_NAMES = tuple(b.name.lower() for b in Behaviour)
 ANTIGEN_NAMES = tuple(a.name.lower() for a in Antigen)
-_DEFAULT_FILE = "default_mapping.json"
+_FILES = {"primitive": "primitive_mapping.json", "assisted": "assisted_mapping.json"}
 
 
 class MappingError(ValueError):
@@ -56,6 +59,7 @@ class Mapping:
     description: str = ""
     paratope_why: dict[str, str] = field(default_factory=dict)
     idiotope_why: dict[tuple[str, str], str] = field(default_factory=dict)  # (recogniser, recognised) -> why
+    behaviours: str | None = None  # the behaviour set it was designed for; None: any
 
     def __post_init__(self) -> None:
         self.paratope = np.array(self.paratope, dtype=float)
@@ -69,7 +73,7 @@ class Mapping:
 
     def copy(self) -> "Mapping":
         return Mapping(self.paratope.copy(), self.idiotope.copy(), self.description, dict(self.paratope_why),
-                       dict(self.idiotope_why))
+                       dict(self.idiotope_why), self.behaviours)
 
     def without_idiotope(self) -> "Mapping":
         """The same paratope with every antibody–antibody affinity 0 (the ablation)."""
@@ -89,8 +93,10 @@ class Mapping:
             if (rec, red) in self.idiotope_why:
                 entry["why"] = self.idiotope_why[(rec, red)]
             idio.append(entry)
-        out: dict[str, Any] = {"format": FORMAT, "version": 1, "description": self.description,
-                               "paratope": para}
+        out: dict[str, Any] = {"format": FORMAT, "version": 1, "description": self.description}
+        if self.behaviours is not None:
+            out["behaviours"] = self.behaviours
+        out["paratope"] = para
         if self.paratope_why:
             out["paratope_why"] = dict(self.paratope_why)
         out["idiotope"] = idio
@@ -104,7 +110,7 @@ class Mapping:
             raise MappingError(f"{source}: 'format' must be {FORMAT!r}, got {data.get('format')!r}")
         if data.get("version", 1) != 1:
             raise MappingError(f"{source}: unsupported version {data.get('version')!r} (this reader knows 1)")
-        allowed = {"format", "version", "description", "paratope", "paratope_why", "idiotope"}
+        allowed = {"format", "version", "description", "behaviours", "paratope", "paratope_why", "idiotope"}
         extra = sorted(set(data) - allowed)
         if extra:
             raise MappingError(f"{source}: unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
@@ -132,8 +138,12 @@ class Mapping:
                 raise MappingError(f"{source}: idiotope pair {e['recogniser']!r} -> {e['recognised']!r} given twice")
             idio[j, i] = _finite(e["affinity"], f"idiotope entry {n}", source)
             why[(e["recogniser"], e["recognised"])] = str(e.get("why", ""))
+        sets = tuple(_FILES)
+        behaviours = data.get("behaviours")
+        if behaviours is not None and behaviours not in sets:
+            raise MappingError(f"{source}: 'behaviours' must be one of {', '.join(sets)}, got {behaviours!r}")
         return cls(para, idio, str(data.get("description", "")), dict(data.get("paratope_why", {})),
-                   {k: v for k, v in why.items() if v})
+                   {k: v for k, v in why.items() if v}, behaviours)
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
@@ -152,10 +162,24 @@ class Mapping:
         return cls.from_dict(data, str(path))
 
 
-def default_mapping() -> Mapping:
-    """The hand-designed mapping shipped with the package (``default_mapping.json``)."""
-    text = resources.files(__package__).joinpath(_DEFAULT_FILE).read_text()
-    return Mapping.from_dict(json.loads(text), _DEFAULT_FILE)
+def default_mapping(behaviour_set: str = "primitive") -> Mapping:
+    """The hand-designed mapping shipped with the package for ``behaviour_set`` (``primitive_mapping.json`` or
+    ``assisted_mapping.json``)."""
+    if behaviour_set not in _FILES:
+        raise MappingError(f"no mapping for behaviour set {behaviour_set!r}; valid: {', '.join(_FILES)}")
+    name = _FILES[behaviour_set]
+    return Mapping.from_dict(json.loads(resources.files(__package__).joinpath(name).read_text()), name)
+
+
+def naive_mapping(seed: int = 0, scale: float = 0.1) -> Mapping:
+    """A mapping that knows nothing: paratope affinities drawn uniformly from [0, ``scale``) by ``seed``, no
+    idiotope. (All-equal affinities would tie every antibody and the first, reverse, would win forever; small
+    random ones break the ties without saying which behaviour suits which situation.) For any behaviour set."""
+    if not scale > 0:
+        raise MappingError(f"naive mapping scale must be > 0, got {scale!r}")
+    rng = np.random.default_rng(seed)
+    return Mapping(rng.uniform(0.0, scale, (N_BEHAVIOURS, N_ANTIGENS)), np.zeros((N_BEHAVIOURS, N_BEHAVIOURS)),
+                   f"naive: uniform [0, {scale}) paratope affinities from seed {seed}, no idiotope")
 
 
 def _index(name: Any, names: tuple[str, ...], kind: str, source: str) -> int:

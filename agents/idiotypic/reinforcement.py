@@ -1,16 +1,28 @@
-"""Reinforcement of the paratope mapping (paper §2.2, SPEC §4).
+"""Online reinforcement of the paratope mapping (paper §2.2; ``docs/idiotypic.md`` §5).
 
-Two rules, as the paper gives them:
+Two rules, as the paper gives them, applied to the behaviour that actually ran (which is not always the
+network's winner: a turn in place or a reverse cannot be pre-empted):
 
-1. *Measure twice.* When antibody i wins under dominant antigen p, the situation p stands for is measured
-   (``measure``: lower is better, e.g. for "object ahead" the depth of the intrusion into d_mro). ``delay_s``
-   later it is measured again. If the first measure is larger (the situation improved) the affinity m_pi is
-   raised by ``rate``, otherwise lowered by ``rate``. Antigens with no measure of their own (open space, door
-   unknown) are not reinforced this way.
-2. *Door recognised.* When "target known" appears, the behaviour that was running (the one that achieved it)
-   has its affinity for "target unknown" raised by ``rate`` and every other antibody's lowered by ``rate``.
+1. *Measure twice.* When a behaviour starts, the situation that the dominant antigen p stands for is measured
+   (:func:`situation_measure`, lower is better: for "object ahead" minus the least laser reading in that sector,
+   for "door known" the distance to the door). When that behaviour ends (it is replaced, or finishes), the same
+   situation is measured again. If the first measure is larger by more than ``tie_tol`` (the situation
+   improved) the affinity m_ip of the behaviour i for p is raised by ``rate``; smaller by more than ``tie_tol``,
+   lowered; otherwise (a tie, e.g. a turn in place does not change the distance to the door) nothing changes.
+   Antigens with no measure of their own (open space, door unknown) are not reinforced this way. A behaviour
+   during which the robot hit something is penalised whatever the measure says (our addition, from the paper's
+   own fitness, which charges 500 s per collision: driving forward away from something behind into the wall
+   ahead improves the rear measure, and without it a naive network learns to do exactly that).
+2. *Door recognised.* When "target known" appears, the behaviour running then (the one that achieved it) has its
+   affinity for "target unknown" raised by ``rate``, and each of the other antibodies' lowered by
+   ``rate / (N − 1)``, so that the column's total stays the same: credit moves between antibodies, the
+   network's excitability does not drift.
 
-Affinities are kept within ±``limit`` so that learning can never make the dynamics blow up.
+Bounded, and anchored to the starting mapping m0: every time an affinity is credited it first decays towards
+its starting value by the fraction ``decay``, ``m ← m0 + (1 − decay)(m − m0) ± rate``. So however long the
+robot learns, ``|m − m0| ≤ rate / decay`` (2.0 with the defaults): a consistently rewarded affinity settles at
+that distance instead of growing without end, and one that stops being credited keeps its value. ``limit``
+(an absolute clip, 20) is a safety net this bound never reaches for the shipped mappings.
 """
 
 from __future__ import annotations
@@ -29,26 +41,40 @@ __all__ = ["ReinforcementParams", "Reinforcer", "situation_measure"]
 @dataclass(frozen=True)
 class ReinforcementParams:
     rate: float = 0.02
-    delay_s: float = 0.5
-    limit: float = 10.0
+    decay: float = 0.01
+    tie_tol: float = 0.005  # m: the laser's noise; smaller changes are not evidence either way
+    limit: float = 20.0
 
     def __post_init__(self) -> None:
-        for name in ("rate", "delay_s", "limit"):
+        for name in ("rate", "decay", "limit"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"reinforcement parameter {name} must be a finite number > 0, got {v!r}")
+        if self.decay > 1:
+            raise ValueError(f"reinforcement decay is a fraction, must be in (0, 1], got {self.decay!r}")
+        if not (math.isfinite(self.tie_tol) and self.tie_tol >= 0):
+            raise ValueError(f"reinforcement tie_tol must be a finite number >= 0, got {self.tie_tol!r}")
+
+    @property
+    def bound(self) -> float:
+        """The furthest learning can move an affinity from its starting value."""
+        return self.rate / self.decay
 
 
-_sector_cache: dict[tuple[int, int], tuple] = {}
+_sector_cache: dict[tuple[int, int, float], tuple] = {}
 
 
-def situation_measure(antigen: int, obs: Observation) -> float | None:
-    """How bad the situation antigen ``antigen`` stands for is now (lower is better); None if it has no measure."""
+def situation_measure(antigen: int, obs: Observation, side_deg: float = 30.0) -> float | None:
+    """How bad the situation antigen ``antigen`` stands for is now (lower is better); None if it has no measure.
+
+    ``side_deg`` is where the side sectors begin (``AntigenParams.side_deg``), so the measure looks at the beams
+    that raise the antigen.
+    """
     rd = obs.readings
     if antigen in (Antigen.OBJECT_LEFT, Antigen.OBJECT_CENTRE, Antigen.OBJECT_RIGHT, Antigen.OBSTACLE_BEHIND):
-        key = (rd.laser.size, rd.sonar.size)
+        key = (rd.laser.size, rd.sonar.size, side_deg)
         if key not in _sector_cache:
-            _sector_cache[key] = make_sectors(rd.laser_angles, rd.sonar.size, 30.0)
+            _sector_cache[key] = make_sectors(rd.laser_angles, rd.sonar.size, side_deg)
         left, centre, right, rear = _sector_cache[key]
         if antigen == Antigen.OBSTACLE_BEHIND:
             return -float(rd.sonar[rear].min())
@@ -64,44 +90,72 @@ def situation_measure(antigen: int, obs: Observation) -> float | None:
 
 
 class Reinforcer:
-    """Applies the two rules to a paratope matrix in place."""
+    """Applies the two rules to a paratope matrix in place (shared with the network that reads it)."""
 
-    def __init__(self, paratope: np.ndarray, params: ReinforcementParams | None = None) -> None:
+    def __init__(self, paratope: np.ndarray, params: ReinforcementParams | None = None,
+                 side_deg: float = 30.0) -> None:
         self.paratope = paratope
+        self.initial = paratope.copy()
         self.params = params or ReinforcementParams()
-        self.rewards = 0
-        self.penalties = 0
+        self.side_deg = side_deg
+        reach = float(np.abs(self.initial).max(initial=0.0)) + self.params.bound
+        if reach >= self.params.limit:
+            raise ValueError(f"reinforcement limit {self.params.limit} must exceed the largest starting affinity "
+                             f"plus rate / decay ({reach:.3g}), or learning could reach the clip")
+        self.counts = {"rewards": 0, "penalties": 0, "ties": 0, "door_rewards": 0}
         self.reset()
 
     def reset(self) -> None:
-        """Start of an episode: forget pending measures (the learned affinities are kept)."""
-        self._pending: tuple[float, int, int, float] | None = None
+        """Start of a cycle: forget pending measures (the learnt affinities are kept)."""
+        self._instance: tuple[int | None, float] = (None, -1.0)  # (behaviour, start time) now running
+        self._pending: tuple[int, int, float, int] | None = None  # (behaviour, antigen, first measure, collisions)
+        self._decision: tuple[float, int, float | None, int] | None = None  # (time, dominant, measure, collisions)
         self._door_known = False
 
-    def update(self, obs: Observation, dominant: int, winner: int) -> None:
+    def _credit(self, i: int, p: int, delta: float) -> None:
+        m0 = self.initial[i, p]
+        value = m0 + (1.0 - self.params.decay) * (self.paratope[i, p] - m0) + delta
+        self.paratope[i, p] = min(self.params.limit, max(-self.params.limit, value))
+
+    def update(self, obs: Observation, dominant: int) -> None:
+        """Call at every decision, before the arbiter chooses, with the observation and its dominant antigen."""
         P = self.params
-        known = bool(obs.antigens[Antigen.TARGET_KNOWN])
-        if known and not self._door_known and obs.running is not None:
-            achiever = int(obs.running)
-            col = self.paratope[:, Antigen.TARGET_UNKNOWN]
-            col -= P.rate
-            col[achiever] += 2 * P.rate
-            self.rewards += 1
-            self.penalties += self.paratope.shape[0] - 1
-        self._door_known = known
-        if self._pending is not None and obs.time >= self._pending[0] + P.delay_s - 1e-9:
-            _t0, p, i, first = self._pending
-            second = situation_measure(p, obs)
+        running = None if obs.running is None else int(obs.running)
+        instance = (running, float(obs.running_since))
+        if instance != self._instance:
+            # The previous behaviour has ended: rule 1's second measure.
+            if self._pending is not None:
+                i, p, first, hits = self._pending
+                second = situation_measure(p, obs, self.side_deg)
+                if obs.collisions > hits:
+                    self._credit(i, p, -P.rate)
+                    self.counts["penalties"] += 1
+                elif second is not None:
+                    if first - second > P.tie_tol:
+                        self._credit(i, p, P.rate)
+                        self.counts["rewards"] += 1
+                    elif second - first > P.tie_tol:
+                        self._credit(i, p, -P.rate)
+                        self.counts["penalties"] += 1
+                    else:
+                        self.counts["ties"] += 1
             self._pending = None
-            if second is not None:
-                if first > second:
-                    self.paratope[i, p] += P.rate
-                    self.rewards += 1
-                else:
-                    self.paratope[i, p] -= P.rate
-                    self.penalties += 1
-        if self._pending is None:
-            m = situation_measure(dominant, obs)
-            if m is not None:
-                self._pending = (obs.time, dominant, winner, m)
-        np.clip(self.paratope, -P.limit, P.limit, out=self.paratope)
+            # A new one started from the last decision's situation: rule 1's first measure.
+            d = self._decision
+            if running is not None and d is not None and abs(d[0] - instance[1]) < 1e-9 and d[2] is not None:
+                self._pending = (running, d[1], d[2], d[3])
+            self._instance = instance
+        known = bool(obs.antigens[Antigen.TARGET_KNOWN])
+        if known and not self._door_known and running is not None:  # rule 2
+            n = self.paratope.shape[0]
+            col = int(Antigen.TARGET_UNKNOWN)
+            for k in range(n):
+                self._credit(k, col, P.rate if k == running else -P.rate / (n - 1))
+            self.counts["door_rewards"] += 1
+        self._door_known = known
+        self._decision = (obs.time, dominant, situation_measure(dominant, obs, self.side_deg), obs.collisions)
+
+    @property
+    def drift(self) -> float:
+        """The largest distance of any affinity from its starting value."""
+        return float(np.abs(self.paratope - self.initial).max(initial=0.0))

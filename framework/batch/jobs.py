@@ -1,4 +1,7 @@
-"""What one batch episode is: a :class:`Job` (arbiter, scenario, their options, simulation settings, seed).
+"""What one batch row is: a :class:`Job` (arbiter, scenario, their options, simulation settings and protocol, seed).
+
+A job is one *run* of the paper's protocol (``SimConfig.cycles`` / ``budget_s``; a single pass is a run of one
+cycle), so the protocol is part of the configuration and of its key.
 
 A job is plain JSON so it can travel to a worker process or a Ray task, be stored with its result, and be run
 again later. Its identity is ``(config_key, seed)``, where ``config_key`` hashes the *resolved* configuration:
@@ -20,6 +23,7 @@ from functools import cache
 from importlib import metadata
 from typing import Any
 
+from ..arbiter import ArbiterContext
 from ..config import ConfigError, parse_options
 from ..registry import arbiters, scenarios
 from ..simulation import SimConfig, Simulation
@@ -92,8 +96,18 @@ def sim_config_to_dict(cfg: SimConfig) -> dict[str, Any]:
     return json.loads(_canonical(dataclasses.asdict(cfg)))
 
 
+# What a SimConfig recorded before a field existed meant: the behaviour set was the assisted one, the door
+# band had no bias term.
+_LEGACY = {"behaviour_set": "assisted", "door_bias_k": 0.0}
+
+
 def sim_config_from_dict(data: dict[str, Any], cls: type = SimConfig) -> Any:
-    """Rebuild a (nested, frozen) dataclass from :func:`sim_config_to_dict`; unknown fields are an error."""
+    """Rebuild a (nested, frozen) dataclass from :func:`sim_config_to_dict`; unknown fields are an error.
+
+    A :class:`SimConfig` recorded before a field existed gets the value that reproduces it (``_LEGACY``).
+    """
+    if cls is SimConfig:
+        data = {**{k: v for k, v in _LEGACY.items() if k not in data}, **data}
     hints = typing.get_type_hints(cls)
     fields = {f.name for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - fields)
@@ -129,8 +143,13 @@ def plan_jobs(arbiter_specs: list[str], scenario_specs: list[str], seeds: list[i
         raise ConfigError("give at least one arbiter and one scenario")
     if not seeds:
         raise ConfigError("no seeds to run (--seeds must be >= 1)")
-    simd = sim_config_to_dict(sim or SimConfig())
+    sim = sim or SimConfig()
+    simd = sim_config_to_dict(sim)
     arbs = [_resolve(arbiters(), s) for s in arbiter_specs]
+    ctx = ArbiterContext(sim.behaviour_set, sim.world.control_dt, side_deg=sim.antigens.side_deg)
+    for spec in arbiter_specs:  # an arbiter that cannot drive this simulation (a mapping of the other set)
+        name, opts = parse_spec(spec)
+        arbiters().create(name, opts).setup(ctx)
     scens = [_resolve(scenarios(), s) for s in scenario_specs]
     jobs: list[Job] = []
     for scen_id, scen_opts, scen_def in scens:
@@ -183,10 +202,11 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     """Run one job (a :meth:`Job.to_dict`) and return its metrics, wall time and this process's versions.
 
     A top-level function so worker processes and Ray tasks can import it. The arbiter and scenario are built
-    fresh for every episode (an arbiter that learns cannot carry anything over), the PyBullet client is reused
-    (``reuse``): a world rebuilt from a seed is bit-identical (PERF-NOTES, Determinism).
+    fresh for every run (what an arbiter learns is carried across the cycles of its run, never into another
+    run), the PyBullet client is reused (``reuse``): a world rebuilt from a seed is bit-identical
+    (``docs/design.md``).
     """
-    from ..episode import run_episode
+    from ..episode import run_cycles
 
     c, seed = job["config"], int(job["seed"])
     scen = scenarios().create(c["scenario"], c["scenario_options"])
@@ -198,7 +218,10 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
         sim = _SIMS.get(key)
         if sim is None:
             sim = _SIMS[key] = Simulation(scen, c.get("robots", 1), cfg)
-        res = run_episode(sim.scenario, arb, seed, cfg, sim=sim)
+        res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
     else:
-        res = run_episode(scen, arb, seed, cfg)
-    return {"metrics": res.metrics.as_dict(), "wall_s": time.perf_counter() - t0, "versions": package_versions()}
+        res = run_cycles(scen, arb, seed, cfg)
+    metrics = res.metrics.as_dict()
+    if res.arbiter_stats[0]:
+        metrics["arbiter_stats"] = res.arbiter_stats[0]
+    return {"metrics": metrics, "wall_s": time.perf_counter() - t0, "versions": package_versions()}

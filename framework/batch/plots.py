@@ -1,4 +1,4 @@
-"""Figures of stored episodes, to PNG and SVG: time-to-pass distributions, success rates, collisions.
+"""Figures of stored runs, to PNG and SVG: time-to-pass distributions, pass rates, collisions.
 
 One figure per measure, one panel per (scenario, settings), one box/bar per arbiter. Drawn with matplotlib's
 Agg backend (headless).
@@ -11,7 +11,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .summary import GroupSummary
+from .summary import GroupSummary, cycles_of
 
 __all__ = ["write_plots"]
 
@@ -40,9 +40,9 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
     times: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     colls: dict[tuple[str, str, str], list[int]] = defaultdict(list)
     for r in rows:
-        if r.metrics["passed"]:
-            times[(r.arbiter, r.scenario, r.settings)].append(r.metrics["time_s"])
-        colls[(r.arbiter, r.scenario, r.settings)].append(r.metrics["collisions"])
+        key = (r.arbiter, r.scenario, r.settings)
+        times[key] += [c["time_s"] for c in cycles_of(r.metrics) if c["passed"]]
+        colls[key].append(r.metrics["collisions"])
     panels = _panels(groups)
     n = len(panels)
     width = max(4.5, 1.1 * max(len(gs) for gs in panels.values()) + 2.5) if panels else 5
@@ -56,11 +56,11 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
             written.append(path)
         plt.close(fig)
 
-    # time to pass: box plot with every episode as a dot; log scale when times span decades
+    # time to pass: box plot with every passed cycle as a dot; log scale when times span decades
     fig, axes = plt.subplots(1, n, figsize=(width * n, 4.2), squeeze=False)
     for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
         data = [times.get((g.arbiter, scen, settings), []) for g in gs]
-        labels = [f"{g.arbiter}\n{g.passed}/{g.episodes} passed" for g in gs]
+        labels = [f"{g.arbiter}\n{g.passed}/{g.cycles} passed" for g in gs]
         pos = range(1, len(gs) + 1)
         ax.boxplot([d if d else [float("nan")] for d in data], positions=list(pos), widths=0.5, showfliers=False)
         for x, d in zip(pos, data):
@@ -73,7 +73,7 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
         ax.set_ylabel("time to pass the door (simulated s)")
         ax.set_title(_title(scen, settings), fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("Time to pass (episodes that passed)", fontsize=11)
+    fig.suptitle("Time to pass (cycles that passed)", fontsize=11)
     save(fig, "times")
 
     # success rate with the 95 % Wilson interval
@@ -85,30 +85,30 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
                                                                        for g in gs]]
         ax.bar(list(x), rates, yerr=err, capsize=4, color="tab:green", alpha=0.8)
         for xi, g in zip(x, gs):
-            ax.text(xi, 2, f"{g.passed}/{g.episodes}", ha="center", fontsize=8, color="white")
+            ax.text(xi, 2, f"{g.passed}/{g.cycles}", ha="center", fontsize=8, color="white")
         ax.set_xticks(list(x), [g.arbiter for g in gs], fontsize=8)
         ax.set_ylim(0, 105)
-        ax.set_ylabel("episodes passed (%), 95 % Wilson interval")
+        ax.set_ylabel("cycles passed (%), 95 % Wilson interval")
         ax.set_title(_title(scen, settings), fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     fig.suptitle("Success rate", fontsize=11)
     save(fig, "success")
 
-    # collisions per episode: mean bar with the spread of episodes as dots
+    # collisions per run: mean bar with the spread of runs as dots
     fig, axes = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
     for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
         x = list(range(len(gs)))
-        ax.bar(x, [g.collisions_per_episode for g in gs], color="tab:red", alpha=0.6, label="mean")
+        ax.bar(x, [g.collisions_per_run for g in gs], color="tab:red", alpha=0.6, label="mean")
         for xi, g in zip(x, gs):
             d = colls.get((g.arbiter, scen, settings), [])
             ax.scatter([xi + 0.3 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))], d, s=8, alpha=0.5,
                        color="black", zorder=3)
-            ax.text(xi, g.collisions_per_episode, f"{g.collisions_per_episode:.2f}", ha="center", va="bottom",
+            ax.text(xi, g.collisions_per_run, f"{g.collisions_per_run:.2f}", ha="center", va="bottom",
                     fontsize=8)
         ax.set_xticks(x, [g.arbiter for g in gs], fontsize=8)
-        ax.set_ylabel("collisions per episode")
+        ax.set_ylabel("collisions per run")
         ax.set_title(_title(scen, settings), fontsize=10)
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("Collisions (bar: mean; dots: episodes)", fontsize=11)
+    fig.suptitle("Collisions (bar: mean; dots: runs)", fontsize=11)
     save(fig, "collisions")
     return written

@@ -1,4 +1,4 @@
-"""The results store: one SQLite file, one row per finished episode, safe to kill at any moment.
+"""The results store: one SQLite file, one row per finished run (of one or more cycles), safe to kill at any moment.
 
 - WAL journal, one transaction per episode: a ``kill -9`` loses at most the episodes that had not finished;
   a row is either wholly there or not at all.
@@ -40,12 +40,12 @@ CREATE TABLE episodes (
     arbiter      TEXT    NOT NULL,   -- readable labels, for grouping and queries
     scenario     TEXT    NOT NULL,
     settings     TEXT    NOT NULL,
-    passed       INTEGER NOT NULL,
+    passed       INTEGER NOT NULL,   -- cycles passed in the run (0/1 for a single pass)
     time_s       REAL    NOT NULL,
     collisions   INTEGER NOT NULL,
     path_m       REAL    NOT NULL,
     fitness      REAL    NOT NULL,
-    metrics_json TEXT    NOT NULL,   -- RobotMetrics.as_dict()
+    metrics_json TEXT    NOT NULL,   -- RunMetrics.as_dict() (per_cycle inside), arbiter_stats
     config_json  TEXT    NOT NULL,   -- everything needed to run the episode again
     versions_json TEXT   NOT NULL,   -- python and package versions of the process that ran it
     git_commit   TEXT,
@@ -169,7 +169,8 @@ class ResultStore:
         """Store one finished episode in its own transaction. False if it was already there."""
         m = result["metrics"]
         arb, scen, settings = job.label
-        row = (job.config_key, job.seed, arb, scen, settings, int(bool(m["passed"])), float(m["time_s"]),
+        passes = int(m["passes"]) if "passes" in m else int(bool(m["passed"]))
+        row = (job.config_key, job.seed, arb, scen, settings, passes, float(m["time_s"]),
                int(m["collisions"]), float(m["path_m"]), float(m["fitness"]), json.dumps(m, sort_keys=True),
                job.config_json, json.dumps(result.get("versions", {}), sort_keys=True), git_commit, backend,
                float(result.get("wall_s", 0.0)), _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))

@@ -1,10 +1,12 @@
-"""Statistics of stored episodes: per arbiter × scenario, and pairwise tests between arbiters.
+"""Statistics of stored runs: per arbiter × scenario, and pairwise tests between arbiters.
 
-Per group (arbiter, scenario, settings): the success rate with its 95 % Wilson score interval, the mean and
-median time to pass *of the episodes that passed*, collisions per episode and the mean of the paper's fitness
-L_f (eq. 1). Pairwise, within one scenario and settings: two-sided Mann–Whitney U on the time of every episode
-(a failure counts as the time limit, which ranks it after every pass) and on L_f, with Holm-adjusted p-values
-over all the pairs and both measures.
+A row is one *run* of the paper's protocol (a single pass is a run of one cycle). Per group (arbiter, scenario,
+settings): the share of cycles passed with its 95 % Wilson score interval (over cycles; the cycles of one run
+are not independent, so read it as descriptive when runs have many), the mean and median time to pass *of the
+cycles that passed*, collisions per run, the mean run time and the mean of the paper's fitness L_f (eq. 1) of
+a run. Pairwise, within one scenario and settings: two-sided Mann–Whitney U on the simulated time of every run
+(a failed cycle counts at the time limit) and on L_f, with Holm-adjusted p-values over all the pairs and both
+measures.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from itertools import combinations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["GroupSummary", "PairTest", "summarise", "pairwise", "wilson_interval", "format_table",
+__all__ = ["GroupSummary", "PairTest", "cycles_of", "summarise", "pairwise", "wilson_interval", "format_table",
            "format_pairs", "write_csv"]
 
 
@@ -41,16 +43,18 @@ class GroupSummary:
     arbiter: str
     scenario: str
     settings: str
-    episodes: int
-    passed: int
-    success_rate: float
+    runs: int
+    cycles: int
+    passed: int  # cycles passed
+    success_rate: float  # of the cycles
     success_low: float
     success_high: float
-    mean_time_s: float | None  # of the passes
+    mean_time_s: float | None  # time to pass, of the cycles that passed
     median_time_s: float | None
-    collisions_per_episode: float
+    collisions_per_run: float
     total_collisions: int
-    mean_fitness: float
+    mean_fitness: float  # of the runs
+    mean_run_time_s: float
 
 
 @dataclass(frozen=True)
@@ -74,18 +78,24 @@ def _groups(rows: Iterable[Any]) -> dict[tuple[str, str, str], list[dict[str, An
     return dict(out)
 
 
+def cycles_of(m: dict[str, Any]) -> list[dict[str, Any]]:
+    """The ended cycles of a run's metrics (a row stored before runs existed is one cycle)."""
+    return [c for c in m.get("per_cycle", [m]) if not c.get("cut")]
+
+
 def summarise(rows: Iterable[Any]) -> list[GroupSummary]:
     """One :class:`GroupSummary` per (arbiter, scenario, settings) of the stored rows, sorted by scenario."""
     out = []
     for (arb, scen, settings), ms in _groups(rows).items():
-        n = len(ms)
-        k = sum(bool(m["passed"]) for m in ms)
-        times = [m["time_s"] for m in ms if m["passed"]]
+        cycles = [c for m in ms for c in cycles_of(m)]
+        n, k = len(cycles), sum(bool(c["passed"]) for c in cycles)
+        times = [c["time_s"] for c in cycles if c["passed"]]
         lo, hi = wilson_interval(k, n)
         out.append(GroupSummary(
-            arb, scen, settings, n, k, k / n, lo, hi, statistics.fmean(times) if times else None,
-            statistics.median(times) if times else None, statistics.fmean(m["collisions"] for m in ms),
-            sum(m["collisions"] for m in ms), statistics.fmean(m["fitness"] for m in ms)))
+            arb, scen, settings, len(ms), n, k, k / n if n else 0.0, lo, hi,
+            statistics.fmean(times) if times else None, statistics.median(times) if times else None,
+            statistics.fmean(m["collisions"] for m in ms), sum(m["collisions"] for m in ms),
+            statistics.fmean(m["fitness"] for m in ms), statistics.fmean(m["time_s"] for m in ms)))
     return sorted(out, key=lambda g: (g.scenario, g.settings, g.arbiter))
 
 
@@ -129,11 +139,12 @@ def _fmt_time(t: float | None) -> str:
 
 def format_table(groups: Sequence[GroupSummary]) -> str:
     """A Markdown table, one line per group."""
-    head = ["scenario", "settings", "arbiter", "n", "passed", "95 % CI", "mean time", "median", "collisions/ep",
-            "mean L_f"]
-    body = [[g.scenario, g.settings, g.arbiter, str(g.episodes), f"{100 * g.success_rate:.1f} %",
+    head = ["scenario", "settings", "arbiter", "runs", "cycles", "passed", "95 % CI", "time to pass", "median",
+            "collisions/run", "run time", "mean L_f"]
+    body = [[g.scenario, g.settings, g.arbiter, str(g.runs), str(g.cycles), f"{100 * g.success_rate:.1f} %",
              f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %", _fmt_time(g.mean_time_s),
-             _fmt_time(g.median_time_s), f"{g.collisions_per_episode:.2f}", f"{g.mean_fitness:.3e}"] for g in groups]
+             _fmt_time(g.median_time_s), f"{g.collisions_per_run:.2f}", _fmt_time(g.mean_run_time_s),
+             f"{g.mean_fitness:.3e}"] for g in groups]
     return _markdown(head, body)
 
 
