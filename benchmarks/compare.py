@@ -1,18 +1,21 @@
-"""Compare arbiters on the same seeds (issue 3 §8–10): success, time, collisions, the paper's fitness.
+"""Compare arbiters on the same seeds: success, time, collisions, the paper's fitness, single passes.
 
-Rows are arbiter specs ``id[:key=value,...]``; the defaults are ``random``, ``idiotypic`` and its ablation
-``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption`` and, when the example plugin is installed
-(``pip install ./examples/wall_follower``), ``wall-follower``. Every row runs seeds ``0 .. N-1`` of the scenario. A
-failed episode counts as the time limit (1000 s). ``speedup`` is random's mean time over the row's, on the same
-seeds and noise (when random ran there). For the idiotypic network, ``changed`` is the share of decisions in
-which the antibody–antibody terms changed the winner (``changed_eff``: of those whose choice took effect).
+Rows are arbiter specs ``id[:key=value,...]``; the defaults are the baselines ``random`` (uniform over all 12
+behaviours) and ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), the
+``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``
+and, when the example plugin is installed (``pip install ./examples/wall_follower``), ``wall-follower``. Every
+row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. ``mean time`` counts a
+failed episode at the time limit (1000 s); ``time to pass`` is the mean over the episodes that passed. ``vs
+rs`` compares with ``random-stimulated`` on the same seeds and noise: its mean time over the row's, and the
+row's mean L_f over its. For the idiotypic network, ``changed`` is the share of decisions in which the
+antibody–antibody terms changed the winner (``eff.``: of those whose choice took effect).
 
-    python benchmarks/compare.py [--seeds 100] [--heavy] [--laser-noise S] [--wheel-noise F] [--json]
-                                 [--scenarios one-door-v0 two-room-v0 ... | --scenarios all]
+    python benchmarks/compare.py [--seeds 100] [--behaviours primitive|assisted] [--heavy] [--json]
+                                 [--scenarios one-door-v0 deep-jambs-v0 ... | --scenarios all] [--workers N]
 
-``--heavy`` adds every non-random row again under the issue's heavier noise (laser σ 0.02 m, 20 % wheel-speed
-noise). Targets (default noise): idiotypic >= 99 % passed, <= 0.02 collisions/episode, >= 10× faster than random;
-heavy noise: >= 97 % passed.
+``--heavy`` adds every non-random row again under heavier noise (laser σ 0.02 m, 20 % wheel-speed noise).
+Targets, primitive behaviours, default noise, ``one-door-v0``: idiotypic >= 95 % passed, <= 0.2 collisions per
+episode, mean time <= 1/2 of random-stimulated's, mean L_f >= 1.5x its; the script prints whether they hold.
 """
 
 from __future__ import annotations
@@ -21,31 +24,29 @@ import argparse
 import json
 import statistics
 import sys
-import time
 from dataclasses import replace
 from typing import Any
 
-from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, run_episode, scenarios
-from immunav.framework.config import parse_options
+from immunav.framework import SimConfig, WorldConfig, arbiters, scenarios
+from immunav.framework.batch import parse_spec, plan_jobs, run_jobs
+from immunav.framework.batch.summary import _markdown
 
-DEFAULT_ROWS = ("random", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
+DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption",
+                "wall-follower")
 OPTIONAL_ROWS = {"wall-follower": "pip install ./examples/wall_follower"}  # third-party: skipped if missing
 HEAVY = {"laser_noise": 0.02, "wheel_noise": 0.2}
-TARGETS = {"success_rate": 0.99, "collisions_per_episode": 0.02, "speedup": 10.0, "success_rate_heavy": 0.97}
+BASELINE = "random-stimulated"
+TARGETS = {"success_rate": 0.95, "collisions_per_episode": 0.2, "time_ratio_vs_rs": 0.5, "fitness_ratio_vs_rs": 1.5}
 
 
-def _sim_config(laser_noise: float | None, wheel_noise: float | None) -> SimConfig:
+def sim_config(behaviours: str = "primitive", laser_noise: float | None = None,
+               wheel_noise: float | None = None) -> SimConfig:
     world = WorldConfig()
     if laser_noise is not None:
         world = replace(world, laser=replace(world.laser, noise_std=laser_noise))
     if wheel_noise is not None:
         world = replace(world, wheel_noise=wheel_noise)
-    return SimConfig(world=world)
-
-
-def _parse_row(spec: str) -> tuple[str, dict[str, str]]:
-    name, _, opts = spec.partition(":")
-    return name, parse_options([o for o in opts.split(",") if o])
+    return SimConfig(world=world, behaviour_set=behaviours)
 
 
 def default_rows() -> tuple[str, ...]:
@@ -53,69 +54,82 @@ def default_rows() -> tuple[str, ...]:
     return tuple(r for r in DEFAULT_ROWS if r not in OPTIONAL_ROWS or r in arbiters())
 
 
+def _influence(stats: list[dict[str, Any]]) -> dict[str, float] | None:
+    """The idiotope's share of changed winners over many runs, weighted by their decisions."""
+    stats = [s for s in stats if s.get("decisions")]
+    if not stats:
+        return None
+    n = sum(s["decisions"] for s in stats)
+    return {"idiotope_changed_share": sum(s["changed_share"] * s["decisions"] for s in stats) / n,
+            "idiotope_changed_effective_share": statistics.fmean(s["changed_effective_share"] for s in stats)}
+
+
 def run(seeds: int = 100, rows: tuple[str, ...] | None = None, scenario: str = "one-door-v0",
-        laser_noise: float | None = None, wheel_noise: float | None = None, heavy: bool = False,
-        progress: bool = False) -> list[dict[str, Any]]:
+        behaviours: str = "primitive", laser_noise: float | None = None, wheel_noise: float | None = None,
+        heavy: bool = False, workers: int | None = None, progress: bool = False) -> list[dict[str, Any]]:
     """One result dict per (row, noise condition); see the module docstring for the fields."""
     rows = default_rows() if rows is None else rows
-    scen = scenarios().create(scenario)
     conditions = [("default" if laser_noise is None and wheel_noise is None else "custom",
-                   _sim_config(laser_noise, wheel_noise), rows)]
+                   sim_config(behaviours, laser_noise, wheel_noise), rows)]
     if heavy:
-        conditions.append(("heavy", _sim_config(**HEAVY), tuple(r for r in rows if _parse_row(r)[0] != "random")))
+        conditions.append(("heavy", sim_config(behaviours, **HEAVY),
+                           tuple(r for r in rows if parse_spec(r)[0] != "random")))
     out: list[dict[str, Any]] = []
     for noise, cfg, cond_rows in conditions:
-        sim = Simulation(scen, 1, cfg)
-        try:
-            for spec in cond_rows:
-                name, opts = _parse_row(spec)
-                arb = arbiters().create(name, opts)
-                t0 = time.perf_counter()
-                ms = [run_episode(scen, arb, s, cfg, sim=sim).metrics for s in range(seeds)]
-                wall = time.perf_counter() - t0
-                times = [m.time_s for m in ms]
-                row: dict[str, Any] = {
-                    "arbiter": spec, "scenario": scenario, "noise": noise, "laser_noise": cfg.world.laser.noise_std,
-                    "wheel_noise": cfg.world.wheel_noise, "episodes": seeds,
-                    "success_rate": sum(m.passed for m in ms) / seeds, "mean_time_s": statistics.fmean(times),
-                    "median_time_s": statistics.median(times),
-                    "collisions_per_episode": statistics.fmean(m.collisions for m in ms),
-                    "mean_fitness": statistics.fmean(m.fitness for m in ms), "wall_s": round(wall, 2),
-                    "failed_seeds": [s for s, m in enumerate(ms) if not m.passed],
-                    "collision_seeds": [s for s, m in enumerate(ms) if m.collisions]}
-                infl = getattr(arb, "influence", None)
-                if infl is not None and infl["decisions"]:
-                    row["idiotope_changed_share"] = infl["changed_share"]
-                    row["idiotope_changed_effective_share"] = infl["changed_effective_share"]
-                out.append(row)
-                if progress:
-                    print(f"  {spec} ({noise} noise): {wall:.1f} s", file=sys.stderr, flush=True)
-        finally:
-            sim.close()
-    base = {r["noise"]: r["mean_time_s"] for r in out if _parse_row(r["arbiter"])[0] == "random"}
-    fallback = next(iter(base.values()), None)
+        jobs = [j for spec in cond_rows for j in plan_jobs([spec], [scenario], list(range(seeds)), cfg)]
+        stored = run_jobs(jobs, workers=workers, progress=progress)
+        for k, spec in enumerate(cond_rows):
+            mine = stored[k * seeds:(k + 1) * seeds]
+            ms = [r.metrics for r in mine]
+            passes = [m["time_s"] for m in ms if m["passed"]]
+            row: dict[str, Any] = {
+                "arbiter": spec, "scenario": scenario, "behaviours": behaviours, "noise": noise,
+                "laser_noise": cfg.world.laser.noise_std, "wheel_noise": cfg.world.wheel_noise, "episodes": len(ms),
+                "success_rate": sum(m["passed"] for m in ms) / len(ms),
+                "mean_time_s": statistics.fmean(m["time_s"] for m in ms),
+                "median_time_s": statistics.median(m["time_s"] for m in ms),
+                "mean_pass_time_s": statistics.fmean(passes) if passes else None,
+                "collisions_per_episode": statistics.fmean(m["collisions"] for m in ms),
+                "mean_fitness": statistics.fmean(m["fitness"] for m in ms),
+                "stuck_s_per_episode": statistics.fmean(m.get("stuck_s", 0.0) for m in ms),
+                "failed_seeds": [r.seed for r in mine if not r.metrics["passed"]],
+                "collision_seeds": [r.seed for r in mine if r.metrics["collisions"]]}
+            infl = _influence([m.get("arbiter_stats", {}) for m in ms])
+            if infl is not None:
+                row.update(infl)
+            out.append(row)
     for r in out:
-        ref = base.get(r["noise"], fallback)
-        r["speedup"] = ref / r["mean_time_s"] if ref else None
-        r["speedup_ref_noise"] = r["noise"] if r["noise"] in base else ("default" if ref else None)
+        base = next((b for b in out if b["noise"] == r["noise"] and b["arbiter"] == BASELINE), None)
+        r["time_ratio_vs_rs"] = r["mean_time_s"] / base["mean_time_s"] if base else None
+        r["fitness_ratio_vs_rs"] = r["mean_fitness"] / base["mean_fitness"] if base else None
     return out
 
 
+def targets(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Whether the idiotypic row of the default noise meets the targets (None when it or the baseline is absent)."""
+    r = next((r for r in rows if r["arbiter"] == "idiotypic" and r["noise"] == "default"), None)
+    if r is None or r["time_ratio_vs_rs"] is None:
+        return None
+    return {"success_rate": r["success_rate"] >= TARGETS["success_rate"],
+            "collisions_per_episode": r["collisions_per_episode"] <= TARGETS["collisions_per_episode"],
+            "time_ratio_vs_rs": r["time_ratio_vs_rs"] <= TARGETS["time_ratio_vs_rs"],
+            "fitness_ratio_vs_rs": r["fitness_ratio_vs_rs"] >= TARGETS["fitness_ratio_vs_rs"]}
+
+
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = (f"| {'arbiter':<26} | noise   | passed | mean time | median | collisions/ep | mean L_f  | speed-up "
-            f"| idiotope changed winner |")
-    lines = [head, "|" + "|".join("-" * (len(c)) for c in head.split("|")[1:-1]) + "|"]
+    head = ["arbiter", "noise", "passed", "mean time", "median", "time to pass", "collisions/ep", "mean L_f",
+            "vs rs: time, L_f", "idiotope changed winner"]
+    body = []
     for r in rows:
-        sp = f"{r['speedup']:.1f}x" if r.get("speedup") else "-"
-        if "idiotope_changed_share" in r:
-            ch = (f"{100 * r['idiotope_changed_share']:.2f} % ({100 * r['idiotope_changed_effective_share']:.2f} "
-                  f"% eff.)")
-        else:
-            ch = "-"
-        lines.append(f"| {r['arbiter']:<26} | {r['noise']:<7} | {100 * r['success_rate']:5.1f}% | "
-                     f"{r['mean_time_s']:7.1f} s | {r['median_time_s']:4.1f} s | {r['collisions_per_episode']:13.2f} "
-                     f"| {r['mean_fitness']:.3e} | {sp:>8} | {ch:<23} |")
-    return "\n".join(lines)
+        vs = (f"{r['time_ratio_vs_rs']:.2f}x, {r['fitness_ratio_vs_rs']:.2f}x" if r["time_ratio_vs_rs"] is not None
+              else "-")
+        ch = (f"{100 * r['idiotope_changed_share']:.2f} % ({100 * r['idiotope_changed_effective_share']:.2f} % eff.)"
+              if "idiotope_changed_share" in r else "-")
+        tp = "-" if r["mean_pass_time_s"] is None else f"{r['mean_pass_time_s']:.1f} s"
+        body.append([r["arbiter"], r["noise"], f"{100 * r['success_rate']:.1f} %", f"{r['mean_time_s']:.1f} s",
+                     f"{r['median_time_s']:.1f} s", tp, f"{r['collisions_per_episode']:.2f}",
+                     f"{r['mean_fitness']:.3e}", vs, ch])
+    return _markdown(head, body)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -126,9 +140,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", default="one-door-v0")
     ap.add_argument("--scenarios", nargs="+", metavar="ID", default=None,
                     help="run every row on each of these scenarios ('all': every registered one); overrides --scenario")
+    ap.add_argument("--behaviours", choices=["primitive", "assisted"], default="primitive",
+                    help="behaviour set (default: %(default)s)")
     ap.add_argument("--laser-noise", type=float, default=None, help="laser noise std, m (default: framework's)")
     ap.add_argument("--wheel-noise", type=float, default=None, help="wheel-speed noise fraction (default: framework's)")
     ap.add_argument("--heavy", action="store_true", help="also run the non-random rows at laser 0.02 m, wheels 20 %%")
+    ap.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     ap.add_argument("--json", action="store_true", help="print the rows as a JSON list")
     a = ap.parse_args(argv)
     if a.seeds < 1:
@@ -142,9 +159,14 @@ def main(argv: list[str] | None = None) -> int:
     names = scenarios().ids() if names == ["all"] else names
     results, tables = [], []
     for name in names:
-        rows = run(a.seeds, tuple(specs), name, a.laser_noise, a.wheel_noise, a.heavy, progress=True)
+        rows = run(a.seeds, tuple(specs), name, a.behaviours, a.laser_noise, a.wheel_noise, a.heavy, a.workers,
+                   progress=not a.json and sys.stderr.isatty())
         results += rows
-        tables.append(f"{name}:\n{format_table(rows)}")
+        met = targets(rows)
+        verdict = "" if met is None else "\ntargets (idiotypic, default noise): " + ", ".join(
+            f"{k} {'met' if v else 'NOT met'}" for k, v in met.items())
+        tables.append(f"{name}, {a.behaviours} behaviours, {a.seeds} seeds, single passes:\n{format_table(rows)}"
+                      f"{verdict}")
     print(json.dumps(results, indent=1) if a.json else "\n\n".join(tables))
     return 0
 

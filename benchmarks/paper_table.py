@@ -1,24 +1,26 @@
-"""The paper's comparison (SPEC §5), ours beside it: the immune network against the random baseline.
+"""The paper's comparison (Guo, Liu & Cui 2012, §3) at its protocol, ours beside it.
 
-Guo, Liu & Cui (2012), 10 runs each in their Webots simulation (§3): the immune network took **17 min** on average with **no
-collisions**; the random algorithm took **25 min** on average and collided **7 times**. We run the same two
-arbiters in ``one-door-v0`` (the paper's room and door, wheel dynamics, default noise) on seeds 0–9 (the paper's
-size) and 0–99, through the batch runner and its SQLite store (so a second call only summarises).
+The paper ran each algorithm 10 times in its Webots room: the immune network took **17 min** on average with
+**no collisions**; the random algorithm took **25 min** and collided **7 times**. Its robot must find and pass the
+door as many times as it can within a fixed time, each *cycle* from a fresh random pose in region B, with up to
+1000 s per cycle (800 s penalty when it fails, 500 s per collision) and its reinforcement learning carried from
+cycle to cycle. We run that protocol: 10 runs (seeds 0–9) per arbiter in ``one-door-v0`` (the paper's room and
+door, wheel dynamics, default noise, primitive behaviours), each run **K = 10 cycles**, through the batch runner.
 
-How the measures differ:
+- **K**: the paper does not give its number of cycles. Its 17 min is longer than one 1000 s cycle, so a run
+  has several; we take 10, enough for the reinforcement to act across cycles (``benchmarks/learning.py``
+  measures its curve over 20) while a random run stays near an hour of simulated time. ``--cycles`` changes it.
+- **Rows**: ``idiotypic`` with on-line reinforcement (``learn=true``: the paper's method, §2.2), the same network
+  without it, the paper's ``random`` baseline (uniform over the 12 behaviours, held 1 s) and
+  ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), which separates what the
+  antigens say from what the network does.
+- **Time**: the paper's minutes are the average time its robot took to "complete the task", measured in a way it
+  does not state; ours are the *simulated time of a whole run of K cycles* (a failed cycle counts its 1000 s), in
+  minutes, and the mean time per pass. Only the direction and the ratio random / immune compare.
+- **Collisions**: the paper's "collided 7 times" reads as a total over its 10 runs; we give the total over the 10
+  runs and the mean per run.
 
-- **time**: the paper's minutes are the average time its Webots robot took to "complete the path-planning
-  task" (the paper says no more: not whether that is simulated or wall-clock time, nor whether a run that never
-  passed is included); ours are *simulated seconds to pass the door*, the mean over the episodes
-  that passed (failures are counted in the success rate; ``mean time (fail = limit)`` counts them at the
-  1000 s limit). Only the ratio random / immune is comparable.
-- **collisions**: the paper's "collided 7 times" reads as a total over its 10 runs (it may be a per-run mean);
-  we give the total over the first 10 seeds and collisions per episode. A collision here is a new contact of
-  the body with a wall or the door frame (docs/design.md).
-- The paper's robot and its random algorithm's details are not given; ours is ``random-v0`` (a uniformly random
-  behaviour held for 1 s).
-
-    python benchmarks/paper_table.py [--seeds 10 100] [--db paper.sqlite] [--workers 1] [--json]
+    python benchmarks/paper_table.py [--runs 10] [--cycles 10] [--db paper.sqlite] [--workers N] [--json]
 """
 
 from __future__ import annotations
@@ -27,88 +29,77 @@ import argparse
 import json
 import statistics
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from immunav.framework import SimConfig
-from immunav.framework.batch import ResultStore, make_executor, plan_jobs, run_batch, summarise
+from immunav.framework.batch import plan_jobs, run_jobs, summarise
+from immunav.framework.batch.summary import _markdown
 
 PAPER = {"idiotypic": {"runs": 10, "time": "17 min", "collisions": "0"},
          "random": {"runs": 10, "time": "25 min", "collisions": "7"}}
 PAPER_RATIO = 25 / 17
-ARBITERS = ("idiotypic", "random")
+ROWS = {"idiotypic": "idiotypic:learn=true", "idiotypic, no learning": "idiotypic",
+        "random": "random", "random-stimulated": "random-stimulated"}
 
 
-def run(sizes: tuple[int, ...] = (10, 100), db: str | Path | None = None, workers: int = 1,
-        time_limit: float | None = None, progress: bool = False) -> dict[str, Any]:
-    """Run (or find in ``db``) seeds ``0 .. max(sizes)-1`` of both arbiters; one result block per size."""
-    cfg = SimConfig(time_limit=time_limit)
-    jobs = plan_jobs(list(ARBITERS), ["one-door-v0"], list(range(max(sizes))), cfg)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(db) if db else Path(tmp) / "paper.sqlite"
-        with ResultStore(path) as store:
-            if store.missing(jobs):
-                with make_executor("process", workers) as ex:
-                    report = run_batch(jobs, store, ex, progress=progress)
-                if report.failed:
-                    raise RuntimeError(f"{len(report.failed)} episodes failed: {report.failed[0][1]}")
-            rows = store.rows({j.config_key for j in jobs})
-    out: dict[str, Any] = {"sizes": {}}
-    for n in sizes:
-        subset = [r for r in rows if r.seed < n]
-        blocks = {}
-        for g in summarise(subset):
-            name = g.arbiter.split("-v")[0]
-            times_all = [r.metrics["time_s"] for r in subset if r.arbiter == g.arbiter]
-            blocks[name] = {"episodes": g.episodes, "passed": g.passed, "success_rate": g.success_rate,
-                            "success_ci": [g.success_low, g.success_high], "mean_time_s": g.mean_time_s,
-                            "median_time_s": g.median_time_s, "mean_time_fail_limit_s": statistics.fmean(times_all),
-                            "total_collisions": g.total_collisions, "collisions_per_episode": g.collisions_per_episode,
-                            "mean_fitness": g.mean_fitness}
-        ratio = blocks["random"]["mean_time_fail_limit_s"] / blocks["idiotypic"]["mean_time_fail_limit_s"]
-        out["sizes"][n] = {"arbiters": blocks, "time_ratio_random_over_immune": ratio}
+def run(runs: int = 10, cycles: int = 10, db: str | Path | None = None, workers: int | None = None,
+        behaviours: str = "primitive", progress: bool = False) -> dict[str, Any]:
+    """Run (or find in ``db``) seeds ``0 .. runs-1`` of every row, each a run of ``cycles`` cycles."""
+    cfg = SimConfig(cycles=cycles, behaviour_set=behaviours)
+    out: dict[str, Any] = {"runs": runs, "cycles": cycles, "behaviours": behaviours, "arbiters": {}}
+    jobs = {name: plan_jobs([spec], ["one-door-v0"], list(range(runs)), cfg) for name, spec in ROWS.items()}
+    stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)
+    for k, name in enumerate(ROWS):
+        rows = stored[k * runs:(k + 1) * runs]
+        g = summarise(rows)[0]
+        run_min = [r.metrics["time_s"] / 60 for r in rows]
+        out["arbiters"][name] = {
+            "spec": ROWS[name], "runs": g.runs, "cycles": g.cycles, "passes": g.passed, "pass_rate": g.success_rate,
+            "pass_rate_ci": [g.success_low, g.success_high], "mean_pass_time_s": g.mean_time_s,
+            "mean_run_min": statistics.fmean(run_min), "sd_run_min": statistics.stdev(run_min) if runs > 1 else 0.0,
+            "total_collisions": g.total_collisions, "collisions_per_run": g.collisions_per_run,
+            "mean_fitness": g.mean_fitness}
+    a = out["arbiters"]
+    out["time_ratio_random_over_immune"] = a["random"]["mean_run_min"] / a["idiotypic"]["mean_run_min"]
     out["paper"] = {**PAPER, "time_ratio_random_over_immune": PAPER_RATIO}
     return out
 
 
-def _s(t: float | None) -> str:
-    return "- (none passed)" if t is None else f"{t:.1f} s"
-
-
 def format_result(res: dict[str, Any]) -> str:
-    from immunav.framework.batch.summary import _markdown
-
-    lines = []
-    head = ["arbiter", "paper: time", "ours: mean time to pass", "median", "mean time (fail = limit)",
-            "passed (95 % CI)", "paper: collisions", "ours: collisions (total; per run)"]
-    for n, block in res["sizes"].items():
-        lines.append(f"\n{n} runs each (paper: 10), one-door-v0, wheel dynamics, default noise")
-        body = []
-        for name in ARBITERS:
-            b, p = block["arbiters"][name], PAPER[name]
-            lo, hi = b["success_ci"]
-            body.append([name, p["time"], _s(b["mean_time_s"]), _s(b["median_time_s"]),
-                         f"{b['mean_time_fail_limit_s']:.1f} s",
-                         f"{b['passed']}/{b['episodes']} ({100 * lo:.1f}–{100 * hi:.1f} %)", p["collisions"],
-                         f"{b['total_collisions']}; {b['collisions_per_episode']:.2f}"])
-        lines.append(_markdown(head, body))
-        lines.append(f"time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, "
-                     f"ours {block['time_ratio_random_over_immune']:.1f}x")
-    lines.append("\nNote: the paper's times are minutes its Webots robot took to complete the task, measured in a "
-                 "way it does not state; ours are simulated seconds to pass the door (see the module docstring). "
-                 "Compare the direction and the ratio, not the units.")
-    return "\n".join(lines)
+    head = ["arbiter", "paper: time", "ours: run of K cycles", "time per pass", "cycles passed (95 % CI)",
+            "paper: collisions", "ours: collisions (total; per run)", "mean run L_f"]
+    body = []
+    for name, b in res["arbiters"].items():
+        p = PAPER.get(name, {"time": "-", "collisions": "-"})
+        lo, hi = b["pass_rate_ci"]
+        tp = "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s"
+        body.append([name, p["time"], f"{b['mean_run_min']:.1f} min (sd {b['sd_run_min']:.1f})", tp,
+                     f"{b['passes']}/{b['cycles']} ({100 * lo:.1f}–{100 * hi:.1f} %)", p["collisions"],
+                     f"{b['total_collisions']}; {b['collisions_per_run']:.2f}", f"{b['mean_fitness']:.3e}"])
+    return "\n".join([
+        f"{res['runs']} runs each (paper: 10), K = {res['cycles']} cycles per run, one-door-v0, {res['behaviours']} "
+        f"behaviours, wheel dynamics, default noise",
+        _markdown(head, body),
+        f"run time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, ours "
+        f"{res['time_ratio_random_over_immune']:.1f}x",
+        "\nNote: the paper's minutes are its Webots robot's time to complete the task, measured in a way it does not "
+        "state; ours are the simulated time of a run of K cycles (see the module docstring). Compare the direction "
+        "and the ratio, not the units."])
 
 
 def _main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 100], help="sizes to report (default: 10 100)")
-    ap.add_argument("--db", type=Path, default=None, help="keep the episodes in this SQLite file (default: temporary)")
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--runs", type=int, default=10, help="runs per arbiter, seeds 0..N-1 (default: 10, the paper's)")
+    ap.add_argument("--cycles", type=int, default=10, help="cycles per run (default: 10)")
+    ap.add_argument("--behaviours", choices=["primitive", "assisted"], default="primitive")
+    ap.add_argument("--db", type=Path, default=None, help="keep the runs in this SQLite file (default: temporary)")
+    ap.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    res = run(tuple(a.seeds), a.db, a.workers, progress=not a.json and sys.stderr.isatty())
+    if a.runs < 2 or a.cycles < 1:
+        ap.error(f"need --runs >= 2 and --cycles >= 1, got {a.runs}, {a.cycles}")
+    res = run(a.runs, a.cycles, a.db, a.workers, a.behaviours, progress=not a.json and sys.stderr.isatty())
     print(json.dumps(res) if a.json else format_result(res))
 
 

@@ -6,6 +6,8 @@
   applied* (recorded), and nothing else: no sensing, no arbitration, no bookkeeping. So the robot makes the same
   moves and contacts, and ``ratio = rtf_full / rtf_bare`` is the share of wall time that is physics.
 - **kinematic**: the full loop with ``motion="kinematic"``.
+- **361 beams**: the full loop with the paper's laser (361 beams, 0.5° apart; the default has 181, 1° apart),
+  and the cost of that option as the ratio of the two.
 
 RTF = simulated seconds per wall-clock second. Each figure is the median of ``--repeats`` runs over the same
 episodes, measured side by side in one process. Targets (2-core CI machine): full >= 250x, ratio >= 0.6,
@@ -81,7 +83,9 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     base = SimConfig(time_limit=time_limit)
     dyn = Simulation(scenario, 1, base)
     kin = Simulation(scenario, 1, replace(base, world=replace(WorldConfig(), motion="kinematic")))
-    full, bare, kinematic = [], [], []
+    fine_world = WorldConfig()
+    fine = Simulation(scenario, 1, replace(base, world=replace(fine_world, laser=replace(fine_world.laser, beams=361))))
+    full, bare, kinematic, full361 = [], [], [], []
     sim_s = 0.0
     try:
         _full(kin, arbiter, seeds[:1], None)  # warm-up: compiles the numba kernels (cached on disk after)
@@ -94,13 +98,17 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
             bare.append(s / w)
             s, w = _full(kin, arbiter, seeds, None)
             kinematic.append(s / w)
+            s, w = _full(fine, arbiter, seeds, None)
+            full361.append(s / w)
     finally:
         dyn.close()
         kin.close()
+        fine.close()
     out = {"rtf_full": statistics.median(full), "rtf_bare": statistics.median(bare),
-           "rtf_kinematic": statistics.median(kinematic), "episodes": episodes, "repeats": repeats,
-           "simulated_s_per_repeat": round(sim_s, 1)}
+           "rtf_kinematic": statistics.median(kinematic), "rtf_full_361_beams": statistics.median(full361),
+           "episodes": episodes, "repeats": repeats, "simulated_s_per_repeat": round(sim_s, 1)}
     out["ratio"] = out["rtf_full"] / out["rtf_bare"]
+    out["cost_361_beams"] = out["rtf_full"] / out["rtf_full_361_beams"]
     return out
 
 
@@ -153,7 +161,9 @@ def _table(res: dict) -> str:
     rows = [("full loop (dynamic, laser+sonar, 10 Hz)", "rtf_full", "x"),
             ("bare physics (same commands replayed)", "rtf_bare", "x"),
             ("ratio full / bare", "ratio", ""),
-            ("full loop, kinematic motion", "rtf_kinematic", "x")]
+            ("full loop, kinematic motion", "rtf_kinematic", "x"),
+            ("full loop, 361-beam laser", "rtf_full_361_beams", "x"),
+            ("cost of 361 beams (181-beam RTF / 361-beam)", "cost_361_beams", "x")]
     lines = [f"{'loop':<44}{'figure':>10}{'target':>10}", "-" * 64]
     for label, key, unit in rows:
         tgt = TARGETS.get(key)

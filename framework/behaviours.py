@@ -17,7 +17,7 @@ Reach target (6) and search (7) differ (``SimConfig.behaviour_set``):
 
 | set | id | behaviour | ends | pre-emptible |
 |---|---|---|---|---|
-| ``primitive`` (default) | 6 | reach target: forward at 0.15 m/s, turning at ``reach_gain`` (2/s) × μ, μ the paper's heading deviation (eq. 7) of the door seen in this scan, or the tracked door's bearing when it is out of view; straight on when the door is behind (\|μ\| > 90°) and its centre within 0.15 m (the robot is in the doorway); straight on when no door is recognised. No approach point, no back-out, no obstacle avoidance | never (runs until pre-empted) | yes |
+| ``primitive`` (default) | 6 | reach target: forward at 0.15 m/s, turning at ``reach_gain`` (2/s) × μ, μ the paper's heading deviation (eq. 7) of the door seen in this scan, or the tracked door's bearing when it is out of view; straight on when the door is behind (μ beyond ±90°) and its centre within 0.15 m (the robot is in the doorway); straight on when no door is recognised. No approach point, no back-out, no obstacle avoidance | never (runs until pre-empted) | yes |
 | ``primitive`` | 7 | search: turn in place at the slow turn speed (1.2 rad/s) up to 360° so that the laser sweeps the whole room, the way the robot last turned (left at first) | turned 360° | yes |
 | ``assisted`` | 6 | reach target: go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame; with no door, as search | never | yes |
 | ``assisted`` | 7 | search: spin up to 180°, then head for the most open direction (the widest clear window, at least the body's width) for 1.5 s | after the drive | yes |

@@ -25,11 +25,48 @@ def test_parallel_benchmark_reports_both_worker_counts():
 
 def test_paper_table_puts_the_paper_beside_ours(tmp_path):
     mod = _load("paper_table")
-    res = mod.run(sizes=(2,), db=tmp_path / "p.sqlite", time_limit=30.0)
-    block = res["sizes"][2]["arbiters"]
-    assert set(block) == {"idiotypic", "random"} and block["idiotypic"]["episodes"] == 2
-    assert block["idiotypic"]["total_collisions"] == 0 and block["idiotypic"]["passed"] == 2
+    res = mod.run(runs=2, cycles=2, db=tmp_path / "p.sqlite")
+    a = res["arbiters"]
+    assert set(a) == {"idiotypic", "idiotypic, no learning", "random", "random-stimulated"}
+    assert a["idiotypic"]["runs"] == 2 and a["idiotypic"]["cycles"] == 4
+    assert a["idiotypic"]["total_collisions"] == 0 and a["idiotypic"]["passes"] == 4
+    assert a["random"]["mean_run_min"] > a["idiotypic"]["mean_run_min"] > 0
     text = mod.format_result(res)
     assert "17 min" in text and "25 min" in text and "ratio random / immune: paper 1.47x" in text
-    again = mod.run(sizes=(2,), db=tmp_path / "p.sqlite", time_limit=30.0)  # from the store: same figures
-    assert again["sizes"] == res["sizes"]
+    again = mod.run(runs=2, cycles=2, db=tmp_path / "p.sqlite")  # from the store: the same figures
+    assert again["arbiters"] == a
+
+
+def test_learning_benchmark_reports_curves_and_targets(tmp_path):
+    mod = _load("learning")
+    res = mod.run(runs=2, cycles=2, long_cycles=3)
+    assert set(res["conditions"]) == {"hand, learning", "hand, no learning", "naive, learning"}
+    for key in ("hand", "naive"):
+        assert {"early_time_s", "late_time_s", "early_pass_rate", "late_pass_rate"} <= set(res[key])
+    assert len(res["conditions"]["hand, learning"]["curve_time_s"]) == 2
+    assert res["long"]["cycles"] == 3 and res["long"]["at_limit"] == 0
+    assert res["long"]["max_drift"] <= res["long"]["bound"] + 1e-9
+    assert set(res["targets"]) >= {"a_hand_learning_no_worse", "b_naive_late_half_of_early",
+                                   "c_no_affinity_at_clip", "c_first_cycle_still_passes"}
+    assert "targets:" in mod.format_result(res)
+    assert mod.plot(res, tmp_path / "curve.png").stat().st_size > 1000
+
+
+def test_ablation_benchmark_pairs_every_cell():
+    mod = _load("ablation")
+    res = mod.run(seeds=2, cycles=1, scenarios=("one-door-v0",))
+    block = res["scenarios"]["one-door-v0"]
+    assert len(block["cells"]) == 4 and all(c["cycles"] == 2 for c in block["cells"].values())
+    assert [t["comparison"] for t in block["tests"]][0] == "idiotope on vs off, no learning"
+    assert all(0 <= t["wilcoxon_p"] <= 1 for t in block["tests"])
+    assert block["cells"]["idiotope on, learning off"]["idiotope_changed_share"] is not None
+    assert "Wilcoxon p" in mod.format_result(res)
+
+
+def test_compare_benchmark_json_keeps_one_entry_per_arbiter():
+    mod = _load("compare")
+    rows = mod.run(seeds=2, rows=("random-stimulated", "idiotypic"), behaviours="primitive")
+    assert [r["arbiter"] for r in rows] == ["random-stimulated", "idiotypic"]
+    assert all({"arbiter", "success_rate", "mean_time_s", "collisions_per_episode", "mean_fitness"} <= set(r)
+               for r in rows)
+    assert rows[0]["time_ratio_vs_rs"] == 1.0 and set(mod.targets(rows)) == set(mod.TARGETS)

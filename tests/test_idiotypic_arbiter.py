@@ -99,11 +99,11 @@ def test_compare_benchmark_runs_small():
     spec = importlib.util.spec_from_file_location("compare", path)
     compare = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(compare)
-    rows = compare.run(seeds=2, rows=("random:hold_s=1.0", "idiotypic", "idiotypic:idiotope=false"), heavy=True)
+    rows = compare.run(seeds=2, rows=("random-stimulated", "idiotypic", "idiotypic:idiotope=false"), heavy=True)
     by = {(r["arbiter"], r["noise"]): r for r in rows}
     full = by[("idiotypic", "default")]
     assert full["success_rate"] == 1.0 and full["collisions_per_episode"] == 0
-    assert full["speedup"] > 1 and 0 <= full["idiotope_changed_share"] <= 1
+    assert full["time_ratio_vs_rs"] < 1 and 0 <= full["idiotope_changed_share"] <= 1
     assert by[("idiotypic", "heavy")]["success_rate"] == 1.0
     assert "idiotope_changed_share" not in by[("idiotypic:idiotope=false", "default")]
     assert "| idiotypic" in compare.format_table(rows)

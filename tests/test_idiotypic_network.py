@@ -71,8 +71,8 @@ def test_at_equilibrium_the_best_matching_antibody_wins():
     assert w == 1
 
 
-def _reference(a: set[Antigen]) -> set[Behaviour]:
-    """What a careful reactive controller does (the design target of the default paratope)."""
+def _reference_assisted(a: set[Antigen]) -> set[Behaviour]:
+    """What a careful reactive controller does with the assisted set (the design target of its paratope)."""
     B = Behaviour
     if A.STUCK in a:
         return {B.REVERSE} if A.OBSTACLE_BEHIND not in a else {B.TURN_LEFT_45, B.TURN_RIGHT_45}
@@ -87,6 +87,27 @@ def _reference(a: set[Antigen]) -> set[Behaviour]:
     return {B.REACH_TARGET} if A.TARGET_KNOWN in a else {B.SEARCH}
 
 
+def _reference_primitive(a: set[Antigen]) -> set[Behaviour]:
+    """The design target of the primitive set's paratope (``primitive_mapping.json``, docs/idiotypic.md §2)."""
+    B = Behaviour
+    if A.STUCK in a:
+        return {B.REVERSE} if A.OBSTACLE_BEHIND not in a else {B.TURN_LEFT_45, B.TURN_RIGHT_45}
+    known = A.TARGET_KNOWN in a
+    if A.OBJECT_CENTRE in a:  # near a known door a small turn, else a 45° one, towards the free side
+        if A.OBJECT_LEFT in a and A.OBJECT_RIGHT not in a:
+            return {B.TURN_RIGHT_25} if known else {B.TURN_RIGHT_45}
+        return {B.TURN_LEFT_25} if known else {B.TURN_LEFT_45}
+    clutter, behind = A.CLUTTERED in a, A.OBSTACLE_BEHIND in a
+    away = {B.FORWARD, B.REACH_TARGET} if behind else set()  # driving on also leaves what is behind
+    if A.OBJECT_LEFT in a:
+        return ({B.FORWARD_RIGHT_45} if clutter else {B.FORWARD_RIGHT_25}) | away
+    if A.OBJECT_RIGHT in a:
+        return ({B.FORWARD_LEFT_45} if clutter else {B.FORWARD_LEFT_25}) | away
+    if behind:
+        return {B.REACH_TARGET} if known else {B.FORWARD}
+    return {B.REACH_TARGET} if known else {B.SEARCH}
+
+
 def _situations():
     for known, open_, left, centre, right, stuck, behind in itertools.product([0, 1], repeat=7):
         a = {A.TARGET_KNOWN if known else A.TARGET_UNKNOWN, A.OPEN_SPACE if open_ else A.CLUTTERED}
@@ -95,18 +116,36 @@ def _situations():
         yield a
 
 
-def test_default_paratope_alone_encodes_the_reactive_priorities():
-    """In every one of the 128 consistent antigen combinations, the antigen-only equilibrium winner is the
-    behaviour a reactive controller would pick (the dominant antigen's best match)."""
-    m = default_mapping()
+def _winners(behaviour_set: str):
+    """(antigens present, antigen-only equilibrium winner) over the 128 consistent antigen combinations."""
+    m = default_mapping(behaviour_set)
     net = Network(m.paratope, np.zeros_like(m.idiotope))
-    bad = []
     for a in _situations():
         y = np.zeros(9)
         y[list(a)] = 1.0
         net.reset()
         for _ in range(20):
             w = net.step(y, idiotope=False)
-        if Behaviour(w) not in _reference(a):
-            bad.append((sorted(x.name for x in a), Behaviour(w).name))
+        yield a, Behaviour(w)
+
+
+@pytest.mark.parametrize("behaviour_set,reference", [("primitive", _reference_primitive),
+                                                     ("assisted", _reference_assisted)])
+def test_default_paratope_alone_encodes_the_reactive_priorities(behaviour_set, reference):
+    """In every one of the 128 consistent antigen combinations, the antigen-only equilibrium winner is the
+    behaviour the mapping was designed to pick there."""
+    bad = [(sorted(x.name for x in a), w.name) for a, w in _winners(behaviour_set) if w not in reference(a)]
     assert not bad, bad
+
+
+def test_every_antibody_of_the_primitive_mapping_wins_somewhere():
+    won = {w for _a, w in _winners("primitive")}
+    assert won == set(Behaviour), sorted(b.name for b in set(Behaviour) - won)
+
+
+def test_the_assisted_mapping_never_selects_five_antibodies():
+    """Documented in docs/idiotypic.md §2: its planners leave no situation to forward, the small turns and the
+    sharp arcs (forward can only win through the idiotope)."""
+    won = {w for _a, w in _winners("assisted")}
+    assert set(Behaviour) - won == {Behaviour.FORWARD, Behaviour.TURN_RIGHT_25, Behaviour.TURN_LEFT_25,
+                                    Behaviour.FORWARD_RIGHT_45, Behaviour.FORWARD_LEFT_45}

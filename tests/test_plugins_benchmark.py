@@ -26,7 +26,7 @@ def test_compare_runs_rows_on_several_scenarios(capsys):
     compare = _compare()
     assert compare.main(["--seeds", "1", "--rows", "subsumption", "--scenarios", "two-door-v0", "two-room-v0"]) == 0
     out = capsys.readouterr().out
-    assert "two-door-v0:" in out and "two-room-v0:" in out
+    assert "two-door-v0, primitive behaviours" in out and "two-room-v0, primitive behaviours" in out
     assert out.count("| subsumption") == 2
-    [row] = compare.run(seeds=1, rows=("subsumption",), scenario="cluttered-v0")
-    assert row["scenario"] == "cluttered-v0" and row["success_rate"] == 1.0
+    [row] = compare.run(seeds=1, rows=("subsumption",), scenario="cluttered-v0", behaviours="assisted")
+    assert row["scenario"] == "cluttered-v0" and row["behaviours"] == "assisted" and row["success_rate"] == 1.0

@@ -13,7 +13,7 @@ from .executor import Executor
 from .jobs import Job, run_job
 from .store import ResultStore
 
-__all__ = ["run_batch", "BatchReport", "git_commit", "replay"]
+__all__ = ["run_batch", "run_jobs", "BatchReport", "git_commit", "replay"]
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +73,30 @@ def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progre
         if bar is not None:
             bar.close()
     return report
+
+
+def run_jobs(jobs: list[Job], db: str | Path | None = None, workers: int | None = None, *,
+             progress: bool = False, backend: str = "process") -> list[Any]:
+    """Run whatever of ``jobs`` the store ``db`` lacks (a temporary file when None) and return exactly their
+    stored rows, in the jobs' order: the one-call form the benchmark scripts use.
+
+    An episode that raised stops it with a ``RuntimeError`` naming the first failure (after the others ran).
+    """
+    import tempfile
+
+    from .executor import make_executor
+
+    with tempfile.TemporaryDirectory() as tmp:
+        with ResultStore(Path(db) if db else Path(tmp) / "runs.sqlite") as store:
+            if store.missing(jobs):
+                with make_executor(backend, workers) as ex:
+                    report = run_batch(jobs, store, ex, progress=progress)
+                if report.failed:
+                    job, err = report.failed[0]
+                    raise RuntimeError(f"{len(report.failed)} run(s) failed; first: {'/'.join(job.label)} seed "
+                                       f"{job.seed}: {err}")
+            by_key = {(r.job.config_key, r.seed): r for r in store.rows({j.config_key for j in jobs})}
+    return [by_key[(j.config_key, j.seed)] for j in jobs]
 
 
 def _bar(total: int, enabled: bool) -> Any:
