@@ -37,7 +37,8 @@ class Observation:
     - ``door``: the recognised door in the odometry frame, or None; ``sighting``: the door seen in this scan.
     - ``odom``: the robot's own pose estimate (x, y, yaw); ``time``: seconds since the start.
     - ``running``: the behaviour now running, ``running_since``: when it started (with ``running``, it tells one
-      run of a behaviour from the next), ``preemptible``: whether choosing another will replace it.
+      run of a behaviour from the next), ``running_done``: whether it has ended (the next choice starts one anew),
+      ``preemptible``: whether choosing another will replace it.
     - ``in_contact``/``new_collision``/``collisions``: what the bumper says.
     """
 
@@ -49,6 +50,7 @@ class Observation:
     time: float
     running: Behaviour | None
     running_since: float
+    running_done: bool
     preemptible: bool
     in_contact: bool
     new_collision: bool

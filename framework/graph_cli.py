@@ -12,6 +12,8 @@ import argparse
 import json
 from pathlib import Path
 
+from .arbiter import ArbiterContext
+from .behaviours import BEHAVIOUR_SETS
 from .cli import UsageError, add_command
 from .config import parse_options
 from .graph import analyse, export_graph, format_analysis
@@ -25,6 +27,8 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
                     help="set an arbiter option (repeatable)")
     ap.add_argument("--mapping", type=Path, metavar="FILE", help="a saved mapping (JSON) instead of the default")
+    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default="primitive",
+                    help="the behaviour set whose hand-designed mapping is the default (default: %(default)s)")
     ap.add_argument("--out", type=Path, metavar="FILE", default=Path("network.graphml"),
                     help="write the graph here, .graphml or .gexf (default: %(default)s)")
     ap.add_argument("--top", type=int, default=5, metavar="N", help="strongest edges to list (default: 5)")
@@ -38,6 +42,7 @@ def _graph(a: argparse.Namespace) -> int:
     if a.mapping is not None:
         opts["mapping"] = str(a.mapping)
     arb = arbiters().create(a.arbiter, opts)
+    arb.setup(ArbiterContext(a.behaviours))
     if not callable(getattr(arb, "interaction_graph", None)):
         raise UsageError(f"arbiter {a.arbiter!r} has no antibody network (no interaction_graph())")
     G = arb.interaction_graph()

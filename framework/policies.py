@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .arbiter import Arbiter
+from .arbiter import Arbiter, ArbiterContext
 from .registry import arbiters
 
 __all__ = ["ArbiterPolicy"]
@@ -32,7 +32,11 @@ class ArbiterPolicy:
         base = env.unwrapped
         if base.action_type != "behaviour":
             raise ValueError("an arbiter chooses behaviours: make the env with action_type='behaviour'")
-        self.arbiter.reset(base.sim.arbiter_rngs[base.possible_agents.index(agent)])
+        sim = base.sim
+        cfg = sim.config
+        self.arbiter.setup(ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, sim.scenario.door_width,
+                                          cfg.antigens.side_deg))
+        self.arbiter.reset(sim.arbiter_rngs[base.possible_agents.index(agent)])
 
     def act(self, env, agent: str) -> int:
         obs = env.unwrapped.observation_of(agent)

@@ -155,6 +155,16 @@ class Simulation:
         start_ss, world_ss, arb_ss = np.random.SeedSequence(self.seed, spawn_key=(3 + self.cycle,)).spawn(3)
         return self._place(start_ss, world_ss, arb_ss)
 
+    def place(self, poses: np.ndarray) -> list[Observation | None]:
+        """Restart the current cycle with the robots at ``poses`` (N, 3) instead of the seeded starts (for scripted
+        set-ups and tests): the same arena and noise stream, the clock at 0, trackers and behaviours reset."""
+        if self.arena is None:
+            raise RuntimeError("place() before reset(seed)")
+        self.world.reset(self.arena, np.asarray(poses, dtype=float), self.world.rng)
+        self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
+        self._observe()
+        return self.observations
+
     def _place(self, start_ss, world_ss, arb_ss) -> list[Observation | None]:
         poses = self.scenario.starts(self.arena, np.random.default_rng(start_ss), self.n_robots,
                                      self.config.world.robot.radius)
@@ -233,7 +243,7 @@ class Simulation:
             out[i] = Observation(
                 readings=rd, antigens=antigens, door=door, sighting=brain.tracker.last_sighting,
                 odom=st.odom.copy(), time=t, running=runner.current, running_since=runner.started_at,
-                preemptible=runner.preemptible,
+                running_done=runner.done, preemptible=runner.preemptible,
                 in_contact=st.in_contact, new_collision=new_collision, collisions=len(st.collisions),
                 stuck=stuck, door_width=self.scenario.door_width)
         self.observations = out

@@ -217,3 +217,24 @@ def test_kill_9_mid_batch_then_the_same_command_runs_only_what_is_missing(tmp_pa
     with ResultStore(path, readonly=True) as st:
         rows = st.rows()
     assert sorted(r.seed for r in rows) == list(range(12))  # none lost, none twice
+
+
+def test_a_row_is_a_run_of_cycles_and_the_protocol_is_in_its_key(tmp_path, capsys):
+    path = tmp_path / "runs.sqlite"
+    common = ["--arbiters", "idiotypic:learn=true", "--seeds", "2", "--workers", "1", "--db", str(path), *FAST]
+    assert _bench(*common, "--cycles", "3") == 0
+    assert _bench(*common) == 0  # one cycle: another configuration, run anew
+    capsys.readouterr()
+    with ResultStore(path, readonly=True) as st:
+        rows = st.rows()
+    runs = [r for r in rows if r.config["sim"]["cycles"] == 3]
+    single = [r for r in rows if r.config["sim"]["cycles"] == 1]
+    assert len(runs) == len(single) == 2 and {r.job.config_key for r in runs}.isdisjoint(r.job.config_key
+                                                                                          for r in single)
+    assert all(len(r.metrics["per_cycle"]) == 3 and r.metrics["passes"] == 3 for r in runs)
+    assert all(r.metrics["arbiter_stats"]["door_rewards"] >= 3 for r in runs)  # learning went on across cycles
+    assert "cycles=3" in runs[0].settings and "behaviour_set" not in runs[0].settings  # primitive: the default
+    assert _bench("--summary-only", "--db", str(path), "--json") == 0
+    groups = {g["settings"]: g for g in json.loads(capsys.readouterr().out)["summary"]}
+    assert sorted((g["runs"], g["cycles"], g["passed"]) for g in groups.values()) == [(2, 2, 2), (2, 6, 6)]
+    assert _bench("--replay", str(runs[0].id), "--db", str(path)) == 0  # a run replays identically

@@ -5,10 +5,14 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+from immunav.agents import idiotypic
 from immunav.framework.cli import main
+
+PRIMITIVE = str(Path(idiotypic.__file__).parent / "primitive_mapping.json")
 
 
 def _immunav(*args: str) -> subprocess.CompletedProcess:
@@ -39,6 +43,14 @@ def test_run_episodes_prints_each_and_a_summary(capsys) -> None:
     (["run", "--arbiter-opt", "colour=red"], "valid options: hold_s"),
     (["run", "--laser-noise", "x"], "is not a number"),
     (["run", "--trace", "t.txt"], "must end in .csv or .jsonl"),
+    (["run", "--cycles", "0"], "--cycles: must be >= 1, got 0"),
+    (["run", "--budget-s", "0"], "--budget-s: must be > 0, got 0"),
+    (["run", "--budget-s", "-5"], "--budget-s: must be > 0"),
+    (["run", "--behaviours", "planners"], "unknown behaviour set 'planners'; valid: primitive, assisted"),
+    (["run", "--arbiter", "idiotypic", "--behaviours", "assisted", "--arbiter-opt", f"mapping={PRIMITIVE}"],
+     "is for the primitive behaviour set, but the simulation runs the assisted set"),
+    (["bench", "--arbiters", "idiotypic:mapping=" + PRIMITIVE, "--behaviours", "assisted", "--db", "x.sqlite"],
+     "is for the primitive behaviour set"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, needle) -> None:
     r = _immunav(*args)
@@ -46,6 +58,16 @@ def test_bad_input_is_one_line_and_exit_code_2(args, needle) -> None:
     assert needle in r.stderr
     assert "Traceback" not in r.stderr
     assert len([ln for ln in r.stderr.splitlines() if "error:" in ln]) == 1
+
+
+def test_run_of_cycles_prints_passes_and_the_run_time(capsys) -> None:
+    assert main(["run", "--arbiter", "idiotypic", "--cycles", "3", "--motion", "kinematic", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["cycles"] == 3 and out["passes"] == 3 and len(out["per_cycle"]) == 3
+    assert out["fitness"] == pytest.approx(1 / sum(c["time_s"] for c in out["per_cycle"]))
+    assert main(["run", "--arbiter", "idiotypic", "--budget-s", "20", "--motion", "kinematic"]) == 0
+    line = capsys.readouterr().out
+    assert "passes" in line and "time per pass" in line and "(0.3 min)" in line
 
 
 def test_trace_writes_every_decision(tmp_path) -> None:

@@ -113,3 +113,34 @@ def test_a_door_gone_through_is_not_taken_again_from_the_far_side() -> None:
         assert not tr.known and len(tr.passed) == 1
     finally:
         w.close()
+
+
+def _acceptance(gap: float, scans: int = 300) -> float:
+    """Share of scans, in the real room with the default laser (181 beams, σ 0.005 m) from random poses in region
+    B with the door in view, in which a 0.22 m door is recognised in the one-door room whose gap is ``gap``."""
+    from immunav.framework import SimConfig, Simulation, WorldConfig, scenarios
+
+    sim = Simulation(scenarios().create("one-door-v0", {"door_width": gap}), 1, SimConfig(world=WorldConfig(
+        motion="kinematic")))
+    try:
+        sim.reset(0)
+        rng = np.random.default_rng(1)
+        found = seen = 0
+        while seen < scans:
+            x, y = rng.uniform(-0.42, 0.42), rng.uniform(-0.42, 0.0)
+            yaw = math.atan2(0.5 - y, -x) + rng.uniform(-1.2, 1.2)
+            posts = [math.remainder(math.atan2(0.5 - y, px - x) - yaw, 2 * math.pi) for px in (-gap / 2, gap / 2)]
+            if max(abs(b) for b in posts) > math.radians(88):
+                continue  # the laser (±90°) does not see both posts
+            rd = sim.place(np.array([[x, y, yaw]]))[0].readings
+            seen += 1
+            found += any(abs(s.mu - (posts[0] + posts[1]) / 2) < 0.15 for s in detect_doors(rd.laser, rd.laser_angles))
+        return found / seen
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("gap,accept", [(0.18, False), (0.22, True), (0.26, False)])
+def test_the_band_accepts_the_door_and_rejects_gaps_4_cm_off(gap, accept):
+    rate = _acceptance(gap)
+    assert rate >= 0.99 if accept else rate <= 0.01, rate

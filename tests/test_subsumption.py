@@ -25,7 +25,8 @@ def observe(*present: Antigen, door: TrackedDoor | None = None, left_open: bool 
         a[Antigen.STUCK] = True
     return Observation(readings=Readings(laser, np.full(8, 1.0), np.linspace(-np.pi / 2, np.pi / 2, 181), 0.4),
                        antigens=a, door=door, sighting=None, odom=np.array(odom, float), time=0.0,
-                       running=running, running_since=0.0, preemptible=preemptible, in_contact=stuck, new_collision=new_collision,
+                       running=running, running_since=0.0, running_done=False,
+                       preemptible=preemptible, in_contact=stuck, new_collision=new_collision,
                        collisions=0, stuck=stuck, door_width=0.22)
 
 

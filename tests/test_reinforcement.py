@@ -1,0 +1,106 @@
+"""The paper's two reinforcement rules (§2.2) as implemented: credit the behaviour that ran, ties change nothing,
+a hit is never an improvement, bounded by decay towards the starting mapping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from immunav.agents.idiotypic import ReinforcementParams, Reinforcer
+from immunav.framework import Antigen, Behaviour, Observation, Readings
+
+A, B = Antigen, Behaviour
+ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)
+
+
+def _obs(t: float, running: Behaviour | None, since: float, ahead: float = 0.5, known: bool = False,
+         collisions: int = 0) -> Observation:
+    """An object ``ahead`` metres away in the centre sector (and 1 m elsewhere)."""
+    laser = np.full(181, 1.0)
+    laser[60:121] = ahead
+    a = np.zeros(9, dtype=bool)
+    a[A.TARGET_KNOWN if known else A.TARGET_UNKNOWN] = True
+    a[A.OBJECT_CENTRE] = ahead < 0.21
+    return Observation(readings=Readings(laser, np.full(8, 1.0), ANGLES, 0.4), antigens=a, door=None, sighting=None,
+                       odom=np.zeros(3), time=t, running=running, running_since=since, running_done=False,
+                       preemptible=True, in_contact=False, new_collision=False, collisions=collisions, stuck=False,
+                       door_width=0.22)
+
+
+def _reinforcer(**params) -> tuple[Reinforcer, np.ndarray]:
+    P = np.zeros((12, 9))
+    return Reinforcer(P, ReinforcementParams(**params)), P
+
+
+def _episode(r: Reinforcer, ran: Behaviour, first: float, second: float, hits: int = 0) -> None:
+    """A decision at t=0 with the object ``first`` m ahead starts ``ran``; it ends at t=0.7, ``second`` m ahead."""
+    r.update(_obs(0.0, None, 0.0, first), A.OBJECT_CENTRE)
+    r.update(_obs(0.1, ran, 0.0, first), A.OBJECT_CENTRE)  # the behaviour that started at the decision
+    r.update(_obs(0.4, ran, 0.0, (first + second) / 2), A.OBJECT_CENTRE)
+    r.update(_obs(0.7, B.FORWARD, 0.6, second, collisions=hits), A.OBJECT_CENTRE)  # another one took over
+
+
+def test_credit_goes_to_the_behaviour_that_ran_measured_when_it_ended():
+    r, P = _reinforcer()
+    _episode(r, B.TURN_LEFT_45, first=0.15, second=0.40)  # the turn cleared the object ahead
+    expect = np.zeros((12, 9))
+    expect[B.TURN_LEFT_45, A.OBJECT_CENTRE] = 0.02
+    np.testing.assert_allclose(P, expect)
+    assert r.counts["rewards"] == 1 and r.counts["penalties"] == 0
+
+
+def test_worse_is_penalised_and_a_tie_changes_nothing():
+    r, P = _reinforcer()
+    _episode(r, B.FORWARD, first=0.18, second=0.10)
+    assert P[B.FORWARD, A.OBJECT_CENTRE] == pytest.approx(-0.02)
+    before = P.copy()
+    _episode(r, B.TURN_RIGHT_25, first=0.18, second=0.182)  # within tie_tol (the laser's noise, 5 mm)
+    np.testing.assert_array_equal(P, before)
+    assert r.counts["ties"] == 1
+
+
+def test_hitting_something_is_penalised_whatever_the_measure_says():
+    r, P = _reinforcer()
+    _episode(r, B.FORWARD_LEFT_25, first=0.15, second=0.40, hits=1)
+    assert P[B.FORWARD_LEFT_25, A.OBJECT_CENTRE] == pytest.approx(-0.02)
+
+
+def test_a_behaviour_that_never_started_gets_no_credit():
+    """The network's winner is not credited when the running behaviour could not be pre-empted."""
+    r, P = _reinforcer()
+    r.update(_obs(0.0, B.REVERSE, -0.3, 0.15), A.OBJECT_CENTRE)  # reverse started before: not from this decision
+    r.update(_obs(0.2, B.REVERSE, -0.3, 0.30), A.OBJECT_CENTRE)
+    r.update(_obs(0.3, B.TURN_LEFT_45, 0.2, 0.35), A.OBJECT_CENTRE)  # the turn starts from the 0.2 s decision
+    r.update(_obs(1.0, B.FORWARD, 0.9, 0.60), A.OBJECT_CENTRE)
+    assert P[B.REVERSE].sum() == 0  # its start was not observed: no first measure
+    assert P[B.TURN_LEFT_45, A.OBJECT_CENTRE] == pytest.approx(0.02)
+    assert np.count_nonzero(P) == 1
+
+
+def test_rule_2_rewards_the_behaviour_running_when_the_door_is_recognised_and_keeps_the_column_total():
+    r, P = _reinforcer()
+    r.update(_obs(0.0, B.SEARCH, 0.0, 1.0, known=False), A.TARGET_UNKNOWN)
+    r.update(_obs(0.1, B.SEARCH, 0.0, 1.0, known=True), A.TARGET_KNOWN)
+    col = P[:, A.TARGET_UNKNOWN]
+    assert col[B.SEARCH] == pytest.approx(0.02)
+    assert np.allclose(np.delete(col, B.SEARCH), -0.02 / 11) and col.sum() == pytest.approx(0.0)
+    r.update(_obs(0.2, B.SEARCH, 0.0, 1.0, known=True), A.TARGET_KNOWN)  # still known: no second reward
+    assert r.counts["door_rewards"] == 1
+
+
+def test_affinities_decay_towards_their_start_and_stay_within_rate_over_decay():
+    params = ReinforcementParams(rate=0.05, decay=0.02)
+    r, P = _reinforcer(rate=0.05, decay=0.02)
+    for _ in range(2000):  # always better: the affinity settles at rate / decay from its start
+        _episode(r, B.TURN_LEFT_45, first=0.15, second=0.40)
+    m = P[B.TURN_LEFT_45, A.OBJECT_CENTRE]
+    assert m <= params.bound + 1e-12 and m == pytest.approx(params.bound, rel=1e-6)
+    # one credit from m: m0 + (1 - decay) (m - m0) - rate
+    _episode(r, B.TURN_LEFT_45, first=0.18, second=0.10)
+    assert P[B.TURN_LEFT_45, A.OBJECT_CENTRE] == pytest.approx(0.98 * m - 0.05)
+    assert r.drift <= params.bound + 1e-12
+
+
+def test_a_limit_the_bound_could_reach_is_refused():
+    with pytest.raises(ValueError, match="limit"):
+        Reinforcer(np.full((12, 9), 9.0), ReinforcementParams(rate=0.02, decay=0.01, limit=10.0))
