@@ -55,16 +55,11 @@ class RandomArbiter(Arbiter):
 
 
 @dataclass(frozen=True)
-class RandomStimulatedConfig:
+class RandomStimulatedConfig(RandomConfig):
     """``hold_s`` as for ``random``; ``mapping``: a mapping file whose paratope says which antigen stimulates
     which behaviour (empty: the idiotypic arbiter's hand-designed one for the simulation's behaviour set)."""
 
-    hold_s: float = 1.0
     mapping: str = ""
-
-    def __post_init__(self) -> None:
-        if not self.hold_s >= 0:
-            raise ValueError(f"hold_s must be >= 0, got {self.hold_s}")
 
 
 class RandomStimulatedArbiter(Arbiter):
@@ -75,26 +70,28 @@ class RandomStimulatedArbiter(Arbiter):
     version = 0
 
     def __init__(self, config: RandomStimulatedConfig | None = None) -> None:
-        super().__init__(config)
-        self._paratope: np.ndarray | None = None
-        self._load(self.context)
-
-    def _load(self, context: ArbiterContext) -> None:
         from immunav.agents.idiotypic.mappings import Mapping, MappingError, default_mapping
 
+        super().__init__(config)
+        self._default = default_mapping
         try:
-            m = Mapping.load(self.config.mapping) if self.config.mapping else default_mapping(context.behaviour_set)
+            self._given = Mapping.load(self.config.mapping) if self.config.mapping else None
         except MappingError as exc:
             raise ConfigError(str(exc)) from None
-        if m.behaviours not in (None, context.behaviour_set):
-            raise ConfigError(f"the mapping {self.config.mapping!r} is for the {m.behaviours} behaviour set, but the "
-                              f"simulation runs the {context.behaviour_set} set")
-        self._paratope = m.paratope
+        self._paratope = (self._given or default_mapping(self.context.behaviour_set)).paratope
 
     def setup(self, context: ArbiterContext) -> None:
-        if context != self.context:
-            self._load(context)
+        """The hand-designed paratope of the simulation's behaviour set, or check that the given one fits."""
+        from immunav.agents.idiotypic.mappings import MappingError
+
         super().setup(context)
+        if self._given is None:
+            self._paratope = self._default(context.behaviour_set).paratope
+            return
+        try:
+            self._given.require_set(context.behaviour_set, self.config.mapping)
+        except MappingError as exc:
+            raise ConfigError(str(exc)) from None
 
     def reset(self, rng) -> None:
         super().reset(rng)

@@ -25,6 +25,7 @@ from typing import Any
 
 from immunav.framework import SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
+from immunav.framework.batch.summary import paired_wilcoxon
 from immunav.framework.batch.summary import _markdown
 
 SCENARIOS = ("one-door-v0", "cluttered-v0", "corner-door-v0", "deep-jambs-v0", "dead-end-v0", "one-door-anywhere-v0")
@@ -39,14 +40,6 @@ COMPARISONS = (("idiotope on vs off, no learning", ("on", "off"), ("off", "off")
 def _weighted(stats: list[dict[str, Any]], share: str, count: str) -> float | None:
     n = sum(s.get(count, 0) for s in stats)
     return sum(s[share] * s[count] for s in stats if s.get(count)) / n if n else None
-
-
-def _wilcoxon(a: list[float], b: list[float]) -> float:
-    from scipy.stats import wilcoxon
-
-    if all(x == y for x, y in zip(a, b)):
-        return 1.0
-    return float(wilcoxon(a, b).pvalue)
 
 
 def run(seeds: int = 30, cycles: int = 10, scenarios: tuple[str, ...] = SCENARIOS, workers: int | None = None,
@@ -74,7 +67,7 @@ def run(seeds: int = 30, cycles: int = 10, scenarios: tuple[str, ...] = SCENARIO
         for name, x, y in COMPARISONS:
             a, b = cells[x]["fitness"], cells[y]["fitness"]
             block["tests"].append({"comparison": name, "mean_fitness_a": statistics.fmean(a),
-                                   "mean_fitness_b": statistics.fmean(b), "wilcoxon_p": _wilcoxon(a, b),
+                                   "mean_fitness_b": statistics.fmean(b), "wilcoxon_p": paired_wilcoxon(a, b),
                                    "a_better_runs": sum(p > q for p, q in zip(a, b)),
                                    "b_better_runs": sum(p < q for p, q in zip(a, b))})
     return out

@@ -4,10 +4,10 @@ Rows are arbiter specs ``id[:key=value,...]``; the defaults are the baselines ``
 behaviours) and ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), the
 ``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``
 and, when the example plugin is installed (``pip install ./examples/wall_follower``), ``wall-follower``. Every
-row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. ``mean time`` counts a
-failed episode at the time limit (1000 s); ``time to pass`` is the mean over the episodes that passed. ``vs
-rs`` compares with ``random-stimulated`` on the same seeds and noise: its mean time over the row's, and the
-row's mean L_f over its. For the idiotypic network, ``changed`` is the share of decisions in which the
+row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. ``time to pass`` is the
+mean over the episodes that passed; ``mean time`` counts a failed episode at the time limit (1000 s). ``vs rs``
+compares with ``random-stimulated`` on the same seeds and noise: the row's mean time to pass over its (and, in
+the JSON, the same with failures at the limit), and the row's mean L_f over its. For the idiotypic network, ``changed`` is the share of decisions in which the
 antibody–antibody terms changed the winner (``eff.``: of those whose choice took effect).
 
     python benchmarks/compare.py [--seeds 100] [--behaviours primitive|assisted] [--heavy] [--json]
@@ -15,7 +15,8 @@ antibody–antibody terms changed the winner (``eff.``: of those whose choice to
 
 ``--heavy`` adds every non-random row again under heavier noise (laser σ 0.02 m, 20 % wheel-speed noise).
 Targets, primitive behaviours, default noise, ``one-door-v0``: idiotypic >= 95 % passed, <= 0.2 collisions per
-episode, mean time <= 1/2 of random-stimulated's, mean L_f >= 1.5x its; the script prints whether they hold.
+episode, mean time to pass <= 1/2 of random-stimulated's, mean L_f >= 1.5x its; the script prints whether they
+hold.
 """
 
 from __future__ import annotations
@@ -27,8 +28,8 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-from immunav.framework import SimConfig, WorldConfig, arbiters, scenarios
-from immunav.framework.batch import parse_spec, plan_jobs, run_jobs
+from immunav.framework import BEHAVIOUR_SETS, SimConfig, WorldConfig, arbiters, scenarios
+from immunav.framework.batch import parse_spec, plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import _markdown
 
 DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption",
@@ -55,13 +56,17 @@ def default_rows() -> tuple[str, ...]:
 
 
 def _influence(stats: list[dict[str, Any]]) -> dict[str, float] | None:
-    """The idiotope's share of changed winners over many runs, weighted by their decisions."""
+    """The idiotope's share of changed winners over many runs, each share weighted by its decisions."""
     stats = [s for s in stats if s.get("decisions")]
     if not stats:
         return None
-    n = sum(s["decisions"] for s in stats)
-    return {"idiotope_changed_share": sum(s["changed_share"] * s["decisions"] for s in stats) / n,
-            "idiotope_changed_effective_share": statistics.fmean(s["changed_effective_share"] for s in stats)}
+
+    def pooled(share: str, count: str) -> float:
+        n = sum(s[count] for s in stats)
+        return sum(s[share] * s[count] for s in stats) / n if n else 0.0
+
+    return {"idiotope_changed_share": pooled("changed_share", "decisions"),
+            "idiotope_changed_effective_share": pooled("changed_effective_share", "effective_decisions")}
 
 
 def run(seeds: int = 100, rows: tuple[str, ...] | None = None, scenario: str = "one-door-v0",
@@ -81,17 +86,15 @@ def run(seeds: int = 100, rows: tuple[str, ...] | None = None, scenario: str = "
         for k, spec in enumerate(cond_rows):
             mine = stored[k * seeds:(k + 1) * seeds]
             ms = [r.metrics for r in mine]
-            passes = [m["time_s"] for m in ms if m["passed"]]
+            g = summarise(mine)[0]
             row: dict[str, Any] = {
                 "arbiter": spec, "scenario": scenario, "behaviours": behaviours, "noise": noise,
-                "laser_noise": cfg.world.laser.noise_std, "wheel_noise": cfg.world.wheel_noise, "episodes": len(ms),
-                "success_rate": sum(m["passed"] for m in ms) / len(ms),
-                "mean_time_s": statistics.fmean(m["time_s"] for m in ms),
-                "median_time_s": statistics.median(m["time_s"] for m in ms),
-                "mean_pass_time_s": statistics.fmean(passes) if passes else None,
-                "collisions_per_episode": statistics.fmean(m["collisions"] for m in ms),
-                "mean_fitness": statistics.fmean(m["fitness"] for m in ms),
-                "stuck_s_per_episode": statistics.fmean(m.get("stuck_s", 0.0) for m in ms),
+                "laser_noise": cfg.world.laser.noise_std, "wheel_noise": cfg.world.wheel_noise, "episodes": g.runs,
+                "success_rate": g.success_rate, "success_ci": [g.success_low, g.success_high],
+                "mean_time_s": g.mean_run_time_s, "median_time_s": statistics.median(m["time_s"] for m in ms),
+                "mean_pass_time_s": g.mean_time_s, "collisions_per_episode": g.collisions_per_run,
+                "mean_fitness": g.mean_fitness,
+                "stuck_s_per_episode": statistics.fmean(m["stuck_s"] for m in ms),
                 "failed_seeds": [r.seed for r in mine if not r.metrics["passed"]],
                 "collision_seeds": [r.seed for r in mine if r.metrics["collisions"]]}
             infl = _influence([m.get("arbiter_stats", {}) for m in ms])
@@ -100,7 +103,9 @@ def run(seeds: int = 100, rows: tuple[str, ...] | None = None, scenario: str = "
             out.append(row)
     for r in out:
         base = next((b for b in out if b["noise"] == r["noise"] and b["arbiter"] == BASELINE), None)
-        r["time_ratio_vs_rs"] = r["mean_time_s"] / base["mean_time_s"] if base else None
+        ok = base is not None and base["mean_pass_time_s"] and r["mean_pass_time_s"] is not None
+        r["time_ratio_vs_rs"] = r["mean_pass_time_s"] / base["mean_pass_time_s"] if ok else None
+        r["time_fail_limit_ratio_vs_rs"] = r["mean_time_s"] / base["mean_time_s"] if base else None
         r["fitness_ratio_vs_rs"] = r["mean_fitness"] / base["mean_fitness"] if base else None
     return out
 
@@ -117,8 +122,8 @@ def targets(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = ["arbiter", "noise", "passed", "mean time", "median", "time to pass", "collisions/ep", "mean L_f",
-            "vs rs: time, L_f", "idiotope changed winner"]
+    head = ["arbiter", "noise", "passed", "time to pass", "mean time", "median", "collisions/ep", "mean L_f",
+            "vs rs: time to pass, L_f", "idiotope changed winner"]
     body = []
     for r in rows:
         vs = (f"{r['time_ratio_vs_rs']:.2f}x, {r['fitness_ratio_vs_rs']:.2f}x" if r["time_ratio_vs_rs"] is not None
@@ -126,8 +131,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         ch = (f"{100 * r['idiotope_changed_share']:.2f} % ({100 * r['idiotope_changed_effective_share']:.2f} % eff.)"
               if "idiotope_changed_share" in r else "-")
         tp = "-" if r["mean_pass_time_s"] is None else f"{r['mean_pass_time_s']:.1f} s"
-        body.append([r["arbiter"], r["noise"], f"{100 * r['success_rate']:.1f} %", f"{r['mean_time_s']:.1f} s",
-                     f"{r['median_time_s']:.1f} s", tp, f"{r['collisions_per_episode']:.2f}",
+        body.append([r["arbiter"], r["noise"], f"{100 * r['success_rate']:.1f} %", tp, f"{r['mean_time_s']:.1f} s",
+                     f"{r['median_time_s']:.1f} s", f"{r['collisions_per_episode']:.2f}",
                      f"{r['mean_fitness']:.3e}", vs, ch])
     return _markdown(head, body)
 
@@ -140,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", default="one-door-v0")
     ap.add_argument("--scenarios", nargs="+", metavar="ID", default=None,
                     help="run every row on each of these scenarios ('all': every registered one); overrides --scenario")
-    ap.add_argument("--behaviours", choices=["primitive", "assisted"], default="primitive",
+    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default="primitive",
                     help="behaviour set (default: %(default)s)")
     ap.add_argument("--laser-noise", type=float, default=None, help="laser noise std, m (default: framework's)")
     ap.add_argument("--wheel-noise", type=float, default=None, help="wheel-speed noise fraction (default: framework's)")

@@ -12,8 +12,9 @@ five cycles (a failed cycle counts at its 1000 s limit), ``early_pass_rate`` and
 run L_f with a 95 % t-interval. Targets: (a) from ``hand``, learning on is no worse than off (its mean run L_f
 within the off runs' 95 % interval, or above it; a paired Wilcoxon signed-rank test is printed too); (b) from
 ``naive``, ``late_time_s`` <= ``early_time_s`` / 2 and the pass rate does not fall; (c) after ``--long-cycles``
-(1000) cycles of one arbiter (``hand``, learning on, seed 0), no affinity is at the clip, and a seed that passed
-at cycle 1 still passes with the learnt mapping.
+(1000) cycles of one arbiter (``hand``, learning on, seed 0), no affinity is at a clip (neither the absolute
+clip nor within 5 % of the decay's bound rate / decay, where further credit can no longer move it), and a seed
+that passed at cycle 1 still passes with the learnt mapping.
 
     python benchmarks/learning.py [--runs 30] [--cycles 20] [--long-cycles 1000] [--plot curve.png] [--json]
 """
@@ -31,7 +32,7 @@ from typing import Any
 
 from immunav.framework import SimConfig, arbiters, run_cycles, run_episode, scenarios
 from immunav.framework.batch import plan_jobs, run_jobs
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch.summary import _markdown, cycles_of, paired_wilcoxon
 
 SCENARIO = "one-door-v0"
 WINDOW = 5
@@ -61,7 +62,7 @@ def _curve(per_runs: list[list[dict[str, Any]]], limit: float) -> list[float]:
 
 
 def _block(rows: list[Any], limit: float) -> dict[str, Any]:
-    per = [[c for c in r.metrics["per_cycle"] if not c.get("cut")] for r in rows]
+    per = [cycles_of(r.metrics) for r in rows]
     curve = _curve(per, limit)
     rate = [statistics.fmean(float(p[k]["passed"]) for p in per) for k in range(len(curve))]
     fit = [r.metrics["fitness"] for r in rows]
@@ -83,6 +84,7 @@ def long_run(cycles: int, seed: int = 0) -> dict[str, Any]:
     out: dict[str, Any] = {"cycles": res.metrics.cycles, "passes": res.metrics.passes,
                            "max_drift": stats["max_drift"], "bound": arb.reinforcer.params.bound,
                            "at_limit": stats["at_limit"], "limit": arb.reinforcer.params.limit,
+                           "saturated": stats["saturated"],
                            "first_cycle_passed": bool(res.metrics.per_cycle[0]["passed"]),
                            "last_100_pass_rate": statistics.fmean(float(c["passed"])
                                                                   for c in res.metrics.per_cycle[-100:])}
@@ -107,10 +109,8 @@ def run(runs: int = 30, cycles: int = 20, long_cycles: int = 1000, workers: int 
     stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)
     blocks = {name: _block(stored[k * runs:(k + 1) * runs], limit) for k, name in enumerate(conds)}
     on, off, naive = blocks["hand, learning"], blocks["hand, no learning"], blocks["naive, learning"]
-    from scipy.stats import wilcoxon
-
     diff = [a - b for a, b in zip(on["fitness"], off["fitness"])]
-    p = float(wilcoxon(on["fitness"], off["fitness"]).pvalue) if any(abs(d) > 0 for d in diff) else 1.0
+    p = paired_wilcoxon(on["fitness"], off["fitness"])
     out: dict[str, Any] = {
         "scenario": SCENARIO, "runs": runs, "cycles": cycles, "window": WINDOW, "conditions": blocks,
         "hand": {k: on[k] for k in ("early_time_s", "late_time_s", "early_pass_rate", "late_pass_rate")},
@@ -122,7 +122,9 @@ def run(runs: int = 30, cycles: int = 20, long_cycles: int = 1000, workers: int 
         "b_naive_pass_rate_not_falling": naive["late_pass_rate"] >= naive["early_pass_rate"]}
     if long_cycles:
         out["long"] = long_run(long_cycles)
-        out["targets"]["c_no_affinity_at_clip"] = out["long"]["at_limit"] == 0
+        # the absolute clip cannot be reached (Reinforcer refuses a limit the decay bound could reach), so "at a
+        # clip" is measured against the bound itself: an affinity within 5 % of rate / decay is saturated
+        out["targets"]["c_no_affinity_at_clip"] = out["long"]["at_limit"] == 0 and out["long"]["saturated"] == 0
         out["targets"]["c_first_cycle_still_passes"] = (not out["long"]["first_cycle_passed"]
                                                         or out["long"]["first_cycle_passed_after"])
     return out
@@ -148,7 +150,7 @@ def format_result(res: dict[str, Any]) -> str:
         L = res["long"]
         lines.append(f"long run: {L['cycles']} cycles, {L['passes']} passed ({100 * L['last_100_pass_rate']:.0f} % of "
                      f"the last 100); largest change of an affinity {L['max_drift']:.3f} (bound {L['bound']:.2f}); "
-                     f"{L['at_limit']} at the clip ±{L['limit']:.0f}; cycle 1 passed {L['first_cycle_passed']} in "
+                     f"{L['saturated']} within 5 % of the bound, {L['at_limit']} at the clip ±{L['limit']:.0f}; cycle 1 passed {L['first_cycle_passed']} in "
                      f"{L['first_cycle_time_before_s']:.1f} s, with the learnt mapping "
                      f"{L['first_cycle_passed_after']} in {L['first_cycle_time_after_s']:.1f} s")
     lines.append("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in res["targets"].items()))

@@ -32,7 +32,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from immunav.framework import SimConfig
+from immunav.framework import BEHAVIOUR_SETS, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import _markdown
 
@@ -92,7 +92,7 @@ def _main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10, help="runs per arbiter, seeds 0..N-1 (default: 10, the paper's)")
     ap.add_argument("--cycles", type=int, default=10, help="cycles per run (default: 10)")
-    ap.add_argument("--behaviours", choices=["primitive", "assisted"], default="primitive")
+    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default="primitive")
     ap.add_argument("--db", type=Path, default=None, help="keep the runs in this SQLite file (default: temporary)")
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     ap.add_argument("--json", action="store_true")

@@ -13,6 +13,7 @@ import argparse
 import csv
 import json
 import logging
+import math
 import statistics
 import sys
 from collections.abc import Callable, Sequence
@@ -58,7 +59,7 @@ def _bounded(convert: Callable[[str], float], minimum: float, below: str) -> Cal
             v = convert(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a {noun}") from None
-        if not v >= minimum:  # also refuses NaN
+        if not minimum <= v < math.inf:  # also refuses NaN and infinity
             raise argparse.ArgumentTypeError(below.format(v=text))
         return v
 
@@ -66,9 +67,9 @@ def _bounded(convert: Callable[[str], float], minimum: float, below: str) -> Cal
 
 
 _positive_int = _bounded(int, 1, "must be >= 1, got {v}")
-_positive_float = _bounded(float, 1e-300, "must be > 0, got {v}")
+_positive_float = _bounded(float, 1e-300, "must be a finite number > 0, got {v}")
 _seed = _bounded(int, 0, "seeds are >= 0, got {v}")
-non_negative_float = _bounded(float, 0.0, "must be >= 0, got {v}")  # public: bench uses it too
+non_negative_float = _bounded(float, 0.0, "must be a finite number >= 0, got {v}")  # public: bench uses it too
 
 
 def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
@@ -109,7 +110,7 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
                     help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
     ap.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
                     help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
-    ap.add_argument("--laser-beams", type=_bounded(int, 2, "must be >= 2, got {v}"), default=None, metavar="N",
+    ap.add_argument("--laser-beams", type=_bounded(int, 3, "must be >= 3, got {v}"), default=None, metavar="N",
                     help=f"laser beams over its field of view (default: {LaserSpec().beams}; the paper's is 361)")
     ap.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
                     help="one cycle's time limit, simulated seconds (default: the scenario's)")
@@ -128,8 +129,7 @@ def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
         world = WorldConfig(motion=a.motion, sensing=a.sensing, laser=laser, sonar=sonar,
                             gui=getattr(a, "gui", False),
                             **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}))
-        cycles = a.cycles if a.cycles is not None or a.budget_s is not None else 1
-        return SimConfig(world=world, time_limit=a.time_limit or None, behaviour_set=a.behaviours, cycles=cycles,
+        return SimConfig(world=world, time_limit=a.time_limit or None, behaviour_set=a.behaviours, cycles=a.cycles,
                          budget_s=a.budget_s)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -140,6 +140,14 @@ def make_plugins(a: argparse.Namespace) -> tuple[Any, Any]:
     scen = scenarios().create(a.scenario, parse_options(a.scenario_opt))
     arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
     return scen, arb
+
+
+def make_simulation(scenario: Any, config: SimConfig, n_robots: int = 1) -> Simulation:
+    """A :class:`Simulation`; settings it cannot run (say, a laser with no beam in a sector) are a usage error."""
+    try:
+        return Simulation(scenario, n_robots, config)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 # ---------------------------------------------------------------------------------------------- run
@@ -187,12 +195,14 @@ def _run(a: argparse.Namespace) -> int:
 
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
-    single = cfg.cycles == 1
+    single = cfg.max_cycles == 1
+    sim = make_simulation(scen, cfg)
     trace = _TraceWriter(a.trace) if a.trace else None
-    sim = Simulation(scen, 1, cfg)
     results = []
     try:
         for seed in range(a.seed, a.seed + a.episodes):
+            if seed > a.seed:  # every run starts from the arbiter as configured: nothing learnt is carried over
+                arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
                 trace({"seed": seed, **rec})  # type: ignore[misc]
 
@@ -236,24 +246,23 @@ def _summary(results: list[dict[str, Any]]) -> dict[str, Any]:
     times = [r["time_s"] for r in results]
     pass_times = [c["time_s"] for r in results for c in r["per_cycle"] if c["passed"]]
     cycles = sum(r["cycles"] for r in results)
-    return {"runs": len(results), "episodes": len(results), "cycles": cycles,
-            "passes": sum(r["passes"] for r in results),
+    return {"runs": len(results), "cycles": cycles, "passes": sum(r["passes"] for r in results),
             "success_rate": sum(r["passes"] for r in results) / cycles if cycles else 0.0,
             "mean_time_s": statistics.fmean(times), "median_time_s": statistics.median(times),
             "mean_pass_time_s": statistics.fmean(pass_times) if pass_times else None,
-            "collisions_per_episode": statistics.fmean(r["collisions"] for r in results),
+            "collisions_per_run": statistics.fmean(r["collisions"] for r in results),
             "mean_fitness": statistics.fmean(r["fitness"] for r in results)}
 
 
 def _format_summary(s: dict[str, Any], single: bool = True) -> str:
     if single:
-        return (f"summary: {s['episodes']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
+        return (f"summary: {s['runs']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
                 f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
-                f"{s['collisions_per_episode']:.2f}, mean L_f {s['mean_fitness']:.3e}")
+                f"{s['collisions_per_run']:.2f}, mean L_f {s['mean_fitness']:.3e}")
     per = "-" if s["mean_pass_time_s"] is None else f"{s['mean_pass_time_s']:.1f} s"
     return (f"summary: {s['runs']} runs, {s['passes']}/{s['cycles']} cycles passed "
             f"({100 * s['success_rate']:.0f} %), time per pass {per}, mean run {s['mean_time_s']:.1f} s "
-            f"({s['mean_time_s'] / 60:.1f} min), collisions/run {s['collisions_per_episode']:.2f}, mean L_f "
+            f"({s['mean_time_s'] / 60:.1f} min), collisions/run {s['collisions_per_run']:.2f}, mean L_f "
             f"{s['mean_fitness']:.3e}")
 
 
@@ -274,9 +283,16 @@ add_command("plugins", "list arbiters and scenarios with their origin", lambda a
 
 
 # ---------------------------------------------------------------------------------------------- main
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``immunav run: error: ...``) and exit code 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     _load_extra_commands()
-    ap = argparse.ArgumentParser(prog="immunav", description="Robots that find and pass a door, choosing "
+    ap = _Parser(prog="immunav", description="Robots that find and pass a door, choosing "
                                  "behaviours through pluggable arbiters (idiotypic immune network, ...).")
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)

@@ -22,10 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .arbiter import Arbiter, ArbiterContext
+from .arbiter import Arbiter
 from .scenario import Scenario
-from .simulation import (COLLISION_PENALTY_S, FAIL_PENALTY_S, RobotMetrics, SimConfig, Simulation,
-                         antigen_names)
+from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
 __all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn"]
 
@@ -55,13 +54,15 @@ class RunMetrics:
     """One robot's result over a run of cycles.
 
     ``cycles`` counts the cycles that ended (passed, or failed at the time limit); a last cycle cut short by the
-    budget is in ``per_cycle`` (marked ``cut``) but not in ``cycles``.
+    budget is in ``per_cycle`` (marked ``cut``) but not in ``cycles``. With several robots a cycle lasts until
+    the last of them is through (the others wait beyond the door), so a fast robot's ``time_s`` is less than
+    the run's duration.
     """
 
     cycles: int
     passes: int
     collisions: int
-    time_s: float  # total simulated time of the run
+    time_s: float  # Σ of this robot's cycle times: to pass, the limit if failed, the time a cut cycle lasted
     path_m: float
     fitness: float  # the paper's L_f over the run
     stuck_s: float
@@ -102,8 +103,7 @@ class RunResult:
 
 
 def _setup(sim: Simulation, arbs: Sequence[Arbiter]) -> None:
-    cfg = sim.config
-    ctx = ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, sim.scenario.door_width, cfg.antigens.side_deg)
+    ctx = sim.arbiter_context
     for arb in arbs:
         arb.setup(ctx)
 
@@ -118,7 +118,8 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
         arb.reset(rng)
     poses = [np.array([r.pose for r in sim.world.robots])] if record else None
     chosen_log: list[list[int]] = []
-    while not sim.done() and sim.time < limit - 1e-9:
+    half_step = sim.config.world.control_dt / 2
+    while not sim.done() and sim.time + half_step < limit:
         choices: dict[int, int] = {}
         for i in sim.active():
             obs = sim.observations[i]
@@ -132,9 +133,9 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
             chosen_log.append([choices.get(i, -1) for i in range(sim.n_robots)])
     cut = not sim.done()
     robots = [sim.metrics(i) for i in range(sim.n_robots)]
-    if cut:  # stopped by the budget: the time actually spent, no failure
-        robots = [m if m.passed else RobotMetrics(False, sim.time, m.collisions, m.path_m, 0.0, m.stuck_s)
-                  for m in robots]
+    if cut:  # stopped by the budget: the time actually spent, no failure penalty
+        robots = [m if m.passed else RobotMetrics(False, sim.time, m.collisions, m.path_m, 1.0 / cycle_cost(
+            False, sim.time, m.collisions, sim.time_limit, cut=True), m.stuck_s) for m in robots]
     return EpisodeResult(sim.seed or 0, robots, np.array(poses) if record else None, chosen_log, cut)
 
 
@@ -166,7 +167,7 @@ def run_episode(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed:
 def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: int,
                config: SimConfig | None = None, *, record: bool = False, trace: TraceFn | None = None,
                sim: Simulation | None = None) -> RunResult:
-    """A run of the paper's protocol from ``seed``: cycles until ``config.cycles`` or ``config.budget_s``.
+    """A run of the paper's protocol from ``seed``: cycles until ``config.max_cycles`` or ``config.budget_s``.
 
     Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
     ``record`` and ``trace`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
@@ -178,7 +179,8 @@ def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: 
     if sim.n_robots != len(arbs):
         raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
     budget = cfg.budget_s if cfg.budget_s is not None else float("inf")
-    max_cycles = cfg.cycles if cfg.cycles is not None else None
+    max_cycles = cfg.max_cycles
+    half_step = cfg.world.control_dt / 2
     results: list[EpisodeResult] = []
     used = 0.0
     try:
@@ -188,7 +190,7 @@ def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: 
             res = _cycle(sim, arbs, budget - used, record, trace)
             results.append(res)
             used += sim.time
-            if res.cut or used >= budget - 1e-9 or (max_cycles is not None and len(results) >= max_cycles):
+            if res.cut or budget - used < half_step or (max_cycles is not None and len(results) >= max_cycles):
                 break
             sim.next_cycle()
         run = RunResult(seed, [_run_metrics([c.robots[i] for c in results], results, sim.time_limit)
@@ -201,21 +203,13 @@ def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: 
 
 
 def _run_metrics(per: list[RobotMetrics], cycles: list[EpisodeResult], limit: float) -> RunMetrics:
-    lt = lc = 0.0
+    total = 0.0
     rows = []
-    ended = 0
     for m, c in zip(per, cycles):
-        if c.cut and not m.passed:
-            lt += m.time_s
-        else:
-            ended += 1
-            lt += m.time_s if m.passed else limit + FAIL_PENALTY_S
-        lc += COLLISION_PENALTY_S * m.collisions
-        row = m.as_dict()
-        if c.cut and not m.passed:
-            row["cut"] = True
-        rows.append(row)
-    total = lt + lc
+        cut = c.cut and not m.passed
+        total += cycle_cost(m.passed, m.time_s, m.collisions, limit, cut=cut)
+        rows.append({**m.as_dict(), "cut": True} if cut else m.as_dict())
+    ended = sum(not r.get("cut") for r in rows)
     return RunMetrics(ended, sum(m.passed for m in per), sum(m.collisions for m in per),
                       float(sum(m.time_s for m in per)), float(sum(m.path_m for m in per)),
                       1.0 / total if total > 0 else 0.0, float(sum(m.stuck_s for m in per)), tuple(rows))

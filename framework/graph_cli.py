@@ -27,8 +27,9 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
                     help="set an arbiter option (repeatable)")
     ap.add_argument("--mapping", type=Path, metavar="FILE", help="a saved mapping (JSON) instead of the default")
-    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default="primitive",
-                    help="the behaviour set whose hand-designed mapping is the default (default: %(default)s)")
+    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default=None,
+                    help="the behaviour set whose hand-designed mapping is the default (default: the set a --mapping "
+                         "file names, else primitive)")
     ap.add_argument("--out", type=Path, metavar="FILE", default=Path("network.graphml"),
                     help="write the graph here, .graphml or .gexf (default: %(default)s)")
     ap.add_argument("--top", type=int, default=5, metavar="N", help="strongest edges to list (default: 5)")
@@ -42,7 +43,8 @@ def _graph(a: argparse.Namespace) -> int:
     if a.mapping is not None:
         opts["mapping"] = str(a.mapping)
     arb = arbiters().create(a.arbiter, opts)
-    arb.setup(ArbiterContext(a.behaviours))
+    named = getattr(getattr(arb, "mapping", None), "behaviours", None) if a.mapping is not None else None
+    arb.setup(ArbiterContext(a.behaviours or named or "primitive"))
     if not callable(getattr(arb, "interaction_graph", None)):
         raise UsageError(f"arbiter {a.arbiter!r} has no antibody network (no interaction_graph())")
     G = arb.interaction_graph()

@@ -10,6 +10,7 @@ layout, the start poses, the world's noise and each robot's arbiter, so one seed
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -17,27 +18,31 @@ import numpy as np
 
 from ._kernels import mean_abs_diff
 from .antigens import Antigen, AntigenParams, compute_antigens, make_sectors
-from .arbiter import Observation
+from .arbiter import ArbiterContext, Observation
 from .behaviours import BEHAVIOUR_SETS, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
 from .door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from .geometry import Arena
 from .scenario import Scenario, ScenarioError
 from .world import World, WorldConfig
 
-__all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
+__all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S",
+           "COLLISION_PENALTY_S"]
 
 FAIL_PENALTY_S = 800.0  # paper §1.1: a failed cycle
 COLLISION_PENALTY_S = 500.0  # paper §1.1: per collision
 
 
-def fitness(passed: bool, time_s: float, collisions: int, time_limit: float) -> float:
-    """Paper eq. 1, ``L_f = 1 / (L_t + L_c)``.
+def cycle_cost(passed: bool, time_s: float, collisions: int, time_limit: float, cut: bool = False) -> float:
+    """``L_t + L_c`` of one cycle (paper §1.1): L_t the time to pass the door, or, for a failed cycle, the time
+    limit plus the 800 s penalty (a cycle *cut* short by a run's budget: the time it lasted, no penalty); L_c is
+    500 s per collision."""
+    lt = time_s if passed or cut else time_limit + FAIL_PENALTY_S
+    return lt + COLLISION_PENALTY_S * collisions
 
-    L_t is the time to pass the door, or, for a failed cycle, the time limit plus the 800 s penalty; L_c is
-    500 s per collision.
-    """
-    lt = time_s if passed else time_limit + FAIL_PENALTY_S
-    return 1.0 / (lt + COLLISION_PENALTY_S * collisions)
+
+def fitness(passed: bool, time_s: float, collisions: int, time_limit: float) -> float:
+    """Paper eq. 1, ``L_f = 1 / (L_t + L_c)``, of one cycle (:func:`cycle_cost`)."""
+    return 1.0 / cycle_cost(passed, time_s, collisions, time_limit)
 
 
 @dataclass(frozen=True)
@@ -49,8 +54,8 @@ class SimConfig:
       (:mod:`.door`).
     - ``time_limit``: one cycle's limit in simulated seconds (None: the scenario's, 1000 s for the paper's).
     - ``cycles``, ``budget_s``: the protocol of a *run* (:func:`~.episode.run_cycles`): up to ``cycles`` cycles,
-      or as many as fit in ``budget_s`` simulated seconds, whichever ends first. A single pass is
-      ``cycles=1``.
+      or as many as fit in ``budget_s`` simulated seconds (counted in whole control periods), whichever ends
+      first; with neither set, one cycle (a single pass). :attr:`max_cycles` resolves the two.
     """
 
     world: WorldConfig = field(default_factory=WorldConfig)
@@ -61,24 +66,29 @@ class SimConfig:
     door_bias_k: float = DOOR_BIAS_K
     door_confirm: int = 3
     time_limit: float | None = None  # None: the scenario's
-    cycles: int | None = 1
+    cycles: int | None = None
     budget_s: float | None = None
 
     def __post_init__(self) -> None:
-        if self.time_limit is not None and not self.time_limit > 0:
-            raise ValueError(f"time_limit must be > 0 s, got {self.time_limit}")
+        if self.time_limit is not None and not 0 < self.time_limit < math.inf:
+            raise ValueError(f"time_limit must be a finite number > 0 s, got {self.time_limit}")
         if self.behaviour_set not in BEHAVIOUR_SETS:
             raise ValueError(f"unknown behaviour set {self.behaviour_set!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
         if self.cycles is not None and (isinstance(self.cycles, bool) or not isinstance(self.cycles, int)
                                         or self.cycles < 1):
             raise ValueError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
-        if self.budget_s is not None and not self.budget_s > 0:
-            raise ValueError(f"budget_s must be > 0 simulated seconds, got {self.budget_s!r}")
-        if self.cycles is None and self.budget_s is None:
-            raise ValueError("a run needs cycles or budget_s (or both)")
+        if self.budget_s is not None and not 0 < self.budget_s < math.inf:
+            raise ValueError(f"budget_s must be a finite number > 0 of simulated seconds, got {self.budget_s!r}")
         if not self.door_tol > 0 or self.door_bias_k < 0 or self.door_confirm < 1:
             raise ValueError(f"need door_tol > 0, door_bias_k >= 0 and door_confirm >= 1, got {self.door_tol}, "
                              f"{self.door_bias_k}, {self.door_confirm}")
+
+    @property
+    def max_cycles(self) -> int | None:
+        """The most cycles a run may have: ``cycles``; if unset, 1 without a budget and no limit with one."""
+        if self.cycles is not None:
+            return self.cycles
+        return None if self.budget_s is not None else 1
 
 
 @dataclass(frozen=True)
@@ -180,6 +190,13 @@ class Simulation:
     @property
     def time(self) -> float:
         return self.world.time
+
+    @property
+    def arbiter_context(self) -> ArbiterContext:
+        """What an arbiter driving this simulation is told (:meth:`~.arbiter.Arbiter.setup`)."""
+        cfg = self.config
+        return ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, self.scenario.door_width,
+                              cfg.antigens.side_deg)
 
     @property
     def truncated(self) -> bool:

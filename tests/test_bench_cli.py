@@ -228,7 +228,7 @@ def test_a_row_is_a_run_of_cycles_and_the_protocol_is_in_its_key(tmp_path, capsy
     with ResultStore(path, readonly=True) as st:
         rows = st.rows()
     runs = [r for r in rows if r.config["sim"]["cycles"] == 3]
-    single = [r for r in rows if r.config["sim"]["cycles"] == 1]
+    single = [r for r in rows if r.config["sim"]["cycles"] is None]  # the default: one cycle
     assert len(runs) == len(single) == 2 and {r.job.config_key for r in runs}.isdisjoint(r.job.config_key
                                                                                           for r in single)
     assert all(len(r.metrics["per_cycle"]) == 3 and r.metrics["passes"] == 3 for r in runs)

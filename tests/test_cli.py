@@ -44,8 +44,10 @@ def test_run_episodes_prints_each_and_a_summary(capsys) -> None:
     (["run", "--laser-noise", "x"], "is not a number"),
     (["run", "--trace", "t.txt"], "must end in .csv or .jsonl"),
     (["run", "--cycles", "0"], "--cycles: must be >= 1, got 0"),
-    (["run", "--budget-s", "0"], "--budget-s: must be > 0, got 0"),
-    (["run", "--budget-s", "-5"], "--budget-s: must be > 0"),
+    (["run", "--budget-s", "0"], "--budget-s: must be a finite number > 0, got 0"),
+    (["run", "--budget-s", "-5"], "--budget-s: must be a finite number > 0"),
+    (["run", "--budget-s", "inf"], "--budget-s: must be a finite number > 0, got inf"),
+    (["run", "--laser-beams", "2"], "--laser-beams: must be >= 3"),
     (["run", "--behaviours", "planners"], "unknown behaviour set 'planners'; valid: primitive, assisted"),
     (["run", "--arbiter", "idiotypic", "--behaviours", "assisted", "--arbiter-opt", f"mapping={PRIMITIVE}"],
      "is for the primitive behaviour set, but the simulation runs the assisted set"),
@@ -57,7 +59,8 @@ def test_bad_input_is_one_line_and_exit_code_2(args, needle) -> None:
     assert r.returncode == 2
     assert needle in r.stderr
     assert "Traceback" not in r.stderr
-    assert len([ln for ln in r.stderr.splitlines() if "error:" in ln]) == 1
+    assert [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")] == [
+        next(ln for ln in r.stderr.splitlines() if "error:" in ln)]  # one line, no usage dump
 
 
 def test_run_of_cycles_prints_passes_and_the_run_time(capsys) -> None:

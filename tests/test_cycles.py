@@ -70,6 +70,9 @@ def test_a_budget_ends_the_run_and_its_cut_cycle_is_not_a_failure(one_door):
     assert m.fitness == pytest.approx(1.0 / (2 * 805.0 + 2.0 + 500.0 * m.collisions))
     both = run_cycles(one_door, Spinner(), 0, SimConfig(world=FAST.world, cycles=1, budget_s=12.0, time_limit=5.0))
     assert both.metrics.cycles == 1  # whichever ends first
+    assert SimConfig().max_cycles == 1 and SimConfig(budget_s=5.0).max_cycles is None  # a budget alone: no K
+    odd = run_cycles(one_door, Spinner(), 0, SimConfig(world=FAST.world, budget_s=10.04, time_limit=5.0))
+    assert odd.metrics.time_s == pytest.approx(10.0) and len(odd.metrics.per_cycle) == 2  # whole control periods
 
 
 def test_one_cycle_is_the_single_episode(one_door):
@@ -90,21 +93,25 @@ def test_a_run_replays_identically_from_its_seed(one_door):
 
 
 def test_learnt_affinities_are_carried_from_cycle_to_cycle(one_door):
-    arb = arbiters().create("idiotypic", {"learn": True})
+    """Within one run, every cycle starts from the affinities the previous cycles left (snapshots at each reset)."""
+    from immunav.agents.idiotypic import IdiotypicArbiter, IdiotypicConfig
+
+    class Snapshots(IdiotypicArbiter):
+        def reset(self, rng) -> None:
+            super().reset(rng)
+            self.seen = [*getattr(self, "seen", []), self.network.paratope.copy()]
+
+    arb = Snapshots(IdiotypicConfig(learn=True))
     start = arb.network.paratope.copy()
-    after_one = run_cycles(one_door, arb, 2, SimConfig(world=FAST.world, cycles=1))
-    learnt = arb.network.paratope.copy()
-    assert not np.array_equal(start, learnt)
-    counts = dict(arb.reinforcer.counts)
-    run_cycles(one_door, arb, 2, SimConfig(world=FAST.world, cycles=2))
-    assert arb.reinforcer.counts["door_rewards"] > counts["door_rewards"]
-    assert not np.array_equal(learnt, arb.network.paratope)  # kept learning from where it was, not from scratch
-    np.testing.assert_array_equal(arb.reinforcer.initial, start)  # anchored to the starting mapping
-    assert after_one.metrics.passes == 1
+    res = run_cycles(one_door, arb, 2, SimConfig(world=FAST.world, cycles=3))
+    assert res.metrics.passes == 3 and len(arb.seen) == 3
+    np.testing.assert_array_equal(arb.seen[0], start)
+    assert not np.array_equal(arb.seen[1], arb.seen[0]) and not np.array_equal(arb.seen[2], arb.seen[1])
+    np.testing.assert_array_equal(arb.reinforcer.initial, start)  # and still anchored to the starting mapping
 
 
 @pytest.mark.parametrize("kwargs,needle", [({"cycles": 0}, "cycles must be"), ({"budget_s": 0.0}, "budget_s"),
-                                           ({"cycles": None}, "needs cycles or budget_s"),
+                                           ({"budget_s": float("inf")}, "finite"),
                                            ({"behaviour_set": "planner"}, "unknown behaviour set")])
 def test_bad_protocol_settings_are_refused(kwargs, needle):
     with pytest.raises(ValueError, match=needle):

@@ -32,15 +32,19 @@ def _reinforcer(**params) -> tuple[Reinforcer, np.ndarray]:
     return Reinforcer(P, ReinforcementParams(**params)), P
 
 
-def _episode(r: Reinforcer, ran: Behaviour, first: float, second: float, hits: int = 0) -> None:
-    """A decision at t=0 with the object ``first`` m ahead starts ``ran``; it ends at t=0.7, ``second`` m ahead."""
-    r.update(_obs(0.0, None, 0.0, first), A.OBJECT_CENTRE)
-    r.update(_obs(0.1, ran, 0.0, first), A.OBJECT_CENTRE)  # the behaviour that started at the decision
-    r.update(_obs(0.4, ran, 0.0, (first + second) / 2), A.OBJECT_CENTRE)
-    r.update(_obs(0.7, B.FORWARD, 0.6, second, collisions=hits), A.OBJECT_CENTRE)  # another one took over
+def _episode(r: Reinforcer, ran: Behaviour, first: float, second: float, hits: int = 0, t0: float = 0.0) -> None:
+    """A decision at t0 with the object ``first`` m ahead starts ``ran``; at the decision at t0 + 0.6 it has ended,
+    ``second`` m ahead, having hit something ``hits`` times, and FORWARD starts. One step later FORWARD has driven
+    into the object (5 cm ahead, a hit): that belongs to FORWARD, not to ``ran``."""
+    r.update(_obs(t0, None, 0.0, first), A.OBJECT_CENTRE)
+    r.update(_obs(t0 + 0.1, ran, t0, first), A.OBJECT_CENTRE)  # the behaviour that started at the decision
+    r.update(_obs(t0 + 0.3, ran, t0, (first + second) / 2), A.OBJECT_CENTRE)
+    r.update(_obs(t0 + 0.6, ran, t0, second, collisions=hits), A.OBJECT_CENTRE)  # its end: FORWARD chosen here
+    r.update(_obs(t0 + 0.7, B.FORWARD, t0 + 0.6, 0.05, collisions=hits + 1), A.OBJECT_CENTRE)
 
 
 def test_credit_goes_to_the_behaviour_that_ran_measured_when_it_ended():
+    """Measured at the decision that ended it, not a step later when the next behaviour had already moved."""
     r, P = _reinforcer()
     _episode(r, B.TURN_LEFT_45, first=0.15, second=0.40)  # the turn cleared the object ahead
     expect = np.zeros((12, 9))
@@ -51,12 +55,11 @@ def test_credit_goes_to_the_behaviour_that_ran_measured_when_it_ended():
 
 def test_worse_is_penalised_and_a_tie_changes_nothing():
     r, P = _reinforcer()
-    _episode(r, B.FORWARD, first=0.18, second=0.10)
-    assert P[B.FORWARD, A.OBJECT_CENTRE] == pytest.approx(-0.02)
-    before = P.copy()
+    _episode(r, B.FORWARD_LEFT_45, first=0.18, second=0.10)
+    assert P[B.FORWARD_LEFT_45, A.OBJECT_CENTRE] == pytest.approx(-0.02)
+    r, P = _reinforcer()
     _episode(r, B.TURN_RIGHT_25, first=0.18, second=0.182)  # within tie_tol (the laser's noise, 5 mm)
-    np.testing.assert_array_equal(P, before)
-    assert r.counts["ties"] == 1
+    assert not P.any() and r.counts["ties"] == 1
 
 
 def test_hitting_something_is_penalised_whatever_the_measure_says():
@@ -91,12 +94,12 @@ def test_rule_2_rewards_the_behaviour_running_when_the_door_is_recognised_and_ke
 def test_affinities_decay_towards_their_start_and_stay_within_rate_over_decay():
     params = ReinforcementParams(rate=0.05, decay=0.02)
     r, P = _reinforcer(rate=0.05, decay=0.02)
-    for _ in range(2000):  # always better: the affinity settles at rate / decay from its start
-        _episode(r, B.TURN_LEFT_45, first=0.15, second=0.40)
+    for k in range(2000):  # always better: the affinity settles at rate / decay from its start
+        _episode(r, B.TURN_LEFT_45, first=0.15, second=0.40, t0=float(k))
     m = P[B.TURN_LEFT_45, A.OBJECT_CENTRE]
     assert m <= params.bound + 1e-12 and m == pytest.approx(params.bound, rel=1e-6)
     # one credit from m: m0 + (1 - decay) (m - m0) - rate
-    _episode(r, B.TURN_LEFT_45, first=0.18, second=0.10)
+    _episode(r, B.TURN_LEFT_45, first=0.18, second=0.10, t0=3000.0)
     assert P[B.TURN_LEFT_45, A.OBJECT_CENTRE] == pytest.approx(0.98 * m - 0.05)
     assert r.drift <= params.bound + 1e-12
 

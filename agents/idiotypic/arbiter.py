@@ -107,10 +107,11 @@ class IdiotypicArbiter(Arbiter):
         if self._hand:
             if self.mapping.behaviours != want:
                 self._use(default_mapping(want))
-        elif self.mapping.behaviours not in (None, want):
-            raise ConfigError(f"the mapping {self.config.mapping or '(given)'!r} is for the {self.mapping.behaviours} "
-                              f"behaviour set, but the simulation runs the {want} set; give a mapping for {want} "
-                              f"(or the simulation --behaviours {self.mapping.behaviours})")
+        else:
+            try:
+                self.mapping.require_set(want, self.config.mapping)
+            except MappingError as exc:
+                raise ConfigError(str(exc)) from None
         if self.reinforcer is not None:
             self.reinforcer.side_deg = context.side_deg
 
@@ -166,16 +167,18 @@ class IdiotypicArbiter(Arbiter):
         s = self._counts
         share = lambda k, n: s[k] / s[n] if s[n] else 0.0  # noqa: E731
         return {"decisions": s["decisions"], "changed_share": share("changed", "decisions"),
-                "changed_effective_share": share("changed_effective", "effective"),
+                "effective_decisions": s["effective"], "changed_effective_share": share("changed_effective", "effective"),
                 "stuck_decisions": s["stuck"], "changed_stuck_share": share("changed_stuck", "stuck")}
 
     def stats(self) -> dict[str, Any]:
         """The idiotope's influence (:attr:`influence`) and, when learning, the reinforcement's counts and drift."""
         out: dict[str, Any] = dict(self.influence)
         if self.reinforcer is not None:
-            out.update(self.reinforcer.counts)
-            out["max_drift"] = self.reinforcer.drift
-            out["at_limit"] = int(np.sum(np.abs(self.network.paratope) >= self.reinforcer.params.limit - 1e-12))
+            r = self.reinforcer
+            out.update(r.counts)
+            out["max_drift"] = r.drift
+            out["at_limit"] = int(np.sum(np.abs(self.network.paratope) >= r.params.limit - 1e-12))
+            out["saturated"] = r.saturated()
         return out
 
     def save_mapping(self, path: str | Path) -> None:

@@ -75,6 +75,13 @@ class Mapping:
         return Mapping(self.paratope.copy(), self.idiotope.copy(), self.description, dict(self.paratope_why),
                        dict(self.idiotope_why), self.behaviours)
 
+    def require_set(self, behaviour_set: str, name: str = "") -> None:
+        """Raise :class:`MappingError` if this mapping names a behaviour set other than ``behaviour_set``."""
+        if self.behaviours not in (None, behaviour_set):
+            raise MappingError(f"the mapping {name or '(given)'!r} is for the {self.behaviours} behaviour set, but the "
+                               f"simulation runs the {behaviour_set} set; give a mapping for {behaviour_set} (or "
+                               f"run the simulation with --behaviours {self.behaviours})")
+
     def without_idiotope(self) -> "Mapping":
         """The same paratope with every antibody–antibody affinity 0 (the ablation)."""
         m = self.copy()

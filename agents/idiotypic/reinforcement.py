@@ -6,7 +6,7 @@ network's winner: a turn in place or a reverse cannot be pre-empted):
 1. *Measure twice.* When a behaviour starts, the situation that the dominant antigen p stands for is measured
    (:func:`situation_measure`, lower is better: for "object ahead" minus the least laser reading in that sector,
    for "door known" the distance to the door). When that behaviour ends (it is replaced, or finishes), the same
-   situation is measured again. If the first measure is larger by more than ``tie_tol`` (the situation
+   situation is measured again, at the decision that ended it (before the next behaviour has moved the robot). If the first measure is larger by more than ``tie_tol`` (the situation
    improved) the affinity m_ip of the behaviour i for p is raised by ``rate``; smaller by more than ``tie_tol``,
    lowered; otherwise (a tie, e.g. a turn in place does not change the distance to the door) nothing changes.
    Antigens with no measure of their own (open space, door unknown) are not reinforced this way. A behaviour
@@ -110,6 +110,14 @@ class Reinforcer:
         self._instance: tuple[int | None, float] = (None, -1.0)  # (behaviour, start time) now running
         self._pending: tuple[int, int, float, int] | None = None  # (behaviour, antigen, first measure, collisions)
         self._decision: tuple[float, int, float | None, int] | None = None  # (time, dominant, measure, collisions)
+        self._latest: tuple[float, float | None, int] | None = None  # the pending antigen at the last decision
+
+    def _end_measure(self, p: int, obs: Observation, started: float) -> tuple[float | None, int]:
+        """The pending behaviour's situation when it ended: at the decision that started the next one."""
+        last = self._latest
+        if last is not None and abs(last[0] - started) < 1e-9:
+            return last[1], last[2]
+        return situation_measure(p, obs, self.side_deg), obs.collisions
         self._door_known = False
 
     def _credit(self, i: int, p: int, delta: float) -> None:
@@ -126,8 +134,8 @@ class Reinforcer:
             # The previous behaviour has ended: rule 1's second measure.
             if self._pending is not None:
                 i, p, first, hits = self._pending
-                second = situation_measure(p, obs, self.side_deg)
-                if obs.collisions > hits:
+                second, hits_then = self._end_measure(p, obs, instance[1])
+                if hits_then > hits:
                     self._credit(i, p, -P.rate)
                     self.counts["penalties"] += 1
                 elif second is not None:
@@ -153,9 +161,19 @@ class Reinforcer:
                 self._credit(k, col, P.rate if k == running else -P.rate / (n - 1))
             self.counts["door_rewards"] += 1
         self._door_known = known
-        self._decision = (obs.time, dominant, situation_measure(dominant, obs, self.side_deg), obs.collisions)
+        measure = situation_measure(dominant, obs, self.side_deg)
+        self._decision = (obs.time, dominant, measure, obs.collisions)
+        if self._pending is not None:
+            p = self._pending[1]
+            self._latest = (obs.time, measure if p == dominant else situation_measure(p, obs, self.side_deg),
+                            obs.collisions)
 
     @property
     def drift(self) -> float:
         """The largest distance of any affinity from its starting value."""
         return float(np.abs(self.paratope - self.initial).max(initial=0.0))
+
+    def saturated(self, share: float = 0.95) -> int:
+        """How many affinities have been pushed to within ``1 − share`` of the bound ``rate / decay`` (the
+        decay's clip: credit there can no longer move them further)."""
+        return int(np.sum(np.abs(self.paratope - self.initial) >= share * self.params.bound))

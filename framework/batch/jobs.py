@@ -23,7 +23,6 @@ from functools import cache
 from importlib import metadata
 from typing import Any
 
-from ..arbiter import ArbiterContext
 from ..config import ConfigError, parse_options
 from ..registry import arbiters, scenarios
 from ..simulation import SimConfig, Simulation
@@ -146,11 +145,14 @@ def plan_jobs(arbiter_specs: list[str], scenario_specs: list[str], seeds: list[i
     sim = sim or SimConfig()
     simd = sim_config_to_dict(sim)
     arbs = [_resolve(arbiters(), s) for s in arbiter_specs]
-    ctx = ArbiterContext(sim.behaviour_set, sim.world.control_dt, side_deg=sim.antigens.side_deg)
-    for spec in arbiter_specs:  # an arbiter that cannot drive this simulation (a mapping of the other set)
-        name, opts = parse_spec(spec)
-        arbiters().create(name, opts).setup(ctx)
     scens = [_resolve(scenarios(), s) for s in scenario_specs]
+    for spec in scenario_specs:  # settings this scenario cannot run (a laser too coarse for the antigens' sectors)
+        try:
+            ctx = Simulation(scenarios().create(*parse_spec(spec)), 1, sim).arbiter_context  # connects nothing yet
+        except ValueError as exc:
+            raise ConfigError(f"cannot simulate {spec}: {exc}") from None
+        for arb_spec in arbiter_specs:  # an arbiter that cannot drive it (a mapping of the other behaviour set)
+            arbiters().create(*parse_spec(arb_spec)).setup(ctx)
     jobs: list[Job] = []
     for scen_id, scen_opts, scen_def in scens:
         for arb_id, arb_opts, arb_def in arbs:

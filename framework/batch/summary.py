@@ -21,7 +21,7 @@ from itertools import combinations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["GroupSummary", "PairTest", "cycles_of", "summarise", "pairwise", "wilson_interval", "format_table",
+__all__ = ["GroupSummary", "PairTest", "cycles_of", "paired_wilcoxon", "summarise", "pairwise", "wilson_interval", "format_table",
            "format_pairs", "write_csv"]
 
 
@@ -97,6 +97,15 @@ def summarise(rows: Iterable[Any]) -> list[GroupSummary]:
             statistics.fmean(m["collisions"] for m in ms), sum(m["collisions"] for m in ms),
             statistics.fmean(m["fitness"] for m in ms), statistics.fmean(m["time_s"] for m in ms)))
     return sorted(out, key=lambda g: (g.scenario, g.settings, g.arbiter))
+
+
+def paired_wilcoxon(a: Sequence[float], b: Sequence[float]) -> float:
+    """Two-sided Wilcoxon signed-rank p-value of paired samples (scipy); 1.0 when every pair is equal."""
+    from scipy.stats import wilcoxon
+
+    if all(x == y for x, y in zip(a, b)):
+        return 1.0
+    return float(wilcoxon(a, b).pvalue)
 
 
 def _holm(ps: Sequence[float]) -> list[float]:
