@@ -6,20 +6,20 @@ third-party packages) found through entry points.
 
 from __future__ import annotations
 
-from .antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
-from .arbiter import Arbiter, ArbiterContext, NoConfig, Observation
-from .behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
-from .config import ConfigError, make_config
-from .door import DoorTracker, TrackedDoor, detect_doors
-from .graph import analyse as analyse_graph, build_graph, export_graph
-from .episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
-from .geometry import Arena, Box, Cylinder, Rect, enclosure_walls
-from .registry import PluginError, Registry, arbiters, scenarios
-from .robot import RobotSpec
-from .scenario import Scenario, ScenarioError
-from .sensors import LaserSpec, Readings, SonarSpec
-from .simulation import RobotMetrics, SimConfig, Simulation, fitness
-from .world import Collision, World, WorldConfig
+from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
+from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
+from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
+from .plugins.config import ConfigError, make_config
+from .nav.door import DoorTracker, TrackedDoor, detect_doors
+from .analysis.graph import analyse as analyse_graph, build_graph, export_graph
+from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
+from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
+from .plugins.registry import PluginError, Registry, arbiters, scenarios
+from .sim.robot import RobotSpec
+from .plugins.scenario import Scenario, ScenarioError
+from .sim.sensors import LaserSpec, Readings, SonarSpec
+from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
+from .sim.world import Collision, World, WorldConfig
 
 __all__ = [
     "Antigen", "AntigenParams", "Arbiter", "ArbiterContext", "Arena", "BEHAVIOUR_SETS", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
@@ -32,7 +32,8 @@ __all__ = [
 ]
 
 # The PettingZoo and Gymnasium front ends import those libraries; load them on first use only.
-_LAZY = {"parallel_env": ".pz_env", "env": ".pz_env", "gym_env": ".gym_wrapper", "ArbiterPolicy": ".policies"}
+_LAZY = {"parallel_env": ".envs.pz_env", "env": ".envs.pz_env", "gym_env": ".envs.gym_wrapper",
+         "ArbiterPolicy": ".envs.policies"}
 
 
 def __getattr__(name: str):

@@ -20,16 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from .arbiter import Arbiter
-from .behaviours import N_BEHAVIOURS
-from .config import ConfigError, make_config
-from .geometry import Arena, Rect, enclosure_walls, unreachable_stages
-from .registry import PluginError, split_id
-from .robot import RobotSpec
-from .scenario import Scenario, ScenarioError
-from .sensors import LaserSpec, SonarSpec
-from .simulation import SimConfig, Simulation
-from .world import WorldConfig
+from .plugins.arbiter import Arbiter
+from .nav.behaviours import N_BEHAVIOURS
+from .plugins.config import ConfigError, make_config
+from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
+from .plugins.registry import PluginError, split_id
+from .sim.robot import RobotSpec
+from .plugins.scenario import Scenario, ScenarioError
+from .sim.sensors import LaserSpec, SonarSpec
+from .runner.simulation import SimConfig, Simulation
+from .sim.world import WorldConfig
 
 __all__ = ["ConformanceError", "check_arbiter", "check_scenario"]
 

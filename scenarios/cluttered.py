@@ -5,7 +5,7 @@ cylinders and boxes, 0.06–0.12 m across, drawn from the episode's generator (s
 No obstacle comes within ``door_clear_m`` of the door's centre, and a layout is kept only if every place a
 robot may start is connected to the goal through free space wide enough for its body: a 4-connected flood
 fill over a 1 cm grid of the free space, walls and obstacles dilated by the robot's radius
-(:func:`immunav.framework.geometry.unreachable_stages`). A rejected layout is redrawn; after ``max_tries``
+(:func:`immunav.framework.sim.geometry.unreachable_stages`). A rejected layout is redrawn; after ``max_tries``
 the scenario raises rather than hand out a blocked room.
 """
 
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, Scenario, ScenarioError, enclosure_walls
-from immunav.framework.geometry import unreachable_stages
+from immunav.framework.sim.geometry import unreachable_stages
 
 __all__ = ["Cluttered", "ClutteredConfig"]
 

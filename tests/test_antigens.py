@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from immunav.framework import Antigen, AntigenParams, Readings, compute_antigens
-from immunav.framework.antigens import d_mro, dominant
+from immunav.framework.nav.antigens import d_mro, dominant
 
 ANGLES = np.radians(np.linspace(-90, 90, 181))
 R = 0.06

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from immunav.framework import detect_doors
-from immunav.framework.door import (DOOR_BIAS_K, DOOR_TOL, DoorTracker, angle_omega, angle_phi, door_distance,
+from immunav.framework.nav.door import (DOOR_BIAS_K, DOOR_TOL, DoorTracker, angle_omega, angle_phi, door_distance,
                                     door_width, heading_deviation)
 
 ANGLES = np.radians(np.linspace(-90, 90, 181))
@@ -86,7 +86,7 @@ def test_a_door_gone_through_is_not_taken_again_from_the_far_side() -> None:
     import math
 
     from immunav.framework import LaserSpec, SonarSpec, World, WorldConfig, scenarios
-    from immunav.framework.door import DoorTracker
+    from immunav.framework.nav.door import DoorTracker
 
     arena = scenarios().create("one-door-v0").make_arena(np.random.default_rng(0))
     w = World(WorldConfig(laser=LaserSpec(noise_std=0.0), sonar=SonarSpec(noise_std=0.0)))

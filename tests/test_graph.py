@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from immunav.framework.cli import main
-from immunav.framework.graph import analyse, build_graph, components, cycles, export_graph, strengths, strongest
+from immunav.framework.analysis.graph import analyse, build_graph, components, cycles, export_graph, strengths, strongest
 
 
 @pytest.fixture

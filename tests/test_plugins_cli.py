@@ -6,6 +6,7 @@ import pytest
 
 from immunav.framework import Arbiter, Registry
 from immunav.framework import cli
+from immunav.framework.cli import plugins as plugins_command
 
 
 def test_plugins_lists_every_builtin_with_version_origin_and_description(capsys):
@@ -23,7 +24,7 @@ def test_plugins_lists_a_plugin_that_failed_with_its_error(capsys, monkeypatch):
     from test_registry import FakeDistribution, eps
 
     broken = FakeDistribution("broken-dist", {"broken-v0": "no_such_module_xyz:Thing"}, version="0.1")
-    monkeypatch.setattr(cli, "arbiters", lambda: Registry("arbiter", Arbiter, entry_points=eps(broken)))
+    monkeypatch.setattr(plugins_command, "arbiters", lambda: Registry("arbiter", Arbiter, entry_points=eps(broken)))
     assert cli.main(["plugins"]) == 0
     out = capsys.readouterr().out
     [line] = [ln for ln in out.splitlines() if "broken-v0" in ln]

@@ -12,9 +12,9 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import (api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test,
                              seed_test)
 
-import immunav.framework.pz_env as pz
+import immunav.framework.envs.pz_env as pz
 from immunav.framework import ScenarioError, gym_env, parallel_env
-from immunav.framework.pz_env import FLAT_LAYOUT, ImmunavParallelEnv
+from immunav.framework.envs.pz_env import FLAT_LAYOUT, ImmunavParallelEnv
 
 KIN = {"motion": "kinematic"}  # PettingZoo's tests sample random actions for hundreds of steps: keep them quick
 

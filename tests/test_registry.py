@@ -9,7 +9,7 @@ import textwrap
 import pytest
 
 from immunav.framework import Arbiter, PluginError, Registry, Scenario, arbiters, scenarios
-from immunav.framework.registry import ARBITER_GROUP, SCENARIO_GROUP
+from immunav.framework.plugins.registry import ARBITER_GROUP, SCENARIO_GROUP
 
 GROUP = "immunav.arbiters"
 
@@ -123,7 +123,7 @@ def test_bare_name_means_highest_version():
 @pytest.mark.parametrize("value, reason", [
     ("fakeplug_broken:Anything", "ModuleNotFoundError: No module named 'this_module_does_not_exist_anywhere'"),
     ("fakeplug_good:Missing", "AttributeError"),
-    ("fakeplug_wrong:NotAnArbiter", "is not a subclass of immunav.framework.arbiter.Arbiter"),
+    ("fakeplug_wrong:NotAnArbiter", "is not a subclass of immunav.framework.plugins.arbiter.Arbiter"),
     ("fakeplug_wrong:Abstract", "does not implement decide"),
     ("fakeplug_wrong:BadConfig", "Config must be a frozen dataclass"),
 ], ids=["import-error", "missing-attribute", "not-an-arbiter", "abstract", "mutable-config"])
@@ -211,7 +211,7 @@ def test_scenario_registry_rejects_an_arbiter():
     d = FakeDistribution("mixed-up", {"good-v0": "fakeplug_good:Good"}, group=SCENARIO_GROUP)
     reg = Registry("scenario", Scenario, SCENARIO_GROUP, entry_points=eps(d, group=SCENARIO_GROUP))
     with pytest.raises(PluginError, match=r"scenario 'good-v0' from mixed-up 1.2.3: .* not a subclass of "
-                                          r"immunav.framework.scenario.Scenario"):
+                                          r"immunav.framework.plugins.scenario.Scenario"):
         reg.get("good-v0")
 
 

@@ -8,7 +8,7 @@ from typing import Literal
 import pytest
 
 from immunav.framework import ConfigError, arbiters, make_config, scenarios
-from immunav.framework.config import parse_options
+from immunav.framework.plugins.config import parse_options
 
 
 @dataclass(frozen=True)

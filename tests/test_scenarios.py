@@ -9,7 +9,7 @@ import pytest
 
 from immunav.framework import (Arena, Box, Rect, RobotSpec, ScenarioError, SimConfig, WorldConfig, arbiters,
                                enclosure_walls, run_episode, scenarios)
-from immunav.framework.geometry import unreachable_stages
+from immunav.framework.sim.geometry import unreachable_stages
 
 R = RobotSpec().radius
 

@@ -84,8 +84,8 @@ def test_planar_caster_agrees_with_pybullet_rays_within_1_mm(arena) -> None:
     hit a few mm earlier along the ray. So: ranges agree within 1 mm for 99 % of rays, and every PyBullet hit
     lies within 1 mm of the exact surface.
     """
-    from immunav.framework import _kernels
-    from immunav.framework.sensors import SensorLayout
+    from immunav.framework.sim import _kernels
+    from immunav.framework.sim.sensors import SensorLayout
 
     lay = SensorLayout(LaserSpec(), SonarSpec())
     w = World(QUIET)

@@ -1,6 +1,6 @@
 """``idiotypic``: the paper's idiotypic immune-network arbiter (paper §2).
 
-Antigens (the 9 situations of :mod:`immunav.framework.antigens`) stimulate antibodies (the 12 behaviours) through
+Antigens (the 9 situations of :mod:`immunav.framework.nav.antigens`) stimulate antibodies (the 12 behaviours) through
 the paratope mapping; antibodies stimulate and suppress each other through the idiotope mapping; concentrations
 follow Farmer's equation (paper eq. 2) and the antibody of highest concentration acts. See ``docs/idiotypic.md``.
 

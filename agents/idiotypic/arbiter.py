@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from immunav.framework import Arbiter, ArbiterContext, ConfigError, Observation
-from immunav.framework.antigens import dominant
+from immunav.framework.nav.antigens import dominant
 
 from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping, naive_mapping
 from .network import Dynamics, Network
@@ -186,8 +186,8 @@ class IdiotypicArbiter(Arbiter):
         self.mapping.save(path)
 
     def interaction_graph(self):
-        """The network as a signed, weighted :class:`networkx.DiGraph` (see :mod:`immunav.framework.graph`)."""
-        from immunav.framework.graph import build_graph
+        """The network as a signed, weighted :class:`networkx.DiGraph` (see :mod:`immunav.framework.analysis.graph`)."""
+        from immunav.framework.analysis.graph import build_graph
 
         idio = self.mapping.idiotope if self.config.idiotope else np.zeros_like(self.mapping.idiotope)
         return build_graph(self.mapping.paratope, idio, ANTIBODY_NAMES, ANTIGEN_NAMES, k1=self.config.k1)

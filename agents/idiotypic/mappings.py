@@ -9,7 +9,7 @@ A mapping is two matrices over the 12 antibodies (the behaviours, :class:`~immun
   stimulates i (the recogniser) and suppresses j (the recognised), the latter weighed by k1.
 
 The file is JSON that a person can edit. Two hand-designed mappings ship next to this module, one per behaviour
-set (:mod:`immunav.framework.behaviours`): ``primitive_mapping.json`` and ``assisted_mapping.json``::
+set (:mod:`immunav.framework.nav.behaviours`): ``primitive_mapping.json`` and ``assisted_mapping.json``::
 
     {
       "format": "immunav-idiotypic-mapping", "version": 1,

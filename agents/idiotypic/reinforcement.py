@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from immunav.framework import Antigen, Observation
-from immunav.framework.antigens import make_sectors
+from immunav.framework.nav.antigens import make_sectors
 
 __all__ = ["ReinforcementParams", "Reinforcer", "situation_measure"]
 

@@ -23,9 +23,9 @@ from functools import cache
 from importlib import metadata
 from typing import Any
 
-from ..config import ConfigError, parse_options
-from ..registry import arbiters, scenarios
-from ..simulation import SimConfig, Simulation
+from ..plugins.config import ConfigError, parse_options
+from ..plugins.registry import arbiters, scenarios
+from ..runner.simulation import SimConfig, Simulation
 
 __all__ = ["Job", "plan_jobs", "parse_spec", "run_job", "sim_config_to_dict", "sim_config_from_dict",
            "package_versions"]
@@ -208,7 +208,7 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     run), the PyBullet client is reused (``reuse``): a world rebuilt from a seed is bit-identical
     (``docs/design.md``).
     """
-    from ..episode import run_cycles
+    from ..runner.episode import run_cycles
 
     c, seed = job["config"], int(job["seed"])
     scen = scenarios().create(c["scenario"], c["scenario_options"])

@@ -31,8 +31,8 @@ from enum import IntEnum
 
 import numpy as np
 
-from ._kernels import antigen_flags
-from .sensors import Readings
+from ..sim._kernels import antigen_flags
+from ..sim.sensors import Readings
 
 __all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant", "make_sectors"]
 

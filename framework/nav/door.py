@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import door_candidates
+from ..sim._kernels import door_candidates
 
 __all__ = ["DOOR_TOL", "DOOR_BIAS_K", "door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
            "detect_doors", "DoorTracker", "TrackedDoor"]

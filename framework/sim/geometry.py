@@ -1,8 +1,8 @@
 """Planar description of an arena: the one source from which PyBullet bodies and sensing geometry are built.
 
 Every solid thing in an arena is an axis-aligned box or an upright cylinder standing on the floor. The same
-description is turned into PyBullet bodies by :mod:`immunav.framework.world` and into the arrays the numpy ray
-caster intersects (:func:`immunav.framework._kernels.cast_rays`), so the two can never disagree about where a wall is.
+description is turned into PyBullet bodies by :mod:`immunav.framework.sim.world` and into the arrays the numpy ray
+caster intersects (:func:`immunav.framework.sim._kernels.cast_rays`), so the two can never disagree about where a wall is.
 Coordinates are metres, x to the right, y up (towards the door in the paper's enclosure), yaw anticlockwise.
 """
 

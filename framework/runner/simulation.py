@@ -16,14 +16,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._kernels import mean_abs_diff
-from .antigens import Antigen, AntigenParams, compute_antigens, make_sectors
-from .arbiter import ArbiterContext, Observation
-from .behaviours import BEHAVIOUR_SETS, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
-from .door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
-from .geometry import Arena
-from .scenario import Scenario, ScenarioError
-from .world import World, WorldConfig
+from ..sim._kernels import mean_abs_diff
+from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sectors
+from ..plugins.arbiter import ArbiterContext, Observation
+from ..nav.behaviours import BEHAVIOUR_SETS, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
+from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
+from ..sim.geometry import Arena
+from ..plugins.scenario import Scenario, ScenarioError
+from ..sim.world import World, WorldConfig
 
 __all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S",
            "COLLISION_PENALTY_S"]

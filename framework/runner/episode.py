@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .arbiter import Arbiter
-from .scenario import Scenario
+from ..plugins.arbiter import Arbiter
+from ..plugins.scenario import Scenario
 from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
 __all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn"]

@@ -54,12 +54,12 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from .antigens import N_ANTIGENS
-from .arbiter import Observation
-from .behaviours import N_BEHAVIOURS
-from .registry import scenarios as _scenarios
-from .scenario import Scenario, ScenarioError
-from .simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
+from ..nav.antigens import N_ANTIGENS
+from ..plugins.arbiter import Observation
+from ..nav.behaviours import N_BEHAVIOURS
+from ..plugins.registry import scenarios as _scenarios
+from ..plugins.scenario import Scenario, ScenarioError
+from ..runner.simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
 
 __all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT"]
 
@@ -260,7 +260,7 @@ class ImmunavParallelEnv(ParallelEnv):
             return None
         if self.render_mode == "human":
             return None  # the PyBullet GUI shows the world as it steps
-        from .render import top_down
+        from ..sim.render import top_down
 
         return top_down(self.sim.world, *self.render_size)
 

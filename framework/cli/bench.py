@@ -22,11 +22,12 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from .cli import UsageError, add_command, add_world_arguments, sim_config_from_args
-from .config import ConfigError
-from .registry import scenarios
+from . import Command, UsageError
+from .options import add_world_arguments, sim_config_from_args
+from ..plugins.config import ConfigError
+from ..plugins.registry import scenarios
 
-__all__: list[str] = []
+__all__ = ["COMMAND"]
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +86,7 @@ def _split_specs(values: list[str]) -> list[str]:
 
 
 def _bench(a: argparse.Namespace) -> int:
-    from .batch import StoreError
+    from ..batch import StoreError
 
     try:
         if a.replay is not None:
@@ -98,7 +99,7 @@ def _bench(a: argparse.Namespace) -> int:
 
 
 def _run(a: argparse.Namespace) -> int:
-    from .batch import BackendError, ResultStore, StoreError, make_executor, plan_jobs, run_batch
+    from ..batch import BackendError, ResultStore, StoreError, make_executor, plan_jobs, run_batch
 
     if a.seeds < 1:
         raise UsageError(f"--seeds must be >= 1, got {a.seeds}")
@@ -146,7 +147,7 @@ def _run(a: argparse.Namespace) -> int:
 
 
 def _summary_only(a: argparse.Namespace) -> int:
-    from .batch import ResultStore
+    from ..batch import ResultStore
 
     with ResultStore(a.db, readonly=True) as store:
         rows = store.rows()
@@ -157,7 +158,7 @@ def _summary_only(a: argparse.Namespace) -> int:
 
 
 def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None = None) -> None:
-    from .batch import format_pairs, format_table, pairwise, summarise, write_csv
+    from ..batch import format_pairs, format_table, pairwise, summarise, write_csv
 
     groups = summarise(rows)
     tests = pairwise(rows)
@@ -169,7 +170,7 @@ def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None
             write_csv(pairs_path, tests)
             written += [str(a.csv), str(pairs_path)]
         if a.plots:
-            from .batch.plots import write_plots
+            from ..batch.plots import write_plots
 
             written += [str(p) for p in write_plots(rows, groups, a.plots)]
     except OSError as exc:
@@ -187,7 +188,7 @@ def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None
 
 
 def _replay(a: argparse.Namespace) -> int:
-    from .batch import ResultStore, package_versions, replay
+    from ..batch import ResultStore, package_versions, replay
 
     with ResultStore(a.db, readonly=True) as store:
         row = store.row(a.replay)
@@ -213,4 +214,4 @@ def _replay(a: argparse.Namespace) -> int:
     return 0 if same else 1
 
 
-add_command("bench", "run arbiters x scenarios x seeds into a SQLite file and summarise them", _configure, _bench)
+COMMAND = Command("bench", "run arbiters x scenarios x seeds into a SQLite file and summarise them", _configure, _bench)

@@ -12,14 +12,14 @@ import argparse
 import json
 from pathlib import Path
 
-from .arbiter import ArbiterContext
-from .behaviours import BEHAVIOUR_SETS
-from .cli import UsageError, add_command
-from .config import parse_options
-from .graph import analyse, export_graph, format_analysis
-from .registry import arbiters
+from ..plugins.arbiter import ArbiterContext
+from ..nav.behaviours import BEHAVIOUR_SETS
+from . import Command, UsageError
+from ..plugins.config import parse_options
+from ..analysis.graph import analyse, export_graph, format_analysis
+from ..plugins.registry import arbiters
 
-__all__: list[str] = []
+__all__ = ["COMMAND"]
 
 
 def _configure(ap: argparse.ArgumentParser) -> None:
@@ -61,5 +61,4 @@ def _graph(a: argparse.Namespace) -> int:
     return 0
 
 
-add_command("graph", "analyse an arbiter's antibody stimulation/suppression graph and export it", _configure,
-            _graph)
+COMMAND = Command("graph", "analyse an arbiter's antibody stimulation/suppression graph and export it", _configure, _graph)

@@ -59,5 +59,5 @@ def register_envs() -> None:
     """Register ``immunav/OneDoor-v0`` (and ``immunav/Scenario-v0`` taking ``scenario=``) with Gymnasium."""
     for env_id, kwargs in (("immunav/OneDoor-v0", {"scenario": "one-door-v0"}), ("immunav/Scenario-v0", {})):
         if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point="immunav.framework.gym_wrapper:SingleRobotEnv", kwargs=kwargs,
+            gymnasium.register(env_id, entry_point="immunav.framework.envs.gym_wrapper:SingleRobotEnv", kwargs=kwargs,
                                disable_env_checker=False)

@@ -16,9 +16,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .behaviours import Behaviour
-from .door import DoorSighting, TrackedDoor
-from .sensors import Readings
+from ..nav.behaviours import Behaviour
+from ..nav.door import DoorSighting, TrackedDoor
+from ..sim.sensors import Readings
 
 __all__ = ["Arbiter", "ArbiterContext", "Observation", "NoConfig"]
 
@@ -70,7 +70,7 @@ class ArbiterContext:
 
 
 class Arbiter(ABC):
-    """Chooses one of the 12 behaviours (:class:`~immunav.framework.behaviours.Behaviour`) at each decision."""
+    """Chooses one of the 12 behaviours (:class:`~immunav.framework.nav.behaviours.Behaviour`) at each decision."""
 
     Config: ClassVar[type] = NoConfig
     description: ClassVar[str] = ""

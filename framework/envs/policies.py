@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .arbiter import Arbiter, ArbiterContext
-from .registry import arbiters
+from ..plugins.arbiter import Arbiter, ArbiterContext
+from ..plugins.registry import arbiters
 
 __all__ = ["ArbiterPolicy"]
 

@@ -45,8 +45,8 @@ from typing import Literal
 import numpy as np
 
 from .door import DoorSighting, TrackedDoor
-from .robot import RobotSpec
-from .sensors import Readings
+from ..sim.robot import RobotSpec
+from ..sim.sensors import Readings
 
 __all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "BehaviourSet", "BEHAVIOUR_SETS",
            "N_BEHAVIOURS"]

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .arbiter import NoConfig
-from .geometry import Arena
+from ..sim.geometry import Arena
 
 __all__ = ["Scenario", "ScenarioError"]
 

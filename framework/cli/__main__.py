@@ -1,0 +1,7 @@
+"""``python -m immunav.framework.cli``: the same as the ``immunav`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

@@ -1,0 +1,28 @@
+"""``immunav plugins``: every arbiter, scenario and command that is installed, with where it comes from."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..plugins.registry import arbiters, scenarios
+from . import Command, commands
+
+__all__ = ["COMMAND"]
+
+
+def _plugins(a: argparse.Namespace) -> int:
+    """Every arbiter and scenario: id, version, origin, description; a plugin that failed, with its error."""
+    for title, reg in (("arbiters", arbiters()), ("scenarios", scenarios())):
+        print(f"{title}:")
+        for info in reg.infos():
+            version = "?" if info.version is None else f"v{info.version}"
+            text = f"FAILED TO LOAD: {info.error}" if info.error else info.description
+            print(f"  {info.id:<20} {version:<4} {info.origin:<28} {text}")
+    print("commands:")
+    for cmd in commands().values():
+        print(f"  {cmd.name:<20} {'':<4} {cmd.origin:<28} {cmd.help}")
+    return 0
+
+
+
+COMMAND = Command("plugins", "list arbiters, scenarios and commands with their origin", lambda ap: None, _plugins)
