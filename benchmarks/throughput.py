@@ -43,7 +43,7 @@ def _full(sim: Simulation, arbiter, seeds: list[int], record: list | None) -> tu
     t0 = time.perf_counter()
     for seed in seeds:
         obs = sim.reset(seed)
-        arbiter.reset(sim.arbiter_rngs[0])
+        arbiter.reset(sim.arbiter_rng(0))
         cmds = [] if record is not None else None
         robot = sim.world.robots[0]
         while not sim.done():
@@ -65,7 +65,7 @@ def _bare(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[floa
     t0 = time.perf_counter()
     for seed, cmds in zip(seeds, recorded):
         sim.reset(seed)
-        cid, body = world.client, world._bodies[0]
+        cid, body = world.client, world.body(0)
         for c in cmds:
             p.setJointMotorControlArray(body, [0, 1], p.VELOCITY_CONTROL, targetVelocities=c, forces=force,
                                         physicsClientId=cid)
@@ -125,8 +125,8 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
             try:
                 for _ in range(repeats):
                     sim.reset(seed)
-                    for a, rng in zip(arbs, sim.arbiter_rngs):
-                        a.reset(rng)
+                    for k, a in enumerate(arbs):
+                        a.reset(sim.arbiter_rng(k))
                     active_s = 0.0
                     t0 = time.perf_counter()
                     while not sim.done():

@@ -111,7 +111,7 @@ def _sim_config(seconds: float, **world: Any) -> SimConfig:
 def _rollout(who: str, arb: Arbiter, sim: Simulation, seed: int) -> list[int]:
     """Run one episode by hand, checking every decision and trace; the choices made."""
     sim.reset(seed)
-    arb.reset(sim.arbiter_rngs[0])
+    arb.reset(sim.arbiter_rng(0))
     choices: list[int] = []
     while not sim.done():
         obs = sim.observations[0]

@@ -20,13 +20,11 @@ def _run(sim: Simulation, b: Behaviour, pose, max_steps: int = 60) -> tuple[np.n
     """Put the robot at ``pose``, run behaviour b until it is done; (start pose, end pose, steps)."""
     sim.reset(0)
     w = sim.world
-    w.reset(sim.arena, np.array([pose]), np.random.default_rng(0))
-    sim._observe()
+    sim.place(np.array([pose]))
     start = w.robots[0].pose.copy()
-    runner = sim._brains[0].runner
     for n in range(1, max_steps + 1):
         sim.step(behaviours={0: int(b)})
-        if runner.done:
+        if sim.observations[0].running_done:
             break
     for _ in range(5):  # let it come to rest
         sim.step(wheels={0: np.zeros(2)})
@@ -87,15 +85,14 @@ def test_turn_in_place_is_not_preempted_but_forward_is() -> None:
     sim = _sim()
     try:
         sim.reset(0)
-        runner = sim._brains[0].runner
         sim.step(behaviours={0: Behaviour.TURN_LEFT_45})
         sim.step(behaviours={0: Behaviour.FORWARD})
-        assert runner.current == Behaviour.TURN_LEFT_45  # still turning
+        assert sim.running(0) == Behaviour.TURN_LEFT_45  # still turning
         for _ in range(20):
             sim.step(behaviours={0: Behaviour.FORWARD})
-        assert runner.current == Behaviour.FORWARD
+        assert sim.running(0) == Behaviour.FORWARD
         sim.step(behaviours={0: Behaviour.SEARCH})
-        assert runner.current == Behaviour.SEARCH  # forward gave way at once
+        assert sim.running(0) == Behaviour.SEARCH  # forward gave way at once
     finally:
         sim.close()
 

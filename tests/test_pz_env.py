@@ -158,8 +158,7 @@ def test_robot_robot_contact_is_a_collision_for_both() -> None:
         env = parallel_env(n_robots=2, motion=motion, action_type="wheels")
         env.reset(seed=0)
         w = env.sim.world
-        w.reset(env.sim.arena, np.array([(-0.2, -0.25, 0.0), (0.05, -0.25, math.pi)]), np.random.default_rng(0))
-        env.sim._observe()
+        env.sim.place(np.array([(-0.2, -0.25, 0.0), (0.05, -0.25, math.pi)]))
         for _ in range(20):  # drive at each other
             env.step({a: np.array([6.0, 6.0], np.float32) for a in env.agents})
         hits = [[c.other for c in r.collisions] for r in w.robots]

@@ -23,8 +23,7 @@ def test_a_lasting_contact_is_one_collision(motion) -> None:
     try:
         sim.reset(0)
         w = sim.world
-        w.reset(sim.arena, np.array([(0.3, -0.2, 0.0)]), np.random.default_rng(0))  # facing the east wall
-        sim._observe()
+        sim.place(np.array([(0.3, -0.2, 0.0)]))  # facing the east wall
         for _ in range(40):  # 4 s pushing into the wall
             sim.step(behaviours={0: Behaviour.FORWARD})
         cols = w.robots[0].collisions
@@ -81,8 +80,7 @@ def test_driving_straight_through_the_door_passes_it() -> None:
     sim = Simulation(scenarios().create("one-door-v0"))
     try:
         sim.reset(0)
-        sim.world.reset(sim.arena, np.array([(0.0, 0.2, math.pi / 2)]), np.random.default_rng(0))
-        sim._observe()
+        sim.place(np.array([(0.0, 0.2, math.pi / 2)]))
         while not sim.done() and sim.time < 5:
             sim.step(behaviours={0: Behaviour.FORWARD})
         m = sim.metrics(0)

@@ -58,9 +58,43 @@ class Executor(ABC):
     name = "?"
     workers = 1
 
-    @abstractmethod
     def imap_unordered(self, fn: Callable[[T], Any], items: Iterable[T]) -> Iterator[Outcome[T]]:
-        """Yield one :class:`Outcome` per item as each finishes. Closing the iterator early cancels the rest."""
+        """Yield one :class:`Outcome` per item as each finishes, with at most ``2 × workers`` in flight. Closing
+        the iterator early cancels the rest."""
+        pending: dict[Any, T] = {}
+        it = iter(items)
+        window = 2 * self.workers
+        try:
+            while True:
+                for item in it:
+                    pending[self._submit(fn, item)] = item
+                    if len(pending) >= window:
+                        break
+                if not pending:
+                    return
+                for handle in self._wait(list(pending)):
+                    item = pending.pop(handle)
+                    value, error = self._result(handle)
+                    yield Outcome(item, value, error)
+        finally:
+            for handle in pending:
+                self._cancel(handle)
+
+    @abstractmethod
+    def _submit(self, fn: Callable[[T], Any], item: T) -> Any:
+        """Start ``fn(item)``; returns a handle."""
+
+    @abstractmethod
+    def _wait(self, handles: list[Any]) -> list[Any]:
+        """Block until at least one of ``handles`` has finished; returns those that have."""
+
+    @abstractmethod
+    def _result(self, handle: Any) -> tuple[Any, str | None]:
+        """(value, None) for a finished task, or (None, "Type: message") if it raised."""
+
+    @abstractmethod
+    def _cancel(self, handle: Any) -> None:
+        """Cancel a task that has not finished."""
 
     def close(self) -> None:
         """Release the workers; safe to call twice."""
@@ -85,28 +119,20 @@ class ProcessExecutor(Executor):
         self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
             self.workers, mp_context=multiprocessing.get_context(start_method))
 
-    def imap_unordered(self, fn: Callable[[T], Any], items: Iterable[T]) -> Iterator[Outcome[T]]:
+    def _submit(self, fn: Callable[[T], Any], item: T) -> Future:
         if self._pool is None:
             raise RuntimeError("the executor is closed")
-        pending: dict[Future, T] = {}
-        it = iter(items)
-        window = 2 * self.workers
-        try:
-            while True:
-                for item in it:
-                    pending[self._pool.submit(fn, item)] = item
-                    if len(pending) >= window:
-                        break
-                if not pending:
-                    return
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    item = pending.pop(fut)
-                    exc = fut.exception()
-                    yield Outcome(item, None, f"{type(exc).__name__}: {exc}") if exc else Outcome(item, fut.result())
-        finally:
-            for fut in pending:
-                fut.cancel()
+        return self._pool.submit(fn, item)
+
+    def _wait(self, handles: list[Any]) -> list[Any]:
+        return list(wait(handles, return_when=FIRST_COMPLETED)[0])
+
+    def _result(self, handle: Any) -> tuple[Any, str | None]:
+        exc = handle.exception()
+        return (None, f"{type(exc).__name__}: {exc}") if exc else (handle.result(), None)
+
+    def _cancel(self, handle: Any) -> None:
+        handle.cancel()
 
     def close(self) -> None:
         if self._pool is not None:
@@ -143,35 +169,24 @@ class RayExecutor(Executor):
         self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         self._remote: dict[Callable, Any] = {}
 
-    def imap_unordered(self, fn: Callable[[T], Any], items: Iterable[T]) -> Iterator[Outcome[T]]:
-        ray = self._ray
+    def _submit(self, fn: Callable[[T], Any], item: T) -> Any:
         remote = self._remote.get(fn)
         if remote is None:
-            remote = self._remote[fn] = ray.remote(num_cpus=1, max_retries=0)(fn)
-        pending: dict[Any, T] = {}
-        it = iter(items)
-        window = 2 * self.workers
+            remote = self._remote[fn] = self._ray.remote(num_cpus=1, max_retries=0)(fn)
+        return remote.remote(item)
+
+    def _wait(self, handles: list[Any]) -> list[Any]:
+        return list(self._ray.wait(handles, num_returns=1)[0])
+
+    def _result(self, handle: Any) -> tuple[Any, str | None]:
         try:
-            while True:
-                for item in it:
-                    pending[remote.remote(item)] = item
-                    if len(pending) >= window:
-                        break
-                if not pending:
-                    return
-                done, _ = ray.wait(list(pending), num_returns=1)
-                for ref in done:
-                    item = pending.pop(ref)
-                    try:
-                        value = ray.get(ref)
-                    except Exception as exc:  # RayTaskError wraps the task's own exception
-                        cause = getattr(exc, "cause", None) or exc
-                        yield Outcome(item, None, f"{type(cause).__name__}: {cause}")
-                    else:
-                        yield Outcome(item, value)
-        finally:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+            return self._ray.get(handle), None
+        except Exception as exc:  # RayTaskError wraps the task's own exception
+            cause = getattr(exc, "cause", None) or exc
+            return None, f"{type(cause).__name__}: {cause}"
+
+    def _cancel(self, handle: Any) -> None:
+        self._ray.cancel(handle, force=True)
 
     def close(self) -> None:
         if self._owns and self._ray.is_initialized():

@@ -7,7 +7,7 @@ Agg backend (headless).
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -48,7 +48,14 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
     width = max(4.5, 1.1 * max(len(gs) for gs in panels.values()) + 2.5) if panels else 5
     written: list[Path] = []
 
-    def save(fig: Any, stem: str) -> None:
+    def figure(stem: str, title: str, height: float, draw: Callable[[Any, str, str, list[GroupSummary]], None]) -> None:
+        """One panel per (scenario, settings), each drawn by ``draw``, titled, gridded, saved in every format."""
+        fig, axes = plt.subplots(1, n, figsize=(width * n, height), squeeze=False)
+        for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+            draw(ax, scen, settings, gs)
+            ax.set_title(_title(scen, settings), fontsize=10)
+            ax.grid(axis="y", alpha=0.3)
+        fig.suptitle(title, fontsize=11)
         fig.tight_layout()
         for fmt in formats:
             path = out_dir / f"{stem}.{fmt}"
@@ -56,9 +63,8 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
             written.append(path)
         plt.close(fig)
 
-    # time to pass: box plot with every passed cycle as a dot; log scale when times span decades
-    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.2), squeeze=False)
-    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+    def times_panel(ax: Any, scen: str, settings: str, gs: list[GroupSummary]) -> None:
+        """Box plot with every passed cycle as a dot; log scale when times span decades."""
         data = [times.get((g.arbiter, scen, settings), []) for g in gs]
         labels = [f"{g.arbiter}\n{g.passed}/{g.cycles} passed" for g in gs]
         pos = range(1, len(gs) + 1)
@@ -71,14 +77,9 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
             ax.set_yscale("log")
         ax.set_xticks(list(pos), labels, fontsize=8)
         ax.set_ylabel("time to pass the door (simulated s)")
-        ax.set_title(_title(scen, settings), fontsize=10)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("Time to pass (cycles that passed)", fontsize=11)
-    save(fig, "times")
 
-    # success rate with the 95 % Wilson interval
-    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
-    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+    def success_panel(ax: Any, scen: str, settings: str, gs: list[GroupSummary]) -> None:
+        """Pass rate with its 95 % Wilson interval."""
         x = range(len(gs))
         rates = [100 * g.success_rate for g in gs]
         err = [[100 * (g.success_rate - g.success_low) for g in gs], [100 * (g.success_high - g.success_rate)
@@ -89,26 +90,20 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
         ax.set_xticks(list(x), [g.arbiter for g in gs], fontsize=8)
         ax.set_ylim(0, 105)
         ax.set_ylabel("cycles passed (%), 95 % Wilson interval")
-        ax.set_title(_title(scen, settings), fontsize=10)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("Success rate", fontsize=11)
-    save(fig, "success")
 
-    # collisions per run: mean bar with the spread of runs as dots
-    fig, axes = plt.subplots(1, n, figsize=(width * n, 4.0), squeeze=False)
-    for ax, ((scen, settings), gs) in zip(axes[0], panels.items()):
+    def collisions_panel(ax: Any, scen: str, settings: str, gs: list[GroupSummary]) -> None:
+        """Mean collisions per run as a bar, every run as a dot."""
         x = list(range(len(gs)))
         ax.bar(x, [g.collisions_per_run for g in gs], color="tab:red", alpha=0.6, label="mean")
         for xi, g in zip(x, gs):
             d = colls.get((g.arbiter, scen, settings), [])
             ax.scatter([xi + 0.3 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))], d, s=8, alpha=0.5,
                        color="black", zorder=3)
-            ax.text(xi, g.collisions_per_run, f"{g.collisions_per_run:.2f}", ha="center", va="bottom",
-                    fontsize=8)
+            ax.text(xi, g.collisions_per_run, f"{g.collisions_per_run:.2f}", ha="center", va="bottom", fontsize=8)
         ax.set_xticks(x, [g.arbiter for g in gs], fontsize=8)
         ax.set_ylabel("collisions per run")
-        ax.set_title(_title(scen, settings), fontsize=10)
-        ax.grid(axis="y", alpha=0.3)
-    fig.suptitle("Collisions (bar: mean; dots: runs)", fontsize=11)
-    save(fig, "collisions")
+
+    figure("times", "Time to pass (cycles that passed)", 4.2, times_panel)
+    figure("success", "Success rate", 4.0, success_panel)
+    figure("collisions", "Collisions (bar: mean; dots: runs)", 4.0, collisions_panel)
     return written

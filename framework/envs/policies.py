@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..plugins.arbiter import Arbiter, ArbiterContext
+from ..plugins.arbiter import Arbiter
 from ..plugins.registry import arbiters
 
 __all__ = ["ArbiterPolicy"]
@@ -33,10 +33,8 @@ class ArbiterPolicy:
         if base.action_type != "behaviour":
             raise ValueError("an arbiter chooses behaviours: make the env with action_type='behaviour'")
         sim = base.sim
-        cfg = sim.config
-        self.arbiter.setup(ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, sim.scenario.door_width,
-                                          cfg.antigens.side_deg))
-        self.arbiter.reset(sim.arbiter_rngs[base.possible_agents.index(agent)])
+        self.arbiter.setup(sim.arbiter_context)
+        self.arbiter.reset(sim.arbiter_rng(base.possible_agents.index(agent)))
 
     def act(self, env, agent: str) -> int:
         obs = env.unwrapped.observation_of(agent)

@@ -240,7 +240,7 @@ class ImmunavParallelEnv(ParallelEnv):
     def _info(self, i: int) -> dict[str, Any]:
         st = self.sim.world.robots[i]
         o = self.sim.observations[i]
-        running = self.sim._brains[i].runner.current
+        running = self.sim.running(i)
         return {"collisions": len(st.collisions), "antigens": antigen_names(o.antigens) if o is not None else [],
                 "behaviour": int(running) if running is not None else -1, "passed": st.passed_time is not None,
                 "time": self.sim.time}

@@ -32,7 +32,7 @@ from enum import IntEnum
 import numpy as np
 
 from ..sim._kernels import antigen_flags
-from ..sim.sensors import Readings
+from ..sim.sensors import Readings, rear_transducers
 
 __all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant", "make_sectors"]
 
@@ -115,8 +115,7 @@ def make_sectors(angles: np.ndarray, n_sonar: int, side_deg: float) -> Sectors:
             raise ValueError(f"the laser has no beam between {math.degrees(lo):.0f}° and {math.degrees(hi):.0f}°")
         return slice(int(idx[0]), int(idx[-1]) + 1)
 
-    rear = np.array([k for k in range(n_sonar) if abs(math.remainder(2 * math.pi * k / n_sonar - math.pi,
-                                                                     2 * math.pi)) <= math.radians(45) + 1e-9])
+    rear = rear_transducers(n_sonar)
     if rear.size == 0:
         raise ValueError(f"a sonar ring of {n_sonar} has no transducer facing backwards")
     return sector(side, math.pi / 2), sector(-side, side), sector(-math.pi / 2, -side), rear

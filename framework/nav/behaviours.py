@@ -46,7 +46,7 @@ import numpy as np
 
 from .door import DoorSighting, TrackedDoor
 from ..sim.robot import RobotSpec
-from ..sim.sensors import Readings
+from ..sim.sensors import Readings, rear_transducers
 
 __all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "BehaviourSet", "BEHAVIOUR_SETS",
            "N_BEHAVIOURS"]
@@ -343,8 +343,6 @@ def _sighting_is(s: DoorSighting, door: TrackedDoor, pose, agree_m: float = 0.06
 
 
 def _rear_sonar(readings: Readings) -> float:
-    """The nearest of the sonar transducers facing backwards (between 135° and 225°)."""
-    s = readings.sonar
-    n = s.size
-    idx = [k for k in range(n) if abs(_wrap(2 * math.pi * k / n - math.pi)) <= math.radians(45) + 1e-9]
-    return float(s[idx].min()) if idx else math.inf
+    """The nearest reading of the sonar transducers facing backwards (:func:`~..sim.sensors.rear_transducers`)."""
+    idx = rear_transducers(readings.sonar.size)
+    return float(readings.sonar[idx].min()) if idx.size else math.inf

@@ -114,8 +114,8 @@ def _arbiters(arbiters: Arbiter | Sequence[Arbiter]) -> list[Arbiter]:
 
 def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, trace: TraceFn | None) -> EpisodeResult:
     """Run the cycle the simulation has just placed, until all pass, the time limit or ``limit`` (the budget)."""
-    for arb, rng in zip(arbs, sim.arbiter_rngs):
-        arb.reset(rng)
+    for i, arb in enumerate(arbs):
+        arb.reset(sim.arbiter_rng(i))
     poses = [np.array([r.pose for r in sim.world.robots])] if record else None
     chosen_log: list[list[int]] = []
     half_step = sim.config.world.control_dt / 2

@@ -19,7 +19,8 @@ import numpy as np
 from ..sim._kernels import mean_abs_diff
 from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sectors
 from ..plugins.arbiter import ArbiterContext, Observation
-from ..nav.behaviours import BEHAVIOUR_SETS, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
+from ..nav.behaviours import (BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner,
+                              BehaviourSet)
 from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from ..sim.geometry import Arena
 from ..plugins.scenario import Scenario, ScenarioError
@@ -139,7 +140,7 @@ class Simulation:
         self._sectors = make_sectors(lay.laser_angles, lay.sonar.count, self.config.antigens.side_deg)
         self.time_limit = self.config.time_limit or scenario.time_limit
         self.arena: Arena | None = None
-        self.arbiter_rngs: list[np.random.Generator] = []
+        self._arbiter_rngs: list[np.random.Generator] = []
         self.observations: list[Observation | None] = []
         self._brains: list[_RobotBrain] = []
         self.seed: int | None = None
@@ -179,13 +180,29 @@ class Simulation:
         poses = self.scenario.starts(self.arena, np.random.default_rng(start_ss), self.n_robots,
                                      self.config.world.robot.radius)
         self.world.reset(self.arena, poses, np.random.default_rng(world_ss))
-        self.arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
+        self._arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
         self._observe()
         return self.observations
 
+    def running(self, i: int) -> Behaviour | None:
+        """The behaviour robot i is running (or ran last, once it has left the world)."""
+        return self._brains[i].runner.current
+
+    def arbiter_rng(self, i: int) -> np.random.Generator:
+        """Robot i's arbiter's generator for this cycle, drawn from the run's seed (hand it to
+        :meth:`~immunav.framework.Arbiter.reset`)."""
+        return self._arbiter_rngs[i]
+
     def close(self) -> None:
+        """Disconnect the physics client; safe to call twice."""
         self.world.close()
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     @property
     def time(self) -> float:

@@ -66,12 +66,17 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
 
 @njit(cache=True, nogil=True)
 def static_clearance(x, y, boxes, circles, robot_radius):
-    """Distance from a body of ``robot_radius`` at (x, y) to the nearest box or circle (negative: overlap)."""
+    """Distance from a body of ``robot_radius`` at (x, y) to the nearest box or circle (negative: overlap; a
+    centre inside a box is as deep as its distance to the box's nearest side). The one point-to-element distance
+    of the project: the arena's clearance maps and the control loop both use it."""
     best = 1e300
     for b in range(boxes.shape[0]):
         dx = max(boxes[b, 0] - x, 0.0, x - boxes[b, 2])
         dy = max(boxes[b, 1] - y, 0.0, y - boxes[b, 3])
-        d = math.sqrt(dx * dx + dy * dy)
+        if dx == 0.0 and dy == 0.0:
+            d = -min(x - boxes[b, 0], boxes[b, 2] - x, y - boxes[b, 1], boxes[b, 3] - y)
+        else:
+            d = math.sqrt(dx * dx + dy * dy)
         if d < best:
             best = d
     for c in range(circles.shape[0]):
@@ -79,6 +84,16 @@ def static_clearance(x, y, boxes, circles, robot_radius):
         if d < best:
             best = d
     return best - robot_radius
+
+
+@njit(cache=True, nogil=True)
+def clearance_grid(xs, ys, boxes, circles):
+    """:func:`static_clearance` of a point at every (ys[j], xs[i]), shape (len(ys), len(xs))."""
+    out = np.empty((ys.shape[0], xs.shape[0]))
+    for j in range(ys.shape[0]):
+        for i in range(xs.shape[0]):
+            out[j, i] = static_clearance(xs[i], ys[j], boxes, circles, 0.0)
+    return out
 
 
 @njit(cache=True, nogil=True)

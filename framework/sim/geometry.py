@@ -13,6 +13,9 @@ from typing import Literal
 
 import numpy as np
 
+from ._kernels import clearance_grid as _clearance_grid
+from ._kernels import static_clearance
+
 __all__ = ["Box", "Cylinder", "Rect", "Arena", "enclosure_walls", "clearance_grid", "free_grid", "flood",
            "unreachable_stages"]
 
@@ -122,18 +125,7 @@ class Arena:
 
     def clearance(self, x: float, y: float) -> float:
         """Distance from a point to the nearest solid element (negative inside one)."""
-        best = np.inf
-        for xmin, ymin, xmax, ymax in self.box_arrays():
-            dx = max(xmin - x, 0.0, x - xmax)
-            dy = max(ymin - y, 0.0, y - ymax)
-            if dx == 0.0 and dy == 0.0:
-                d = -min(x - xmin, xmax - x, y - ymin, ymax - y)
-            else:
-                d = float(np.hypot(dx, dy))
-            best = min(best, d)
-        for cx, cy, r in self.circle_arrays():
-            best = min(best, float(np.hypot(x - cx, y - cy)) - r)
-        return float(best)
+        return float(static_clearance(float(x), float(y), self.box_arrays(), self.circle_arrays(), 0.0))
 
 
 def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, height: float = 0.5,
@@ -197,17 +189,7 @@ def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, heig
 # ------------------------------------------------------------------------------------------ free space
 def clearance_grid(arena: Arena, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """:meth:`Arena.clearance` at every point of the grid ``xs`` × ``ys``, shape (len(ys), len(xs))."""
-    X, Y = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float))
-    best = np.full(X.shape, np.inf)
-    for xmin, ymin, xmax, ymax in arena.box_arrays():
-        dx = np.maximum(np.maximum(xmin - X, 0.0), X - xmax)
-        dy = np.maximum(np.maximum(ymin - Y, 0.0), Y - ymax)
-        inside = (dx == 0.0) & (dy == 0.0)
-        depth = -np.minimum(np.minimum(X - xmin, xmax - X), np.minimum(Y - ymin, ymax - Y))
-        best = np.minimum(best, np.where(inside, depth, np.hypot(dx, dy)))
-    for cx, cy, r in arena.circle_arrays():
-        best = np.minimum(best, np.hypot(X - cx, Y - cy) - r)
-    return best
+    return _clearance_grid(np.asarray(xs, float), np.asarray(ys, float), arena.box_arrays(), arena.circle_arrays())
 
 
 def free_grid(arena: Arena, radius: float, resolution: float = 0.01

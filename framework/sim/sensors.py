@@ -21,7 +21,14 @@ import pybullet as p
 
 from . import _kernels as _k
 
-__all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings"]
+__all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings", "rear_transducers"]
+
+
+def rear_transducers(count: int, half_angle_deg: float = 45.0) -> np.ndarray:
+    """Indices of the sonar transducers (``count`` evenly round the body, the first ahead) facing backwards:
+    those whose axis lies within ``half_angle_deg`` of straight behind (135°–225° by default)."""
+    axes = np.arange(count) * (2 * np.pi / count)  # in [0, 2π): straight behind is π
+    return np.flatnonzero(np.abs(axes - np.pi) <= np.radians(half_angle_deg) + 1e-9)
 
 
 @dataclass(frozen=True)

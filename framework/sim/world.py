@@ -2,19 +2,18 @@
 
 A :class:`World` advances one *control period* per :meth:`World.step`: it applies each robot's wheel-speed
 command (with the seeded wheel noise), advances physics, detects collisions, updates odometry, path length and
-goal progress. :meth:`World.sense` casts laser and sonar for every active robot in one batch.
-
-Reset rebuilds every body from the arena description (``resetSimulation``): ``saveState``/``restoreState``
-is not bit-identical in PyBullet (``../shared/PERF-NOTES.md``), rebuilding is, so one seed replays exactly.
+goal progress. :meth:`World.sense` casts laser and sonar for every active robot in one batch. Connecting and
+building the bodies is :class:`~.physics.PhysicsClient`'s; :meth:`World.reset` rebuilds them from the arena
+description (bit-identical replays, unlike PyBullet's ``saveState``/``restoreState``). A world is a context
+manager; :meth:`World.close` disconnects and is safe to call twice.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import sys
 from dataclasses import dataclass, field
+from types import TracebackType
 from typing import Literal
 
 import numpy as np
@@ -22,16 +21,13 @@ import pybullet as p
 
 from . import _kernels as _k
 from .geometry import Arena
-from .robot import RobotSpec, build_kinematic_body, build_wheeled_body
+from .physics import Bodies, DisplayError, PhysicsClient
+from .robot import RobotSpec
 from .sensors import LaserSpec, Readings, SensorLayout, SonarSpec
 
 __all__ = ["WorldConfig", "World", "Collision", "RobotState", "DisplayError"]
 
 log = logging.getLogger(__name__)
-
-class DisplayError(RuntimeError):
-    """A GUI was asked for where there is no display."""
-
 
 Motion = Literal["dynamic", "kinematic"]
 Sensing = Literal["planar", "pybullet"]
@@ -134,14 +130,13 @@ class World:
         self.config = config or WorldConfig()
         self.n_robots = n_robots
         self.layout = SensorLayout(self.config.laser, self.config.sonar)
+        self.physics = PhysicsClient(self.config)
         self.arena: Arena | None = None
         self.rng = np.random.default_rng(0)
         self.time = 0.0
         self.robots: list[RobotState] = []
-        self._client: int | None = None
+        self._built = Bodies()
         self._bodies: list[int] = []
-        self._names: dict[int, str] = {}
-        self._floor = -1
         self._active: list[int] = []
         self._poses = np.zeros((n_robots, 3))
         self._odoms = np.zeros((n_robots, 3))
@@ -150,13 +145,14 @@ class World:
         self._stale: set[int] = set()
         self._boxes = np.zeros((0, 4))
         self._circles = np.zeros((0, 3))
+        self._steps = 0
 
     # ----------------------------------------------------------------- lifecycle
     @property
     def client(self) -> int:
-        if self._client is None:
+        if not self.physics.connected:
             raise RuntimeError("the world has no physics client: call reset() first (or it was closed)")
-        return self._client
+        return self.physics.id
 
     def reset(self, arena: Arena, poses: np.ndarray, rng: np.random.Generator) -> None:
         """Rebuild every body of ``arena``, place the robots at ``poses`` (N, 3); ``rng`` drives all noise."""
@@ -168,71 +164,32 @@ class World:
             self.arena = arena
             self._boxes = arena.box_arrays()
             self._circles = arena.circle_arrays()
-        cfg = self.config
-        if self._client is None:
-            if cfg.gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-                # PyBullet would end the whole process ("cannot connect to X server"): refuse instead.
-                raise DisplayError("the PyBullet GUI needs a display and DISPLAY is not set; run headless "
-                                   "(gui=False, render_mode='rgb_array') or under xvfb-run")
-            self._client = p.connect(p.GUI if cfg.gui else p.DIRECT)
-        cid = self._client
-        p.resetSimulation(physicsClientId=cid)
-        p.setGravity(0, 0, -9.81, physicsClientId=cid)
-        p.setPhysicsEngineParameter(fixedTimeStep=cfg.dt, numSolverIterations=cfg.solver_iterations,
-                                    physicsClientId=cid)
-        self._names = {}
-        self._floor = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid),
-                                        physicsClientId=cid)
-        for b in arena.boxes:
-            he = [b.hx, b.hy, b.height / 2]
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=he, physicsClientId=cid)
-            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=he, rgbaColor=_COLOURS[b.kind], physicsClientId=cid)
-            bid = p.createMultiBody(0, col, vis, basePosition=[b.cx, b.cy, b.height / 2], physicsClientId=cid)
-            self._names[bid] = b.name
-        for c in arena.cylinders:
-            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=c.radius, height=c.height, physicsClientId=cid)
-            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=c.radius, length=c.height,
-                                      rgbaColor=_COLOURS[c.kind], physicsClientId=cid)
-            bid = p.createMultiBody(0, col, vis, basePosition=[c.cx, c.cy, c.height / 2], physicsClientId=cid)
-            self._names[bid] = c.name
-        build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
+        self._built = self.physics.rebuild(arena, poses)
+        self._bodies = self._built.robots
         # Poses live in two (N, 3) arrays; each RobotState's pose and odom are views of one row.
-        self._poses = np.zeros((self.n_robots, 3))
-        self._odoms = np.zeros((self.n_robots, 3))
-        self._bodies = []
-        self.robots = []
-        for i, (x, y, yaw) in enumerate(poses):
-            bid = build(cid, cfg.robot, float(x), float(y), float(yaw))
-            self._bodies.append(bid)
-            self._names[bid] = f"robot_{i}"
-            self._poses[i] = (x, y, yaw)
-            self._odoms[i] = (x, y, yaw)
-            self.robots.append(RobotState(pose=self._poses[i], odom=self._odoms[i]))
-        self._body_index = {b: i for i, b in enumerate(self._bodies)}
+        self._poses = poses.copy()
+        self._odoms = poses.copy()
+        self.robots = [RobotState(pose=self._poses[i], odom=self._odoms[i]) for i in range(self.n_robots)]
         self._active = list(range(self.n_robots))
         self._clear = np.zeros(self.n_robots)  # unknown until the first sensing: assume contact is possible
-        self._stale: set[int] = set()
-        if cfg.motion == "dynamic":
-            for bid in self._bodies:
-                p.setJointMotorControlArray(bid, [0, 1], p.VELOCITY_CONTROL, targetVelocities=[0, 0],
-                                            forces=[cfg.robot.motor_force] * 2, physicsClientId=cid)
+        self._stale = set()
         self.time = 0.0
         self._steps = 0
 
     def close(self) -> None:
         """Disconnect the physics client; safe to call twice."""
-        if self._client is not None:
-            try:
-                p.disconnect(physicsClientId=self._client)
-            except p.error:  # already gone (e.g. the GUI window was closed)
-                pass
-            self._client = None
+        self.physics.close()
 
-    def __del__(self) -> None:
-        try:
-            self.close()
-        except Exception:  # interpreter shutdown: pybullet may be gone already
-            pass
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    def body(self, i: int) -> int:
+        """Robot i's PyBullet body id (for direct PyBullet calls on :attr:`client`)."""
+        return self._bodies[i]
 
     # ----------------------------------------------------------------- sensing
     def active_indices(self) -> list[int]:
@@ -395,16 +352,16 @@ class World:
         hits: list[tuple[str, float, float]] = []
         seen: set[int] = set()
         for other, _link in p.getOverlappingObjects(lo, hi, physicsClientId=cid) or ():
-            if other in (bid, self._floor) or other in seen:
+            if other in (bid, self._built.floor) or other in seen:
                 continue
             seen.add(other)
-            j = self._body_index.get(other)
+            j = self._built.robot_index.get(other)
             if j is not None and not self.robots[j].active:
                 continue
             pts = p.getClosestPoints(bid, other, 0.0, physicsClientId=cid)
             for pt in pts:
                 if pt[8] < 0.0:
-                    hits.append((self._names.get(other, str(other)), pt[6][0], pt[6][1]))
+                    hits.append((self._built.names.get(other, str(other)), pt[6][0], pt[6][1]))
                     break
         return hits
 
@@ -414,10 +371,10 @@ class World:
         seen = set()
         for pt in p.getContactPoints(bodyA=bid, physicsClientId=cid):
             other = pt[2]
-            if other == self._floor or other == bid or other in seen or pt[8] > 1e-4:
+            if other == self._built.floor or other == bid or other in seen or pt[8] > 1e-4:
                 continue
             seen.add(other)
-            hits.append((self._names.get(other, str(other)), pt[6][0], pt[6][1]))
+            hits.append((self._built.names.get(other, str(other)), pt[6][0], pt[6][1]))
         self._touch(i, hits, t)
         self._release(i, t)
 
@@ -458,5 +415,3 @@ def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> t
 
 
 _CONTACT_SLOP = 0.002  # m: planar gaps above this cannot be a contact (PyBullet's margins are smaller)
-
-_COLOURS = {"wall": [0.75, 0.75, 0.72, 1], "door_frame": [0.55, 0.35, 0.2, 1], "obstacle": [0.3, 0.6, 0.3, 1]}
