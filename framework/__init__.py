@@ -16,7 +16,7 @@ from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, ru
 from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from .plugins.registry import PluginError, Registry, arbiters, scenarios
 from .sim.robot import RobotSpec
-from .plugins.scenario import Scenario, ScenarioError
+from .plugins.scenario import RoomConfig, Scenario, ScenarioError
 from .sim.sensors import LaserSpec, Readings, SonarSpec
 from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
 from .sim.world import Collision, World, WorldConfig
@@ -25,7 +25,7 @@ __all__ = [
     "Antigen", "AntigenParams", "Arbiter", "ArbiterContext", "Arena", "BEHAVIOUR_SETS", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
     "Collision", "ConfigError", "Cylinder", "DoorTracker", "EpisodeResult", "LaserSpec", "N_ANTIGENS",
     "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",
-    "RobotSpec", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
+    "RobotSpec", "RoomConfig", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
     "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
     "run_episode", "run_cycles", "RunMetrics", "RunResult", "scenarios", "analyse_graph", "build_graph", "export_graph",
     "parallel_env", "env", "gym_env", "ArbiterPolicy",

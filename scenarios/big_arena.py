@@ -9,30 +9,26 @@ the wall's outer face. From the far half the door is beyond the laser's 2 m rang
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Rect, Scenario, enclosure_walls
+from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario, enclosure_walls
 
 __all__ = ["BigArena", "BigArenaConfig"]
 
 
 @dataclass(frozen=True)
-class BigArenaConfig:
+class BigArenaConfig(RoomConfig):
     """Enclosure size, door width, and the distance from the wall's outer face to the outer wall (metres)."""
 
+    min_side: ClassVar[float] = 0.99
     width: float = 3.0
     depth: float = 3.0
-    door_width: float = 0.22
     outer_wall_m: float = 0.5
-    wall_height: float = 0.5
-    wall_thickness: float = 0.02
 
     def __post_init__(self) -> None:
-        if self.width < 1.0 or self.depth < 1.0:
-            raise ValueError(f"arena must be at least 1 m a side, got {self.width} x {self.depth}")
-        if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(f"door_width must be in (0.05, width - 0.05), got {self.door_width}")
+        super().__post_init__()
         if self.outer_wall_m < 0.2:
             raise ValueError(f"outer_wall_m must be >= 0.2 m (room for the body), got {self.outer_wall_m}")
 
@@ -45,10 +41,6 @@ class BigArena(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 16
-
-    def __init__(self, config: BigArenaConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config

@@ -15,33 +15,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, Scenario, ScenarioError, enclosure_walls
+from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, RoomConfig, Scenario, ScenarioError, enclosure_walls
 from immunav.framework.sim.geometry import unreachable_stages
 
 __all__ = ["Cluttered", "ClutteredConfig"]
 
 
 @dataclass(frozen=True)
-class ClutteredConfig:
+class ClutteredConfig(RoomConfig):
     """Room size, door width, the number and size of obstacles, the obstacle-free disc around the door."""
 
-    width: float = 1.0
-    depth: float = 1.0
-    door_width: float = 0.22
     obstacles: int = 3
     min_size: float = 0.06
     max_size: float = 0.12
     door_clear_m: float = 0.3
     robot_radius: float = RobotSpec().radius
     max_tries: int = 200
-    wall_height: float = 0.5
-    wall_thickness: float = 0.02
 
     def __post_init__(self) -> None:
-        if self.width <= 0.3 or self.depth <= 0.3:
-            raise ValueError(f"room must be larger than 0.3 m a side, got {self.width} x {self.depth}")
-        if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(f"door_width must be in (0.05, width - 0.05), got {self.door_width}")
+        super().__post_init__()
         if self.obstacles < 0:
             raise ValueError(f"obstacles must be >= 0, got {self.obstacles}")
         if not 0 < self.min_size <= self.max_size:
@@ -59,10 +51,6 @@ class Cluttered(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 4
-
-    def __init__(self, config: ClutteredConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
 
     def _layout(self, rng: np.random.Generator, walls: tuple[Box, ...], **arena: object) -> Arena:
         c = self.config

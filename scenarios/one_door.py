@@ -18,21 +18,16 @@ from typing import Literal
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Rect, Scenario, enclosure_walls
+from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario, enclosure_walls
 
 __all__ = ["OneDoor", "OneDoorConfig"]
 
 
 @dataclass(frozen=True)
-class OneDoorConfig:
+class OneDoorConfig(RoomConfig):
     """Defaults are the paper's; ``door_offset`` moves the door along the north wall from its middle."""
 
-    width: float = 1.0
-    depth: float = 1.0
-    door_width: float = 0.22
     door_offset: float = 0.0
-    wall_height: float = 0.5
-    wall_thickness: float = 0.02
     jamb_depth: float = 0.0
     dead_end: bool = False
     dead_end_width: float = 0.3
@@ -72,10 +67,6 @@ class OneDoor(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 4
-
-    def __init__(self, config: OneDoorConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config

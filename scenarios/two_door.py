@@ -13,28 +13,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Rect, Scenario, enclosure_walls
+from immunav.framework import Arena, Rect, RoomConfig, Scenario, enclosure_walls
 
 __all__ = ["TwoDoor", "TwoDoorConfig"]
 
 
 @dataclass(frozen=True)
-class TwoDoorConfig:
+class TwoDoorConfig(RoomConfig):
     """Room size, the doors' width and offsets along the north wall, the corridor's depth (metres)."""
 
-    width: float = 1.0
-    depth: float = 1.0
-    door_width: float = 0.22
     left_door_offset: float = -0.25
     right_door_offset: float = 0.25
     corridor_depth: float = 0.4
-    wall_height: float = 0.5
-    wall_thickness: float = 0.02
 
     def __post_init__(self) -> None:
-        if self.width <= 0.3 or self.depth <= 0.3:
-            raise ValueError(f"room must be larger than 0.3 m a side, got {self.width} x {self.depth}")
-        if not 0.05 < self.door_width < self.width / 2:
+        super().__post_init__()
+        if not self.door_width < self.width / 2:
             raise ValueError(f"door_width must be in (0.05, width / 2), got {self.door_width}")
         if self.right_door_offset - self.left_door_offset < self.door_width + 0.05:
             raise ValueError(f"the doors overlap or touch: offsets {self.left_door_offset} and "
@@ -51,10 +45,6 @@ class TwoDoor(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 4
-
-    def __init__(self, config: TwoDoorConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config

@@ -14,28 +14,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Rect, Scenario, enclosure_walls
+from immunav.framework import Arena, Rect, RoomConfig, Scenario, enclosure_walls
 
 __all__ = ["TwoRoom", "TwoRoomConfig"]
 
 
 @dataclass(frozen=True)
-class TwoRoomConfig:
+class TwoRoomConfig(RoomConfig):
     """Both rooms' size, the doors' width and their offsets from the middle of their walls (metres)."""
 
-    width: float = 1.0
-    depth: float = 1.0
-    door_width: float = 0.22
     first_door_offset: float = 0.25
     second_door_offset: float = -0.25
-    wall_height: float = 0.5
-    wall_thickness: float = 0.02
 
     def __post_init__(self) -> None:
-        if self.width <= 0.3 or self.depth <= 0.3:
-            raise ValueError(f"rooms must be larger than 0.3 m a side, got {self.width} x {self.depth}")
-        if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(f"door_width must be in (0.05, width - 0.05), got {self.door_width}")
+        super().__post_init__()
         for name in ("first_door_offset", "second_door_offset"):
             off = getattr(self, name)
             if abs(off) + self.door_width / 2 > self.width / 2 - 0.02:
@@ -50,10 +42,6 @@ class TwoRoom(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 4
-
-    def __init__(self, config: TwoRoomConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config

@@ -14,6 +14,12 @@ from immunav.framework import Antigen, Behaviour
 A = Antigen
 
 
+def _step(net: Network, y, idiotope: bool = True) -> int:
+    """One decision: integrate and return the winner (what the arbiter does)."""
+    net.c = net.advance(net.c, y, idiotope=idiotope)
+    return int(np.argmax(net.c))
+
+
 def _net(P, M=None, **dyn):
     P = np.asarray(P, dtype=float)
     M = np.zeros((P.shape[0], P.shape[0])) if M is None else M
@@ -25,7 +31,7 @@ def test_without_stimulation_concentration_decays_at_rate_k2():
     c0 = np.array([0.5, 0.2, 0.1])
     c = net.advance(c0, np.zeros(2), time=2.0)
     np.testing.assert_allclose(c, c0 * math.exp(-0.3 * 2.0), rtol=1e-9)
-    np.testing.assert_allclose(net.derivative(c0, np.zeros(2)), -0.3 * c0)
+    np.testing.assert_allclose(c0 * net.rates(c0, np.zeros(2)), -0.3 * c0)  # dc/dt = -k2 c
 
 
 def test_suppression_lowers_and_stimulation_raises():
@@ -34,13 +40,13 @@ def test_suppression_lowers_and_stimulation_raises():
     M[1, 0] = 0.5
     net = _net(np.zeros((2, 1)), M, k2=0.0, c_min=1e-6)
     c0 = np.array([0.3, 0.3])
-    d = net.derivative(c0, [0.0])
+    d = c0 * net.rates(c0, [0.0])
     assert d[0] > 0 and d[1] < 0
-    none = _net(np.zeros((2, 1)), k2=0.0, c_min=1e-6).derivative(c0, [0.0])
+    none = c0 * _net(np.zeros((2, 1)), k2=0.0, c_min=1e-6).rates(c0, [0.0])
     assert d[0] > none[0] and d[1] < none[1]
     # an antigen with positive affinity raises its antibody, a negative one lowers it
     net2 = _net([[1.0], [-1.0]], k2=0.0, c_min=1e-6)
-    d2 = net2.derivative(c0, [1.0])
+    d2 = c0 * net2.rates(c0, [1.0])
     assert d2[0] > 0 > d2[1]
 
 
@@ -51,7 +57,7 @@ def test_concentrations_stay_finite_and_non_negative_for_any_input(seed):
     M = rng.normal(0, 50, (12, 12))
     net = Network(P, M, Dynamics(time_scale=20.0, substeps=2, k1=3.0))
     for _ in range(50):
-        net.step(rng.uniform(0, 10, 9))
+        _step(net, rng.uniform(0, 10, 9))
         assert np.isfinite(net.c).all() and (net.c >= net.dynamics.c_min - 1e-12).all()
         assert net.c.sum() <= net.dynamics.c_total + 1e-9
     with pytest.raises(ValueError, match="finite"):
@@ -64,10 +70,10 @@ def test_at_equilibrium_the_best_matching_antibody_wins():
     P = np.array([[1.0, 0.0], [0.4, 0.9], [0.0, 0.5]])
     net = _net(P)
     for _ in range(30):
-        w = net.step([1.0, 0.0])
+        w = _step(net, [1.0, 0.0])
     assert w == 0 and net.c[0] > 0.9
     for _ in range(30):
-        w = net.step([0.0, 1.0])
+        w = _step(net, [0.0, 1.0])
     assert w == 1
 
 
@@ -125,7 +131,7 @@ def _winners(behaviour_set: str):
         y[list(a)] = 1.0
         net.reset()
         for _ in range(20):
-            w = net.step(y, idiotope=False)
+            w = _step(net, y, idiotope=False)
         yield a, Behaviour(w)
 
 

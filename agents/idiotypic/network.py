@@ -87,7 +87,7 @@ class Network:
 
     def _refresh(self) -> None:
         """Recompute the combined antibody–antibody matrix (after an affinity changed)."""
-        self._w = self.idiotope.T - self.dynamics.k1 * self.idiotope
+        self._wb = self.dynamics.b * (self.idiotope.T - self.dynamics.k1 * self.idiotope)
         self._floor = self.dynamics.c_min * self.n_antibodies
         self._free = self.dynamics.c_total - self._floor
 
@@ -96,22 +96,17 @@ class Network:
         self.c = np.full(self.n_antibodies, self.dynamics.c_total / self.n_antibodies)
 
     # ------------------------------------------------------------------ eq. 2
-    def antigen_stimulation(self, y: np.ndarray) -> np.ndarray:
-        """Σ_p m_pi y_p for every antibody."""
-        return self.paratope @ np.asarray(y, dtype=float)
-
     def rates(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True) -> np.ndarray:
-        """Per-capita growth rates (dc_i/dt)/c_i; ``idiotope=False`` drops the antibody–antibody terms."""
-        D = self.dynamics
-        s = self.antigen_stimulation(y)
-        if idiotope:
-            s = s + self._w @ c
-        return D.b * s - D.k2
+        """Per-capita growth rates (dc_i/dt)/c_i of eq. 2; ``idiotope=False`` drops the antibody–antibody terms.
+        (dc/dt itself is ``c * rates(c, y)``.)"""
+        return self._rates(np.asarray(c, dtype=float), self._antigen_term(np.asarray(y, dtype=float)), idiotope)
 
-    def derivative(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True) -> np.ndarray:
-        """dc/dt of eq. 2 at concentrations ``c``."""
-        c = np.asarray(c, dtype=float)
-        return c * self.rates(c, y, idiotope)
+    def _antigen_term(self, y: np.ndarray) -> np.ndarray:
+        D = self.dynamics
+        return D.b * (self.paratope @ y) - D.k2
+
+    def _rates(self, c: np.ndarray, antigen_term: np.ndarray, idiotope: bool) -> np.ndarray:
+        return antigen_term + self._wb @ c if idiotope else antigen_term
 
     def advance(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True, time: float | None = None) -> np.ndarray:
         """The concentrations after integrating ``time`` (default: one decision's ``time_scale``) from ``c``.
@@ -124,22 +119,11 @@ class Network:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
         steps = D.substeps if time is None else max(1, int(math.ceil(time / D.h - 1e-9)))
         h = D.h if time is None else time / steps
-        base = D.b * (self.paratope @ y) - D.k2
-        w = self._w * D.b
+        base = self._antigen_term(y)
         c = np.asarray(c, dtype=float)
         for _ in range(steps):
-            r = base + w @ c if idiotope else base
-            c = np.maximum(c * np.exp(np.minimum(h * r, 50.0)), D.c_min)
+            c = np.maximum(c * np.exp(np.minimum(h * self._rates(c, base, idiotope), 50.0)), D.c_min)
             total = c.sum()
             if total > D.c_total:  # shrink the part above the floor: keeps the order, the floor and the total
                 c = D.c_min + (c - D.c_min) * (self._free / (total - self._floor))
         return c
-
-    def step(self, y: np.ndarray, idiotope: bool = True) -> int:
-        """Integrate one decision with antigens ``y``; returns the winner (highest concentration)."""
-        self.c = self.advance(self.c, y, idiotope)
-        return int(np.argmax(self.c))
-
-    @property
-    def winner(self) -> int:
-        return int(np.argmax(self.c))

@@ -129,7 +129,6 @@ class ImmunavParallelEnv(ParallelEnv):
         self._seed_rng = np.random.default_rng()
         self._cycles = 0
         self._seen_collisions = [0] * n
-        self._closed = False
 
     # ------------------------------------------------------------------ spaces
     def _make_obs_space(self, lay) -> spaces.Space:
@@ -215,7 +214,6 @@ class ImmunavParallelEnv(ParallelEnv):
     def close(self) -> None:
         """Release the physics client; safe to call twice."""
         self.sim.close()
-        self._closed = True
 
     # ------------------------------------------------------------------ observations
     def observation_of(self, agent: str) -> Observation | None:

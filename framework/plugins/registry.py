@@ -56,7 +56,6 @@ def split_id(plugin_id: str) -> tuple[str, int]:
     return m["name"], int(m["version"])
 
 
-_split = split_id
 
 
 def _origin(ep: md.EntryPoint) -> str:
@@ -96,7 +95,7 @@ class Registry(Generic[T]):
     def register(self, plugin_id: str, cls: type, *, origin: str = "code") -> None:
         """Register ``cls`` under ``plugin_id`` now (entry points are the usual way; this is for code and tests)."""
         self._scan()
-        _split(plugin_id)
+        split_id(plugin_id)
         self._check_class(plugin_id, cls, origin)
         if plugin_id in self._entries:
             raise PluginError(f"{self.kind} {plugin_id!r} from {origin} is already registered by "
@@ -183,7 +182,7 @@ class Registry(Generic[T]):
             return name
         if name in self._errors:
             raise PluginError(self._errors[name].error or f"{self.kind} {name!r} failed to load")
-        versions = [(v, i) for i in self._entries for n, v in [_split(i)] if n == name]
+        versions = [(v, i) for i in self._entries for n, v in [split_id(i)] if n == name]
         if versions:
             return max(versions)[1]
         failed = [i for i in self._errors.values() if i.id.rsplit("-v", 1)[0] == name]

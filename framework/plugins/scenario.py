@@ -10,6 +10,7 @@ Set ``Config`` to a frozen dataclass to take options (``immunav run --scenario-o
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -17,11 +18,36 @@ import numpy as np
 from .arbiter import NoConfig
 from ..sim.geometry import Arena
 
-__all__ = ["Scenario", "ScenarioError"]
+__all__ = ["Scenario", "ScenarioError", "RoomConfig"]
 
 
 class ScenarioError(ValueError):
     """A scenario cannot do what was asked (e.g. more robots than it holds)."""
+
+
+@dataclass(frozen=True)
+class RoomConfig:
+    """The fields every walled-room scenario has, checked once: the room's inside ``width`` × ``depth``, the door
+    width the robots are told and that the room is built with, the walls' height and thickness (metres).
+    A scenario's ``Config`` subclasses it (redeclare a field to change its default; ``min_side`` is the
+    smallest side allowed) and adds its own fields and checks after calling ``super().__post_init__()``."""
+
+    min_side: ClassVar[float] = 0.3
+    width: float = 1.0
+    depth: float = 1.0
+    door_width: float = 0.22
+    wall_height: float = 0.5
+    wall_thickness: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not (self.width > self.min_side and self.depth > self.min_side):
+            raise ValueError(f"the room must be larger than {self.min_side} m a side, got {self.width} x {self.depth}")
+        if not 0.05 < self.door_width < self.width - 0.05:
+            raise ValueError(f"door_width must be between 0.05 m and the wall's length less 0.05 m, "
+                             f"got {self.door_width}")
+        if not (self.wall_height > 0 and self.wall_thickness > 0):
+            raise ValueError(f"wall_height and wall_thickness must be > 0, got {self.wall_height}, "
+                             f"{self.wall_thickness}")
 
 
 class Scenario(ABC):
@@ -37,6 +63,8 @@ class Scenario(ABC):
         self.config = config if config is not None else self.Config()
         if not isinstance(self.config, self.Config):
             raise TypeError(f"{type(self).__name__} takes a {self.Config.__name__}, got {type(config).__name__}")
+        if isinstance(self.config, RoomConfig):
+            self.door_width = self.config.door_width
 
     @abstractmethod
     def make_arena(self, rng: np.random.Generator) -> Arena:

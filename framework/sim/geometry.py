@@ -75,10 +75,6 @@ class Rect:
         if not (self.xmin < self.xmax and self.ymin < self.ymax):
             raise ValueError(f"rectangle needs xmin < xmax and ymin < ymax, got {self}")
 
-    def shrunk(self, margin: float) -> "Rect":
-        """The rectangle with ``margin`` taken off every side (for placing a body wholly inside)."""
-        return Rect(self.xmin + margin, self.ymin + margin, self.xmax - margin, self.ymax - margin)
-
     def contains(self, x: float, y: float) -> bool:
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
