@@ -1,7 +1,7 @@
 """Map the card's top-level folders to the ``immunav`` namespace: framework/ is ``immunav.framework``, etc.
 
 Generated rather than listed by hand so that no subpackage can be left out of the wheel (a hand-kept list
-fails silently: ../shared/PACKAGING.md). Everything else is in pyproject.toml.
+fails silently). Everything else is in pyproject.toml.
 """
 
 from setuptools import find_namespace_packages, setup
@@ -16,4 +16,4 @@ for top in TOPS:
         package_dir[name] = sub.replace(".", "/")
 
 setup(packages=packages, package_dir=package_dir,
-      package_data={name: ["*.json", "*.toml", "*.graphml"] for name in packages})
+      package_data={name: ["*.json", "*.toml", "*.graphml", "py.typed"] for name in packages})

@@ -1,4 +1,4 @@
-"""Episodes per second of the batch runner with 1 and with 2 worker processes, measured in one run (issue 6 §6).
+"""Episodes per second of the batch runner with 1 and with 2 worker processes, measured in one run.
 
 The episodes are the random arbiter in ``one-door-v0`` with kinematic motion and a 300 s limit (~0.1–0.4 s of
 wall time each), so pool start-up does not dominate. Each pool is started and warmed up first (every worker

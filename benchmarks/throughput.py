@@ -1,4 +1,4 @@
-"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion (issue 2 §12).
+"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion.
 
 - **full**: one robot in ``one-door-v0`` with wheel dynamics, laser + sonar, antigens, door tracking and the
   ``random`` arbiter deciding at 10 Hz: everything ``immunav run`` does.
@@ -13,7 +13,7 @@ RTF = simulated seconds per wall-clock second. Each figure is the median of ``--
 episodes, measured side by side in one process. Targets (2-core CI machine): full >= 250x, ratio >= 0.6,
 kinematic >= 1000x.
 
-``--robots 1,2,4,8,16`` adds the multi-robot table (issue 5 §9): N robots with full sensing (each sees the
+``--robots 1,2,4,8,16`` adds the multi-robot table: N robots with full sensing (each sees the
 others) and ``random`` arbiters in ``arena-v0`` (3 m × 3 m, the scenario that holds 16), for both motion
 modes, ``--multi-seconds`` simulated seconds each; it prints the real-time factor and robot-seconds per wall
 second (N × RTF). Targets: 16 robots >= 10x with wheel dynamics, >= 100x kinematic; robot-seconds per wall

@@ -6,6 +6,8 @@ third-party packages) found through entry points.
 
 from __future__ import annotations
 
+from importlib import metadata as _metadata
+
 from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
 from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
 from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
@@ -21,7 +23,12 @@ from .sim.sensors import LaserSpec, Readings, SonarSpec
 from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
 from .sim.world import Collision, World, WorldConfig
 
-__all__ = [
+try:
+    __version__ = _metadata.version("immunav")
+except _metadata.PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0+unknown"
+
+__all__ = ["__version__", 
     "Antigen", "AntigenParams", "Arbiter", "ArbiterContext", "Arena", "BEHAVIOUR_SETS", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
     "Collision", "ConfigError", "Cylinder", "DoorTracker", "EpisodeResult", "LaserSpec", "N_ANTIGENS",
     "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",

@@ -2,7 +2,7 @@
 
 1 m × 1 m inside, walls 0.5 m high and 0.02 m thick (as ``one-door-v0``); two 0.22 m doors in the north wall,
 0.25 m either side of its middle; beyond them a corridor 0.4 m deep, as wide as the room and closed at both
-ends, so that beams through a door hit the corridor's far wall instead of nothing (NAV-NOTES). The robot starts
+ends, so that beams through a door hit the corridor's far wall instead of nothing (``docs/design.md``). The robot starts
 in the half of the room away from the doors and has passed when its whole body is in the corridor, through
 either door.
 """

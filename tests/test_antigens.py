@@ -1,4 +1,4 @@
-"""The 9 antigens' rules and d_mro's shrinking (SPEC §2, §5)."""
+"""The 9 antigens' rules and d_mro's shrinking (paper §2, §3; docs/paper.md)."""
 
 from __future__ import annotations
 

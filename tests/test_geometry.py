@@ -1,4 +1,4 @@
-"""The paper's enclosure and door, exactly (SPEC §1)."""
+"""The paper's enclosure and door, exactly (paper §1.1; docs/paper.md)."""
 
 from __future__ import annotations
 

@@ -23,7 +23,7 @@ def _expected_files() -> set[str]:
         for f in (ROOT / top).rglob("*"):
             if "__pycache__" in f.parts or not f.is_file():
                 continue
-            if f.suffix in (".py", ".json", ".toml", ".graphml"):
+            if f.suffix in (".py", ".json", ".toml", ".graphml") or f.name == "py.typed":
                 out.add("immunav/" + f.relative_to(ROOT).as_posix())
     return out
 
@@ -42,6 +42,7 @@ def test_wheel_contains_every_subpackage_and_data_file(tmp_path: Path) -> None:
     entry = next(n for n in names if n.endswith("entry_points.txt"))
     text = zipfile.ZipFile(wheels[0]).read(entry).decode()
     assert "[immunav.arbiters]" in text and "random-v0" in text and "one-door-v0" in text
+    assert "[immunav.commands]" in text and "immunav.framework.cli.run:COMMAND" in text
 
 
 def test_subpackages_are_the_checkout_folders() -> None:

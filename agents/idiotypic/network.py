@@ -20,7 +20,7 @@ Keeping concentrations finite and non-negative for any input:
   down by the same factor (a finite pool of resources); this never changes which antibody leads;
 - non-finite inputs are rejected.
 
-``time_scale`` is the network time integrated per decision (in ``substeps`` steps): SPEC §4's time-scale factor.
+``time_scale`` is the network time integrated per decision (in ``substeps`` steps): the paper's time-scale factor (§2.2).
 Too small and a new antigen cannot raise its antibody above the current winner before the robot acts; too large
 and the network over-reacts to every flicker of a sensor flag (and, with strong idiotope terms, coarse steps
 oscillate).

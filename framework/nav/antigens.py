@@ -1,4 +1,4 @@
-"""The paper's 9 antigens (SPEC §2, table 1): situations computed from laser and sonar at every decision.
+"""The paper's 9 antigens (paper §2, table 1; ``docs/paper.md``): situations computed from laser and sonar at every decision.
 
 Each antigen is a flag; several can be present at once. Sectors are of the laser, bearings relative to the
 heading (left > 0); "clearance" is a reading minus the body radius (the gap between body and obstacle).

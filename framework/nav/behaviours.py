@@ -250,7 +250,8 @@ class BehaviourRunner:
         return self._unicycle(v * math.cos(heading_err), 3.0 * heading_err)
 
     def _reach(self, ctx: BehaviourContext) -> np.ndarray:
-        """Approach point, align, drive along the door's axis (NAV-NOTES trap 1)."""
+        """Approach point, align, drive along the door's axis (``docs/design.md``: aiming straight at the door
+        from an oblique start jams the body on a post)."""
         P, door = self.params, ctx.door
         assert door is not None
         pose = ctx.odom

@@ -18,7 +18,7 @@ one beam's arc (h · Δθ) outside the true edge and d reads long, the more so t
 the default laser (σ 0.005 m) over 600 scans from region B per gap, d − width averaged +0.6 h·Δθ with a residual
 spread (1–99 %) of about ±0.012 m, for 181 and 361 beams alike (``docs/idiotypic.md`` §4): so the band is centred on
 the expected overshoot (``bias_k`` = 0.6) with half-width ``tol`` = 0.02 m, which accepts a 0.22 m door in
-≥ 99 % of scans and rejects 0.18 m and 0.26 m gaps in ≥ 99 %. Two filters keep false doors out (``../shared/NAV-NOTES.md``):
+≥ 99 % of scans and rejects 0.18 m and 0.26 m gaps in ≥ 99 %. Two filters keep false doors out (``docs/design.md``):
 every beam between the posts must reach beyond both posts by ``margin`` (walls seen at a grazing angle jump
 too), and the tracker accepts a door only after ``confirm`` consistent scans and forgets it after a contact,
 after ``forget_s`` unseen, or once the robot is through it; a door it has been through is remembered, and

@@ -4,7 +4,7 @@ Dimensions (the paper gives none; see docs/design.md for the reasoning):
 
 - body: a cylinder 0.12 m across (radius 0.06 m), 0.07 m tall, its underside 0.03 m above the floor. The door is
   0.22 m wide, so the body has 5 cm to spare on each side: small enough to pass, large enough that a careless
-  approach clips the door frame (the failure ``../shared/NAV-NOTES.md`` warns of).
+  approach clips the door frame, as in the paper (``docs/design.md``).
 - wheels: radius 0.025 m, 0.01 m wide, track (wheel base) 0.10 m, so both lie inside the body's footprint.
 - top wheel speed 8 rad/s: 0.2 m/s forward, 4 rad/s turning in place. 0.2 m/s is the speed of small research
   robots of this size (e-puck 0.13 m/s, Khepera IV 0.8 m/s) and lets the robot cross the 1 m room in 5 s.
@@ -101,7 +101,7 @@ def build_wheeled_body(client: int, spec: RobotSpec, x: float, y: float, yaw: fl
 def build_kinematic_body(client: int, spec: RobotSpec, x: float, y: float, yaw: float) -> int:
     """A plain cylinder for kinematic motion: moved by pose resets, never stepped, used only for queries.
 
-    It has mass > 0: PyBullet reports no contacts between a mass-0 body and static walls (PERF-NOTES).
+    It has mass > 0: PyBullet reports no contacts between a mass-0 body and static walls.
     """
     col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height,
                                  physicsClientId=client)

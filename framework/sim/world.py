@@ -39,7 +39,7 @@ class WorldConfig:
 
     - ``dt``: physics time step (s); ``control_hz``: decisions per second. ``1/dt`` must be a whole multiple
       of ``control_hz``. dt = 1/60 drives within 3 % of the ideal distance and costs a quarter of 1/240 per
-      simulated second (PERF-NOTES).
+      simulated second (measured: ``docs/design.md``).
     - ``solver_iterations``: PyBullet's constraint solver iterations (its default is 50; 10 is 2–3× faster and
       indistinguishable for a two-wheeled robot on a flat floor).
     - ``motion``: ``"dynamic"`` drives the wheel joints under PyBullet dynamics; ``"kinematic"`` integrates

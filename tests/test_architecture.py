@@ -1,0 +1,67 @@
+"""The layers of docs/architecture.md: no module imports from a layer below it in the table (above it in the
+stack), the framework imports no concrete plugin, and agents and scenarios never import each other."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = {"sim": 1, "nav": 2, "plugins": 3, "runner": 4, "envs": 5, "batch": 5, "analysis": 5, "testing": 5,
+          "cli": 6}
+
+
+def _imports(path: Path, package: str) -> list[str]:
+    """Absolute names of every module ``path`` imports, at any depth (lazy imports too)."""
+    tree = ast.parse(path.read_text())
+    parts = package.split(".")
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = parts[:len(parts) - node.level + 1]
+                out.append(".".join(base + ([node.module] if node.module else [])))
+            else:
+                out.append(node.module or "")
+    return out
+
+
+def _modules(top: str):
+    for path in sorted((ROOT / top).rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        pkg = ".".join(("immunav",) + rel.parts[:-1]) if path.name != "__init__.py" else \
+            ".".join(("immunav",) + rel.parts[:-1])
+        yield path, pkg
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[:2] != ["immunav", "framework"] or len(parts) < 3:
+        return None
+    return LAYERS.get(parts[2])
+
+
+@pytest.mark.parametrize("path,package", list(_modules("framework")),
+                         ids=lambda v: str(v.relative_to(ROOT)) if isinstance(v, Path) else "")
+def test_no_framework_module_imports_a_layer_above_its_own(path, package):
+    own = _layer(package + ("." + path.stem if path.name != "__init__.py" else ""))
+    for name in _imports(path, package):
+        assert not name.startswith(("immunav.agents", "immunav.scenarios")), f"{path.name} imports plugin {name}"
+        target = _layer(name)
+        if own is not None and target is not None:
+            assert target <= own, f"{path.relative_to(ROOT)} (layer {own}) imports {name} (layer {target})"
+
+
+@pytest.mark.parametrize("top,other", [("agents", "immunav.scenarios"), ("scenarios", "immunav.agents")])
+def test_plugin_packages_do_not_import_each_other(top, other):
+    for path, package in _modules(top):
+        assert not [n for n in _imports(path, package) if n.startswith(other)], path
+
+
+def test_the_layer_table_is_complete():
+    subpackages = {p.name for p in (ROOT / "framework").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert subpackages | {"testing"} == set(LAYERS)
