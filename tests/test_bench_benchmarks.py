@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -18,9 +20,15 @@ def _load(name: str):
 
 def test_parallel_benchmark_reports_both_worker_counts():
     res = _load("parallel").run(episodes=4, workers=(1, 2), time_limit=20.0)
-    assert [r["workers"] for r in res["rows"]] == [1, 2]
-    assert all(r["episodes"] == 4 and r["episodes_per_s"] > 0 for r in res["rows"])
-    assert res["speedup"] > 0 and isinstance(res["meets_target"], bool) and res["machine_speedup"] > 0
+    one, two = res["rows"]
+    assert (one["workers"], two["workers"]) == (1, 2) and one["episodes"] == two["episodes"] == 4
+    for r in (one, two):  # the figures are what the timings say
+        assert r["episodes_per_s"] == pytest.approx(r["episodes"] / r["wall_s"], rel=0.01)
+    assert res["speedup"] == pytest.approx(two["episodes_per_s"] / one["episodes_per_s"], abs=0.01)
+    assert res["meets_target"] == (res["speedup"] >= res["target"])
+    # both ran the very same episodes: the same simulated seconds in all
+    assert one["simulated_s_per_s"] * one["wall_s"] == pytest.approx(two["simulated_s_per_s"] * two["wall_s"],
+                                                                     rel=0.01)
 
 
 def test_paper_table_puts_the_paper_beside_ours(tmp_path):

@@ -53,7 +53,7 @@ def test_same_command_again_runs_nothing(db, capsys):
     assert "6 already in" in capsys.readouterr().err
     with ResultStore(db, readonly=True) as st:
         assert st.count() == 6
-    del before
+    assert _digest(db) == before  # not a byte of the file changed
 
 
 def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):

@@ -66,6 +66,5 @@ def test_graph_command_default_and_saved_mapping(tmp_path, capsys):
     m.save(tmp_path / "m.json")
     assert main(["graph", "--mapping", str(tmp_path / "m.json"), "--out", str(tmp_path / "n.gexf"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["strongest"]["stimulators"][0][:2] == ["stuck", "reverse"]
-    assert data["strongest"]["stimulators"][0][2] == 3.0 or data["strongest"]["stimulators"][1][2] == 3.0
+    assert data["strongest"]["stimulators"][0] == ["stuck", "reverse", 3.0]  # the saved mapping's, not 6.0
     assert main(["graph", "--out", str(tmp_path / "n.png")]) == 2

@@ -47,8 +47,9 @@ def test_same_seed_same_decisions(scen):
 
 def test_ablation_has_no_antibody_interaction_and_still_passes(scen):
     arb = arbiters().create("idiotypic", {"idiotope": "false"})
-    assert arb.config.idiotope is False and not arb.interaction_graph().subgraph(
-        [f"{n}" for n in ("reverse", "turn_left_45")]).number_of_edges()
+    edges = arb.interaction_graph().edges(data="kind")
+    assert arb.config.idiotope is False and [k for *_e, k in edges if k == "idiotope"] == []
+    assert [k for *_e, k in arbiters().create("idiotypic").interaction_graph().edges(data="kind")].count("idiotope")
     m = run_episode(scen, arb, 1).metrics
     assert m.passed and m.collisions == 0
 

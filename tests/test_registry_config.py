@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import FrozenInstanceError, dataclass
 from typing import Literal
 
+import numpy as np
 import pytest
 
 from immunav.framework import ConfigError, arbiters, make_config, scenarios
@@ -68,7 +69,7 @@ def test_every_registered_plugin_config_is_frozen_and_rejects_unknown_keys():
 
 def test_one_door_options_are_door_width_and_enclosure_size():
     s = scenarios().create("one-door-v0", {"width": "1.5", "depth": "1.2", "door_width": "0.3"})
-    arena = s.make_arena(None)
+    arena = s.make_arena(np.random.default_rng(0))
     assert s.door_width == 0.3
     x, y, w, _ = arena.doors[0]
     assert (x, w) == (0.0, 0.3) and y == pytest.approx(0.6 + 0.01)

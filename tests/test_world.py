@@ -66,7 +66,7 @@ def test_random_episode_ends_with_valid_metrics() -> None:
     res = run_episode(sc, arbiters().create("random"), 0, SimConfig(world=WorldConfig(motion="kinematic")))
     m = res.metrics
     assert isinstance(m.passed, bool) and 0 < m.time_s <= 1000 and m.collisions >= 0 and m.path_m > 0
-    assert m.fitness == pytest.approx(fitness(m.passed, m.time_s, m.collisions, 1000.0))
+    assert m.collisions > 0  # a random robot hits the walls; each costs 500 s in L_f (paper §1.1):
     assert m.fitness == pytest.approx(1 / ((m.time_s if m.passed else 1800.0) + 500 * m.collisions))
 
 
