@@ -15,5 +15,8 @@ for top in TOPS:
         packages.append(name)
         package_dir[name] = sub.replace(".", "/")
 
-setup(packages=packages, package_dir=package_dir,
-      package_data={name: ["*.json", "*.toml", "*.graphml", "py.typed"] for name in packages})
+setup(
+    packages=packages,
+    package_dir=package_dir,
+    package_data={name: ["*.json", "*.toml", "*.graphml", "py.typed"] for name in packages},
+)

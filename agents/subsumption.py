@@ -81,7 +81,7 @@ class SubsumptionArbiter(Arbiter):
         """Whether the left half of the laser sees more room than the right half."""
         laser = obs.readings.laser
         half = laser.size // 2
-        return float(laser[half + 1:].mean()) >= float(laser[:half].mean())
+        return float(laser[half + 1 :].mean()) >= float(laser[:half].mean())
 
     def _turn_open(self, obs: Observation, deg: int) -> Behaviour:
         if self._open_left(obs):
@@ -132,10 +132,9 @@ class SubsumptionArbiter(Arbiter):
     def decide(self, obs: Observation) -> int:
         door = self._door_to_pass(obs)
         # Layer 1, escape: a plan in progress runs to completion; being stuck or a new hit starts one.
-        if obs.new_collision or obs.stuck:
-            if not self._plan or obs.new_collision:
-                self._plan = [Behaviour.REVERSE, self._turn_open(obs, self.config.escape_turn_deg)]
-                self._issued = False
+        if (obs.new_collision or obs.stuck) and (not self._plan or obs.new_collision):
+            self._plan = [Behaviour.REVERSE, self._turn_open(obs, self.config.escape_turn_deg)]
+            self._issued = False
         while self._plan:
             step = self._plan[0]
             if not self._issued:

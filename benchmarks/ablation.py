@@ -25,16 +25,21 @@ from typing import Any
 
 from immunav.framework import SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
-from immunav.framework.batch.summary import paired_wilcoxon
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch.summary import _markdown, paired_wilcoxon
 
 SCENARIOS = ("one-door-v0", "cluttered-v0", "corner-door-v0", "deep-jambs-v0", "dead-end-v0", "one-door-anywhere-v0")
-CELLS = {("on", "off"): "idiotypic", ("off", "off"): "idiotypic:idiotope=false",
-         ("on", "on"): "idiotypic:learn=true", ("off", "on"): "idiotypic:idiotope=false,learn=true"}
-COMPARISONS = (("idiotope on vs off, no learning", ("on", "off"), ("off", "off")),
-               ("idiotope on vs off, learning", ("on", "on"), ("off", "on")),
-               ("learning on vs off, idiotope on", ("on", "on"), ("on", "off")),
-               ("learning on vs off, idiotope off", ("off", "on"), ("off", "off")))
+CELLS = {
+    ("on", "off"): "idiotypic",
+    ("off", "off"): "idiotypic:idiotope=false",
+    ("on", "on"): "idiotypic:learn=true",
+    ("off", "on"): "idiotypic:idiotope=false,learn=true",
+}
+COMPARISONS = (
+    ("idiotope on vs off, no learning", ("on", "off"), ("off", "off")),
+    ("idiotope on vs off, learning", ("on", "on"), ("off", "on")),
+    ("learning on vs off, idiotope on", ("on", "on"), ("on", "off")),
+    ("learning on vs off, idiotope off", ("off", "on"), ("off", "off")),
+)
 
 
 def _weighted(stats: list[dict[str, Any]], share: str, count: str) -> float | None:
@@ -42,42 +47,72 @@ def _weighted(stats: list[dict[str, Any]], share: str, count: str) -> float | No
     return sum(s[share] * s[count] for s in stats if s.get(count)) / n if n else None
 
 
-def run(seeds: int = 30, cycles: int = 10, scenarios: tuple[str, ...] = SCENARIOS, workers: int | None = None,
-        db: str | Path | None = None, progress: bool = False) -> dict[str, Any]:
+def run(
+    seeds: int = 30,
+    cycles: int = 10,
+    scenarios: tuple[str, ...] = SCENARIOS,
+    workers: int | None = None,
+    db: str | Path | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
     cfg = SimConfig(cycles=cycles)
-    plan = [(scen, cell, plan_jobs([spec], [scen], list(range(seeds)), cfg)) for scen in scenarios
-            for cell, spec in CELLS.items()]
+    plan = [
+        (scen, cell, plan_jobs([spec], [scen], list(range(seeds)), cfg))
+        for scen in scenarios
+        for cell, spec in CELLS.items()
+    ]
     stored = run_jobs([j for *_x, js in plan for j in js], db, workers, progress=progress)
     out: dict[str, Any] = {"seeds": seeds, "cycles": cycles, "scenarios": {}}
     for k, (scen, cell, _jobs) in enumerate(plan):
-        rows = stored[k * seeds:(k + 1) * seeds]
+        rows = stored[k * seeds : (k + 1) * seeds]
         g = summarise(rows)[0]
         stats = [r.metrics.get("arbiter_stats", {}) for r in rows]
         block = out["scenarios"].setdefault(scen, {"cells": {}, "tests": []})
         block["cells"]["idiotope {}, learning {}".format(*cell)] = {
-            "idiotope": cell[0], "learning": cell[1], "cycles": g.cycles, "passes": g.passed,
-            "pass_rate": g.success_rate, "mean_pass_time_s": g.mean_time_s, "collisions_per_run": g.collisions_per_run,
-            "mean_fitness": g.mean_fitness, "stuck_s_per_run": statistics.fmean(r.metrics["stuck_s"] for r in rows),
+            "idiotope": cell[0],
+            "learning": cell[1],
+            "cycles": g.cycles,
+            "passes": g.passed,
+            "pass_rate": g.success_rate,
+            "mean_pass_time_s": g.mean_time_s,
+            "collisions_per_run": g.collisions_per_run,
+            "mean_fitness": g.mean_fitness,
+            "stuck_s_per_run": statistics.fmean(r.metrics["stuck_s"] for r in rows),
             "idiotope_changed_share": _weighted(stats, "changed_share", "decisions") if cell[0] == "on" else None,
-            "idiotope_changed_share_stuck": (_weighted(stats, "changed_stuck_share", "stuck_decisions")
-                                             if cell[0] == "on" else None),
-            "fitness": [r.metrics["fitness"] for r in rows]}
+            "idiotope_changed_share_stuck": (
+                _weighted(stats, "changed_stuck_share", "stuck_decisions") if cell[0] == "on" else None
+            ),
+            "fitness": [r.metrics["fitness"] for r in rows],
+        }
     for block in out["scenarios"].values():
         cells = {(c["idiotope"], c["learning"]): c for c in block["cells"].values()}
         for name, x, y in COMPARISONS:
             a, b = cells[x]["fitness"], cells[y]["fitness"]
-            block["tests"].append({"comparison": name, "mean_fitness_a": statistics.fmean(a),
-                                   "mean_fitness_b": statistics.fmean(b), "wilcoxon_p": paired_wilcoxon(a, b),
-                                   "a_better_runs": sum(p > q for p, q in zip(a, b)),
-                                   "b_better_runs": sum(p < q for p, q in zip(a, b))})
+            block["tests"].append(
+                {
+                    "comparison": name,
+                    "mean_fitness_a": statistics.fmean(a),
+                    "mean_fitness_b": statistics.fmean(b),
+                    "wilcoxon_p": paired_wilcoxon(a, b),
+                    "a_better_runs": sum(p > q for p, q in zip(a, b)),
+                    "b_better_runs": sum(p < q for p, q in zip(a, b)),
+                }
+            )
     return out
 
 
 def format_result(res: dict[str, Any]) -> str:
     lines = [f"{res['seeds']} paired seeds per cell, runs of {res['cycles']} cycles, primitive behaviours"]
     for scen, block in res["scenarios"].items():
-        head = ["cell", "passed", "time per pass", "collisions/run", "mean run L_f", "stuck s/run",
-                "idiotope changed (all; stuck)"]
+        head = [
+            "cell",
+            "passed",
+            "time per pass",
+            "collisions/run",
+            "mean run L_f",
+            "stuck s/run",
+            "idiotope changed (all; stuck)",
+        ]
         body = []
         for name, c in block["cells"].items():
             tp = "-" if c["mean_pass_time_s"] is None else f"{c['mean_pass_time_s']:.1f} s"
@@ -85,12 +120,32 @@ def format_result(res: dict[str, Any]) -> str:
             if c["idiotope_changed_share"] is not None:
                 st = c["idiotope_changed_share_stuck"]
                 ch = f"{100 * c['idiotope_changed_share']:.2f} %; " + ("-" if st is None else f"{100 * st:.2f} %")
-            body.append([name, f"{c['passes']}/{c['cycles']}", tp, f"{c['collisions_per_run']:.2f}",
-                         f"{c['mean_fitness']:.4f}", f"{c['stuck_s_per_run']:.1f}", ch])
-        tests = [[t["comparison"], f"{t['mean_fitness_a']:.4f} vs {t['mean_fitness_b']:.4f}",
-                  f"{t['a_better_runs']}/{t['b_better_runs']}", f"{t['wilcoxon_p']:.3g}"] for t in block["tests"]]
-        lines += [f"\n{scen}", _markdown(head, body), "",
-                  _markdown(["paired test (run L_f)", "mean a vs b", "runs a better / b better", "Wilcoxon p"], tests)]
+            body.append(
+                [
+                    name,
+                    f"{c['passes']}/{c['cycles']}",
+                    tp,
+                    f"{c['collisions_per_run']:.2f}",
+                    f"{c['mean_fitness']:.4f}",
+                    f"{c['stuck_s_per_run']:.1f}",
+                    ch,
+                ]
+            )
+        tests = [
+            [
+                t["comparison"],
+                f"{t['mean_fitness_a']:.4f} vs {t['mean_fitness_b']:.4f}",
+                f"{t['a_better_runs']}/{t['b_better_runs']}",
+                f"{t['wilcoxon_p']:.3g}",
+            ]
+            for t in block["tests"]
+        ]
+        lines += [
+            f"\n{scen}",
+            _markdown(head, body),
+            "",
+            _markdown(["paired test (run L_f)", "mean a vs b", "runs a better / b better", "Wilcoxon p"], tests),
+        ]
     return "\n".join(lines)
 
 

@@ -32,16 +32,16 @@ from immunav.framework import BEHAVIOUR_SETS, SimConfig, WorldConfig, arbiters, 
 from immunav.framework.batch import parse_spec, plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import _markdown
 
-DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption",
-                "wall-follower")
+DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
 OPTIONAL_ROWS = {"wall-follower": "pip install ./examples/wall_follower"}  # third-party: skipped if missing
 HEAVY = {"laser_noise": 0.02, "wheel_noise": 0.2}
 BASELINE = "random-stimulated"
 TARGETS = {"success_rate": 0.95, "collisions_per_episode": 0.2, "time_ratio_vs_rs": 0.5, "fitness_ratio_vs_rs": 1.5}
 
 
-def sim_config(behaviours: str = "primitive", laser_noise: float | None = None,
-               wheel_noise: float | None = None) -> SimConfig:
+def sim_config(
+    behaviours: str = "primitive", laser_noise: float | None = None, wheel_noise: float | None = None
+) -> SimConfig:
     world = WorldConfig()
     if laser_noise is not None:
         world = replace(world, laser=replace(world.laser, noise_std=laser_noise))
@@ -65,38 +65,63 @@ def _influence(stats: list[dict[str, Any]]) -> dict[str, float] | None:
         n = sum(s[count] for s in stats)
         return sum(s[share] * s[count] for s in stats) / n if n else 0.0
 
-    return {"idiotope_changed_share": pooled("changed_share", "decisions"),
-            "idiotope_changed_effective_share": pooled("changed_effective_share", "effective_decisions")}
+    return {
+        "idiotope_changed_share": pooled("changed_share", "decisions"),
+        "idiotope_changed_effective_share": pooled("changed_effective_share", "effective_decisions"),
+    }
 
 
-def run(seeds: int = 100, rows: tuple[str, ...] | None = None, scenario: str = "one-door-v0",
-        behaviours: str = "primitive", laser_noise: float | None = None, wheel_noise: float | None = None,
-        heavy: bool = False, workers: int | None = None, progress: bool = False) -> list[dict[str, Any]]:
+def run(
+    seeds: int = 100,
+    rows: tuple[str, ...] | None = None,
+    scenario: str = "one-door-v0",
+    behaviours: str = "primitive",
+    laser_noise: float | None = None,
+    wheel_noise: float | None = None,
+    heavy: bool = False,
+    workers: int | None = None,
+    progress: bool = False,
+) -> list[dict[str, Any]]:
     """One result dict per (row, noise condition); see the module docstring for the fields."""
     rows = default_rows() if rows is None else rows
-    conditions = [("default" if laser_noise is None and wheel_noise is None else "custom",
-                   sim_config(behaviours, laser_noise, wheel_noise), rows)]
+    conditions = [
+        (
+            "default" if laser_noise is None and wheel_noise is None else "custom",
+            sim_config(behaviours, laser_noise, wheel_noise),
+            rows,
+        )
+    ]
     if heavy:
-        conditions.append(("heavy", sim_config(behaviours, **HEAVY),
-                           tuple(r for r in rows if parse_spec(r)[0] != "random")))
+        conditions.append(
+            ("heavy", sim_config(behaviours, **HEAVY), tuple(r for r in rows if parse_spec(r)[0] != "random"))
+        )
     out: list[dict[str, Any]] = []
     for noise, cfg, cond_rows in conditions:
         jobs = [j for spec in cond_rows for j in plan_jobs([spec], [scenario], list(range(seeds)), cfg)]
         stored = run_jobs(jobs, workers=workers, progress=progress)
         for k, spec in enumerate(cond_rows):
-            mine = stored[k * seeds:(k + 1) * seeds]
+            mine = stored[k * seeds : (k + 1) * seeds]
             ms = [r.metrics for r in mine]
             g = summarise(mine)[0]
             row: dict[str, Any] = {
-                "arbiter": spec, "scenario": scenario, "behaviours": behaviours, "noise": noise,
-                "laser_noise": cfg.world.laser.noise_std, "wheel_noise": cfg.world.wheel_noise, "episodes": g.runs,
-                "success_rate": g.success_rate, "success_ci": [g.success_low, g.success_high],
-                "mean_time_s": g.mean_run_time_s, "median_time_s": statistics.median(m["time_s"] for m in ms),
-                "mean_pass_time_s": g.mean_time_s, "collisions_per_episode": g.collisions_per_run,
+                "arbiter": spec,
+                "scenario": scenario,
+                "behaviours": behaviours,
+                "noise": noise,
+                "laser_noise": cfg.world.laser.noise_std,
+                "wheel_noise": cfg.world.wheel_noise,
+                "episodes": g.runs,
+                "success_rate": g.success_rate,
+                "success_ci": [g.success_low, g.success_high],
+                "mean_time_s": g.mean_run_time_s,
+                "median_time_s": statistics.median(m["time_s"] for m in ms),
+                "mean_pass_time_s": g.mean_time_s,
+                "collisions_per_episode": g.collisions_per_run,
                 "mean_fitness": g.mean_fitness,
                 "stuck_s_per_episode": statistics.fmean(m["stuck_s"] for m in ms),
                 "failed_seeds": [r.seed for r in mine if not r.metrics["passed"]],
-                "collision_seeds": [r.seed for r in mine if r.metrics["collisions"]]}
+                "collision_seeds": [r.seed for r in mine if r.metrics["collisions"]],
+            }
             infl = _influence([m.get("arbiter_stats", {}) for m in ms])
             if infl is not None:
                 row.update(infl)
@@ -115,38 +140,78 @@ def targets(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     r = next((r for r in rows if r["arbiter"] == "idiotypic" and r["noise"] == "default"), None)
     if r is None or r["time_ratio_vs_rs"] is None:
         return None
-    return {"success_rate": r["success_rate"] >= TARGETS["success_rate"],
-            "collisions_per_episode": r["collisions_per_episode"] <= TARGETS["collisions_per_episode"],
-            "time_ratio_vs_rs": r["time_ratio_vs_rs"] <= TARGETS["time_ratio_vs_rs"],
-            "fitness_ratio_vs_rs": r["fitness_ratio_vs_rs"] >= TARGETS["fitness_ratio_vs_rs"]}
+    return {
+        "success_rate": r["success_rate"] >= TARGETS["success_rate"],
+        "collisions_per_episode": r["collisions_per_episode"] <= TARGETS["collisions_per_episode"],
+        "time_ratio_vs_rs": r["time_ratio_vs_rs"] <= TARGETS["time_ratio_vs_rs"],
+        "fitness_ratio_vs_rs": r["fitness_ratio_vs_rs"] >= TARGETS["fitness_ratio_vs_rs"],
+    }
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
-    head = ["arbiter", "noise", "passed", "time to pass", "mean time", "median", "collisions/ep", "mean L_f",
-            "vs rs: time to pass, L_f", "idiotope changed winner"]
+    head = [
+        "arbiter",
+        "noise",
+        "passed",
+        "time to pass",
+        "mean time",
+        "median",
+        "collisions/ep",
+        "mean L_f",
+        "vs rs: time to pass, L_f",
+        "idiotope changed winner",
+    ]
     body = []
     for r in rows:
-        vs = (f"{r['time_ratio_vs_rs']:.2f}x, {r['fitness_ratio_vs_rs']:.2f}x" if r["time_ratio_vs_rs"] is not None
-              else "-")
-        ch = (f"{100 * r['idiotope_changed_share']:.2f} % ({100 * r['idiotope_changed_effective_share']:.2f} % eff.)"
-              if "idiotope_changed_share" in r else "-")
+        vs = (
+            f"{r['time_ratio_vs_rs']:.2f}x, {r['fitness_ratio_vs_rs']:.2f}x"
+            if r["time_ratio_vs_rs"] is not None
+            else "-"
+        )
+        ch = (
+            f"{100 * r['idiotope_changed_share']:.2f} % ({100 * r['idiotope_changed_effective_share']:.2f} % eff.)"
+            if "idiotope_changed_share" in r
+            else "-"
+        )
         tp = "-" if r["mean_pass_time_s"] is None else f"{r['mean_pass_time_s']:.1f} s"
-        body.append([r["arbiter"], r["noise"], f"{100 * r['success_rate']:.1f} %", tp, f"{r['mean_time_s']:.1f} s",
-                     f"{r['median_time_s']:.1f} s", f"{r['collisions_per_episode']:.2f}",
-                     f"{r['mean_fitness']:.3e}", vs, ch])
+        body.append(
+            [
+                r["arbiter"],
+                r["noise"],
+                f"{100 * r['success_rate']:.1f} %",
+                tp,
+                f"{r['mean_time_s']:.1f} s",
+                f"{r['median_time_s']:.1f} s",
+                f"{r['collisions_per_episode']:.2f}",
+                f"{r['mean_fitness']:.3e}",
+                vs,
+                ch,
+            ]
+        )
     return _markdown(head, body)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=100, help="seeds 0..N-1 (default: 100)")
-    ap.add_argument("--rows", nargs="+", default=None, metavar="SPEC",
-                    help=f"arbiter specs id[:key=value,...] (default: {' '.join(DEFAULT_ROWS)})")
+    ap.add_argument(
+        "--rows",
+        nargs="+",
+        default=None,
+        metavar="SPEC",
+        help=f"arbiter specs id[:key=value,...] (default: {' '.join(DEFAULT_ROWS)})",
+    )
     ap.add_argument("--scenario", default="one-door-v0")
-    ap.add_argument("--scenarios", nargs="+", metavar="ID", default=None,
-                    help="run every row on each of these scenarios ('all': every registered one); overrides --scenario")
-    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default="primitive",
-                    help="behaviour set (default: %(default)s)")
+    ap.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="ID",
+        default=None,
+        help="run every row on each of these scenarios ('all': every registered one); overrides --scenario",
+    )
+    ap.add_argument(
+        "--behaviours", choices=BEHAVIOUR_SETS, default="primitive", help="behaviour set (default: %(default)s)"
+    )
     ap.add_argument("--laser-noise", type=float, default=None, help="laser noise std, m (default: framework's)")
     ap.add_argument("--wheel-noise", type=float, default=None, help="wheel-speed noise fraction (default: framework's)")
     ap.add_argument("--heavy", action="store_true", help="also run the non-random rows at laser 0.02 m, wheels 20 %%")
@@ -164,14 +229,28 @@ def main(argv: list[str] | None = None) -> int:
     names = scenarios().ids() if names == ["all"] else names
     results, tables = [], []
     for name in names:
-        rows = run(a.seeds, tuple(specs), name, a.behaviours, a.laser_noise, a.wheel_noise, a.heavy, a.workers,
-                   progress=not a.json and sys.stderr.isatty())
+        rows = run(
+            a.seeds,
+            tuple(specs),
+            name,
+            a.behaviours,
+            a.laser_noise,
+            a.wheel_noise,
+            a.heavy,
+            a.workers,
+            progress=not a.json and sys.stderr.isatty(),
+        )
         results += rows
         met = targets(rows)
-        verdict = "" if met is None else "\ntargets (idiotypic, default noise): " + ", ".join(
-            f"{k} {'met' if v else 'NOT met'}" for k, v in met.items())
-        tables.append(f"{name}, {a.behaviours} behaviours, {a.seeds} seeds, single passes:\n{format_table(rows)}"
-                      f"{verdict}")
+        verdict = (
+            ""
+            if met is None
+            else "\ntargets (idiotypic, default noise): "
+            + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in met.items())
+        )
+        tables.append(
+            f"{name}, {a.behaviours} behaviours, {a.seeds} seeds, single passes:\n{format_table(rows)}{verdict}"
+        )
     print(json.dumps(results, indent=1) if a.json else "\n\n".join(tables))
     return 0
 

@@ -40,9 +40,11 @@ WINDOW = 5
 
 def _conditions(runs: int) -> dict[str, list[str]]:
     """Condition name -> one arbiter spec per run (the naive mapping is drawn from the run's seed)."""
-    return {"hand, learning": ["idiotypic:learn=true"] * runs,
-            "hand, no learning": ["idiotypic"] * runs,
-            "naive, learning": [f"idiotypic:learn=true,mapping=naive,naive_seed={s}" for s in range(runs)]}
+    return {
+        "hand, learning": ["idiotypic:learn=true"] * runs,
+        "hand, no learning": ["idiotypic"] * runs,
+        "naive, learning": [f"idiotypic:learn=true,mapping=naive,naive_seed={s}" for s in range(runs)],
+    }
 
 
 def _t_interval(xs: list[float]) -> tuple[float, float, float]:
@@ -67,12 +69,21 @@ def _block(rows: list[Any], limit: float) -> dict[str, Any]:
     rate = [statistics.fmean(float(p[k]["passed"]) for p in per) for k in range(len(curve))]
     fit = [r.metrics["fitness"] for r in rows]
     m, lo, hi = _t_interval(fit)
-    return {"runs": len(rows), "cycles": len(curve), "curve_time_s": curve, "curve_pass_rate": rate,
-            "early_time_s": statistics.fmean(curve[:WINDOW]), "late_time_s": statistics.fmean(curve[-WINDOW:]),
-            "early_pass_rate": statistics.fmean(rate[:WINDOW]), "late_pass_rate": statistics.fmean(rate[-WINDOW:]),
-            "mean_fitness": m, "fitness_ci": [lo, hi], "fitness": fit,
-            "collisions_per_run": statistics.fmean(r.metrics["collisions"] for r in rows),
-            "max_drift": max((r.metrics.get("arbiter_stats", {}).get("max_drift", 0.0) for r in rows), default=0.0)}
+    return {
+        "runs": len(rows),
+        "cycles": len(curve),
+        "curve_time_s": curve,
+        "curve_pass_rate": rate,
+        "early_time_s": statistics.fmean(curve[:WINDOW]),
+        "late_time_s": statistics.fmean(curve[-WINDOW:]),
+        "early_pass_rate": statistics.fmean(rate[:WINDOW]),
+        "late_pass_rate": statistics.fmean(rate[-WINDOW:]),
+        "mean_fitness": m,
+        "fitness_ci": [lo, hi],
+        "fitness": fit,
+        "collisions_per_run": statistics.fmean(r.metrics["collisions"] for r in rows),
+        "max_drift": max((r.metrics.get("arbiter_stats", {}).get("max_drift", 0.0) for r in rows), default=0.0),
+    }
 
 
 def long_run(cycles: int, seed: int = 0) -> dict[str, Any]:
@@ -81,13 +92,17 @@ def long_run(cycles: int, seed: int = 0) -> dict[str, Any]:
     arb = arbiters().create("idiotypic", {"learn": True})
     res = run_cycles(scen, arb, seed, SimConfig(cycles=cycles))
     stats = arb.stats()
-    out: dict[str, Any] = {"cycles": res.metrics.cycles, "passes": res.metrics.passes,
-                           "max_drift": stats["max_drift"], "bound": arb.reinforcer.params.bound,
-                           "at_limit": stats["at_limit"], "limit": arb.reinforcer.params.limit,
-                           "saturated": stats["saturated"],
-                           "first_cycle_passed": bool(res.metrics.per_cycle[0]["passed"]),
-                           "last_100_pass_rate": statistics.fmean(float(c["passed"])
-                                                                  for c in res.metrics.per_cycle[-100:])}
+    out: dict[str, Any] = {
+        "cycles": res.metrics.cycles,
+        "passes": res.metrics.passes,
+        "max_drift": stats["max_drift"],
+        "bound": arb.reinforcer.params.bound,
+        "at_limit": stats["at_limit"],
+        "limit": arb.reinforcer.params.limit,
+        "saturated": stats["saturated"],
+        "first_cycle_passed": bool(res.metrics.per_cycle[0]["passed"]),
+        "last_100_pass_rate": statistics.fmean(float(c["passed"]) for c in res.metrics.per_cycle[-100:]),
+    }
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "learnt.json"
         arb.save_mapping(path)
@@ -99,60 +114,99 @@ def long_run(cycles: int, seed: int = 0) -> dict[str, Any]:
     return out
 
 
-def run(runs: int = 30, cycles: int = 20, long_cycles: int = 1000, workers: int | None = None,
-        db: str | Path | None = None, progress: bool = False) -> dict[str, Any]:
+def run(
+    runs: int = 30,
+    cycles: int = 20,
+    long_cycles: int = 1000,
+    workers: int | None = None,
+    db: str | Path | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
     cfg = SimConfig(cycles=cycles)
     limit = scenarios().create(SCENARIO).time_limit
     conds = _conditions(runs)
-    jobs = {name: [plan_jobs([spec], [SCENARIO], [s], cfg)[0] for s, spec in enumerate(specs)]
-            for name, specs in conds.items()}
+    jobs = {
+        name: [plan_jobs([spec], [SCENARIO], [s], cfg)[0] for s, spec in enumerate(specs)]
+        for name, specs in conds.items()
+    }
     stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)
-    blocks = {name: _block(stored[k * runs:(k + 1) * runs], limit) for k, name in enumerate(conds)}
+    blocks = {name: _block(stored[k * runs : (k + 1) * runs], limit) for k, name in enumerate(conds)}
     on, off, naive = blocks["hand, learning"], blocks["hand, no learning"], blocks["naive, learning"]
     diff = [a - b for a, b in zip(on["fitness"], off["fitness"])]
     p = paired_wilcoxon(on["fitness"], off["fitness"])
     out: dict[str, Any] = {
-        "scenario": SCENARIO, "runs": runs, "cycles": cycles, "window": WINDOW, "conditions": blocks,
+        "scenario": SCENARIO,
+        "runs": runs,
+        "cycles": cycles,
+        "window": WINDOW,
+        "conditions": blocks,
         "hand": {k: on[k] for k in ("early_time_s", "late_time_s", "early_pass_rate", "late_pass_rate")},
         "naive": {k: naive[k] for k in ("early_time_s", "late_time_s", "early_pass_rate", "late_pass_rate")},
-        "hand_on_minus_off_fitness": _t_interval(diff), "hand_on_vs_off_wilcoxon_p": p}
+        "hand_on_minus_off_fitness": _t_interval(diff),
+        "hand_on_vs_off_wilcoxon_p": p,
+    }
     out["targets"] = {
         "a_hand_learning_no_worse": on["mean_fitness"] >= off["fitness_ci"][0],
         "b_naive_late_half_of_early": naive["late_time_s"] <= naive["early_time_s"] / 2,
-        "b_naive_pass_rate_not_falling": naive["late_pass_rate"] >= naive["early_pass_rate"]}
+        "b_naive_pass_rate_not_falling": naive["late_pass_rate"] >= naive["early_pass_rate"],
+    }
     if long_cycles:
         out["long"] = long_run(long_cycles)
         # the absolute clip cannot be reached (Reinforcer refuses a limit the decay bound could reach), so "at a
         # clip" is measured against the bound itself: an affinity within 5 % of rate / decay is saturated
         out["targets"]["c_no_affinity_at_clip"] = out["long"]["at_limit"] == 0 and out["long"]["saturated"] == 0
-        out["targets"]["c_first_cycle_still_passes"] = (not out["long"]["first_cycle_passed"]
-                                                        or out["long"]["first_cycle_passed_after"])
+        out["targets"]["c_first_cycle_still_passes"] = (
+            not out["long"]["first_cycle_passed"] or out["long"]["first_cycle_passed_after"]
+        )
     return out
 
 
 def format_result(res: dict[str, Any]) -> str:
-    head = ["start, learning", "early time (1–5)", "late time", "early pass rate", "late pass rate",
-            "mean run L_f (95 % CI)", "collisions/run", "max drift"]
+    head = [
+        "start, learning",
+        "early time (1–5)",
+        "late time",
+        "early pass rate",
+        "late pass rate",
+        "mean run L_f (95 % CI)",
+        "collisions/run",
+        "max drift",
+    ]
     body = []
     for name, b in res["conditions"].items():
-        body.append([name, f"{b['early_time_s']:.1f} s", f"{b['late_time_s']:.1f} s",
-                     f"{100 * b['early_pass_rate']:.1f} %", f"{100 * b['late_pass_rate']:.1f} %",
-                     f"{b['mean_fitness']:.4f} ({b['fitness_ci'][0]:.4f}–{b['fitness_ci'][1]:.4f})",
-                     f"{b['collisions_per_run']:.2f}", f"{b['max_drift']:.2f}"])
-    lines = [f"{res['scenario']}, primitive behaviours, {res['runs']} runs of {res['cycles']} cycles "
-             f"(late: the last {res['window']}); failures count at 1000 s", _markdown(head, body)]
+        body.append(
+            [
+                name,
+                f"{b['early_time_s']:.1f} s",
+                f"{b['late_time_s']:.1f} s",
+                f"{100 * b['early_pass_rate']:.1f} %",
+                f"{100 * b['late_pass_rate']:.1f} %",
+                f"{b['mean_fitness']:.4f} ({b['fitness_ci'][0]:.4f}–{b['fitness_ci'][1]:.4f})",
+                f"{b['collisions_per_run']:.2f}",
+                f"{b['max_drift']:.2f}",
+            ]
+        )
+    lines = [
+        f"{res['scenario']}, primitive behaviours, {res['runs']} runs of {res['cycles']} cycles "
+        f"(late: the last {res['window']}); failures count at 1000 s",
+        _markdown(head, body),
+    ]
     m, lo, hi = res["hand_on_minus_off_fitness"]
-    lines.append(f"hand, L_f learning on − off per run: {m:+.4f} (95 % CI {lo:+.4f} to {hi:+.4f}), paired Wilcoxon "
-                 f"p = {res['hand_on_vs_off_wilcoxon_p']:.3g}")
+    lines.append(
+        f"hand, L_f learning on − off per run: {m:+.4f} (95 % CI {lo:+.4f} to {hi:+.4f}), paired Wilcoxon "
+        f"p = {res['hand_on_vs_off_wilcoxon_p']:.3g}"
+    )
     curve = res["conditions"]["naive, learning"]["curve_time_s"]
     lines.append("naive, learning: mean time per cycle " + " ".join(f"{t:.0f}" for t in curve))
     if "long" in res:
         L = res["long"]
-        lines.append(f"long run: {L['cycles']} cycles, {L['passes']} passed ({100 * L['last_100_pass_rate']:.0f} % of "
-                     f"the last 100); largest change of an affinity {L['max_drift']:.3f} (bound {L['bound']:.2f}); "
-                     f"{L['saturated']} within 5 % of the bound, {L['at_limit']} at the clip ±{L['limit']:.0f}; cycle 1 passed {L['first_cycle_passed']} in "
-                     f"{L['first_cycle_time_before_s']:.1f} s, with the learnt mapping "
-                     f"{L['first_cycle_passed_after']} in {L['first_cycle_time_after_s']:.1f} s")
+        lines.append(
+            f"long run: {L['cycles']} cycles, {L['passes']} passed ({100 * L['last_100_pass_rate']:.0f} % of "
+            f"the last 100); largest change of an affinity {L['max_drift']:.3f} (bound {L['bound']:.2f}); "
+            f"{L['saturated']} within 5 % of the bound, {L['at_limit']} at the clip ±{L['limit']:.0f}; cycle 1 passed {L['first_cycle_passed']} in "
+            f"{L['first_cycle_time_before_s']:.1f} s, with the learnt mapping "
+            f"{L['first_cycle_passed_after']} in {L['first_cycle_time_after_s']:.1f} s"
+        )
     lines.append("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in res["targets"].items()))
     return "\n".join(lines)
 

@@ -36,30 +36,50 @@ from immunav.framework import BEHAVIOUR_SETS, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import _markdown
 
-PAPER = {"idiotypic": {"runs": 10, "time": "17 min", "collisions": "0"},
-         "random": {"runs": 10, "time": "25 min", "collisions": "7"}}
+PAPER = {
+    "idiotypic": {"runs": 10, "time": "17 min", "collisions": "0"},
+    "random": {"runs": 10, "time": "25 min", "collisions": "7"},
+}
 PAPER_RATIO = 25 / 17
-ROWS = {"idiotypic": "idiotypic:learn=true", "idiotypic, no learning": "idiotypic",
-        "random": "random", "random-stimulated": "random-stimulated"}
+ROWS = {
+    "idiotypic": "idiotypic:learn=true",
+    "idiotypic, no learning": "idiotypic",
+    "random": "random",
+    "random-stimulated": "random-stimulated",
+}
 
 
-def run(runs: int = 10, cycles: int = 10, db: str | Path | None = None, workers: int | None = None,
-        behaviours: str = "primitive", progress: bool = False) -> dict[str, Any]:
+def run(
+    runs: int = 10,
+    cycles: int = 10,
+    db: str | Path | None = None,
+    workers: int | None = None,
+    behaviours: str = "primitive",
+    progress: bool = False,
+) -> dict[str, Any]:
     """Run (or find in ``db``) seeds ``0 .. runs-1`` of every row, each a run of ``cycles`` cycles."""
     cfg = SimConfig(cycles=cycles, behaviour_set=behaviours)
     out: dict[str, Any] = {"runs": runs, "cycles": cycles, "behaviours": behaviours, "arbiters": {}}
     jobs = {name: plan_jobs([spec], ["one-door-v0"], list(range(runs)), cfg) for name, spec in ROWS.items()}
     stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)
     for k, name in enumerate(ROWS):
-        rows = stored[k * runs:(k + 1) * runs]
+        rows = stored[k * runs : (k + 1) * runs]
         g = summarise(rows)[0]
         run_min = [r.metrics["time_s"] / 60 for r in rows]
         out["arbiters"][name] = {
-            "spec": ROWS[name], "runs": g.runs, "cycles": g.cycles, "passes": g.passed, "pass_rate": g.success_rate,
-            "pass_rate_ci": [g.success_low, g.success_high], "mean_pass_time_s": g.mean_time_s,
-            "mean_run_min": statistics.fmean(run_min), "sd_run_min": statistics.stdev(run_min) if runs > 1 else 0.0,
-            "total_collisions": g.total_collisions, "collisions_per_run": g.collisions_per_run,
-            "mean_fitness": g.mean_fitness}
+            "spec": ROWS[name],
+            "runs": g.runs,
+            "cycles": g.cycles,
+            "passes": g.passed,
+            "pass_rate": g.success_rate,
+            "pass_rate_ci": [g.success_low, g.success_high],
+            "mean_pass_time_s": g.mean_time_s,
+            "mean_run_min": statistics.fmean(run_min),
+            "sd_run_min": statistics.stdev(run_min) if runs > 1 else 0.0,
+            "total_collisions": g.total_collisions,
+            "collisions_per_run": g.collisions_per_run,
+            "mean_fitness": g.mean_fitness,
+        }
     a = out["arbiters"]
     out["time_ratio_random_over_immune"] = a["random"]["mean_run_min"] / a["idiotypic"]["mean_run_min"]
     out["paper"] = {**PAPER, "time_ratio_random_over_immune": PAPER_RATIO}
@@ -67,25 +87,45 @@ def run(runs: int = 10, cycles: int = 10, db: str | Path | None = None, workers:
 
 
 def format_result(res: dict[str, Any]) -> str:
-    head = ["arbiter", "paper: time", "ours: run of K cycles", "time per pass", "cycles passed (95 % CI)",
-            "paper: collisions", "ours: collisions (total; per run)", "mean run L_f"]
+    head = [
+        "arbiter",
+        "paper: time",
+        "ours: run of K cycles",
+        "time per pass",
+        "cycles passed (95 % CI)",
+        "paper: collisions",
+        "ours: collisions (total; per run)",
+        "mean run L_f",
+    ]
     body = []
     for name, b in res["arbiters"].items():
         p = PAPER.get(name, {"time": "-", "collisions": "-"})
         lo, hi = b["pass_rate_ci"]
         tp = "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s"
-        body.append([name, p["time"], f"{b['mean_run_min']:.1f} min (sd {b['sd_run_min']:.1f})", tp,
-                     f"{b['passes']}/{b['cycles']} ({100 * lo:.1f}–{100 * hi:.1f} %)", p["collisions"],
-                     f"{b['total_collisions']}; {b['collisions_per_run']:.2f}", f"{b['mean_fitness']:.3e}"])
-    return "\n".join([
-        f"{res['runs']} runs each (paper: 10), K = {res['cycles']} cycles per run, one-door-v0, {res['behaviours']} "
-        f"behaviours, wheel dynamics, default noise",
-        _markdown(head, body),
-        f"run time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, ours "
-        f"{res['time_ratio_random_over_immune']:.1f}x",
-        "\nNote: the paper's minutes are its Webots robot's time to complete the task, measured in a way it does not "
-        "state; ours are the simulated time of a run of K cycles (see the module docstring). Compare the direction "
-        "and the ratio, not the units."])
+        body.append(
+            [
+                name,
+                p["time"],
+                f"{b['mean_run_min']:.1f} min (sd {b['sd_run_min']:.1f})",
+                tp,
+                f"{b['passes']}/{b['cycles']} ({100 * lo:.1f}–{100 * hi:.1f} %)",
+                p["collisions"],
+                f"{b['total_collisions']}; {b['collisions_per_run']:.2f}",
+                f"{b['mean_fitness']:.3e}",
+            ]
+        )
+    return "\n".join(
+        [
+            f"{res['runs']} runs each (paper: 10), K = {res['cycles']} cycles per run, one-door-v0, {res['behaviours']} "
+            f"behaviours, wheel dynamics, default noise",
+            _markdown(head, body),
+            f"run time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, ours "
+            f"{res['time_ratio_random_over_immune']:.1f}x",
+            "\nNote: the paper's minutes are its Webots robot's time to complete the task, measured in a way it does not "
+            "state; ours are the simulated time of a run of K cycles (see the module docstring). Compare the direction "
+            "and the ratio, not the units.",
+        ]
+    )
 
 
 def _main() -> None:

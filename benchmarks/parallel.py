@@ -39,8 +39,14 @@ def _measure(jobs: list[dict], workers: int) -> dict:
     if bad:
         raise RuntimeError(f"{len(bad)} episodes failed: {bad[0]}")
     sim_s = sum(o.value["metrics"]["time_s"] for o in outs)
-    return {"workers": workers, "episodes": len(jobs), "wall_s": round(wall, 3), "startup_s": round(startup, 3),
-            "episodes_per_s": round(len(jobs) / wall, 3), "simulated_s_per_s": round(sim_s / wall, 1)}
+    return {
+        "workers": workers,
+        "episodes": len(jobs),
+        "wall_s": round(wall, 3),
+        "startup_s": round(startup, 3),
+        "episodes_per_s": round(len(jobs) / wall, 3),
+        "simulated_s_per_s": round(sim_s / wall, 1),
+    }
 
 
 def _yardstick(workers: int, tasks: int = 16, n: int = 15_000_000) -> float:
@@ -66,8 +72,13 @@ def run(episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float
     rows = [_measure(jobs, w) for w in workers]
     speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
     machine = _yardstick(workers[-1]) / _yardstick(workers[0])
-    return {"rows": rows, "speedup": round(speedup, 2), "target": TARGET, "meets_target": speedup >= TARGET,
-            "machine_speedup": round(machine, 2)}
+    return {
+        "rows": rows,
+        "speedup": round(speedup, 2),
+        "target": TARGET,
+        "meets_target": speedup >= TARGET,
+        "machine_speedup": round(machine, 2),
+    }
 
 
 def _main() -> None:
@@ -82,11 +93,15 @@ def _main() -> None:
         print(json.dumps(res))
         return
     for r in res["rows"]:
-        print(f"{r['workers']} worker(s): {r['episodes_per_s']:6.2f} episodes/s  ({r['episodes']} episodes in "
-              f"{r['wall_s']:.2f} s, {r['simulated_s_per_s']:.0f} simulated s/s; start-up {r['startup_s']:.2f} s)")
+        print(
+            f"{r['workers']} worker(s): {r['episodes_per_s']:6.2f} episodes/s  ({r['episodes']} episodes in "
+            f"{r['wall_s']:.2f} s, {r['simulated_s_per_s']:.0f} simulated s/s; start-up {r['startup_s']:.2f} s)"
+        )
     print(f"speed-up {res['speedup']:.2f}x (target >= {TARGET}x): {'met' if res['meets_target'] else 'NOT met'}")
-    print(f"yardstick: plain CPU-bound work (sum over a range) gets {res['machine_speedup']:.2f}x from the same pools on this "
-          f"machine")
+    print(
+        f"yardstick: plain CPU-bound work (sum over a range) gets {res['machine_speedup']:.2f}x from the same pools on this "
+        f"machine"
+    )
 
 
 if __name__ == "__main__":

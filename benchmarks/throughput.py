@@ -67,8 +67,9 @@ def _bare(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[floa
         sim.reset(seed)
         cid, body = world.client, world.body(0)
         for c in cmds:
-            p.setJointMotorControlArray(body, [0, 1], p.VELOCITY_CONTROL, targetVelocities=c, forces=force,
-                                        physicsClientId=cid)
+            p.setJointMotorControlArray(
+                body, [0, 1], p.VELOCITY_CONTROL, targetVelocities=c, forces=force, physicsClientId=cid
+            )
             for _ in range(substeps):
                 p.stepSimulation(physicsClientId=cid)
         sim_s += len(cmds) * world.config.control_dt
@@ -104,9 +105,15 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
         dyn.close()
         kin.close()
         fine.close()
-    out = {"rtf_full": statistics.median(full), "rtf_bare": statistics.median(bare),
-           "rtf_kinematic": statistics.median(kinematic), "rtf_full_361_beams": statistics.median(full361),
-           "episodes": episodes, "repeats": repeats, "simulated_s_per_repeat": round(sim_s, 1)}
+    out = {
+        "rtf_full": statistics.median(full),
+        "rtf_bare": statistics.median(bare),
+        "rtf_kinematic": statistics.median(kinematic),
+        "rtf_full_361_beams": statistics.median(full361),
+        "episodes": episodes,
+        "repeats": repeats,
+        "simulated_s_per_repeat": round(sim_s, 1),
+    }
     out["ratio"] = out["rtf_full"] / out["rtf_bare"]
     out["cost_361_beams"] = out["rtf_full"] / out["rtf_full_361_beams"]
     return out
@@ -150,27 +157,34 @@ def _multi_table(multi: dict) -> str:
     lines = [f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}", "-" * 51]
     for motion, rows in multi.items():
         for r in rows:
-            lines.append(f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}"
-                         f"{r['scaling']:>11.2f}x")
-    lines.append(f"targets at 16 robots: RTF >= {MULTI_TARGETS['dynamic']:g}x dynamic, "
-                 f">= {MULTI_TARGETS['kinematic']:g}x kinematic; robot-s/s >= {MULTI_TARGETS['scaling']:g} of 1 robot's")
+            lines.append(
+                f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}{r['scaling']:>11.2f}x"
+            )
+    lines.append(
+        f"targets at 16 robots: RTF >= {MULTI_TARGETS['dynamic']:g}x dynamic, "
+        f">= {MULTI_TARGETS['kinematic']:g}x kinematic; robot-s/s >= {MULTI_TARGETS['scaling']:g} of 1 robot's"
+    )
     return "\n".join(lines)
 
 
 def _table(res: dict) -> str:
-    rows = [("full loop (dynamic, laser+sonar, 10 Hz)", "rtf_full", "x"),
-            ("bare physics (same commands replayed)", "rtf_bare", "x"),
-            ("ratio full / bare", "ratio", ""),
-            ("full loop, kinematic motion", "rtf_kinematic", "x"),
-            ("full loop, 361-beam laser", "rtf_full_361_beams", "x"),
-            ("cost of 361 beams (181-beam RTF / 361-beam)", "cost_361_beams", "x")]
+    rows = [
+        ("full loop (dynamic, laser+sonar, 10 Hz)", "rtf_full", "x"),
+        ("bare physics (same commands replayed)", "rtf_bare", "x"),
+        ("ratio full / bare", "ratio", ""),
+        ("full loop, kinematic motion", "rtf_kinematic", "x"),
+        ("full loop, 361-beam laser", "rtf_full_361_beams", "x"),
+        ("cost of 361 beams (181-beam RTF / 361-beam)", "cost_361_beams", "x"),
+    ]
     lines = [f"{'loop':<44}{'figure':>10}{'target':>10}", "-" * 64]
     for label, key, unit in rows:
         tgt = TARGETS.get(key)
         tgt_s = f">= {tgt:g}" if tgt is not None else ""
         lines.append(f"{label:<44}{res[key]:>9.2f}{unit:1}{tgt_s:>10}")
-    lines.append(f"({res['episodes']} episodes, {res['simulated_s_per_repeat']} simulated s per repeat, "
-                 f"median of {res['repeats']})")
+    lines.append(
+        f"({res['episodes']} episodes, {res['simulated_s_per_repeat']} simulated s per repeat, "
+        f"median of {res['repeats']})"
+    )
     return "\n".join(lines)
 
 
@@ -180,8 +194,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=120.0, help="cap per episode, simulated seconds")
-    ap.add_argument("--robots", default=None, metavar="N,N,...",
-                    help="also measure N robots in arena-v0, e.g. 1,2,4,8,16")
+    ap.add_argument(
+        "--robots", default=None, metavar="N,N,...", help="also measure N robots in arena-v0, e.g. 1,2,4,8,16"
+    )
     ap.add_argument("--multi-seconds", type=float, default=30.0, help="simulated seconds per multi-robot run")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = ap.parse_args(argv)

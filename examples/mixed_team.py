@@ -28,8 +28,10 @@ def run(seed: int = 0, scenario: str = "one-door-v0", motion: str = "dynamic") -
             _, rewards, _, _, _ = env.step({a: policies[a].act(env, a) for a in env.agents})
             for a, r in rewards.items():
                 returns[a] += r
-        return {a: {"arbiter": policies[a].name, **env.metrics(a).as_dict(), "return": round(returns[a], 4)}
-                for a in env.possible_agents}
+        return {
+            a: {"arbiter": policies[a].name, **env.metrics(a).as_dict(), "return": round(returns[a], 4)}
+            for a in env.possible_agents
+        }
     finally:
         env.close()
 
@@ -42,8 +44,10 @@ def main() -> None:
     a = ap.parse_args()
     for agent, m in run(a.seed, a.scenario, a.motion).items():
         status = "passed" if m["passed"] else "FAILED"
-        print(f"{agent}  {m['arbiter']:<12} {status:<6} time {m['time_s']:7.1f} s  collisions {m['collisions']:>2}  "
-              f"path {m['path_m']:5.2f} m  L_f {m['fitness']:.3e}  return {m['return']:+.4f}")
+        print(
+            f"{agent}  {m['arbiter']:<12} {status:<6} time {m['time_s']:7.1f} s  collisions {m['collisions']:>2}  "
+            f"path {m['path_m']:5.2f} m  L_f {m['fitness']:.3e}  return {m['return']:+.4f}"
+        )
 
 
 if __name__ == "__main__":

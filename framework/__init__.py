@@ -8,19 +8,20 @@ from __future__ import annotations
 
 from importlib import metadata as _metadata
 
+from .analysis.graph import analyse as analyse_graph
+from .analysis.graph import build_graph, export_graph
 from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
-from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
 from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
-from .plugins.config import ConfigError, make_config
 from .nav.door import DoorTracker, TrackedDoor, detect_doors
-from .analysis.graph import analyse as analyse_graph, build_graph, export_graph
-from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
-from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
+from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
+from .plugins.config import ConfigError, make_config
 from .plugins.registry import PluginError, Registry, arbiters, scenarios
-from .sim.robot import RobotSpec
 from .plugins.scenario import RoomConfig, Scenario, ScenarioError
-from .sim.sensors import LaserSpec, Readings, SonarSpec
+from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
 from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
+from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
+from .sim.robot import RobotSpec
+from .sim.sensors import LaserSpec, Readings, SonarSpec
 from .sim.world import Collision, World, WorldConfig
 
 try:
@@ -28,19 +29,70 @@ try:
 except _metadata.PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["__version__", 
-    "Antigen", "AntigenParams", "Arbiter", "ArbiterContext", "Arena", "BEHAVIOUR_SETS", "Behaviour", "BehaviourParams", "BehaviourRunner", "Box",
-    "Collision", "ConfigError", "Cylinder", "DoorTracker", "EpisodeResult", "LaserSpec", "N_ANTIGENS",
-    "N_BEHAVIOURS", "NoConfig", "Observation", "PluginError", "Readings", "Rect", "Registry", "RobotMetrics",
-    "RobotSpec", "RoomConfig", "Scenario", "ScenarioError", "SimConfig", "Simulation", "SonarSpec", "TrackedDoor", "World",
-    "WorldConfig", "arbiters", "compute_antigens", "detect_doors", "enclosure_walls", "fitness", "make_config",
-    "run_episode", "run_cycles", "RunMetrics", "RunResult", "scenarios", "analyse_graph", "build_graph", "export_graph",
-    "parallel_env", "env", "gym_env", "ArbiterPolicy",
+__all__ = [
+    "__version__",
+    "Antigen",
+    "AntigenParams",
+    "Arbiter",
+    "ArbiterContext",
+    "Arena",
+    "BEHAVIOUR_SETS",
+    "Behaviour",
+    "BehaviourParams",
+    "BehaviourRunner",
+    "Box",
+    "Collision",
+    "ConfigError",
+    "Cylinder",
+    "DoorTracker",
+    "EpisodeResult",
+    "LaserSpec",
+    "N_ANTIGENS",
+    "N_BEHAVIOURS",
+    "NoConfig",
+    "Observation",
+    "PluginError",
+    "Readings",
+    "Rect",
+    "Registry",
+    "RobotMetrics",
+    "RobotSpec",
+    "RoomConfig",
+    "Scenario",
+    "ScenarioError",
+    "SimConfig",
+    "Simulation",
+    "SonarSpec",
+    "TrackedDoor",
+    "World",
+    "WorldConfig",
+    "arbiters",
+    "compute_antigens",
+    "detect_doors",
+    "enclosure_walls",
+    "fitness",
+    "make_config",
+    "run_episode",
+    "run_cycles",
+    "RunMetrics",
+    "RunResult",
+    "scenarios",
+    "analyse_graph",
+    "build_graph",
+    "export_graph",
+    "parallel_env",
+    "env",
+    "gym_env",
+    "ArbiterPolicy",
 ]
 
 # The PettingZoo and Gymnasium front ends import those libraries; load them on first use only.
-_LAZY = {"parallel_env": ".envs.pz_env", "env": ".envs.pz_env", "gym_env": ".envs.gym_wrapper",
-         "ArbiterPolicy": ".envs.policies"}
+_LAZY = {
+    "parallel_env": ".envs.pz_env",
+    "env": ".envs.pz_env",
+    "gym_env": ".envs.gym_wrapper",
+    "ArbiterPolicy": ".envs.policies",
+}
 
 
 def __getattr__(name: str):

@@ -20,15 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from .plugins.arbiter import Arbiter
 from .nav.behaviours import N_BEHAVIOURS
+from .plugins.arbiter import Arbiter
 from .plugins.config import ConfigError, make_config
-from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
 from .plugins.registry import PluginError, split_id
-from .sim.robot import RobotSpec
 from .plugins.scenario import Scenario, ScenarioError
-from .sim.sensors import LaserSpec, SonarSpec
 from .runner.simulation import SimConfig, Simulation
+from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
+from .sim.robot import RobotSpec
+from .sim.sensors import LaserSpec, SonarSpec
 from .sim.world import WorldConfig
 
 __all__ = ["ConformanceError", "check_arbiter", "check_scenario"]
@@ -99,9 +99,13 @@ class _ProbeRoom(Scenario):
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         walls = enclosure_walls(1.0, 1.0, doors={"north": [(0.0, 0.22)]})
-        return Arena(boxes=walls, start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
-                     goals=(Rect(-10.5, 0.52, 10.5, 10.52),), doors=((0.0, 0.51, 0.22, math.pi / 2),),
-                     bounds=Rect(-0.52, -0.52, 0.52, 1.02))
+        return Arena(
+            boxes=walls,
+            start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
+            goals=(Rect(-10.5, 0.52, 10.5, 10.52),),
+            doors=((0.0, 0.51, 0.22, math.pi / 2),),
+            bounds=Rect(-0.52, -0.52, 0.52, 1.02),
+        )
 
 
 def _sim_config(seconds: float, **world: Any) -> SimConfig:
@@ -132,8 +136,14 @@ def _rollout(who: str, arb: Arbiter, sim: Simulation, seed: int) -> list[int]:
     return choices
 
 
-def check_arbiter(arbiter: type[Arbiter] | Arbiter, *, plugin_id: str | None = None,
-                  scenario: Scenario | None = None, seconds: float = 8.0, seed: int = 0) -> dict[str, Any]:
+def check_arbiter(
+    arbiter: type[Arbiter] | Arbiter,
+    *,
+    plugin_id: str | None = None,
+    scenario: Scenario | None = None,
+    seconds: float = 8.0,
+    seed: int = 0,
+) -> dict[str, Any]:
     """Check an arbiter class (or instance) against the contract of :class:`~.arbiter.Arbiter`.
 
     - it subclasses ``Arbiter`` and implements ``decide``; ``Config`` is a frozen dataclass whose defaults
@@ -156,15 +166,24 @@ def check_arbiter(arbiter: type[Arbiter] | Arbiter, *, plugin_id: str | None = N
         first = _rollout(who, inst or cls(config), sim, seed)
         again = _rollout(who, cls(config), sim, seed)
         if first != again:
-            k = next(i for i, (a, b) in enumerate(zip(first, again)) if a != b) if first[:len(again)] != again[
-                :len(first)] else min(len(first), len(again))
-            _fail(who, f"two episodes from seed {seed} diverge at decision {k}: is there randomness that does "
-                       f"not come from the generator given to reset()?")
+            k = (
+                next(i for i, (a, b) in enumerate(zip(first, again)) if a != b)
+                if first[: len(again)] != again[: len(first)]
+                else min(len(first), len(again))
+            )
+            _fail(
+                who,
+                f"two episodes from seed {seed} diverge at decision {k}: is there randomness that does "
+                f"not come from the generator given to reset()?",
+            )
         reused = inst or cls(config)
         _rollout(who, reused, sim, seed + 1)
         if _rollout(who, reused, sim, seed) != first:
-            _fail(who, "the same instance, reset, decides differently from a fresh one: reset() must clear the "
-                       "state of the previous episode")
+            _fail(
+                who,
+                "the same instance, reset, decides differently from a fresh one: reset() must clear the "
+                "state of the previous episode",
+            )
     finally:
         sim.close()
     return {"decisions": len(first), "behaviours_used": sorted(set(first))}
@@ -182,16 +201,22 @@ def _arena_problems(arena: Arena, scen: Scenario, radius: float) -> list[str]:
     if not arena.doors:
         out.append("the arena records no door (Arena.doors)")
     elif not any(abs(w - scen.door_width) < 1e-9 for _x, _y, w, _yaw in arena.doors):
-        out.append(f"no recorded door has the scenario's door_width {scen.door_width} (the tracker looks for "
-                   f"that width)")
+        out.append(
+            f"no recorded door has the scenario's door_width {scen.door_width} (the tracker looks for that width)"
+        )
     for x, y, w, _yaw in arena.doors:
         if arena.clearance(x, y) < w / 2 - 1e-6:
             out.append(f"the door recorded at ({x:.3f}, {y:.3f}) is not an opening {w} m wide")
     return out + unreachable_stages(arena, radius, start_clearance=scen.start_clearance)
 
 
-def check_scenario(scenario: type[Scenario] | Scenario, *, plugin_id: str | None = None,
-                   seeds: tuple[int, ...] = (0, 1, 2), robot: RobotSpec | None = None) -> dict[str, Any]:
+def check_scenario(
+    scenario: type[Scenario] | Scenario,
+    *,
+    plugin_id: str | None = None,
+    seeds: tuple[int, ...] = (0, 1, 2),
+    robot: RobotSpec | None = None,
+) -> dict[str, Any]:
     """Check a scenario class (or instance) against the contract of :class:`~.scenario.Scenario`.
 
     - class conventions as for arbiters (frozen ``Config``, one-line ``description``, ``version``), a
@@ -261,8 +286,12 @@ def _check_bodies_match_sensing(who: str, scen: Scenario, seed: int, robot: Robo
     One robot, so that only the arena is compared. A single beam that grazes a round body tangentially may
     disagree (PyBullet's collision margin makes curved shapes a hair larger); two adjacent beams may not.
     """
-    quiet = dict(robot=robot, laser=replace(LaserSpec(), noise_std=0.0), sonar=replace(SonarSpec(), noise_std=0.0),
-                 wheel_noise=0.0)
+    quiet = dict(
+        robot=robot,
+        laser=replace(LaserSpec(), noise_std=0.0),
+        sonar=replace(SonarSpec(), noise_std=0.0),
+        wheel_noise=0.0,
+    )
     readings = {}
     for sensing in ("planar", "pybullet"):
         sim = Simulation(scen, 1, _sim_config(1.0, sensing=sensing, **quiet))
@@ -277,6 +306,9 @@ def _check_bodies_match_sensing(who: str, scen: Scenario, seed: int, robot: Robo
     bad = np.abs(lp - lb) > 0.01
     if bad[1:].__and__(bad[:-1]).any() or bad.sum() > 3 or (np.abs(sp - sb) > 0.01).any():
         k = int(np.flatnonzero(bad)[0]) if bad.any() else -1
-        _fail(who, f"seed {seed}: the PyBullet bodies and the planar sensing geometry disagree on {int(bad.sum())} "
-                   f"laser beams (e.g. beam {k}: {lp[k]:.3f} m vs {lb[k]:.3f} m) or the sonar: build both from "
-                   f"the Arena description only")
+        _fail(
+            who,
+            f"seed {seed}: the PyBullet bodies and the planar sensing geometry disagree on {int(bad.sum())} "
+            f"laser beams (e.g. beam {k}: {lp[k]:.3f} m vs {lb[k]:.3f} m) or the sonar: build both from "
+            f"the Arena description only",
+        )

@@ -45,12 +45,17 @@ class BigArena(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
-                                doors={"north": [(0.0, c.door_width)]})
+        walls = enclosure_walls(
+            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(0.0, c.door_width)]}
+        )
         # The outer wall spans the enclosure's width and leaves the strip beyond the door open at both ends.
         outer_y = hd + t + c.outer_wall_m + t / 2
         outer = Box("outer_wall", 0.0, outer_y, hw + t, t / 2, c.wall_height, "wall")
         goal = Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + c.outer_wall_m)
-        return Arena(boxes=walls + (outer,), start_regions=(Rect(-hw, -hd, hw, 0.0),), goals=(goal,),
-                     doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
-                     bounds=Rect(-hw - t - 0.5, -hd - t, hw + t + 0.5, outer_y + t / 2))
+        return Arena(
+            boxes=(*walls, outer),
+            start_regions=(Rect(-hw, -hd, hw, 0.0),),
+            goals=(goal,),
+            doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
+            bounds=Rect(-hw - t - 0.5, -hd - t, hw + t + 0.5, outer_y + t / 2),
+        )

@@ -15,7 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, RoomConfig, Scenario, ScenarioError, enclosure_walls
+from immunav.framework import (
+    Arena,
+    Box,
+    Cylinder,
+    Rect,
+    RobotSpec,
+    RoomConfig,
+    Scenario,
+    ScenarioError,
+    enclosure_walls,
+)
 from immunav.framework.sim.geometry import unreachable_stages
 
 __all__ = ["Cluttered", "ClutteredConfig"]
@@ -39,8 +49,7 @@ class ClutteredConfig(RoomConfig):
         if not 0 < self.min_size <= self.max_size:
             raise ValueError(f"need 0 < min_size <= max_size, got {self.min_size}, {self.max_size}")
         if self.robot_radius <= 0 or self.max_tries < 1:
-            raise ValueError(f"robot_radius must be > 0 and max_tries >= 1, got {self.robot_radius}, "
-                             f"{self.max_tries}")
+            raise ValueError(f"robot_radius must be > 0 and max_tries >= 1, got {self.robot_radius}, {self.max_tries}")
 
 
 class Cluttered(Scenario):
@@ -68,24 +77,38 @@ class Cluttered(Scenario):
             if rng.random() < 0.5:
                 cylinders.append(Cylinder(f"obstacle_{k}", x, y, size / 2, c.wall_height, "obstacle"))
             else:
-                boxes.append(Box(f"obstacle_{k}", x, y, size / 2, float(rng.uniform(c.min_size, c.max_size)) / 2,
-                                 c.wall_height, "obstacle"))
+                boxes.append(
+                    Box(
+                        f"obstacle_{k}",
+                        x,
+                        y,
+                        size / 2,
+                        float(rng.uniform(c.min_size, c.max_size)) / 2,
+                        c.wall_height,
+                        "obstacle",
+                    )
+                )
         return Arena(boxes=walls + tuple(boxes), cylinders=tuple(cylinders), **arena)  # type: ignore[arg-type]
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
-                                doors={"north": [(0.0, c.door_width)]})
-        fixed = dict(start_regions=(Rect(-hw, -hd, hw, 0.0),),
-                     goals=(Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + 10.0),),
-                     doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
-                     bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5))
+        walls = enclosure_walls(
+            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(0.0, c.door_width)]}
+        )
+        fixed = dict(
+            start_regions=(Rect(-hw, -hd, hw, 0.0),),
+            goals=(Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + 10.0),),
+            doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
+            bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
+        )
         problems: list[str] = []
         for _ in range(c.max_tries):
             arena = self._layout(rng, walls, **fixed)
             problems = unreachable_stages(arena, c.robot_radius, start_clearance=self.start_clearance)
             if not problems:
                 return arena
-        raise ScenarioError(f"cluttered-v0: no layout of {c.obstacles} obstacles out of {c.max_tries} leaves a "
-                            f"route to the door ({problems[0]}); use fewer or smaller obstacles")
+        raise ScenarioError(
+            f"cluttered-v0: no layout of {c.obstacles} obstacles out of {c.max_tries} leaves a "
+            f"route to the door ({problems[0]}); use fewer or smaller obstacles"
+        )

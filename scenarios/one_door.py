@@ -39,24 +39,33 @@ class OneDoorConfig(RoomConfig):
         if self.width <= 0.3 or self.depth <= 0.3:
             raise ValueError(f"enclosure must be larger than 0.3 m a side, got {self.width} × {self.depth}")
         if not 0 <= self.jamb_depth <= self.depth / 2:
-            raise ValueError(f"jamb_depth must be between 0 and half the depth ({self.depth / 2} m), "
-                             f"got {self.jamb_depth}")
+            raise ValueError(
+                f"jamb_depth must be between 0 and half the depth ({self.depth / 2} m), got {self.jamb_depth}"
+            )
         if self.start_region not in ("b", "anywhere"):
             raise ValueError(f"start_region must be 'b' or 'anywhere', got {self.start_region!r}")
         if self.dead_end:
             half = self.dead_end_width / 2 + self.wall_thickness
-            if not (0.14 <= self.dead_end_width and abs(self.dead_end_x) + half <= self.width / 2 - 0.14
-                    and 0.1 <= self.dead_end_depth <= self.depth / 2 - 0.16):
-                raise ValueError(f"the dead end ({self.dead_end_width} m wide, {self.dead_end_depth} m deep at "
-                                 f"x = {self.dead_end_x}) must be >= 0.14 m wide, >= 0.1 m deep and leave 0.14 m "
-                                 f"of floor round it in region B")
+            if not (
+                self.dead_end_width >= 0.14
+                and abs(self.dead_end_x) + half <= self.width / 2 - 0.14
+                and 0.1 <= self.dead_end_depth <= self.depth / 2 - 0.16
+            ):
+                raise ValueError(
+                    f"the dead end ({self.dead_end_width} m wide, {self.dead_end_depth} m deep at "
+                    f"x = {self.dead_end_x}) must be >= 0.14 m wide, >= 0.1 m deep and leave 0.14 m "
+                    f"of floor round it in region B"
+                )
         if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(f"door_width must be between 0.05 m and the wall's length less 0.05 m, "
-                             f"got {self.door_width}")
+            raise ValueError(
+                f"door_width must be between 0.05 m and the wall's length less 0.05 m, got {self.door_width}"
+            )
         room = (self.width - self.door_width) / 2 - 0.02
         if abs(self.door_offset) > room:
-            raise ValueError(f"door_offset must be within ±{room:.3f} m for a {self.door_width} m door in a "
-                             f"{self.width} m wall, got {self.door_offset}")
+            raise ValueError(
+                f"door_offset must be within ±{room:.3f} m for a {self.door_width} m door in a "
+                f"{self.width} m wall, got {self.door_offset}"
+            )
 
 
 class OneDoor(Scenario):
@@ -71,22 +80,31 @@ class OneDoor(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
-                                doors={"north": [(c.door_offset, c.door_width)]})
+        walls = enclosure_walls(
+            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(c.door_offset, c.door_width)]}
+        )
         extra: list[Box] = []
         if c.jamb_depth > 0:  # along the door's edges, from the wall's inner face into the room
-            for side, x in (("left", c.door_offset - c.door_width / 2 - t / 2),
-                            ("right", c.door_offset + c.door_width / 2 + t / 2)):
-                extra.append(Box(f"jamb_{side}", x, hd - c.jamb_depth / 2, t / 2, c.jamb_depth / 2, c.wall_height,
-                                 "door_frame"))
+            for side, x in (
+                ("left", c.door_offset - c.door_width / 2 - t / 2),
+                ("right", c.door_offset + c.door_width / 2 + t / 2),
+            ):
+                extra.append(
+                    Box(f"jamb_{side}", x, hd - c.jamb_depth / 2, t / 2, c.jamb_depth / 2, c.wall_height, "door_frame")
+                )
         if c.dead_end:  # a U: closed towards the door (its top at y = -0.05), open to the south
             top, w, d, x0 = -0.05, c.dead_end_width, c.dead_end_depth, c.dead_end_x
-            extra += [Box("dead_end_top", x0, top + t / 2, w / 2 + t, t / 2, c.wall_height, "obstacle"),
-                      Box("dead_end_left", x0 - w / 2 - t / 2, top - d / 2, t / 2, d / 2, c.wall_height, "obstacle"),
-                      Box("dead_end_right", x0 + w / 2 + t / 2, top - d / 2, t / 2, d / 2, c.wall_height,
-                          "obstacle")]
+            extra += [
+                Box("dead_end_top", x0, top + t / 2, w / 2 + t, t / 2, c.wall_height, "obstacle"),
+                Box("dead_end_left", x0 - w / 2 - t / 2, top - d / 2, t / 2, d / 2, c.wall_height, "obstacle"),
+                Box("dead_end_right", x0 + w / 2 + t / 2, top - d / 2, t / 2, d / 2, c.wall_height, "obstacle"),
+            ]
         start = Rect(-hw, -hd, hw, 0.0) if c.start_region == "b" else Rect(-hw, -hd, hw, hd)
         goal = Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + 10.0)
-        return Arena(boxes=walls + tuple(extra), start_regions=(start,), goals=(goal,),
-                     doors=((c.door_offset, hd + t / 2, c.door_width, np.pi / 2),),
-                     bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5))
+        return Arena(
+            boxes=walls + tuple(extra),
+            start_regions=(start,),
+            goals=(goal,),
+            doors=((c.door_offset, hd + t / 2, c.door_width, np.pi / 2),),
+            bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
+        )

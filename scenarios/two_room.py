@@ -46,15 +46,35 @@ class TwoRoom(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        first = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height,
-                                doors={"north": [(c.first_door_offset, c.door_width)]}, prefix="a_")
+        first = enclosure_walls(
+            c.width,
+            c.depth,
+            thickness=t,
+            height=c.wall_height,
+            doors={"north": [(c.first_door_offset, c.door_width)]},
+            prefix="a_",
+        )
         cy2 = hd + t + hd  # the second room's centre: its inside starts at the shared wall's far face
-        second = enclosure_walls(c.width, c.depth, thickness=t, height=c.wall_height, cy=cy2,
-                                 doors={"north": [(c.second_door_offset, c.door_width)]}, prefix="b_",
-                                 omit=("south",))
+        second = enclosure_walls(
+            c.width,
+            c.depth,
+            thickness=t,
+            height=c.wall_height,
+            cy=cy2,
+            doors={"north": [(c.second_door_offset, c.door_width)]},
+            prefix="b_",
+            omit=("south",),
+        )
         top = cy2 + hd  # inside face of the second room's far wall
         goals = (Rect(-hw, hd + t, hw, top), Rect(-hw - 10.0, top + t, hw + 10.0, top + t + 10.0))
-        doors = ((c.first_door_offset, hd + t / 2, c.door_width, np.pi / 2),
-                 (c.second_door_offset, top + t / 2, c.door_width, np.pi / 2))
-        return Arena(boxes=first + second, start_regions=(Rect(-hw, -hd, hw, 0.0),), goals=goals, doors=doors,
-                     bounds=Rect(-hw - t, -hd - t, hw + t, top + t + 0.5))
+        doors = (
+            (c.first_door_offset, hd + t / 2, c.door_width, np.pi / 2),
+            (c.second_door_offset, top + t / 2, c.door_width, np.pi / 2),
+        )
+        return Arena(
+            boxes=first + second,
+            start_regions=(Rect(-hw, -hd, hw, 0.0),),
+            goals=goals,
+            doors=doors,
+            bounds=Rect(-hw - t, -hd - t, hw + t, top + t + 0.5),
+        )

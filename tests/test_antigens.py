@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -16,7 +18,7 @@ P = AntigenParams()
 def _readings(laser=1.0, sonar=1.0, **sectors):
     las = np.full(181, laser, dtype=float)
     deg = np.degrees(ANGLES)
-    for name, (lo, hi, v) in sectors.items():
+    for _name, (lo, hi, v) in sectors.items():
         las[(deg >= lo) & (deg <= hi)] = v
     son = np.full(8, sonar, dtype=float) if np.isscalar(sonar) else np.asarray(sonar, dtype=float)
     return Readings(las, son, ANGLES, 1.0)
@@ -30,8 +32,9 @@ def test_open_room_without_door():
     assert _present(_readings()) == {Antigen.OPEN_SPACE, Antigen.TARGET_UNKNOWN}
 
 
-@pytest.mark.parametrize("lo, hi, flag", [(40, 60, Antigen.OBJECT_LEFT), (-10, 10, Antigen.OBJECT_CENTRE),
-                                          (-60, -40, Antigen.OBJECT_RIGHT)])
+@pytest.mark.parametrize(
+    "lo, hi, flag", [(40, 60, Antigen.OBJECT_LEFT), (-10, 10, Antigen.OBJECT_CENTRE), (-60, -40, Antigen.OBJECT_RIGHT)]
+)
 def test_object_sectors(lo, hi, flag):
     near = R + 0.1  # clearance 0.1 < d_mro 0.15
     assert flag in _present(_readings(s=(lo, hi, near)))
@@ -51,7 +54,7 @@ def test_d_mro_is_fixed_while_searching_and_shrinks_towards_the_door():
     assert d_mro(P, None) == 0.15 and d_mro(P, 2.0) == 0.15
     assert d_mro(P, 0.05) == pytest.approx(0.02)
     values = [d_mro(P, x) for x in np.linspace(0.5, 0.1, 9)]
-    assert all(a > b for a, b in zip(values, values[1:]))
+    assert all(a > b for a, b in itertools.pairwise(values))
     # a door post at 0.10 m clearance counts as an obstacle far from the door but not next to it
     rd = _readings(s=(-10, 10, R + 0.10))
     assert Antigen.OBJECT_CENTRE in _present(rd, known=True, dist=0.6)

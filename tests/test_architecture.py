@@ -9,8 +9,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"sim": 1, "nav": 2, "plugins": 3, "runner": 4, "envs": 5, "batch": 5, "analysis": 5, "testing": 5,
-          "cli": 6}
+LAYERS = {"sim": 1, "nav": 2, "plugins": 3, "runner": 4, "envs": 5, "batch": 5, "analysis": 5, "testing": 5, "cli": 6}
 
 
 def _imports(path: Path, package: str) -> list[str]:
@@ -23,7 +22,7 @@ def _imports(path: Path, package: str) -> list[str]:
             out += [a.name for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = parts[:len(parts) - node.level + 1]
+                base = parts[: len(parts) - node.level + 1]
                 out.append(".".join(base + ([node.module] if node.module else [])))
             else:
                 out.append(node.module or "")
@@ -33,9 +32,7 @@ def _imports(path: Path, package: str) -> list[str]:
 def _modules(top: str):
     for path in sorted((ROOT / top).rglob("*.py")):
         rel = path.relative_to(ROOT).with_suffix("")
-        pkg = ".".join(("immunav",) + rel.parts[:-1]) if path.name != "__init__.py" else \
-            ".".join(("immunav",) + rel.parts[:-1])
-        yield path, pkg
+        yield path, ".".join(("immunav", *rel.parts[:-1]))
 
 
 def _layer(module: str) -> int | None:
@@ -45,8 +42,9 @@ def _layer(module: str) -> int | None:
     return LAYERS.get(parts[2])
 
 
-@pytest.mark.parametrize("path,package", list(_modules("framework")),
-                         ids=lambda v: str(v.relative_to(ROOT)) if isinstance(v, Path) else "")
+@pytest.mark.parametrize(
+    "path,package", list(_modules("framework")), ids=lambda v: str(v.relative_to(ROOT)) if isinstance(v, Path) else ""
+)
 def test_no_framework_module_imports_a_layer_above_its_own(path, package):
     own = _layer(package + ("." + path.stem if path.name != "__init__.py" else ""))
     for name in _imports(path, package):

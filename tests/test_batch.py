@@ -10,8 +10,20 @@ from types import SimpleNamespace
 import pytest
 
 from immunav.framework import ConfigError, PluginError, SimConfig, WorldConfig
-from immunav.framework.batch import (Job, ProcessExecutor, ResultStore, StoreError, pairwise, plan_jobs, run_batch,
-                                     run_job, sim_config_from_dict, sim_config_to_dict, summarise, wilson_interval)
+from immunav.framework.batch import (
+    Job,
+    ProcessExecutor,
+    ResultStore,
+    StoreError,
+    pairwise,
+    plan_jobs,
+    run_batch,
+    run_job,
+    sim_config_from_dict,
+    sim_config_to_dict,
+    summarise,
+    wilson_interval,
+)
 from immunav.framework.batch.store import APPLICATION_ID
 
 FAST = SimConfig(world=replace(WorldConfig(), motion="kinematic"), time_limit=40.0)
@@ -40,12 +52,16 @@ def test_sim_config_round_trips_through_json():
         sim_config_from_dict({**sim_config_to_dict(cfg), "warp": 9})
 
 
-@pytest.mark.parametrize("args, exc, match", [
-    ((["no-such-arbiter"], ["one-door-v0"], [0]), PluginError, "unknown arbiter 'no-such-arbiter'"),
-    ((["random"], ["no-such-room"], [0]), PluginError, "unknown scenario 'no-such-room'"),
-    ((["random:warp=9"], ["one-door-v0"], [0]), ConfigError, "unknown option"),
-    ((["random"], ["one-door-v0"], []), ConfigError, "no seeds"),
-], ids=["arbiter", "scenario", "option", "no-seeds"])
+@pytest.mark.parametrize(
+    "args, exc, match",
+    [
+        ((["no-such-arbiter"], ["one-door-v0"], [0]), PluginError, "unknown arbiter 'no-such-arbiter'"),
+        ((["random"], ["no-such-room"], [0]), PluginError, "unknown scenario 'no-such-room'"),
+        ((["random:warp=9"], ["one-door-v0"], [0]), ConfigError, "unknown option"),
+        ((["random"], ["one-door-v0"], []), ConfigError, "no seeds"),
+    ],
+    ids=["arbiter", "scenario", "option", "no-seeds"],
+)
 def test_plan_rejects_bad_input_before_running(args, exc, match):
     with pytest.raises(exc, match=match):
         plan_jobs(*args)
@@ -53,8 +69,11 @@ def test_plan_rejects_bad_input_before_running(args, exc, match):
 
 # ---------------------------------------------------------------------------------------------- store
 def _fake_result(t: float = 5.0) -> dict:
-    return {"metrics": {"passed": True, "time_s": t, "collisions": 0, "path_m": 1.0, "fitness": 1 / t},
-            "wall_s": 0.1, "versions": {"python": "3"}}
+    return {
+        "metrics": {"passed": True, "time_s": t, "collisions": 0, "path_m": 1.0, "fitness": 1 / t},
+        "wall_s": 0.1,
+        "versions": {"python": "3"},
+    }
 
 
 def test_store_adds_each_episode_once_and_reports_what_is_missing(tmp_path):
@@ -146,9 +165,12 @@ def test_wilson_interval_matches_known_values():
 
 
 def _row(arb: str, t: float, passed: bool = True, coll: int = 0):
-    return SimpleNamespace(arbiter=arb, scenario="s", settings="default",
-                           metrics={"passed": passed, "time_s": t, "collisions": coll, "path_m": 1.0,
-                                    "fitness": 1 / (t + 500 * coll)})
+    return SimpleNamespace(
+        arbiter=arb,
+        scenario="s",
+        settings="default",
+        metrics={"passed": passed, "time_s": t, "collisions": coll, "path_m": 1.0, "fitness": 1 / (t + 500 * coll)},
+    )
 
 
 def test_summary_and_pairwise_tests():

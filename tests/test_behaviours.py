@@ -11,8 +11,11 @@ from immunav.framework import Behaviour, LaserSpec, SimConfig, Simulation, Sonar
 
 
 def _sim(motion: str = "dynamic") -> Simulation:
-    cfg = SimConfig(world=WorldConfig(motion=motion, wheel_noise=0.0, laser=LaserSpec(noise_std=0.0),
-                                      sonar=SonarSpec(noise_std=0.0)))
+    cfg = SimConfig(
+        world=WorldConfig(
+            motion=motion, wheel_noise=0.0, laser=LaserSpec(noise_std=0.0), sonar=SonarSpec(noise_std=0.0)
+        )
+    )
     return Simulation(scenarios().create("one-door-v0"), 1, cfg)
 
 
@@ -22,7 +25,7 @@ def _run(sim: Simulation, b: Behaviour, pose, max_steps: int = 60) -> tuple[np.n
     w = sim.world
     sim.place(np.array([pose]))
     start = w.robots[0].pose.copy()
-    for n in range(1, max_steps + 1):
+    for n in range(1, max_steps + 1):  # noqa: B007 - n is the result
         sim.step(behaviours={0: int(b)})
         if sim.observations[0].running_done:
             break
@@ -32,9 +35,16 @@ def _run(sim: Simulation, b: Behaviour, pose, max_steps: int = 60) -> tuple[np.n
 
 
 @pytest.mark.parametrize("motion", ["dynamic", "kinematic"])
-@pytest.mark.parametrize("b,angle", [(Behaviour.TURN_RIGHT_25, -25), (Behaviour.TURN_LEFT_25, 25),
-                                     (Behaviour.TURN_RIGHT_45, -45), (Behaviour.TURN_LEFT_45, 45)],
-                         ids=lambda v: getattr(v, "name", str(v)))
+@pytest.mark.parametrize(
+    "b,angle",
+    [
+        (Behaviour.TURN_RIGHT_25, -25),
+        (Behaviour.TURN_LEFT_25, 25),
+        (Behaviour.TURN_RIGHT_45, -45),
+        (Behaviour.TURN_LEFT_45, 45),
+    ],
+    ids=lambda v: getattr(v, "name", str(v)),
+)
 def test_turns_in_place_turn_by_their_angle(motion, b, angle) -> None:
     sim = _sim(motion)
     try:
@@ -68,8 +78,11 @@ def test_reverse_backs_off_5_cm() -> None:
     assert end[1] - start[1] == pytest.approx(-0.05, abs=0.01)
 
 
-@pytest.mark.parametrize("b,angle", [(Behaviour.FORWARD_LEFT_25, 25), (Behaviour.FORWARD_RIGHT_45, -45)],
-                         ids=lambda v: getattr(v, "name", str(v)))
+@pytest.mark.parametrize(
+    "b,angle",
+    [(Behaviour.FORWARD_LEFT_25, 25), (Behaviour.FORWARD_RIGHT_45, -45)],
+    ids=lambda v: getattr(v, "name", str(v)),
+)
 def test_forward_arcs_turn_while_driving(b, angle) -> None:
     sim = _sim()
     try:

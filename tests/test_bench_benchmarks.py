@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -27,8 +26,7 @@ def test_parallel_benchmark_reports_both_worker_counts():
     assert res["speedup"] == pytest.approx(two["episodes_per_s"] / one["episodes_per_s"], abs=0.01)
     assert res["meets_target"] == (res["speedup"] >= res["target"])
     # both ran the very same episodes: the same simulated seconds in all
-    assert one["simulated_s_per_s"] * one["wall_s"] == pytest.approx(two["simulated_s_per_s"] * two["wall_s"],
-                                                                     rel=0.01)
+    assert one["simulated_s_per_s"] * one["wall_s"] == pytest.approx(two["simulated_s_per_s"] * two["wall_s"], rel=0.01)
 
 
 def test_paper_table_puts_the_paper_beside_ours(tmp_path):
@@ -54,8 +52,12 @@ def test_learning_benchmark_reports_curves_and_targets(tmp_path):
     assert len(res["conditions"]["hand, learning"]["curve_time_s"]) == 2
     assert res["long"]["cycles"] == 3 and res["long"]["at_limit"] == 0
     assert res["long"]["max_drift"] <= res["long"]["bound"] + 1e-9
-    assert set(res["targets"]) >= {"a_hand_learning_no_worse", "b_naive_late_half_of_early",
-                                   "c_no_affinity_at_clip", "c_first_cycle_still_passes"}
+    assert set(res["targets"]) >= {
+        "a_hand_learning_no_worse",
+        "b_naive_late_half_of_early",
+        "c_no_affinity_at_clip",
+        "c_first_cycle_still_passes",
+    }
     assert "targets:" in mod.format_result(res)
     assert mod.plot(res, tmp_path / "curve.png").stat().st_size > 1000
 
@@ -65,7 +67,7 @@ def test_ablation_benchmark_pairs_every_cell():
     res = mod.run(seeds=2, cycles=1, scenarios=("one-door-v0",))
     block = res["scenarios"]["one-door-v0"]
     assert len(block["cells"]) == 4 and all(c["cycles"] == 2 for c in block["cells"].values())
-    assert [t["comparison"] for t in block["tests"]][0] == "idiotope on vs off, no learning"
+    assert next(t["comparison"] for t in block["tests"]) == "idiotope on vs off, no learning"
     assert all(0 <= t["wilcoxon_p"] <= 1 for t in block["tests"])
     assert block["cells"]["idiotope on, learning off"]["idiotope_changed_share"] is not None
     assert "Wilcoxon p" in mod.format_result(res)
@@ -75,6 +77,7 @@ def test_compare_benchmark_json_keeps_one_entry_per_arbiter():
     mod = _load("compare")
     rows = mod.run(seeds=2, rows=("random-stimulated", "idiotypic"), behaviours="primitive")
     assert [r["arbiter"] for r in rows] == ["random-stimulated", "idiotypic"]
-    assert all({"arbiter", "success_rate", "mean_time_s", "collisions_per_episode", "mean_fitness"} <= set(r)
-               for r in rows)
+    assert all(
+        {"arbiter", "success_rate", "mean_time_s", "collisions_per_episode", "mean_fitness"} <= set(r) for r in rows
+    )
     assert rows[0]["time_ratio_vs_rs"] == 1.0 and set(mod.targets(rows)) == set(mod.TARGETS)

@@ -39,8 +39,9 @@ def db(tmp_path_factory) -> Path:
 def test_batch_stores_every_episode_with_its_provenance(db, capsys):
     with ResultStore(db, readonly=True) as st:
         rows = st.rows()
-    assert sorted((r.arbiter, r.seed) for r in rows) == [(a, s) for a in ("idiotypic-v0", "random-v0")
-                                                         for s in range(3)]
+    assert sorted((r.arbiter, r.seed) for r in rows) == [
+        (a, s) for a in ("idiotypic-v0", "random-v0") for s in range(3)
+    ]
     r = rows[0]
     assert r.config["sim"]["world"]["motion"] == "kinematic" and r.config["sim"]["time_limit"] == 40.0
     assert {"python", "immunav", "pybullet", "numpy"} <= set(r.versions) and r.backend == "process"
@@ -58,8 +59,19 @@ def test_same_command_again_runs_nothing(db, capsys):
 
 def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):
     capsys.readouterr()
-    assert _bench("--summary-only", "--db", str(db), "--json", "--csv", str(tmp_path / "s.csv"),
-                  "--plots", str(tmp_path / "figs")) == 0
+    assert (
+        _bench(
+            "--summary-only",
+            "--db",
+            str(db),
+            "--json",
+            "--csv",
+            str(tmp_path / "s.csv"),
+            "--plots",
+            str(tmp_path / "figs"),
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     by_arb = {g["arbiter"]: g for g in out["summary"]}
     assert by_arb["idiotypic-v0"]["runs"] == 3 and by_arb["idiotypic-v0"]["passed"] == 3
@@ -93,18 +105,23 @@ def test_summary_only_reads_a_read_only_file(db, tmp_path, capsys):
 
 # ---------------------------------------------------------------------------------------------- bad input
 def _one_error_line(capsys, match: str) -> None:
-    err = [line for line in capsys.readouterr().err.splitlines() 
-           if not line.startswith(("pybullet build", "bench: "))]  # progress notes
+    err = [
+        line for line in capsys.readouterr().err.splitlines() if not line.startswith(("pybullet build", "bench: "))
+    ]  # progress notes
     assert len(err) == 1 and err[0].startswith("immunav bench: error: ") and match in err[0], err
 
 
-@pytest.mark.parametrize("args, match", [
-    (["--arbiters", "nope"], "unknown arbiter 'nope'"),
-    (["--scenarios", "nowhere-v0"], "unknown scenario 'nowhere-v0'"),
-    (["--arbiters", "random:warp=9"], "unknown option(s) warp"),
-    (["--seeds", "0"], "--seeds must be >= 1, got 0"),
-    (["--workers", "0"], "--workers must be >= 1"),
-], ids=["arbiter", "scenario", "option", "zero-seeds", "zero-workers"])
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        (["--arbiters", "nope"], "unknown arbiter 'nope'"),
+        (["--scenarios", "nowhere-v0"], "unknown scenario 'nowhere-v0'"),
+        (["--arbiters", "random:warp=9"], "unknown option(s) warp"),
+        (["--seeds", "0"], "--seeds must be >= 1, got 0"),
+        (["--workers", "0"], "--workers must be >= 1"),
+    ],
+    ids=["arbiter", "scenario", "option", "zero-seeds", "zero-workers"],
+)
 def test_bad_request_is_one_line_exit_2_and_touches_nothing(tmp_path, capsys, db, args, match):
     fresh = tmp_path / "new.sqlite"
     assert _bench(*args, "--db", str(fresh), *FAST) == 2
@@ -135,11 +152,15 @@ def _other_schema(p: Path) -> None:
     con.close()
 
 
-@pytest.mark.parametrize("make, match", [
-    (_corrupt, "is not a usable SQLite database"),
-    (_foreign, "is not an immunav results database"),
-    (_other_schema, "has schema version 7"),
-], ids=["corrupt", "foreign", "schema"])
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (_corrupt, "is not a usable SQLite database"),
+        (_foreign, "is not an immunav results database"),
+        (_other_schema, "has schema version 7"),
+    ],
+    ids=["corrupt", "foreign", "schema"],
+)
 def test_unusable_database_is_one_line_exit_2_and_left_untouched(tmp_path, capsys, make, match):
     path = tmp_path / "x.sqlite"
     make(path)
@@ -177,15 +198,32 @@ def test_full_disk_stops_with_one_line_and_keeps_what_was_stored(db, tmp_path, c
     monkeypatch.undo()
     with ResultStore(path, readonly=True) as st:
         rows = st.rows()
-    assert [(r.id, r.metrics, r.config) for r in rows][:len(kept)] == kept
+    assert [(r.id, r.metrics, r.config) for r in rows][: len(kept)] == kept
 
 
 # ---------------------------------------------------------------------------------------------- kill -9
 def test_kill_9_mid_batch_then_the_same_command_runs_only_what_is_missing(tmp_path):
     path = tmp_path / "k.sqlite"
     cli = "import sys; from immunav.framework.cli import main; sys.exit(main())"  # the `immunav` script
-    cmd = [sys.executable, "-c", cli, "bench", "--arbiters", "random", "--seeds", "12", "--workers", "1",
-           "--db", str(path), "--motion", "kinematic", "--time-limit", "60", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-c",
+        cli,
+        "bench",
+        "--arbiters",
+        "random",
+        "--seeds",
+        "12",
+        "--workers",
+        "1",
+        "--db",
+        str(path),
+        "--motion",
+        "kinematic",
+        "--time-limit",
+        "60",
+        "--no-progress",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
@@ -229,8 +267,9 @@ def test_a_row_is_a_run_of_cycles_and_the_protocol_is_in_its_key(tmp_path, capsy
         rows = st.rows()
     runs = [r for r in rows if r.config["sim"]["cycles"] == 3]
     single = [r for r in rows if r.config["sim"]["cycles"] is None]  # the default: one cycle
-    assert len(runs) == len(single) == 2 and {r.job.config_key for r in runs}.isdisjoint(r.job.config_key
-                                                                                          for r in single)
+    assert len(runs) == len(single) == 2 and {r.job.config_key for r in runs}.isdisjoint(
+        r.job.config_key for r in single
+    )
     assert all(len(r.metrics["per_cycle"]) == 3 and r.metrics["passes"] == 3 for r in runs)
     assert all(r.metrics["arbiter_stats"]["door_rewards"] >= 3 for r in runs)  # learning went on across cycles
     assert "cycles=3" in runs[0].settings and "behaviour_set" not in runs[0].settings  # primitive: the default

@@ -20,8 +20,23 @@ def _immunav(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_run_json_has_the_metrics(capsys) -> None:
-    assert main(["run", "--scenario", "one-door-v0", "--arbiter", "random", "--seed", "0", "--json",
-                 "--motion", "kinematic"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "--scenario",
+                "one-door-v0",
+                "--arbiter",
+                "random",
+                "--seed",
+                "0",
+                "--json",
+                "--motion",
+                "kinematic",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert {"passed", "time_s", "collisions", "path_m", "fitness", "seed"} <= set(out)
     assert out["seed"] == 0 and out["arbiter"] == "random"
@@ -34,33 +49,41 @@ def test_run_episodes_prints_each_and_a_summary(capsys) -> None:
     assert lines[3].startswith("summary: 3 episodes")
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["run", "--arbiter", "nope"], "unknown arbiter 'nope'; known: "),
-    (["run", "--scenario", "moon-v0"], "unknown scenario 'moon-v0'"),
-    (["run", "--seed", "-1"], "seeds are >= 0"),
-    (["run", "--episodes", "0"], "must be >= 1"),
-    (["run", "--arbiter-opt", "hold_s=abc"], "hold_s='abc'"),
-    (["run", "--arbiter-opt", "colour=red"], "valid options: hold_s"),
-    (["run", "--laser-noise", "x"], "is not a number"),
-    (["run", "--trace", "t.txt"], "must end in .csv or .jsonl"),
-    (["run", "--cycles", "0"], "--cycles: must be >= 1, got 0"),
-    (["run", "--budget-s", "0"], "--budget-s: must be a finite number > 0, got 0"),
-    (["run", "--budget-s", "-5"], "--budget-s: must be a finite number > 0"),
-    (["run", "--budget-s", "inf"], "--budget-s: must be a finite number > 0, got inf"),
-    (["run", "--laser-beams", "2"], "--laser-beams: must be >= 3"),
-    (["run", "--behaviours", "planners"], "unknown behaviour set 'planners'; valid: primitive, assisted"),
-    (["run", "--arbiter", "idiotypic", "--behaviours", "assisted", "--arbiter-opt", f"mapping={PRIMITIVE}"],
-     "is for the primitive behaviour set, but the simulation runs the assisted set"),
-    (["bench", "--arbiters", "idiotypic:mapping=" + PRIMITIVE, "--behaviours", "assisted", "--db", "x.sqlite"],
-     "is for the primitive behaviour set"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["run", "--arbiter", "nope"], "unknown arbiter 'nope'; known: "),
+        (["run", "--scenario", "moon-v0"], "unknown scenario 'moon-v0'"),
+        (["run", "--seed", "-1"], "seeds are >= 0"),
+        (["run", "--episodes", "0"], "must be >= 1"),
+        (["run", "--arbiter-opt", "hold_s=abc"], "hold_s='abc'"),
+        (["run", "--arbiter-opt", "colour=red"], "valid options: hold_s"),
+        (["run", "--laser-noise", "x"], "is not a number"),
+        (["run", "--trace", "t.txt"], "must end in .csv or .jsonl"),
+        (["run", "--cycles", "0"], "--cycles: must be >= 1, got 0"),
+        (["run", "--budget-s", "0"], "--budget-s: must be a finite number > 0, got 0"),
+        (["run", "--budget-s", "-5"], "--budget-s: must be a finite number > 0"),
+        (["run", "--budget-s", "inf"], "--budget-s: must be a finite number > 0, got inf"),
+        (["run", "--laser-beams", "2"], "--laser-beams: must be >= 3"),
+        (["run", "--behaviours", "planners"], "unknown behaviour set 'planners'; valid: primitive, assisted"),
+        (
+            ["run", "--arbiter", "idiotypic", "--behaviours", "assisted", "--arbiter-opt", f"mapping={PRIMITIVE}"],
+            "is for the primitive behaviour set, but the simulation runs the assisted set",
+        ),
+        (
+            ["bench", "--arbiters", "idiotypic:mapping=" + PRIMITIVE, "--behaviours", "assisted", "--db", "x.sqlite"],
+            "is for the primitive behaviour set",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_code_2(args, needle) -> None:
     r = _immunav(*args)
     assert r.returncode == 2
     assert needle in r.stderr
     assert "Traceback" not in r.stderr
     assert [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")] == [
-        next(ln for ln in r.stderr.splitlines() if "error:" in ln)]  # one line, no usage dump
+        next(ln for ln in r.stderr.splitlines() if "error:" in ln)
+    ]  # one line, no usage dump
 
 
 def test_run_of_cycles_prints_passes_and_the_run_time(capsys) -> None:
@@ -82,7 +105,10 @@ def test_trace_writes_every_decision(tmp_path) -> None:
 
 def test_gui_without_a_display_is_a_clear_error(monkeypatch) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
-    r = subprocess.run([sys.executable, "-m", "immunav.framework.cli", "run", "--gui", "--time-limit", "1"],
-                       capture_output=True, text=True, env={k: v for k, v in __import__("os").environ.items()
-                                                            if k != "DISPLAY"})
+    r = subprocess.run(
+        [sys.executable, "-m", "immunav.framework.cli", "run", "--gui", "--time-limit", "1"],
+        capture_output=True,
+        text=True,
+        env={k: v for k, v in __import__("os").environ.items() if k != "DISPLAY"},
+    )
     assert r.returncode == 2 and "needs a display" in r.stderr and "Traceback" not in r.stderr

@@ -70,21 +70,25 @@ class NoDescription(Forward):
     description = ""
 
 
-@pytest.mark.parametrize("cls, message", [
-    (OutOfRange, "outside 0..11"),
-    (ReturnsFloat, "must return an int"),
-    (GlobalRandom, "diverge"),
-    (Leaky, r"reset\(\) must clear"),
-    (BadTrace, "JSON-serialisable"),
-    (NoDescription, "description"),
-], ids=lambda v: v if isinstance(v, str) else v.__name__)
+@pytest.mark.parametrize(
+    "cls, message",
+    [
+        (OutOfRange, "outside 0..11"),
+        (ReturnsFloat, "must return an int"),
+        (GlobalRandom, "diverge"),
+        (Leaky, r"reset\(\) must clear"),
+        (BadTrace, "JSON-serialisable"),
+        (NoDescription, "description"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else v.__name__,
+)
 def test_check_arbiter_catches(cls, message):
     with pytest.raises(ConformanceError, match=message):
         check_arbiter(cls, seconds=2.0)
 
 
 def test_check_arbiter_checks_the_version_against_the_id():
-    with pytest.raises(ConformanceError, match="the id says version 1 but Forward.version is 0"):
+    with pytest.raises(ConformanceError, match=r"the id says version 1 but Forward\.version is 0"):
         check_arbiter(Forward, plugin_id="forward-v1", seconds=1.0)
     assert check_arbiter(Forward(), plugin_id="forward-v0", seconds=1.0)["behaviours_used"] == [3]
 
@@ -104,9 +108,13 @@ class Room(Scenario):
 
     def make_arena(self, rng):
         w = self.config.door_width
-        return Arena(boxes=enclosure_walls(1.0, 1.0, doors={"north": [(0.0, w)]}),
-                     start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),), goals=(Rect(-0.5, 0.52, 0.5, 1.0),),
-                     doors=((0.0, 0.51, w, np.pi / 2),), bounds=Rect(-0.52, -0.52, 0.52, 1.0))
+        return Arena(
+            boxes=enclosure_walls(1.0, 1.0, doors={"north": [(0.0, w)]}),
+            start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
+            goals=(Rect(-0.5, 0.52, 0.5, 1.0),),
+            doors=((0.0, 0.51, w, np.pi / 2),),
+            bounds=Rect(-0.52, -0.52, 0.52, 1.0),
+        )
 
 
 class NarrowDoor(Room):
@@ -117,9 +125,13 @@ class NarrowDoor(Room):
 class Shuffled(Room):
     def make_arena(self, rng):
         arena = super().make_arena(rng)
-        return Arena(arena.boxes, start_regions=(Rect(-0.5, -0.5, float(np.random.default_rng().uniform(0, .4)),
-                                                      0.0),),
-                     goals=arena.goals, doors=arena.doors, bounds=arena.bounds)
+        return Arena(
+            arena.boxes,
+            start_regions=(Rect(-0.5, -0.5, float(np.random.default_rng().uniform(0, 0.4)), 0.0),),
+            goals=arena.goals,
+            doors=arena.doors,
+            bounds=arena.bounds,
+        )
 
 
 class Crowded(Room):
@@ -130,11 +142,15 @@ def test_check_scenario_passes_a_good_room():
     assert check_scenario(Room, plugin_id="room-v0")["max_robots"] == 1
 
 
-@pytest.mark.parametrize("cls, message", [
-    (NarrowDoor, "cannot reach goal 0"),
-    (Shuffled, "two different arenas for seed 0"),
-    (Crowded, "cannot start max_robots = 500 robots: Crowded: no room to start robot"),
-], ids=lambda v: v if isinstance(v, str) else v.__name__)
+@pytest.mark.parametrize(
+    "cls, message",
+    [
+        (NarrowDoor, "cannot reach goal 0"),
+        (Shuffled, "two different arenas for seed 0"),
+        (Crowded, "cannot start max_robots = 500 robots: Crowded: no room to start robot"),
+    ],
+    ids=lambda v: v if isinstance(v, str) else v.__name__,
+)
 def test_check_scenario_catches(cls, message):
     with pytest.raises(ConformanceError, match=message):
         check_scenario(cls, seeds=(0,))

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from immunav.framework import (Arbiter, Behaviour, SimConfig, WorldConfig, arbiters, run_cycles, run_episode,
-                               scenarios)
+from immunav.framework import Arbiter, Behaviour, SimConfig, WorldConfig, arbiters, run_cycles, run_episode, scenarios
 
 FAST = SimConfig(world=WorldConfig(motion="kinematic"))
 
@@ -34,8 +33,7 @@ def one_door():
 
 
 def test_every_cycle_starts_afresh_in_region_b_of_the_same_arena(one_door):
-    res = run_cycles(one_door, arbiters().create("idiotypic"), 3, SimConfig(world=FAST.world, cycles=4),
-                     record=True)
+    res = run_cycles(one_door, arbiters().create("idiotypic"), 3, SimConfig(world=FAST.world, cycles=4), record=True)
     starts = np.array([c.trajectory[0, 0] for c in res.cycles])
     assert len(res.cycles) == 4 and res.metrics.cycles == 4 == res.metrics.passes
     assert (starts[:, 1] < 0).all()  # region B: the half away from the door
@@ -110,9 +108,15 @@ def test_learnt_affinities_are_carried_from_cycle_to_cycle(one_door):
     np.testing.assert_array_equal(arb.reinforcer.initial, start)  # and still anchored to the starting mapping
 
 
-@pytest.mark.parametrize("kwargs,needle", [({"cycles": 0}, "cycles must be"), ({"budget_s": 0.0}, "budget_s"),
-                                           ({"budget_s": float("inf")}, "finite"),
-                                           ({"behaviour_set": "planner"}, "unknown behaviour set")])
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"cycles": 0}, "cycles must be"),
+        ({"budget_s": 0.0}, "budget_s"),
+        ({"budget_s": float("inf")}, "finite"),
+        ({"behaviour_set": "planner"}, "unknown behaviour set"),
+    ],
+)
 def test_bad_protocol_settings_are_refused(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
         SimConfig(**kwargs)

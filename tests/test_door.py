@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 
 from immunav.framework import detect_doors
-from immunav.framework.nav.door import (DOOR_BIAS_K, DOOR_TOL, DoorTracker, angle_omega, angle_phi, door_distance,
-                                    door_width, heading_deviation)
+from immunav.framework.nav.door import (
+    DOOR_BIAS_K,
+    DOOR_TOL,
+    DoorTracker,
+    angle_omega,
+    angle_phi,
+    door_distance,
+    door_width,
+    heading_deviation,
+)
 
 ANGLES = np.radians(np.linspace(-90, 90, 181))
 
@@ -120,8 +128,9 @@ def _acceptance(gap: float, scans: int = 300) -> float:
     B with the door in view, in which a 0.22 m door is recognised in the one-door room whose gap is ``gap``."""
     from immunav.framework import SimConfig, Simulation, WorldConfig, scenarios
 
-    sim = Simulation(scenarios().create("one-door-v0", {"door_width": gap}), 1, SimConfig(world=WorldConfig(
-        motion="kinematic")))
+    sim = Simulation(
+        scenarios().create("one-door-v0", {"door_width": gap}), 1, SimConfig(world=WorldConfig(motion="kinematic"))
+    )
     try:
         sim.reset(0)
         rng = np.random.default_rng(1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from immunav.framework import Box, Rect, enclosure_walls, scenarios
+from immunav.framework import Arena, Box, Cylinder, Rect, enclosure_walls, scenarios
 
 
 @pytest.fixture
@@ -49,8 +49,6 @@ def test_starts_are_in_region_b_clear_of_walls_any_heading() -> None:
 
 def test_clearance_of_a_point() -> None:
     walls = enclosure_walls(1.0, 1.0)
-    from immunav.framework import Arena
-
     a = Arena(boxes=walls, start_regions=(Rect(-0.5, -0.5, 0.5, 0.5),))
     assert a.clearance(0.0, 0.0) == pytest.approx(0.5)
     assert a.clearance(0.4, 0.1) == pytest.approx(0.1)
@@ -65,11 +63,14 @@ def test_bad_geometry_is_refused_with_the_reason() -> None:
         Box("b", 0, 0, 0.0, 1.0)
 
 
-def _box_and_post() -> "Arena":
-    from immunav.framework import Arena, Cylinder
+def _box_and_post() -> Arena:
+    from immunav.framework import Arena
 
-    return Arena(boxes=(Box("block", 0.0, 0.0, 0.2, 0.1),), cylinders=(Cylinder("post", 0.6, 0.0, 0.05),),
-                 start_regions=(Rect(-1, -1, 1, 1),))
+    return Arena(
+        boxes=(Box("block", 0.0, 0.0, 0.2, 0.1),),
+        cylinders=(Cylinder("post", 0.6, 0.0, 0.05),),
+        start_regions=(Rect(-1, -1, 1, 1),),
+    )
 
 
 def test_clearance_is_signed_and_exact_for_boxes_and_cylinders() -> None:
@@ -92,21 +93,25 @@ def test_clearance_grid_is_the_clearance_at_every_point() -> None:
 
 
 def test_free_space_connectivity_finds_a_wall_that_cuts_the_room_and_a_gap_that_does_not() -> None:
-    from immunav.framework import Arena
     from immunav.framework.sim.geometry import unreachable_stages
 
     walls = enclosure_walls(1.0, 1.0, doors={"north": [(0.0, 0.22)]})
     goal = (Rect(-5.0, 0.52, 5.0, 5.0),)
-    open_room = Arena(boxes=walls, start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),), goals=goal,
-                      bounds=Rect(-0.52, -0.52, 0.52, 1.0))
+    open_room = Arena(
+        boxes=walls, start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),), goals=goal, bounds=Rect(-0.52, -0.52, 0.52, 1.0)
+    )
     assert unreachable_stages(open_room, 0.06) == []
     cut = Box("cut", 0.0, 0.1, 0.5, 0.01)  # wall to wall across the room
-    closed = Arena(boxes=walls + (cut,), start_regions=open_room.start_regions, goals=goal, bounds=open_room.bounds)
+    closed = Arena(boxes=(*walls, cut), start_regions=open_room.start_regions, goals=goal, bounds=open_room.bounds)
     [why] = unreachable_stages(closed, 0.06)
     assert "cannot reach goal 0" in why
     gap = tuple(enclosure_walls(1.0, 1.0, doors={"north": [(0.0, 0.22)]}))  # a 0.15 m gap at the east end
-    narrow = Arena(boxes=gap + (Box("cut", -0.075, 0.1, 0.425, 0.01),), start_regions=open_room.start_regions,
-                   goals=goal, bounds=open_room.bounds)
+    narrow = Arena(
+        boxes=(*gap, Box("cut", -0.075, 0.1, 0.425, 0.01)),
+        start_regions=open_room.start_regions,
+        goals=goal,
+        bounds=open_room.bounds,
+    )
     assert unreachable_stages(narrow, 0.06) == [] and unreachable_stages(narrow, 0.08) != []  # 0.15 vs 0.16 m
 
 
@@ -122,8 +127,6 @@ def test_enclosure_walls_split_at_doors_omit_sides_and_carry_a_prefix() -> None:
 
 
 def test_rect_and_arena_refuse_what_cannot_be() -> None:
-    from immunav.framework import Arena
-
     r = Rect(0.0, 0.0, 1.0, 0.5)
     assert r.contains_disc(0.5, 0.25, 0.2) and not r.contains_disc(0.5, 0.25, 0.3) and r.contains(1.0, 0.5)
     with pytest.raises(ValueError, match="xmin < xmax"):

@@ -8,8 +8,16 @@ import networkx as nx
 import numpy as np
 import pytest
 
+from immunav.framework.analysis.graph import (
+    analyse,
+    build_graph,
+    components,
+    cycles,
+    export_graph,
+    strengths,
+    strongest,
+)
 from immunav.framework.cli import main
-from immunav.framework.analysis.graph import analyse, build_graph, components, cycles, export_graph, strengths, strongest
 
 
 @pytest.fixture
@@ -48,7 +56,7 @@ def test_export_round_trips(G, tmp_path, suffix, reader):
     back = reader(path)
     assert set(back.nodes) == set(G.nodes) and back.number_of_edges() == G.number_of_edges()
     assert float(back["y"]["b"]["weight"]) == -2.0
-    with pytest.raises(ValueError, match="graphml or .gexf"):
+    with pytest.raises(ValueError, match=r"graphml or \.gexf"):
         export_graph(G, tmp_path / "n.txt")
 
 

@@ -10,7 +10,16 @@ import numpy as np
 import pytest
 
 from immunav.agents.idiotypic import IdiotypicArbiter, IdiotypicConfig, Mapping
-from immunav.framework import ConfigError, LaserSpec, SimConfig, Simulation, WorldConfig, arbiters, run_episode, scenarios
+from immunav.framework import (
+    ConfigError,
+    LaserSpec,
+    SimConfig,
+    Simulation,
+    WorldConfig,
+    arbiters,
+    run_episode,
+    scenarios,
+)
 from immunav.framework.cli import main
 
 HEAVY = SimConfig(world=WorldConfig(laser=LaserSpec(noise_std=0.02), wheel_noise=0.2))

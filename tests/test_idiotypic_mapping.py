@@ -33,16 +33,26 @@ def test_round_trip_through_a_file(tmp_path):
     assert data["paratope"]["forward"]["open_space"] == 0.123
 
 
-@pytest.mark.parametrize("patch, message", [
-    ({"paratope": {"fly": {"stuck": 1}}}, "unknown antibody 'fly'"),
-    ({"paratope": {"reverse": {"rain": 1}}}, "unknown antigen 'rain'"),
-    ({"paratope": {"reverse": {"stuck": "high"}}}, "finite number"),
-    ({"idiotope": [{"recogniser": "reverse", "recognised": "search"}]}, "needs"),
-    ({"idiotope": [{"recogniser": "reverse", "recognised": "search", "affinity": 1},
-                   {"recogniser": "reverse", "recognised": "search", "affinity": 2}]}, "twice"),
-    ({"format": "other"}, "'format' must be"),
-    ({"colour": "red"}, "unknown key"),
-])
+@pytest.mark.parametrize(
+    "patch, message",
+    [
+        ({"paratope": {"fly": {"stuck": 1}}}, "unknown antibody 'fly'"),
+        ({"paratope": {"reverse": {"rain": 1}}}, "unknown antigen 'rain'"),
+        ({"paratope": {"reverse": {"stuck": "high"}}}, "finite number"),
+        ({"idiotope": [{"recogniser": "reverse", "recognised": "search"}]}, "needs"),
+        (
+            {
+                "idiotope": [
+                    {"recogniser": "reverse", "recognised": "search", "affinity": 1},
+                    {"recogniser": "reverse", "recognised": "search", "affinity": 2},
+                ]
+            },
+            "twice",
+        ),
+        ({"format": "other"}, "'format' must be"),
+        ({"colour": "red"}, "unknown key"),
+    ],
+)
 def test_malformed_files_are_rejected_with_the_reason(tmp_path, patch, message):
     data = default_mapping().to_dict()
     data.update(patch)

@@ -117,8 +117,17 @@ def _reference_primitive(a: set[Antigen]) -> set[Behaviour]:
 def _situations():
     for known, open_, left, centre, right, stuck, behind in itertools.product([0, 1], repeat=7):
         a = {A.TARGET_KNOWN if known else A.TARGET_UNKNOWN, A.OPEN_SPACE if open_ else A.CLUTTERED}
-        a |= {x for x, on in ((A.OBJECT_LEFT, left), (A.OBJECT_CENTRE, centre), (A.OBJECT_RIGHT, right),
-                              (A.STUCK, stuck), (A.OBSTACLE_BEHIND, behind)) if on}
+        a |= {
+            x
+            for x, on in (
+                (A.OBJECT_LEFT, left),
+                (A.OBJECT_CENTRE, centre),
+                (A.OBJECT_RIGHT, right),
+                (A.STUCK, stuck),
+                (A.OBSTACLE_BEHIND, behind),
+            )
+            if on
+        }
         yield a
 
 
@@ -135,8 +144,9 @@ def _winners(behaviour_set: str):
         yield a, Behaviour(w)
 
 
-@pytest.mark.parametrize("behaviour_set,reference", [("primitive", _reference_primitive),
-                                                     ("assisted", _reference_assisted)])
+@pytest.mark.parametrize(
+    "behaviour_set,reference", [("primitive", _reference_primitive), ("assisted", _reference_assisted)]
+)
 def test_default_paratope_alone_encodes_the_reactive_priorities(behaviour_set, reference):
     """In every one of the 128 consistent antigen combinations, the antigen-only equilibrium winner is the
     behaviour the mapping was designed to pick there."""
@@ -153,5 +163,10 @@ def test_the_assisted_mapping_never_selects_five_antibodies():
     """Documented in docs/idiotypic.md §2: its planners leave no situation to forward, the small turns and the
     sharp arcs (forward can only win through the idiotope)."""
     won = {w for _a, w in _winners("assisted")}
-    assert set(Behaviour) - won == {Behaviour.FORWARD, Behaviour.TURN_RIGHT_25, Behaviour.TURN_LEFT_25,
-                                    Behaviour.FORWARD_RIGHT_45, Behaviour.FORWARD_LEFT_45}
+    assert set(Behaviour) - won == {
+        Behaviour.FORWARD,
+        Behaviour.TURN_RIGHT_25,
+        Behaviour.TURN_LEFT_25,
+        Behaviour.FORWARD_RIGHT_45,
+        Behaviour.FORWARD_LEFT_45,
+    }

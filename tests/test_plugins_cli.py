@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from immunav.framework import Arbiter, Registry
-from immunav.framework import cli
+from immunav.framework import Arbiter, Registry, cli
 from immunav.framework.cli import plugins as plugins_command
 
 
@@ -13,8 +12,15 @@ def test_plugins_lists_every_builtin_with_version_origin_and_description(capsys)
     assert cli.main(["plugins"]) == 0
     out = capsys.readouterr().out
     lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
-    for plugin_id in ("random-v0", "subsumption-v0", "one-door-v0", "two-door-v0", "cluttered-v0",
-                      "two-room-v0", "arena-v0"):
+    for plugin_id in (
+        "random-v0",
+        "subsumption-v0",
+        "one-door-v0",
+        "two-door-v0",
+        "cluttered-v0",
+        "two-room-v0",
+        "arena-v0",
+    ):
         assert plugin_id in lines, out
         assert " v0 " in lines[plugin_id] and "built in" in lines[plugin_id]
     assert "Brooks-style layers" in lines["subsumption-v0"]
@@ -32,13 +38,17 @@ def test_plugins_lists_a_plugin_that_failed_with_its_error(capsys, monkeypatch):
     assert "one-door-v0" in out  # the scenarios still list
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--arbiter-opt", "hold_s=soon"], "option hold_s='soon' for arbiter random-v0 must be a number"),
-    (["--arbiter-opt", "speed=1"], "unknown option(s) speed for arbiter random-v0; valid options: hold_s"),
-    (["--scenario-opt", "door_width=wide"], "option door_width='wide' for scenario one-door-v0 must be a number"),
-    (["--scenario-opt", "doors=2"], "unknown option(s) doors for scenario one-door-v0; valid options:"),
-    (["--arbiter", "nope"], "unknown arbiter 'nope'; known:"),
-], ids=["arbiter-type", "arbiter-unknown", "scenario-type", "scenario-unknown", "unknown-plugin"])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--arbiter-opt", "hold_s=soon"], "option hold_s='soon' for arbiter random-v0 must be a number"),
+        (["--arbiter-opt", "speed=1"], "unknown option(s) speed for arbiter random-v0; valid options: hold_s"),
+        (["--scenario-opt", "door_width=wide"], "option door_width='wide' for scenario one-door-v0 must be a number"),
+        (["--scenario-opt", "doors=2"], "unknown option(s) doors for scenario one-door-v0; valid options:"),
+        (["--arbiter", "nope"], "unknown arbiter 'nope'; known:"),
+    ],
+    ids=["arbiter-type", "arbiter-unknown", "scenario-type", "scenario-unknown", "unknown-plugin"],
+)
 def test_bad_options_are_one_line_errors(argv, message, capsys):
     assert cli.main(["run", "--motion", "kinematic", "--time-limit", "1", *argv]) == 2
     err = capsys.readouterr().err
@@ -46,8 +56,22 @@ def test_bad_options_are_one_line_errors(argv, message, capsys):
 
 
 def test_options_reach_the_plugins(capsys):
-    argv = ["run", "--arbiter", "subsumption", "--arbiter-opt", "escape_turn_deg=25", "--scenario", "one-door",
-            "--scenario-opt", "door_width=0.3", "--motion", "kinematic", "--time-limit", "60", "--json"]
+    argv = [
+        "run",
+        "--arbiter",
+        "subsumption",
+        "--arbiter-opt",
+        "escape_turn_deg=25",
+        "--scenario",
+        "one-door",
+        "--scenario-opt",
+        "door_width=0.3",
+        "--motion",
+        "kinematic",
+        "--time-limit",
+        "60",
+        "--json",
+    ]
     assert cli.main(argv) == 0
     import json
 

@@ -52,7 +52,7 @@ def _search(sim, steps: int = 80) -> tuple[float, int, np.ndarray]:
     """Run search until it ends; (signed total turn, steps, displacement)."""
     start = sim.world.robots[0].pose.copy()
     turned, last = 0.0, start[2]
-    for n in range(1, steps + 1):
+    for n in range(1, steps + 1):  # noqa: B007 - n is the result
         sim.step(behaviours={0: int(Behaviour.SEARCH)})
         yaw = sim.world.robots[0].pose[2]
         turned += math.remainder(yaw - last, 2 * math.pi)

@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import (api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test,
-                             seed_test)
+from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test, seed_test
 
 import immunav.framework.envs.pz_env as pz
 from immunav.framework import ScenarioError, gym_env, parallel_env
@@ -41,8 +40,7 @@ def test_pettingzoo_seed_tests(n) -> None:
 
 def test_pettingzoo_render_test(monkeypatch) -> None:
     # "human" needs a display (the PyBullet GUI); headless, only rgb_array applies.
-    monkeypatch.setattr(ImmunavParallelEnv, "metadata", {**ImmunavParallelEnv.metadata,
-                                                         "render_modes": ["rgb_array"]})
+    monkeypatch.setattr(ImmunavParallelEnv, "metadata", {**ImmunavParallelEnv.metadata, "render_modes": ["rgb_array"]})
     render_test(lambda render_mode=None: pz.env(n_robots=2, render_mode=render_mode, **KIN))
 
 
@@ -146,7 +144,7 @@ def test_a_robot_that_passes_terminates_and_leaves_agents() -> None:
 def test_time_limit_truncates() -> None:
     env = parallel_env(n_robots=2, max_cycles=7, **KIN)
     env.reset(seed=0)
-    for k in range(7):
+    for _k in range(7):
         _, rew, term, trunc, _ = env.step({a: 1 for a in env.agents})  # turning in place never passes
     assert all(trunc.values()) and not any(term.values()) and env.agents == []
     assert all(r == pytest.approx(-(0.1 + 800) / 1000) for r in rew.values())

@@ -6,6 +6,7 @@ from __future__ import annotations
 import importlib.metadata as md
 import sys
 import textwrap
+
 import pytest
 
 from immunav.framework import Arbiter, PluginError, Registry, Scenario, arbiters, scenarios
@@ -17,8 +18,7 @@ GROUP = "immunav.arbiters"
 class FakeDistribution(md.Distribution):
     """An installed distribution that exists only in memory: METADATA and entry_points.txt."""
 
-    def __init__(self, name: str, entry_points: dict[str, str], version: str = "1.2.3",
-                 group: str = GROUP) -> None:
+    def __init__(self, name: str, entry_points: dict[str, str], version: str = "1.2.3", group: str = GROUP) -> None:
         self._files = {
             "METADATA": f"Metadata-Version: 2.1\nName: {name}\nVersion: {version}\n",
             "entry_points.txt": f"[{group}]\n" + "".join(f"{k} = {v}\n" for k, v in entry_points.items()),
@@ -39,7 +39,8 @@ def eps(*dists: FakeDistribution, group: str = GROUP) -> list[md.EntryPoint]:
 def plugin_modules(tmp_path_factory):
     """Importable modules behind the fake entry points."""
     root = tmp_path_factory.mktemp("fake_plugins")
-    (root / "fakeplug_good.py").write_text(textwrap.dedent('''
+    (root / "fakeplug_good.py").write_text(
+        textwrap.dedent('''
         from dataclasses import dataclass
         from immunav.framework import Arbiter
 
@@ -59,16 +60,20 @@ def plugin_modules(tmp_path_factory):
         class GoodV2(Good):
             version = 2
             description = "version two"
-    '''))
-    (root / "fakeplug_lazy.py").write_text(textwrap.dedent('''
+    ''')
+    )
+    (root / "fakeplug_lazy.py").write_text(
+        textwrap.dedent("""
         from immunav.framework import Arbiter
         class Lazy(Arbiter):
             description = "imported only when asked for"
             def decide(self, obs):
                 return 7
-    '''))
+    """)
+    )
     (root / "fakeplug_broken.py").write_text("import this_module_does_not_exist_anywhere\n")
-    (root / "fakeplug_wrong.py").write_text(textwrap.dedent('''
+    (root / "fakeplug_wrong.py").write_text(
+        textwrap.dedent("""
         class NotAnArbiter:
             pass
 
@@ -82,7 +87,8 @@ def plugin_modules(tmp_path_factory):
                 pass
             def decide(self, obs):
                 return 0
-    '''))
+    """)
+    )
     sys.path.insert(0, str(root))
     yield root
     sys.path.remove(str(root))
@@ -101,7 +107,12 @@ def test_fake_distribution_plugin_loads_with_its_origin():
     assert cls.__name__ == "Good" and issubclass(cls, Arbiter)
     [info] = reg.infos()
     assert (info.id, info.origin, info.description, info.error, info.version) == (
-        "good-v0", "acme-robots 1.2.3", "a good fake arbiter", None, 0)
+        "good-v0",
+        "acme-robots 1.2.3",
+        "a good fake arbiter",
+        None,
+        0,
+    )
 
 
 def test_entry_points_are_imported_lazily_on_first_lookup():
@@ -120,16 +131,22 @@ def test_bare_name_means_highest_version():
     assert reg.get("good-v0").version == 0
 
 
-@pytest.mark.parametrize("value, reason", [
-    ("fakeplug_broken:Anything", "ModuleNotFoundError: No module named 'this_module_does_not_exist_anywhere'"),
-    ("fakeplug_good:Missing", "AttributeError"),
-    ("fakeplug_wrong:NotAnArbiter", "is not a subclass of immunav.framework.plugins.arbiter.Arbiter"),
-    ("fakeplug_wrong:Abstract", "does not implement decide"),
-    ("fakeplug_wrong:BadConfig", "Config must be a frozen dataclass"),
-], ids=["import-error", "missing-attribute", "not-an-arbiter", "abstract", "mutable-config"])
+@pytest.mark.parametrize(
+    "value, reason",
+    [
+        ("fakeplug_broken:Anything", "ModuleNotFoundError: No module named 'this_module_does_not_exist_anywhere'"),
+        ("fakeplug_good:Missing", "AttributeError"),
+        ("fakeplug_wrong:NotAnArbiter", "is not a subclass of immunav.framework.plugins.arbiter.Arbiter"),
+        ("fakeplug_wrong:Abstract", "does not implement decide"),
+        ("fakeplug_wrong:BadConfig", "Config must be a frozen dataclass"),
+    ],
+    ids=["import-error", "missing-attribute", "not-an-arbiter", "abstract", "mutable-config"],
+)
 def test_a_broken_plugin_names_itself_its_distribution_and_the_reason_and_spares_the_others(value, reason):
-    reg = make(FakeDistribution("good-dist", {"good-v0": "fakeplug_good:Good"}),
-               FakeDistribution("broken-dist", {"broken-v0": value}, version="0.9"))
+    reg = make(
+        FakeDistribution("good-dist", {"good-v0": "fakeplug_good:Good"}),
+        FakeDistribution("broken-dist", {"broken-v0": value}, version="0.9"),
+    )
     with pytest.raises(PluginError) as exc:
         reg.get("broken-v0")
     msg = str(exc.value)
@@ -145,15 +162,19 @@ def test_a_broken_plugin_names_itself_its_distribution_and_the_reason_and_spares
 
 
 def test_infos_lists_failures_without_raising():
-    reg = make(FakeDistribution("good-dist", {"good-v0": "fakeplug_good:Good"}),
-               FakeDistribution("broken-dist", {"broken-v0": "fakeplug_broken:X"}))
+    reg = make(
+        FakeDistribution("good-dist", {"good-v0": "fakeplug_good:Good"}),
+        FakeDistribution("broken-dist", {"broken-v0": "fakeplug_broken:X"}),
+    )
     infos = reg.infos()
     assert [(i.id, i.error is None) for i in infos] == [("good-v0", True), ("broken-v0", False)]
 
 
 def test_duplicate_id_from_two_distributions_keeps_the_first_and_records_the_second():
-    reg = make(FakeDistribution("first-dist", {"good-v0": "fakeplug_good:Good"}),
-               FakeDistribution("second-dist", {"good-v0": "fakeplug_lazy:Lazy"}))
+    reg = make(
+        FakeDistribution("first-dist", {"good-v0": "fakeplug_good:Good"}),
+        FakeDistribution("second-dist", {"good-v0": "fakeplug_lazy:Lazy"}),
+    )
     assert reg.get("good-v0").__name__ == "Good"
     [err] = reg.errors()
     assert "duplicate arbiter id 'good-v0'" in err.error
@@ -210,8 +231,11 @@ def test_registries_are_independent_objects():
 def test_scenario_registry_rejects_an_arbiter():
     d = FakeDistribution("mixed-up", {"good-v0": "fakeplug_good:Good"}, group=SCENARIO_GROUP)
     reg = Registry("scenario", Scenario, SCENARIO_GROUP, entry_points=eps(d, group=SCENARIO_GROUP))
-    with pytest.raises(PluginError, match=r"scenario 'good-v0' from mixed-up 1.2.3: .* not a subclass of "
-                                          r"immunav.framework.plugins.scenario.Scenario"):
+    with pytest.raises(
+        PluginError,
+        match=r"scenario 'good-v0' from mixed-up 1.2.3: .* not a subclass of "
+        r"immunav.framework.plugins.scenario.Scenario",
+    ):
         reg.get("good-v0")
 
 
@@ -230,7 +254,9 @@ def test_built_ins_come_through_the_same_entry_points():
 def test_importing_the_package_loads_no_plugin():
     import subprocess
 
-    code = ("import sys, immunav.framework; "
-            "print(any(m.startswith(('immunav.agents.', 'immunav.scenarios.')) for m in sys.modules))")
+    code = (
+        "import sys, immunav.framework; "
+        "print(any(m.startswith(('immunav.agents.', 'immunav.scenarios.')) for m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -37,18 +37,22 @@ def test_strings_from_the_command_line_become_the_fields_types():
 def test_unknown_key_lists_the_valid_ones():
     with pytest.raises(ConfigError) as exc:
         make_config(Cfg, {"gian": 1}, owner="arbiter demo-v0")
-    assert str(exc.value) == ("unknown option(s) gian for arbiter demo-v0; valid options: count, flag, gain, "
-                              "label, limit, mode")
+    assert str(exc.value) == (
+        "unknown option(s) gian for arbiter demo-v0; valid options: count, flag, gain, label, limit, mode"
+    )
 
 
-@pytest.mark.parametrize("key, value, expected", [
-    ("gain", "fast", "option gain='fast' must be a number"),
-    ("count", "2.5", "option count='2.5' must be a whole number"),
-    ("count", 2.5, "must be a whole number"),
-    ("flag", "maybe", "must be a boolean"),
-    ("mode", "c", "must be one of 'a', 'b'"),
-    ("count", "-1", "count must be >= 0, got -1"),
-])
+@pytest.mark.parametrize(
+    "key, value, expected",
+    [
+        ("gain", "fast", "option gain='fast' must be a number"),
+        ("count", "2.5", "option count='2.5' must be a whole number"),
+        ("count", 2.5, "must be a whole number"),
+        ("flag", "maybe", "must be a boolean"),
+        ("mode", "c", "must be one of 'a', 'b'"),
+        ("count", "-1", "count must be >= 0, got -1"),
+    ],
+)
 def test_bad_values_quote_the_value_and_what_is_allowed(key, value, expected):
     with pytest.raises(ConfigError, match=expected.replace("(", r"\(").replace(")", r"\)")):
         make_config(Cfg, {key: value})

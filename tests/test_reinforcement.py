@@ -13,18 +13,32 @@ A, B = Antigen, Behaviour
 ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)
 
 
-def _obs(t: float, running: Behaviour | None, since: float, ahead: float = 0.5, known: bool = False,
-         collisions: int = 0) -> Observation:
+def _obs(
+    t: float, running: Behaviour | None, since: float, ahead: float = 0.5, known: bool = False, collisions: int = 0
+) -> Observation:
     """An object ``ahead`` metres away in the centre sector (and 1 m elsewhere)."""
     laser = np.full(181, 1.0)
     laser[60:121] = ahead
     a = np.zeros(9, dtype=bool)
     a[A.TARGET_KNOWN if known else A.TARGET_UNKNOWN] = True
     a[A.OBJECT_CENTRE] = ahead < 0.21
-    return Observation(readings=Readings(laser, np.full(8, 1.0), ANGLES, 0.4), antigens=a, door=None, sighting=None,
-                       odom=np.zeros(3), time=t, running=running, running_since=since, running_done=False,
-                       preemptible=True, in_contact=False, new_collision=False, collisions=collisions, stuck=False,
-                       door_width=0.22)
+    return Observation(
+        readings=Readings(laser, np.full(8, 1.0), ANGLES, 0.4),
+        antigens=a,
+        door=None,
+        sighting=None,
+        odom=np.zeros(3),
+        time=t,
+        running=running,
+        running_since=since,
+        running_done=False,
+        preemptible=True,
+        in_contact=False,
+        new_collision=False,
+        collisions=collisions,
+        stuck=False,
+        door_width=0.22,
+    )
 
 
 def _reinforcer(**params) -> tuple[Reinforcer, np.ndarray]:

@@ -7,8 +7,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from immunav.framework import (Arena, Box, Rect, RobotSpec, ScenarioError, SimConfig, WorldConfig, arbiters,
-                               enclosure_walls, run_episode, scenarios)
+from immunav.framework import (
+    Arena,
+    Box,
+    Rect,
+    RobotSpec,
+    ScenarioError,
+    SimConfig,
+    WorldConfig,
+    arbiters,
+    enclosure_walls,
+    run_episode,
+    scenarios,
+)
 from immunav.framework.sim.geometry import unreachable_stages
 
 R = RobotSpec().radius
@@ -45,8 +56,7 @@ def _something_beyond(a: Arena, door: int, within: float) -> bool:
     return any(b.bounds[0] <= x <= b.bounds[2] and y + 0.02 < b.bounds[1] <= y + within for b in a.boxes)
 
 
-@pytest.mark.parametrize("name, door", [("two-door-v0", 0), ("two-door-v0", 1), ("two-room-v0", 0),
-                                        ("arena-v0", 0)])
+@pytest.mark.parametrize("name, door", [("two-door-v0", 0), ("two-door-v0", 1), ("two-room-v0", 0), ("arena-v0", 0)])
 def test_variants_put_something_beyond_the_door(name, door):
     assert _something_beyond(arena_of(name), door, within=1.1)
 
@@ -111,8 +121,9 @@ def test_cluttered_rejects_layouts_that_block_and_says_so_when_none_is_left():
         kept += 1
         assert unreachable_stages(a, R, start_clearance=dense.start_clearance) == []
     assert kept > 0
-    impossible = scenarios().create("cluttered-v0", {"obstacles": "60", "min_size": "0.15", "max_size": "0.2",
-                                                     "max_tries": "3"})
+    impossible = scenarios().create(
+        "cluttered-v0", {"obstacles": "60", "min_size": "0.15", "max_size": "0.2", "max_tries": "3"}
+    )
     with pytest.raises(ScenarioError, match="no layout of 60 obstacles out of 3 leaves a route to the door"):
         impossible.make_arena(np.random.default_rng(0))
 
@@ -122,11 +133,17 @@ def test_flood_fill_finds_a_gap_only_if_the_body_fits(gap, open_):
     walls = enclosure_walls(1.0, 1.0, doors={"north": [(0.0, 0.22)]})
     # a wall across the room with one gap of the given width
     left, right = -0.5, 0.5
-    barrier = (Box("bar_l", (left + (-gap / 2)) / 2, 0.2, ((-gap / 2) - left) / 2, 0.01),
-               Box("bar_r", ((gap / 2) + right) / 2, 0.2, (right - gap / 2) / 2, 0.01))
-    a = Arena(boxes=walls + barrier, start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
-              goals=(Rect(-10, 0.52, 10, 10),), doors=((0.0, 0.51, 0.22, np.pi / 2),),
-              bounds=Rect(-0.52, -0.52, 0.52, 1.02))
+    barrier = (
+        Box("bar_l", (left + (-gap / 2)) / 2, 0.2, ((-gap / 2) - left) / 2, 0.01),
+        Box("bar_r", ((gap / 2) + right) / 2, 0.2, (right - gap / 2) / 2, 0.01),
+    )
+    a = Arena(
+        boxes=walls + barrier,
+        start_regions=(Rect(-0.5, -0.5, 0.5, 0.0),),
+        goals=(Rect(-10, 0.52, 10, 10),),
+        doors=((0.0, 0.51, 0.22, np.pi / 2),),
+        bounds=Rect(-0.52, -0.52, 0.52, 1.02),
+    )
     assert (unreachable_stages(a, R) == []) is open_
 
 

@@ -7,15 +7,34 @@ import numpy as np
 import pytest
 
 from immunav.agents.subsumption import LAYERS, SubsumptionArbiter, SubsumptionConfig
-from immunav.framework import (N_ANTIGENS, Antigen, Behaviour, ConfigError, Observation, Readings, SimConfig,
-                               TrackedDoor, WorldConfig, arbiters, run_episode, scenarios)
+from immunav.framework import (
+    N_ANTIGENS,
+    Antigen,
+    Behaviour,
+    ConfigError,
+    Observation,
+    Readings,
+    SimConfig,
+    TrackedDoor,
+    WorldConfig,
+    arbiters,
+    run_episode,
+    scenarios,
+)
 
 B = Behaviour
 
 
-def observe(*present: Antigen, door: TrackedDoor | None = None, left_open: bool = True, odom=(0.0, 0.0, 0.0),
-            running: Behaviour | None = None, preemptible: bool = True, new_collision: bool = False,
-            stuck: bool = False) -> Observation:
+def observe(
+    *present: Antigen,
+    door: TrackedDoor | None = None,
+    left_open: bool = True,
+    odom=(0.0, 0.0, 0.0),
+    running: Behaviour | None = None,
+    preemptible: bool = True,
+    new_collision: bool = False,
+    stuck: bool = False,
+) -> Observation:
     laser = np.full(181, 0.5)
     laser[91:] = 1.5 if left_open else 0.3  # beams run right to left
     a = np.zeros(N_ANTIGENS, dtype=bool)
@@ -23,11 +42,23 @@ def observe(*present: Antigen, door: TrackedDoor | None = None, left_open: bool 
         a[p] = True
     if stuck:
         a[Antigen.STUCK] = True
-    return Observation(readings=Readings(laser, np.full(8, 1.0), np.linspace(-np.pi / 2, np.pi / 2, 181), 0.4),
-                       antigens=a, door=door, sighting=None, odom=np.array(odom, float), time=0.0,
-                       running=running, running_since=0.0, running_done=False,
-                       preemptible=preemptible, in_contact=stuck, new_collision=new_collision,
-                       collisions=0, stuck=stuck, door_width=0.22)
+    return Observation(
+        readings=Readings(laser, np.full(8, 1.0), np.linspace(-np.pi / 2, np.pi / 2, 181), 0.4),
+        antigens=a,
+        door=door,
+        sighting=None,
+        odom=np.array(odom, float),
+        time=0.0,
+        running=running,
+        running_since=0.0,
+        running_done=False,
+        preemptible=preemptible,
+        in_contact=stuck,
+        new_collision=new_collision,
+        collisions=0,
+        stuck=stuck,
+        door_width=0.22,
+    )
 
 
 @pytest.fixture
@@ -50,12 +81,16 @@ def test_pass_door_suppresses_explore(arb):
     assert arb.trace()["layer"] == "pass door"
 
 
-@pytest.mark.parametrize("present, left_open, expected", [
-    ((Antigen.OBJECT_CENTRE,), True, B.TURN_LEFT_45),
-    ((Antigen.OBJECT_CENTRE,), False, B.TURN_RIGHT_45),
-    ((Antigen.OBJECT_LEFT,), True, B.FORWARD_RIGHT_25),
-    ((Antigen.OBJECT_RIGHT,), True, B.FORWARD_LEFT_25),
-], ids=["centre-left-open", "centre-right-open", "left", "right"])
+@pytest.mark.parametrize(
+    "present, left_open, expected",
+    [
+        ((Antigen.OBJECT_CENTRE,), True, B.TURN_LEFT_45),
+        ((Antigen.OBJECT_CENTRE,), False, B.TURN_RIGHT_45),
+        ((Antigen.OBJECT_LEFT,), True, B.FORWARD_RIGHT_25),
+        ((Antigen.OBJECT_RIGHT,), True, B.FORWARD_LEFT_25),
+    ],
+    ids=["centre-left-open", "centre-right-open", "left", "right"],
+)
 def test_avoid_suppresses_the_door_and_explore(arb, present, left_open, expected):
     assert arb.decide(observe(*present, door=DOOR, left_open=left_open)) == expected
     assert arb.trace()["layer"] == "avoid"

@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from immunav.framework import (Behaviour, SimConfig, Simulation, WorldConfig, arbiters, fitness, run_episode,
-                               scenarios)
+from immunav.framework import Behaviour, SimConfig, Simulation, WorldConfig, arbiters, fitness, run_episode, scenarios
 
 
 def test_physics_rate_must_be_a_whole_multiple_of_control_rate() -> None:

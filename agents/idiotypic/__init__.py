@@ -15,5 +15,18 @@ from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, defa
 from .network import Dynamics, Network
 from .reinforcement import ReinforcementParams, Reinforcer, situation_measure
 
-__all__ = ["ANTIBODY_NAMES", "ANTIGEN_NAMES", "Dynamics", "IdiotypicArbiter", "IdiotypicConfig", "Mapping",
-           "MappingError", "Network", "ReinforcementParams", "Reinforcer", "default_mapping", "naive_mapping", "situation_measure"]
+__all__ = [
+    "ANTIBODY_NAMES",
+    "ANTIGEN_NAMES",
+    "Dynamics",
+    "IdiotypicArbiter",
+    "IdiotypicConfig",
+    "Mapping",
+    "MappingError",
+    "Network",
+    "ReinforcementParams",
+    "Reinforcer",
+    "default_mapping",
+    "naive_mapping",
+    "situation_measure",
+]

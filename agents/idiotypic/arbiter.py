@@ -86,8 +86,14 @@ class IdiotypicArbiter(Arbiter):
         except MappingError as exc:
             raise ConfigError(str(exc)) from None
         self._use(mapping)
-        self._counts = {"decisions": 0, "changed": 0, "effective": 0, "changed_effective": 0, "stuck": 0,
-                       "changed_stuck": 0}
+        self._counts = {
+            "decisions": 0,
+            "changed": 0,
+            "effective": 0,
+            "changed_effective": 0,
+            "stuck": 0,
+            "changed_stuck": 0,
+        }
         self._last: dict[str, Any] = {}
 
     def _use(self, mapping: Mapping) -> None:
@@ -153,8 +159,11 @@ class IdiotypicArbiter(Arbiter):
         if not self._last:
             return {}
         d = self._last
-        out: dict[str, Any] = {"winner": ANTIBODY_NAMES[d["winner"]], "dominant": ANTIGEN_NAMES[d["dominant"]],
-                               "idiotope_changed_winner": d["changed"]}
+        out: dict[str, Any] = {
+            "winner": ANTIBODY_NAMES[d["winner"]],
+            "dominant": ANTIGEN_NAMES[d["dominant"]],
+            "idiotope_changed_winner": d["changed"],
+        }
         out.update({f"y_{n}": float(v) for n, v in zip(ANTIGEN_NAMES, d["y"])})
         out.update({f"c_{n}": round(float(v), 6) for n, v in zip(ANTIBODY_NAMES, d["c"])})
         return out
@@ -166,9 +175,14 @@ class IdiotypicArbiter(Arbiter):
         effect, and of those taken while stuck."""
         s = self._counts
         share = lambda k, n: s[k] / s[n] if s[n] else 0.0  # noqa: E731
-        return {"decisions": s["decisions"], "changed_share": share("changed", "decisions"),
-                "effective_decisions": s["effective"], "changed_effective_share": share("changed_effective", "effective"),
-                "stuck_decisions": s["stuck"], "changed_stuck_share": share("changed_stuck", "stuck")}
+        return {
+            "decisions": s["decisions"],
+            "changed_share": share("changed", "decisions"),
+            "effective_decisions": s["effective"],
+            "changed_effective_share": share("changed_effective", "effective"),
+            "stuck_decisions": s["stuck"],
+            "changed_stuck_share": share("changed_stuck", "stuck"),
+        }
 
     def stats(self) -> dict[str, Any]:
         """The idiotope's influence (:attr:`influence`) and, when learning, the reinforcement's counts and drift."""
@@ -191,5 +205,3 @@ class IdiotypicArbiter(Arbiter):
 
         idio = self.mapping.idiotope if self.config.idiotope else np.zeros_like(self.mapping.idiotope)
         return build_graph(self.mapping.paratope, idio, ANTIBODY_NAMES, ANTIGEN_NAMES, k1=self.config.k1)
-
-

@@ -71,18 +71,26 @@ class Mapping:
         if not (np.isfinite(self.paratope).all() and np.isfinite(self.idiotope).all()):
             raise MappingError("affinities must be finite numbers")
 
-    def copy(self) -> "Mapping":
-        return Mapping(self.paratope.copy(), self.idiotope.copy(), self.description, dict(self.paratope_why),
-                       dict(self.idiotope_why), self.behaviours)
+    def copy(self) -> Mapping:
+        return Mapping(
+            self.paratope.copy(),
+            self.idiotope.copy(),
+            self.description,
+            dict(self.paratope_why),
+            dict(self.idiotope_why),
+            self.behaviours,
+        )
 
     def require_set(self, behaviour_set: str, name: str = "") -> None:
         """Raise :class:`MappingError` if this mapping names a behaviour set other than ``behaviour_set``."""
         if self.behaviours not in (None, behaviour_set):
-            raise MappingError(f"the mapping {name or '(given)'!r} is for the {self.behaviours} behaviour set, but the "
-                               f"simulation runs the {behaviour_set} set; give a mapping for {behaviour_set} (or "
-                               f"run the simulation with --behaviours {self.behaviours})")
+            raise MappingError(
+                f"the mapping {name or '(given)'!r} is for the {self.behaviours} behaviour set, but the "
+                f"simulation runs the {behaviour_set} set; give a mapping for {behaviour_set} (or "
+                f"run the simulation with --behaviours {self.behaviours})"
+            )
 
-    def without_idiotope(self) -> "Mapping":
+    def without_idiotope(self) -> Mapping:
         """The same paratope with every antibody–antibody affinity 0 (the ablation)."""
         m = self.copy()
         m.idiotope[:] = 0.0
@@ -91,8 +99,10 @@ class Mapping:
 
     # ------------------------------------------------------------------ the file format
     def to_dict(self) -> dict[str, Any]:
-        para = {ab: {ag: _num(self.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if self.paratope[i, p]}
-                for i, ab in enumerate(ANTIBODY_NAMES)}
+        para = {
+            ab: {ag: _num(self.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if self.paratope[i, p]}
+            for i, ab in enumerate(ANTIBODY_NAMES)
+        }
         idio = []
         for j, i in zip(*np.nonzero(self.idiotope)):
             rec, red = ANTIBODY_NAMES[i], ANTIBODY_NAMES[j]
@@ -110,7 +120,7 @@ class Mapping:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str = "mapping") -> "Mapping":
+    def from_dict(cls, data: dict[str, Any], source: str = "mapping") -> Mapping:
         if not isinstance(data, dict):
             raise MappingError(f"{source}: expected a JSON object, got {type(data).__name__}")
         if data.get("format") != FORMAT:
@@ -149,14 +159,20 @@ class Mapping:
         behaviours = data.get("behaviours")
         if behaviours is not None and behaviours not in sets:
             raise MappingError(f"{source}: 'behaviours' must be one of {', '.join(sets)}, got {behaviours!r}")
-        return cls(para, idio, str(data.get("description", "")), dict(data.get("paratope_why", {})),
-                   {k: v for k, v in why.items() if v}, behaviours)
+        return cls(
+            para,
+            idio,
+            str(data.get("description", "")),
+            dict(data.get("paratope_why", {})),
+            {k: v for k, v in why.items() if v},
+            behaviours,
+        )
 
     def save(self, path: str | Path) -> None:
         Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
-    def load(cls, path: str | Path) -> "Mapping":
+    def load(cls, path: str | Path) -> Mapping:
         path = Path(path)
         try:
             text = path.read_text()
@@ -185,8 +201,11 @@ def naive_mapping(seed: int = 0, scale: float = 0.1) -> Mapping:
     if not scale > 0:
         raise MappingError(f"naive mapping scale must be > 0, got {scale!r}")
     rng = np.random.default_rng(seed)
-    return Mapping(rng.uniform(0.0, scale, (N_BEHAVIOURS, N_ANTIGENS)), np.zeros((N_BEHAVIOURS, N_BEHAVIOURS)),
-                   f"naive: uniform [0, {scale}) paratope affinities from seed {seed}, no idiotope")
+    return Mapping(
+        rng.uniform(0.0, scale, (N_BEHAVIOURS, N_ANTIGENS)),
+        np.zeros((N_BEHAVIOURS, N_BEHAVIOURS)),
+        f"naive: uniform [0, {scale}) paratope affinities from seed {seed}, no idiotope",
+    )
 
 
 def _index(name: Any, names: tuple[str, ...], kind: str, source: str) -> int:

@@ -76,8 +76,9 @@ class Network:
         self.idiotope = np.array(idiotope, dtype=float)
         n = self.paratope.shape[0]
         if self.paratope.ndim != 2 or self.idiotope.shape != (n, n):
-            raise ValueError(f"paratope must be (N, L) and idiotope (N, N); got {self.paratope.shape} and "
-                             f"{self.idiotope.shape}")
+            raise ValueError(
+                f"paratope must be (N, L) and idiotope (N, N); got {self.paratope.shape} and {self.idiotope.shape}"
+            )
         if not (np.isfinite(self.paratope).all() and np.isfinite(self.idiotope).all()):
             raise ValueError("affinities must be finite")
         self.dynamics = dynamics or Dynamics()
@@ -117,7 +118,7 @@ class Network:
         y = np.asarray(y, dtype=float)
         if not np.isfinite(y).all():
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
-        steps = D.substeps if time is None else max(1, int(math.ceil(time / D.h - 1e-9)))
+        steps = D.substeps if time is None else max(1, math.ceil(time / D.h - 1e-9))
         h = D.h if time is None else time / steps
         base = self._antigen_term(y)
         c = np.asarray(c, dtype=float)

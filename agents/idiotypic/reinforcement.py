@@ -92,16 +92,17 @@ def situation_measure(antigen: int, obs: Observation, side_deg: float = 30.0) ->
 class Reinforcer:
     """Applies the two rules to a paratope matrix in place (shared with the network that reads it)."""
 
-    def __init__(self, paratope: np.ndarray, params: ReinforcementParams | None = None,
-                 side_deg: float = 30.0) -> None:
+    def __init__(self, paratope: np.ndarray, params: ReinforcementParams | None = None, side_deg: float = 30.0) -> None:
         self.paratope = paratope
         self.initial = paratope.copy()
         self.params = params or ReinforcementParams()
         self.side_deg = side_deg
         reach = float(np.abs(self.initial).max(initial=0.0)) + self.params.bound
         if reach >= self.params.limit:
-            raise ValueError(f"reinforcement limit {self.params.limit} must exceed the largest starting affinity "
-                             f"plus rate / decay ({reach:.3g}), or learning could reach the clip")
+            raise ValueError(
+                f"reinforcement limit {self.params.limit} must exceed the largest starting affinity "
+                f"plus rate / decay ({reach:.3g}), or learning could reach the clip"
+            )
         self.counts = {"rewards": 0, "penalties": 0, "ties": 0, "door_rewards": 0}
         self.reset()
 
@@ -165,8 +166,11 @@ class Reinforcer:
         self._decision = (obs.time, dominant, measure, obs.collisions)
         if self._pending is not None:
             p = self._pending[1]
-            self._latest = (obs.time, measure if p == dominant else situation_measure(p, obs, self.side_deg),
-                            obs.collisions)
+            self._latest = (
+                obs.time,
+                measure if p == dominant else situation_measure(p, obs, self.side_deg),
+                obs.collisions,
+            )
 
     @property
     def drift(self) -> float:

@@ -19,12 +19,22 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-__all__ = ["build_graph", "strongest", "strengths", "cycles", "components", "centrality", "analyse",
-           "export_graph", "format_analysis"]
+__all__ = [
+    "build_graph",
+    "strongest",
+    "strengths",
+    "cycles",
+    "components",
+    "centrality",
+    "analyse",
+    "export_graph",
+    "format_analysis",
+]
 
 
-def build_graph(paratope: np.ndarray, idiotope: np.ndarray, antibodies: Sequence[str], antigens: Sequence[str],
-                k1: float = 1.0) -> nx.DiGraph:
+def build_graph(
+    paratope: np.ndarray, idiotope: np.ndarray, antibodies: Sequence[str], antigens: Sequence[str], k1: float = 1.0
+) -> nx.DiGraph:
     """The network of paratope (N × L) and idiotope (N × N) affinities, ``k1`` weighing suppression."""
     P, M = np.asarray(paratope, dtype=float), np.asarray(idiotope, dtype=float)
     n, L = len(antibodies), len(antigens)
@@ -39,8 +49,15 @@ def build_graph(paratope: np.ndarray, idiotope: np.ndarray, antibodies: Sequence
         for p, ag in enumerate(antigens):
             w = float(P[i, p])
             if w:
-                G.add_edge(ag, ab, weight=w, stimulation=max(w, 0.0), suppression=min(w, 0.0),
-                           sign=1 if w > 0 else -1, kind="paratope")
+                G.add_edge(
+                    ag,
+                    ab,
+                    weight=w,
+                    stimulation=max(w, 0.0),
+                    suppression=min(w, 0.0),
+                    sign=1 if w > 0 else -1,
+                    kind="paratope",
+                )
     for j, src in enumerate(antibodies):
         for i, dst in enumerate(antibodies):
             if i == j:
@@ -48,8 +65,15 @@ def build_graph(paratope: np.ndarray, idiotope: np.ndarray, antibodies: Sequence
             stim, sup = float(M[j, i]), -float(k1) * float(M[i, j])
             if stim or sup:
                 w = stim + sup
-                G.add_edge(src, dst, weight=w, stimulation=stim, suppression=sup,
-                           sign=1 if w > 0 else (-1 if w < 0 else 0), kind="idiotope")
+                G.add_edge(
+                    src,
+                    dst,
+                    weight=w,
+                    stimulation=stim,
+                    suppression=sup,
+                    sign=1 if w > 0 else (-1 if w < 0 else 0),
+                    kind="idiotope",
+                )
     return G
 
 
@@ -67,8 +91,12 @@ def strengths(G: nx.DiGraph) -> dict[str, dict[str, float]]:
     for node in G.nodes:
         ins = [d["weight"] for _, _, d in G.in_edges(node, data=True)]
         outs = [d["weight"] for _, _, d in G.out_edges(node, data=True)]
-        out[node] = {"in_stim": sum(w for w in ins if w > 0), "in_sup": sum(w for w in ins if w < 0),
-                     "out_stim": sum(w for w in outs if w > 0), "out_sup": sum(w for w in outs if w < 0)}
+        out[node] = {
+            "in_stim": sum(w for w in ins if w > 0),
+            "in_sup": sum(w for w in ins if w < 0),
+            "out_stim": sum(w for w in outs if w > 0),
+            "out_sup": sum(w for w in outs if w < 0),
+        }
     return out
 
 
@@ -97,10 +125,17 @@ def centrality(G: nx.DiGraph) -> dict[str, dict[str, float]]:
 def analyse(G: nx.DiGraph, top: int = 5) -> dict[str, Any]:
     """Everything above, as plain data (JSON-serialisable)."""
     kinds = {k: sum(1 for _, _, d in G.edges(data=True) if d["kind"] == k) for k in ("paratope", "idiotope")}
-    return {"nodes": G.number_of_nodes(), "edges": G.number_of_edges(), "edges_by_kind": kinds,
-            "strongest": strongest(G, top), "strongest_idiotope": strongest(G, top, "idiotope"),
-            "strengths": strengths(G), "cycles": cycles(G), "components": components(G),
-            "centrality": centrality(G)}
+    return {
+        "nodes": G.number_of_nodes(),
+        "edges": G.number_of_edges(),
+        "edges_by_kind": kinds,
+        "strongest": strongest(G, top),
+        "strongest_idiotope": strongest(G, top, "idiotope"),
+        "strengths": strengths(G),
+        "cycles": cycles(G),
+        "components": components(G),
+        "centrality": centrality(G),
+    }
 
 
 def export_graph(G: nx.DiGraph, path: str | Path) -> Path:
@@ -117,8 +152,10 @@ def export_graph(G: nx.DiGraph, path: str | Path) -> Path:
 
 def format_analysis(a: dict[str, Any]) -> str:
     """The analysis as text for the terminal."""
-    lines = [f"{a['nodes']} nodes, {a['edges']} edges ({a['edges_by_kind']['paratope']} antigen->antibody, "
-             f"{a['edges_by_kind']['idiotope']} antibody->antibody)"]
+    lines = [
+        f"{a['nodes']} nodes, {a['edges']} edges ({a['edges_by_kind']['paratope']} antigen->antibody, "
+        f"{a['edges_by_kind']['idiotope']} antibody->antibody)"
+    ]
     for title, key in (("strongest stimulators", "stimulators"), ("strongest suppressors", "suppressors")):
         lines.append(f"{title}:")
         lines += [f"  {u:>16} -> {v:<16} {w:+.2f}" for u, v, w in a["strongest"][key]]
@@ -128,8 +165,9 @@ def format_analysis(a: dict[str, Any]) -> str:
     lines.append("strength of every linked node (in: +stim/-sup, out: +stim/-sup):")
     for node, s in a["strengths"].items():
         if any(s.values()):
-            lines.append(f"  {node:>16}  in {s['in_stim']:+.2f}/{s['in_sup']:+.2f}  "
-                         f"out {s['out_stim']:+.2f}/{s['out_sup']:+.2f}")
+            lines.append(
+                f"  {node:>16}  in {s['in_stim']:+.2f}/{s['in_sup']:+.2f}  out {s['out_stim']:+.2f}/{s['out_sup']:+.2f}"
+            )
     lines.append(f"cycles (<= 4 antibodies): {len(a['cycles'])}")
     lines += [f"  {' -> '.join(c + c[:1])}" for c in a["cycles"][:10]]
     lines.append(f"strongly connected components: {len(a['components'])}")

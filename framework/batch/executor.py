@@ -19,8 +19,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
-__all__ = ["Executor", "Outcome", "ProcessExecutor", "RayExecutor", "make_executor", "default_workers",
-           "BackendError"]
+__all__ = ["Executor", "Outcome", "ProcessExecutor", "RayExecutor", "make_executor", "default_workers", "BackendError"]
 
 log = logging.getLogger(__name__)
 
@@ -96,10 +95,10 @@ class Executor(ABC):
     def _cancel(self, handle: Any) -> None:
         """Cancel a task that has not finished."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional: an executor with nothing to release needs no override
         """Release the workers; safe to call twice."""
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> Executor:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -113,11 +112,14 @@ class ProcessExecutor(Executor):
 
     def __init__(self, workers: int | None = None, start_method: str = "spawn") -> None:
         if start_method not in ("spawn", "forkserver"):
-            raise ValueError(f"start_method must be 'spawn' or 'forkserver' (PyBullet clients must not be forked), "
-                             f"got {start_method!r}")
+            raise ValueError(
+                f"start_method must be 'spawn' or 'forkserver' (PyBullet clients must not be forked), "
+                f"got {start_method!r}"
+            )
         self.workers = workers or default_workers()
         self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
-            self.workers, mp_context=multiprocessing.get_context(start_method))
+            self.workers, mp_context=multiprocessing.get_context(start_method)
+        )
 
     def _submit(self, fn: Callable[[T], Any], item: T) -> Future:
         if self._pool is None:
@@ -194,8 +196,9 @@ class RayExecutor(Executor):
         self._owns = False
 
 
-def make_executor(backend: str = "process", workers: int | None = None, *, ray_address: str | None = None,
-                  start_method: str = "spawn") -> Executor:
+def make_executor(
+    backend: str = "process", workers: int | None = None, *, ray_address: str | None = None, start_method: str = "spawn"
+) -> Executor:
     """The executor for ``backend`` (``"process"`` or ``"ray"``)."""
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")

@@ -27,8 +27,15 @@ from ..plugins.config import ConfigError, parse_options
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig, Simulation
 
-__all__ = ["Job", "plan_jobs", "parse_spec", "run_job", "sim_config_to_dict", "sim_config_from_dict",
-           "package_versions"]
+__all__ = [
+    "Job",
+    "plan_jobs",
+    "parse_spec",
+    "run_job",
+    "sim_config_to_dict",
+    "sim_config_from_dict",
+    "package_versions",
+]
 
 
 def parse_spec(spec: str) -> tuple[str, dict[str, str]]:
@@ -62,9 +69,11 @@ class Job:
     def label(self) -> tuple[str, str, str]:
         """(arbiter, scenario, settings) as short readable names: ids plus the options that differ from defaults."""
         c = self.config
-        return (_label(c["arbiter"], c["arbiter_options"], c.get("arbiter_defaults", {})),
-                _label(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {})),
-                sim_label(c["sim"]))
+        return (
+            _label(c["arbiter"], c["arbiter_options"], c.get("arbiter_defaults", {})),
+            _label(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {})),
+            sim_label(c["sim"]),
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {"config": self.config, "seed": self.seed}
@@ -135,8 +144,9 @@ def _resolve(registry: Any, spec: str) -> tuple[str, dict[str, Any], dict[str, A
     return plugin_id, resolved, defaults
 
 
-def plan_jobs(arbiter_specs: list[str], scenario_specs: list[str], seeds: list[int],
-              sim: SimConfig | None = None) -> list[Job]:
+def plan_jobs(
+    arbiter_specs: list[str], scenario_specs: list[str], seeds: list[int], sim: SimConfig | None = None
+) -> list[Job]:
     """Every (arbiter, scenario, seed) as a :class:`Job`, in a stable order. Validates every name and option."""
     if not arbiter_specs or not scenario_specs:
         raise ConfigError("give at least one arbiter and one scenario")
@@ -156,9 +166,16 @@ def plan_jobs(arbiter_specs: list[str], scenario_specs: list[str], seeds: list[i
     jobs: list[Job] = []
     for scen_id, scen_opts, scen_def in scens:
         for arb_id, arb_opts, arb_def in arbs:
-            config = {"arbiter": arb_id, "arbiter_options": arb_opts, "arbiter_defaults": arb_def,
-                      "scenario": scen_id, "scenario_options": scen_opts, "scenario_defaults": scen_def,
-                      "sim": simd, "robots": 1}
+            config = {
+                "arbiter": arb_id,
+                "arbiter_options": arb_opts,
+                "arbiter_defaults": arb_def,
+                "scenario": scen_id,
+                "scenario_options": scen_opts,
+                "scenario_defaults": scen_def,
+                "sim": simd,
+                "robots": 1,
+            }
             jobs.extend(Job(config, s) for s in seeds)
     seen: set[tuple[str, int]] = set()
     unique = []
@@ -176,8 +193,15 @@ def package_versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     names = ["immunav", "pybullet", "numpy", "numba"]
     try:
-        names += sorted({ep.dist.name for group in ("immunav.arbiters", "immunav.scenarios")
-                         for ep in metadata.entry_points(group=group) if ep.dist is not None} - set(names))
+        names += sorted(
+            {
+                ep.dist.name
+                for group in ("immunav.arbiters", "immunav.scenarios")
+                for ep in metadata.entry_points(group=group)
+                if ep.dist is not None
+            }
+            - set(names)
+        )
     except Exception:  # pragma: no cover - broken metadata must not stop a batch
         pass
     for name in names:

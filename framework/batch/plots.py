@@ -27,8 +27,9 @@ def _title(scen: str, settings: str) -> str:
     return scen if settings == "default" else f"{scen}\n({settings})"
 
 
-def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: str | Path,
-                formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def write_plots(
+    rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: str | Path, formats: Sequence[str] = ("png", "svg")
+) -> list[Path]:
     """Write ``times``, ``success`` and ``collisions`` figures to ``out_dir``; returns the files written."""
     import matplotlib
 
@@ -82,8 +83,10 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
         """Pass rate with its 95 % Wilson interval."""
         x = range(len(gs))
         rates = [100 * g.success_rate for g in gs]
-        err = [[100 * (g.success_rate - g.success_low) for g in gs], [100 * (g.success_high - g.success_rate)
-                                                                       for g in gs]]
+        err = [
+            [100 * (g.success_rate - g.success_low) for g in gs],
+            [100 * (g.success_high - g.success_rate) for g in gs],
+        ]
         ax.bar(list(x), rates, yerr=err, capsize=4, color="tab:green", alpha=0.8)
         for xi, g in zip(x, gs):
             ax.text(xi, 2, f"{g.passed}/{g.cycles}", ha="center", fontsize=8, color="white")
@@ -97,8 +100,9 @@ def write_plots(rows: Iterable[Any], groups: Sequence[GroupSummary], out_dir: st
         ax.bar(x, [g.collisions_per_run for g in gs], color="tab:red", alpha=0.6, label="mean")
         for xi, g in zip(x, gs):
             d = colls.get((g.arbiter, scen, settings), [])
-            ax.scatter([xi + 0.3 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))], d, s=8, alpha=0.5,
-                       color="black", zorder=3)
+            ax.scatter(
+                [xi + 0.3 * ((i * 0.618) % 1 - 0.5) for i in range(len(d))], d, s=8, alpha=0.5, color="black", zorder=3
+            )
             ax.text(xi, g.collisions_per_run, f"{g.collisions_per_run:.2f}", ha="center", va="bottom", fontsize=8)
         ax.set_xticks(x, [g.arbiter for g in gs], fontsize=8)
         ax.set_ylabel("collisions per run")

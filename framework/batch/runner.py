@@ -26,8 +26,13 @@ def git_commit() -> str | None:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
         if head.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
-                               cwd=here.parent.parent, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "."],
+            cwd=here.parent.parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
         return head.stdout.strip() + ("+dirty" if dirty.returncode == 0 and dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
@@ -75,8 +80,14 @@ def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progre
     return report
 
 
-def run_jobs(jobs: list[Job], db: str | Path | None = None, workers: int | None = None, *,
-             progress: bool = False, backend: str = "process") -> list[Any]:
+def run_jobs(
+    jobs: list[Job],
+    db: str | Path | None = None,
+    workers: int | None = None,
+    *,
+    progress: bool = False,
+    backend: str = "process",
+) -> list[Any]:
     """Run whatever of ``jobs`` the store ``db`` lacks (a temporary file when None) and return exactly their
     stored rows, in the jobs' order: the one-call form the benchmark scripts use.
 
@@ -86,16 +97,16 @@ def run_jobs(jobs: list[Job], db: str | Path | None = None, workers: int | None 
 
     from .executor import make_executor
 
-    with tempfile.TemporaryDirectory() as tmp:
-        with ResultStore(Path(db) if db else Path(tmp) / "runs.sqlite") as store:
-            if store.missing(jobs):
-                with make_executor(backend, workers) as ex:
-                    report = run_batch(jobs, store, ex, progress=progress)
-                if report.failed:
-                    job, err = report.failed[0]
-                    raise RuntimeError(f"{len(report.failed)} run(s) failed; first: {'/'.join(job.label)} seed "
-                                       f"{job.seed}: {err}")
-            by_key = {(r.job.config_key, r.seed): r for r in store.rows({j.config_key for j in jobs})}
+    with tempfile.TemporaryDirectory() as tmp, ResultStore(Path(db) if db else Path(tmp) / "runs.sqlite") as store:
+        if store.missing(jobs):
+            with make_executor(backend, workers) as ex:
+                report = run_batch(jobs, store, ex, progress=progress)
+            if report.failed:
+                job, err = report.failed[0]
+                raise RuntimeError(
+                    f"{len(report.failed)} run(s) failed; first: {'/'.join(job.label)} seed {job.seed}: {err}"
+                )
+        by_key = {(r.job.config_key, r.seed): r for r in store.rows({j.config_key for j in jobs})}
     return [by_key[(j.config_key, j.seed)] for j in jobs]
 
 

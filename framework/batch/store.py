@@ -55,9 +55,26 @@ CREATE TABLE episodes (
     UNIQUE (config_key, seed)
 );
 """
-_COLUMNS = ("id", "config_key", "seed", "arbiter", "scenario", "settings", "passed", "time_s", "collisions",
-            "path_m", "fitness", "metrics_json", "config_json", "versions_json", "git_commit", "backend", "wall_s",
-            "finished_at")
+_COLUMNS = (
+    "id",
+    "config_key",
+    "seed",
+    "arbiter",
+    "scenario",
+    "settings",
+    "passed",
+    "time_s",
+    "collisions",
+    "path_m",
+    "fitness",
+    "metrics_json",
+    "config_json",
+    "versions_json",
+    "git_commit",
+    "backend",
+    "wall_s",
+    "finished_at",
+)
 
 
 class StoreError(Exception):
@@ -109,8 +126,9 @@ class ResultStore:
             raise StoreError(f"{where} is a directory")
         exists = self.path.exists()
         if exists and _read_only_file(self.path):
-            raise StoreError(f"{where} is read-only; results cannot be added (use --summary-only to read it, or "
-                             f"give another --db)")
+            raise StoreError(
+                f"{where} is read-only; results cannot be added (use --summary-only to read it, or give another --db)"
+            )
         parent = self.path.parent if str(self.path.parent) else Path(".")
         if not parent.is_dir():
             raise StoreError(f"{where}: folder {str(parent)!r} does not exist")
@@ -126,7 +144,8 @@ class ResultStore:
                 with self._con:
                     self._con.executescript(
                         f"BEGIN; {_SCHEMA} CREATE INDEX episodes_group ON episodes(scenario, arbiter, settings);"
-                        f"PRAGMA application_id = {APPLICATION_ID}; PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;")
+                        f"PRAGMA application_id = {APPLICATION_ID}; PRAGMA user_version = {SCHEMA_VERSION}; COMMIT;"
+                    )
         except sqlite3.Error as exc:
             self._con.close()
             raise StoreError(f"cannot initialise {where}: {exc}") from None
@@ -156,12 +175,16 @@ class ResultStore:
             return True
         if app != APPLICATION_ID:
             self._con.close()
-            raise StoreError(f"{where} is not an immunav results database (tables: {', '.join(sorted(tables))}); "
-                             f"it was left untouched")
+            raise StoreError(
+                f"{where} is not an immunav results database (tables: {', '.join(sorted(tables))}); "
+                f"it was left untouched"
+            )
         if version != SCHEMA_VERSION or tuple(cols) != _COLUMNS:
             self._con.close()
-            raise StoreError(f"{where} has schema version {version}, this immunav reads version {SCHEMA_VERSION}; "
-                             f"it was left untouched (give another --db)")
+            raise StoreError(
+                f"{where} has schema version {version}, this immunav reads version {SCHEMA_VERSION}; "
+                f"it was left untouched (give another --db)"
+            )
         return False
 
     # ------------------------------------------------------------------ writing
@@ -170,16 +193,33 @@ class ResultStore:
         m = result["metrics"]
         arb, scen, settings = job.label
         passes = int(m["passes"]) if "passes" in m else int(bool(m["passed"]))
-        row = (job.config_key, job.seed, arb, scen, settings, passes, float(m["time_s"]),
-               int(m["collisions"]), float(m["path_m"]), float(m["fitness"]), json.dumps(m, sort_keys=True),
-               job.config_json, json.dumps(result.get("versions", {}), sort_keys=True), git_commit, backend,
-               float(result.get("wall_s", 0.0)), _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+        row = (
+            job.config_key,
+            job.seed,
+            arb,
+            scen,
+            settings,
+            passes,
+            float(m["time_s"]),
+            int(m["collisions"]),
+            float(m["path_m"]),
+            float(m["fitness"]),
+            json.dumps(m, sort_keys=True),
+            job.config_json,
+            json.dumps(result.get("versions", {}), sort_keys=True),
+            git_commit,
+            backend,
+            float(result.get("wall_s", 0.0)),
+            _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        )
         try:
             with self._con:  # BEGIN ... COMMIT (ROLLBACK on error): one transaction per episode
                 self._con.execute("BEGIN IMMEDIATE")
                 cur = self._con.execute(
                     f"INSERT INTO episodes ({', '.join(_COLUMNS[1:])}) VALUES ({', '.join('?' * (len(_COLUMNS) - 1))}) "
-                    "ON CONFLICT (config_key, seed) DO NOTHING", row)
+                    "ON CONFLICT (config_key, seed) DO NOTHING",
+                    row,
+                )
         except sqlite3.Error as exc:
             raise StoreError(f"cannot write to results database {str(self.path)!r}: {exc}") from None
         return cur.rowcount == 1
@@ -197,31 +237,44 @@ class ResultStore:
 
     def rows(self, config_keys: Iterable[str] | None = None) -> list[StoredRow]:
         """Stored episodes (all, or those of the given configurations), in id order."""
-        sql = ("SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
-               "backend, wall_s, config_key FROM episodes ORDER BY id")
+        sql = (
+            "SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
+            "backend, wall_s, config_key FROM episodes ORDER BY id"
+        )
         keys = None if config_keys is None else set(config_keys)
-        return [StoredRow(r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8],
-                          r[9], r[10])
-                for r in self._con.execute(sql) if keys is None or r[11] in keys]
+        return [
+            StoredRow(
+                r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8], r[9], r[10]
+            )
+            for r in self._con.execute(sql)
+            if keys is None or r[11] in keys
+        ]
 
     def row(self, row_id: int) -> StoredRow:
         found = [r for r in self._rows_where("id = ?", (row_id,))]
         if not found:
             n = self.count()
-            raise StoreError(f"results database {str(self.path)!r} has no row {row_id} "
-                             f"({n} rows{'; ids from 1' if n else ''})")
+            raise StoreError(
+                f"results database {str(self.path)!r} has no row {row_id} ({n} rows{'; ids from 1' if n else ''})"
+            )
         return found[0]
 
     def _rows_where(self, where: str, args: tuple) -> list[StoredRow]:
-        sql = ("SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
-               f"backend, wall_s FROM episodes WHERE {where}")
-        return [StoredRow(r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8],
-                          r[9], r[10]) for r in self._con.execute(sql, args)]
+        sql = (
+            "SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
+            f"backend, wall_s FROM episodes WHERE {where}"
+        )
+        return [
+            StoredRow(
+                r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8], r[9], r[10]
+            )
+            for r in self._con.execute(sql, args)
+        ]
 
     def close(self) -> None:
         self._con.close()
 
-    def __enter__(self) -> "ResultStore":
+    def __enter__(self) -> ResultStore:
         return self
 
     def __exit__(self, *exc: object) -> None:

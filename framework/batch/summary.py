@@ -21,8 +21,18 @@ from itertools import combinations
 from pathlib import Path
 from typing import Any
 
-__all__ = ["GroupSummary", "PairTest", "cycles_of", "paired_wilcoxon", "summarise", "pairwise", "wilson_interval", "format_table",
-           "format_pairs", "write_csv"]
+__all__ = [
+    "GroupSummary",
+    "PairTest",
+    "cycles_of",
+    "paired_wilcoxon",
+    "summarise",
+    "pairwise",
+    "wilson_interval",
+    "format_table",
+    "format_pairs",
+    "write_csv",
+]
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
@@ -91,11 +101,25 @@ def summarise(rows: Iterable[Any]) -> list[GroupSummary]:
         n, k = len(cycles), sum(bool(c["passed"]) for c in cycles)
         times = [c["time_s"] for c in cycles if c["passed"]]
         lo, hi = wilson_interval(k, n)
-        out.append(GroupSummary(
-            arb, scen, settings, len(ms), n, k, k / n if n else 0.0, lo, hi,
-            statistics.fmean(times) if times else None, statistics.median(times) if times else None,
-            statistics.fmean(m["collisions"] for m in ms), sum(m["collisions"] for m in ms),
-            statistics.fmean(m["fitness"] for m in ms), statistics.fmean(m["time_s"] for m in ms)))
+        out.append(
+            GroupSummary(
+                arb,
+                scen,
+                settings,
+                len(ms),
+                n,
+                k,
+                k / n if n else 0.0,
+                lo,
+                hi,
+                statistics.fmean(times) if times else None,
+                statistics.median(times) if times else None,
+                statistics.fmean(m["collisions"] for m in ms),
+                sum(m["collisions"] for m in ms),
+                statistics.fmean(m["fitness"] for m in ms),
+                statistics.fmean(m["time_s"] for m in ms),
+            )
+        )
     return sorted(out, key=lambda g: (g.scenario, g.settings, g.arbiter))
 
 
@@ -148,19 +172,43 @@ def _fmt_time(t: float | None) -> str:
 
 def format_table(groups: Sequence[GroupSummary]) -> str:
     """A Markdown table, one line per group."""
-    head = ["scenario", "settings", "arbiter", "runs", "cycles", "passed", "95 % CI", "time to pass", "median",
-            "collisions/run", "run time", "mean L_f"]
-    body = [[g.scenario, g.settings, g.arbiter, str(g.runs), str(g.cycles), f"{100 * g.success_rate:.1f} %",
-             f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %", _fmt_time(g.mean_time_s),
-             _fmt_time(g.median_time_s), f"{g.collisions_per_run:.2f}", _fmt_time(g.mean_run_time_s),
-             f"{g.mean_fitness:.3e}"] for g in groups]
+    head = [
+        "scenario",
+        "settings",
+        "arbiter",
+        "runs",
+        "cycles",
+        "passed",
+        "95 % CI",
+        "time to pass",
+        "median",
+        "collisions/run",
+        "run time",
+        "mean L_f",
+    ]
+    body = [
+        [
+            g.scenario,
+            g.settings,
+            g.arbiter,
+            str(g.runs),
+            str(g.cycles),
+            f"{100 * g.success_rate:.1f} %",
+            f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %",
+            _fmt_time(g.mean_time_s),
+            _fmt_time(g.median_time_s),
+            f"{g.collisions_per_run:.2f}",
+            _fmt_time(g.mean_run_time_s),
+            f"{g.mean_fitness:.3e}",
+        ]
+        for g in groups
+    ]
     return _markdown(head, body)
 
 
 def format_pairs(tests: Sequence[PairTest]) -> str:
     head = ["scenario", "settings", "a", "b", "measure", "U", "p", "p (Holm)"]
-    body = [[t.scenario, t.settings, t.a, t.b, t.measure, f"{t.u:.1f}", f"{t.p:.3g}", f"{t.p_holm:.3g}"]
-            for t in tests]
+    body = [[t.scenario, t.settings, t.a, t.b, t.measure, f"{t.u:.1f}", f"{t.p:.3g}", f"{t.p_holm:.3g}"] for t in tests]
     return _markdown(head, body)
 
 

@@ -59,8 +59,10 @@ def commands() -> dict[str, Command]:
         dist = getattr(ep, "dist", None)
         origin = "built in" if dist is None or dist.name == "immunav" else f"{dist.name} {dist.version}"
         if ep.name in found:
-            print(f"immunav: warning: command {ep.name!r} is declared twice; keeping {found[ep.name].origin}",
-                  file=sys.stderr)
+            print(
+                f"immunav: warning: command {ep.name!r} is declared twice; keeping {found[ep.name].origin}",
+                file=sys.stderr,
+            )
             continue
         found[ep.name] = Command(ep.name, cmd.help, cmd.configure, cmd.handler, origin)
     return found
@@ -79,8 +81,11 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentParser:
     found = commands() if found is None else found
-    ap = _Parser(prog="immunav", description="Robots that find and pass a door, choosing behaviours through "
-                 "pluggable arbiters (idiotypic immune network, ...).")
+    ap = _Parser(
+        prog="immunav",
+        description="Robots that find and pass a door, choosing behaviours through "
+        "pluggable arbiters (idiotypic immune network, ...).",
+    )
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for cmd in found.values():
@@ -96,8 +101,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     found = commands()
     a = build_parser(found).parse_args(argv)
-    logging.basicConfig(level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
-                        format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     try:
         return found[a.command].handler(a)
     except (UsageError, ConfigError, PluginError, ScenarioError, DisplayError) as exc:

@@ -22,10 +22,10 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from . import Command, UsageError
-from .options import add_world_arguments, sim_config_from_args
 from ..plugins.config import ConfigError
 from ..plugins.registry import scenarios
+from . import Command, UsageError
+from .options import add_world_arguments, sim_config_from_args
 
 __all__ = ["COMMAND"]
 
@@ -41,32 +41,68 @@ def _int(text: str) -> int:
 
 def _configure(ap: argparse.ArgumentParser) -> None:
     what = ap.add_argument_group("what to run")
-    what.add_argument("--arbiters", nargs="+", default=["idiotypic", "random"], metavar="SPEC",
-                      help="arbiter specs id[:key=value,...], comma- or space-separated (default: idiotypic,random)")
-    what.add_argument("--scenarios", nargs="+", default=["one-door-v0"], metavar="SPEC",
-                      help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)")
-    what.add_argument("--seeds", type=_int, default=10, metavar="N",
-                      help="seeds (runs) per combination (default: 10)")
+    what.add_argument(
+        "--arbiters",
+        nargs="+",
+        default=["idiotypic", "random"],
+        metavar="SPEC",
+        help="arbiter specs id[:key=value,...], comma- or space-separated (default: idiotypic,random)",
+    )
+    what.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=["one-door-v0"],
+        metavar="SPEC",
+        help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)",
+    )
+    what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds (runs) per combination (default: 10)")
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
     add_world_arguments(what)
     how = ap.add_argument_group("how")
     how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
     how.add_argument("--workers", type=_int, default=None, metavar="N", help="parallel workers (default: one per core)")
-    how.add_argument("--backend", choices=["process", "ray"], default="process",
-                     help="local worker processes, or Ray tasks (pip install 'immunav[ray]')")
-    how.add_argument("--ray-address", default=None, metavar="ADDR",
-                     help="an existing Ray cluster ('auto', 'ray://host:10001'); default: start a local Ray")
-    how.add_argument("--start-method", choices=["spawn", "forkserver"], default="spawn",
-                     help="how worker processes start (never fork: PyBullet) (default: %(default)s)")
+    how.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="local worker processes, or Ray tasks (pip install 'immunav[ray]')",
+    )
+    how.add_argument(
+        "--ray-address",
+        default=None,
+        metavar="ADDR",
+        help="an existing Ray cluster ('auto', 'ray://host:10001'); default: start a local Ray",
+    )
+    how.add_argument(
+        "--start-method",
+        choices=["spawn", "forkserver"],
+        default="spawn",
+        help="how worker processes start (never fork: PyBullet) (default: %(default)s)",
+    )
     how.add_argument("--no-progress", action="store_true", help="no progress bar")
     out = ap.add_argument_group("results")
     out.add_argument("--summary-only", action="store_true", help="summarise --db without running anything")
-    out.add_argument("--replay", type=_int, default=None, metavar="ROW",
-                     help="run row ROW of --db again and compare its metrics with the stored ones")
-    out.add_argument("--csv", type=Path, default=None, metavar="FILE",
-                     help="write the summary to FILE and the pairwise tests to FILE's stem + _pairwise.csv")
-    out.add_argument("--plots", type=Path, default=None, metavar="DIR",
-                     help="write times/success/collisions figures (PNG and SVG) to DIR")
+    out.add_argument(
+        "--replay",
+        type=_int,
+        default=None,
+        metavar="ROW",
+        help="run row ROW of --db again and compare its metrics with the stored ones",
+    )
+    out.add_argument(
+        "--csv",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write the summary to FILE and the pairwise tests to FILE's stem + _pairwise.csv",
+    )
+    out.add_argument(
+        "--plots",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write times/success/collisions figures (PNG and SVG) to DIR",
+    )
     out.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
 
 
@@ -114,17 +150,16 @@ def _run(a: argparse.Namespace) -> int:
     scen_specs = _split_specs(a.scenarios)
     if scen_specs == ["all"]:
         scen_specs = scenarios().ids()
-    jobs = plan_jobs(_split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)),
-                     sim_config_from_args(a))  # every name and option checked before the file is touched
+    jobs = plan_jobs(
+        _split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
+    )  # every name and option checked before the file is touched
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))
-        print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run",
-              file=sys.stderr)
+        print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run", file=sys.stderr)
         report = None
         if todo:
             try:
-                executor = make_executor(a.backend, a.workers, ray_address=a.ray_address,
-                                         start_method=a.start_method)
+                executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
             except BackendError as exc:
                 raise UsageError(str(exc)) from None
             before = store.count()
@@ -134,15 +169,25 @@ def _run(a: argparse.Namespace) -> int:
                     report = run_batch(jobs, store, executor, progress=not a.no_progress)
             except StoreError as exc:
                 stored = store.count() - before
-                raise UsageError(f"{exc}; {stored} run(s) of this batch were stored and are kept, "
-                                 f"{todo - stored} were not: run the same command again to resume") from None
+                raise UsageError(
+                    f"{exc}; {stored} run(s) of this batch were stored and are kept, "
+                    f"{todo - stored} were not: run the same command again to resume"
+                ) from None
             for job, err in report.failed:
                 print(f"bench: FAILED {'/'.join(job.label)} seed {job.seed}: {err}", file=sys.stderr)
         planned = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
         rows = [r for r in store.rows({k for k, _ in planned}) if (r.job.config_key, r.seed) in planned]
-    _report(a, rows, extra={"planned": len(jobs), "already_stored": len(jobs) - todo,
-                            "ran": report.ran if report else 0, "stored": report.stored if report else 0,
-                            "failed": len(report.failed) if report else 0})
+    _report(
+        a,
+        rows,
+        extra={
+            "planned": len(jobs),
+            "already_stored": len(jobs) - todo,
+            "ran": report.ran if report else 0,
+            "stored": report.stored if report else 0,
+            "failed": len(report.failed) if report else 0,
+        },
+    )
     return 1 if report and report.failed else 0
 
 
@@ -176,8 +221,16 @@ def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None
     except OSError as exc:
         raise UsageError(f"cannot write {exc.filename!r}: {exc.strerror}") from None
     if a.json:
-        print(json.dumps({**({"batch": extra} if extra else {}), "summary": [asdict(g) for g in groups],
-                          "pairwise": [asdict(t) for t in tests], "files": written}))
+        print(
+            json.dumps(
+                {
+                    **({"batch": extra} if extra else {}),
+                    "summary": [asdict(g) for g in groups],
+                    "pairwise": [asdict(t) for t in tests],
+                    "files": written,
+                }
+            )
+        )
         return
     print(format_table(groups))
     if tests:
@@ -200,12 +253,27 @@ def _replay(a: argparse.Namespace) -> int:
     now = package_versions()
     drift = {k: (v, now.get(k)) for k, v in row.versions.items() if now.get(k) != v}
     if a.json:
-        print(json.dumps({"row": row.id, "seed": row.seed, "arbiter": row.arbiter, "scenario": row.scenario,
-                          "settings": row.settings, "stored": row.metrics, "replayed": metrics, "identical": same,
-                          "version_differences": drift, "git_commit": row.git_commit}))
+        print(
+            json.dumps(
+                {
+                    "row": row.id,
+                    "seed": row.seed,
+                    "arbiter": row.arbiter,
+                    "scenario": row.scenario,
+                    "settings": row.settings,
+                    "stored": row.metrics,
+                    "replayed": metrics,
+                    "identical": same,
+                    "version_differences": drift,
+                    "git_commit": row.git_commit,
+                }
+            )
+        )
     else:
-        print(f"row {row.id}: {row.arbiter} in {row.scenario} ({row.settings}), seed {row.seed}, "
-              f"recorded at commit {row.git_commit or '?'}")
+        print(
+            f"row {row.id}: {row.arbiter} in {row.scenario} ({row.settings}), seed {row.seed}, "
+            f"recorded at commit {row.git_commit or '?'}"
+        )
         print(f"  stored   {json.dumps(row.metrics, sort_keys=True)}")
         print(f"  replayed {json.dumps(metrics, sort_keys=True)}")
         print("  identical" if same else "  DIFFERENT")

@@ -12,26 +12,36 @@ import argparse
 import json
 from pathlib import Path
 
-from ..plugins.arbiter import ArbiterContext
-from ..nav.behaviours import BEHAVIOUR_SETS
-from . import Command, UsageError
-from ..plugins.config import parse_options
 from ..analysis.graph import analyse, export_graph, format_analysis
+from ..nav.behaviours import BEHAVIOUR_SETS
+from ..plugins.arbiter import ArbiterContext
+from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
+from . import Command, UsageError
 
 __all__ = ["COMMAND"]
 
 
 def _configure(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--arbiter", default="idiotypic", help="arbiter id (default: %(default)s)")
-    ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
-                    help="set an arbiter option (repeatable)")
+    ap.add_argument(
+        "--arbiter-opt", action="append", metavar="KEY=VALUE", default=[], help="set an arbiter option (repeatable)"
+    )
     ap.add_argument("--mapping", type=Path, metavar="FILE", help="a saved mapping (JSON) instead of the default")
-    ap.add_argument("--behaviours", choices=BEHAVIOUR_SETS, default=None,
-                    help="the behaviour set whose hand-designed mapping is the default (default: the set a --mapping "
-                         "file names, else primitive)")
-    ap.add_argument("--out", type=Path, metavar="FILE", default=Path("network.graphml"),
-                    help="write the graph here, .graphml or .gexf (default: %(default)s)")
+    ap.add_argument(
+        "--behaviours",
+        choices=BEHAVIOUR_SETS,
+        default=None,
+        help="the behaviour set whose hand-designed mapping is the default (default: the set a --mapping "
+        "file names, else primitive)",
+    )
+    ap.add_argument(
+        "--out",
+        type=Path,
+        metavar="FILE",
+        default=Path("network.graphml"),
+        help="write the graph here, .graphml or .gexf (default: %(default)s)",
+    )
     ap.add_argument("--top", type=int, default=5, metavar="N", help="strongest edges to list (default: 5)")
     ap.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
@@ -61,4 +71,6 @@ def _graph(a: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command("graph", "analyse an arbiter's antibody stimulation/suppression graph and export it", _configure, _graph)
+COMMAND = Command(
+    "graph", "analyse an arbiter's antibody stimulation/suppression graph and export it", _configure, _graph
+)

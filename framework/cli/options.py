@@ -19,8 +19,18 @@ from ..sim.sensors import LaserSpec, SonarSpec
 from ..sim.world import WorldConfig
 from . import UsageError
 
-__all__ = ["bounded", "positive_int", "positive_float", "non_negative_float", "seed_number", "add_sim_arguments",
-           "add_world_arguments", "sim_config_from_args", "make_plugins", "make_simulation"]
+__all__ = [
+    "bounded",
+    "positive_int",
+    "positive_float",
+    "non_negative_float",
+    "seed_number",
+    "add_sim_arguments",
+    "add_world_arguments",
+    "sim_config_from_args",
+    "make_plugins",
+    "make_simulation",
+]
 
 
 def bounded(convert: Callable[[str], float], minimum: float, below: str) -> Callable[[str], Any]:
@@ -49,10 +59,12 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
     """The options that choose a scenario, an arbiter and simulation settings (shared by run and bench)."""
     ap.add_argument("--scenario", default="one-door-v0", help="scenario id (default: %(default)s)")
     ap.add_argument("--arbiter", default="random", help="arbiter id (default: %(default)s)")
-    ap.add_argument("--scenario-opt", action="append", metavar="KEY=VALUE", default=[],
-                    help="set a scenario option (repeatable)")
-    ap.add_argument("--arbiter-opt", action="append", metavar="KEY=VALUE", default=[],
-                    help="set an arbiter option (repeatable)")
+    ap.add_argument(
+        "--scenario-opt", action="append", metavar="KEY=VALUE", default=[], help="set a scenario option (repeatable)"
+    )
+    ap.add_argument(
+        "--arbiter-opt", action="append", metavar="KEY=VALUE", default=[], help="set an arbiter option (repeatable)"
+    )
     add_world_arguments(ap)
 
 
@@ -65,28 +77,76 @@ def _behaviour_set(text: str) -> str:
 def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """Behaviours, protocol, motion, sensing, noise and time limit: what :func:`sim_config_from_args` reads (run
     and bench)."""
-    ap.add_argument("--behaviours", type=_behaviour_set, default="primitive", metavar="SET",
-                    help="behaviour set: primitive (reach target steers by eq. 7, search turns on the spot) or "
-                         "assisted (the two are planners) (default: %(default)s)")
-    ap.add_argument("--cycles", type=positive_int, default=None, metavar="K",
-                    help="a run of K cycles, each from a fresh start pose, learning carried across (default: 1, "
-                         "or as many as --budget-s allows)")
-    ap.add_argument("--budget-s", type=positive_float, default=None, metavar="T",
-                    help="end the run after T simulated seconds in all (the paper's fixed time)")
-    ap.add_argument("--motion", choices=["dynamic", "kinematic"], default="dynamic",
-                    help="wheel dynamics or kinematic unicycle motion (default: %(default)s)")
-    ap.add_argument("--sensing", choices=["planar", "pybullet"], default="planar",
-                    help="planar ray caster or PyBullet rayTestBatch (default: %(default)s)")
-    ap.add_argument("--laser-noise", type=non_negative_float, default=None, metavar="SIGMA",
-                    help=f"laser noise std, m (default: {LaserSpec().noise_std})")
-    ap.add_argument("--sonar-noise", type=non_negative_float, default=None, metavar="SIGMA",
-                    help=f"sonar noise std, m (default: {SonarSpec().noise_std})")
-    ap.add_argument("--wheel-noise", type=non_negative_float, default=None, metavar="FRACTION",
-                    help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})")
-    ap.add_argument("--laser-beams", type=bounded(int, 3, "must be >= 3, got {v}"), default=None, metavar="N",
-                    help=f"laser beams over its field of view (default: {LaserSpec().beams}; the paper's is 361)")
-    ap.add_argument("--time-limit", type=non_negative_float, default=None, metavar="S",
-                    help="one cycle's time limit, simulated seconds (default: the scenario's)")
+    ap.add_argument(
+        "--behaviours",
+        type=_behaviour_set,
+        default="primitive",
+        metavar="SET",
+        help="behaviour set: primitive (reach target steers by eq. 7, search turns on the spot) or "
+        "assisted (the two are planners) (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--cycles",
+        type=positive_int,
+        default=None,
+        metavar="K",
+        help="a run of K cycles, each from a fresh start pose, learning carried across (default: 1, "
+        "or as many as --budget-s allows)",
+    )
+    ap.add_argument(
+        "--budget-s",
+        type=positive_float,
+        default=None,
+        metavar="T",
+        help="end the run after T simulated seconds in all (the paper's fixed time)",
+    )
+    ap.add_argument(
+        "--motion",
+        choices=["dynamic", "kinematic"],
+        default="dynamic",
+        help="wheel dynamics or kinematic unicycle motion (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--sensing",
+        choices=["planar", "pybullet"],
+        default="planar",
+        help="planar ray caster or PyBullet rayTestBatch (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--laser-noise",
+        type=non_negative_float,
+        default=None,
+        metavar="SIGMA",
+        help=f"laser noise std, m (default: {LaserSpec().noise_std})",
+    )
+    ap.add_argument(
+        "--sonar-noise",
+        type=non_negative_float,
+        default=None,
+        metavar="SIGMA",
+        help=f"sonar noise std, m (default: {SonarSpec().noise_std})",
+    )
+    ap.add_argument(
+        "--wheel-noise",
+        type=non_negative_float,
+        default=None,
+        metavar="FRACTION",
+        help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})",
+    )
+    ap.add_argument(
+        "--laser-beams",
+        type=bounded(int, 3, "must be >= 3, got {v}"),
+        default=None,
+        metavar="N",
+        help=f"laser beams over its field of view (default: {LaserSpec().beams}; the paper's is 361)",
+    )
+    ap.add_argument(
+        "--time-limit",
+        type=non_negative_float,
+        default=None,
+        metavar="S",
+        help="one cycle's time limit, simulated seconds (default: the scenario's)",
+    )
 
 
 def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
@@ -99,11 +159,21 @@ def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
             laser = replace(laser, beams=a.laser_beams)
         if a.sonar_noise is not None:
             sonar = replace(sonar, noise_std=a.sonar_noise)
-        world = WorldConfig(motion=a.motion, sensing=a.sensing, laser=laser, sonar=sonar,
-                            gui=getattr(a, "gui", False),
-                            **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}))
-        return SimConfig(world=world, time_limit=a.time_limit or None, behaviour_set=a.behaviours, cycles=a.cycles,
-                         budget_s=a.budget_s)
+        world = WorldConfig(
+            motion=a.motion,
+            sensing=a.sensing,
+            laser=laser,
+            sonar=sonar,
+            gui=getattr(a, "gui", False),
+            **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}),
+        )
+        return SimConfig(
+            world=world,
+            time_limit=a.time_limit or None,
+            behaviour_set=a.behaviours,
+            cycles=a.cycles,
+            budget_s=a.budget_s,
+        )
     except ValueError as exc:
         raise UsageError(str(exc)) from None
 
@@ -121,4 +191,3 @@ def make_simulation(scenario: Any, config: SimConfig, n_robots: int = 1) -> Simu
         return Simulation(scenario, n_robots, config)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-

@@ -24,5 +24,4 @@ def _plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-
 COMMAND = Command("plugins", "list arbiters, scenarios and commands with their origin", lambda ap: None, _plugins)

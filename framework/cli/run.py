@@ -1,6 +1,6 @@
 """``immunav run``: run episodes, or runs of cycles, of one arbiter in one scenario and print their metrics.
 
-    immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --budget-s T] [--episodes N] [--json]
+immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --budget-s T] [--episodes N] [--json]
 """
 
 from __future__ import annotations
@@ -23,12 +23,22 @@ __all__ = ["COMMAND"]
 def _configure_run(ap: argparse.ArgumentParser) -> None:
     add_sim_arguments(ap)
     ap.add_argument("--seed", type=seed_number, default=0, help="seed of the (first) episode (default: 0)")
-    ap.add_argument("--episodes", type=positive_int, default=1, metavar="N",
-                    help="run seeds seed .. seed+N-1 (one run of --cycles each) and print a summary (default: 1)")
-    ap.add_argument("--json", action="store_true", help="print JSON (one object; with --episodes, one per "
-                                                        "line then the summary)")
-    ap.add_argument("--trace", type=Path, metavar="FILE",
-                    help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl")
+    ap.add_argument(
+        "--episodes",
+        type=positive_int,
+        default=1,
+        metavar="N",
+        help="run seeds seed .. seed+N-1 (one run of --cycles each) and print a summary (default: 1)",
+    )
+    ap.add_argument(
+        "--json", action="store_true", help="print JSON (one object; with --episodes, one per line then the summary)"
+    )
+    ap.add_argument(
+        "--trace",
+        type=Path,
+        metavar="FILE",
+        help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl",
+    )
     ap.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
 
 
@@ -72,6 +82,7 @@ def _run(a: argparse.Namespace) -> int:
         for seed in range(a.seed, a.seed + a.episodes):
             if seed > a.seed:  # every run starts from the arbiter as configured: nothing learnt is carried over
                 arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
+
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
                 trace({"seed": seed, **rec})  # type: ignore[misc]
 
@@ -101,39 +112,51 @@ def _run(a: argparse.Namespace) -> int:
 
 def _format_row(r: dict[str, Any]) -> str:
     status = "passed" if r["passed"] else "FAILED"
-    return (f"seed {r['seed']:>4}  {status:<6}  time {r['time_s']:8.1f} s  collisions {r['collisions']:>3}  "
-            f"path {r['path_m']:6.2f} m  L_f {r['fitness']:.3e}")
+    return (
+        f"seed {r['seed']:>4}  {status:<6}  time {r['time_s']:8.1f} s  collisions {r['collisions']:>3}  "
+        f"path {r['path_m']:6.2f} m  L_f {r['fitness']:.3e}"
+    )
 
 
 def _format_run(r: dict[str, Any]) -> str:
     per = "-" if r["mean_pass_time_s"] is None else f"{r['mean_pass_time_s']:.1f} s"
-    return (f"seed {r['seed']:>4}  passes {r['passes']:>3}/{r['cycles']:<3}  time per pass {per:>8}  collisions "
-            f"{r['collisions']:>3}  run {r['time_s']:8.1f} s ({r['time_s'] / 60:.1f} min)  L_f {r['fitness']:.3e}")
+    return (
+        f"seed {r['seed']:>4}  passes {r['passes']:>3}/{r['cycles']:<3}  time per pass {per:>8}  collisions "
+        f"{r['collisions']:>3}  run {r['time_s']:8.1f} s ({r['time_s'] / 60:.1f} min)  L_f {r['fitness']:.3e}"
+    )
 
 
 def _summary(results: list[dict[str, Any]]) -> dict[str, Any]:
     times = [r["time_s"] for r in results]
     pass_times = [c["time_s"] for r in results for c in r["per_cycle"] if c["passed"]]
     cycles = sum(r["cycles"] for r in results)
-    return {"runs": len(results), "cycles": cycles, "passes": sum(r["passes"] for r in results),
-            "success_rate": sum(r["passes"] for r in results) / cycles if cycles else 0.0,
-            "mean_time_s": statistics.fmean(times), "median_time_s": statistics.median(times),
-            "mean_pass_time_s": statistics.fmean(pass_times) if pass_times else None,
-            "collisions_per_run": statistics.fmean(r["collisions"] for r in results),
-            "mean_fitness": statistics.fmean(r["fitness"] for r in results)}
+    return {
+        "runs": len(results),
+        "cycles": cycles,
+        "passes": sum(r["passes"] for r in results),
+        "success_rate": sum(r["passes"] for r in results) / cycles if cycles else 0.0,
+        "mean_time_s": statistics.fmean(times),
+        "median_time_s": statistics.median(times),
+        "mean_pass_time_s": statistics.fmean(pass_times) if pass_times else None,
+        "collisions_per_run": statistics.fmean(r["collisions"] for r in results),
+        "mean_fitness": statistics.fmean(r["fitness"] for r in results),
+    }
 
 
 def _format_summary(s: dict[str, Any], single: bool = True) -> str:
     if single:
-        return (f"summary: {s['runs']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
-                f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
-                f"{s['collisions_per_run']:.2f}, mean L_f {s['mean_fitness']:.3e}")
+        return (
+            f"summary: {s['runs']} episodes, passed {100 * s['success_rate']:.0f} %, mean time "
+            f"{s['mean_time_s']:.1f} s (median {s['median_time_s']:.1f} s), collisions/episode "
+            f"{s['collisions_per_run']:.2f}, mean L_f {s['mean_fitness']:.3e}"
+        )
     per = "-" if s["mean_pass_time_s"] is None else f"{s['mean_pass_time_s']:.1f} s"
-    return (f"summary: {s['runs']} runs, {s['passes']}/{s['cycles']} cycles passed "
-            f"({100 * s['success_rate']:.0f} %), time per pass {per}, mean run {s['mean_time_s']:.1f} s "
-            f"({s['mean_time_s'] / 60:.1f} min), collisions/run {s['collisions_per_run']:.2f}, mean L_f "
-            f"{s['mean_fitness']:.3e}")
-
+    return (
+        f"summary: {s['runs']} runs, {s['passes']}/{s['cycles']} cycles passed "
+        f"({100 * s['success_rate']:.0f} %), time per pass {per}, mean run {s['mean_time_s']:.1f} s "
+        f"({s['mean_time_s'] / 60:.1f} min), collisions/run {s['collisions_per_run']:.2f}, mean L_f "
+        f"{s['mean_fitness']:.3e}"
+    )
 
 
 COMMAND = Command("run", "run episodes (or runs of cycles) and print their metrics", _configure_run, _run)

@@ -9,7 +9,7 @@ Spaces, rewards and infos are the PettingZoo env's for its one agent (see :mod:`
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 
@@ -19,7 +19,7 @@ __all__ = ["SingleRobotEnv", "gym_env", "register_envs"]
 
 
 class SingleRobotEnv(gymnasium.Env):
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(self, scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> None:
         self._env = ImmunavParallelEnv(scenario, 1, render_mode, **options)
@@ -59,5 +59,9 @@ def register_envs() -> None:
     """Register ``immunav/OneDoor-v0`` (and ``immunav/Scenario-v0`` taking ``scenario=``) with Gymnasium."""
     for env_id, kwargs in (("immunav/OneDoor-v0", {"scenario": "one-door-v0"}), ("immunav/Scenario-v0", {})):
         if env_id not in gymnasium.registry:
-            gymnasium.register(env_id, entry_point="immunav.framework.envs.gym_wrapper:SingleRobotEnv", kwargs=kwargs,
-                               disable_env_checker=False)
+            gymnasium.register(
+                env_id,
+                entry_point="immunav.framework.envs.gym_wrapper:SingleRobotEnv",
+                kwargs=kwargs,
+                disable_env_checker=False,
+            )

@@ -46,7 +46,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import replace
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -55,8 +55,8 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from ..nav.antigens import N_ANTIGENS
-from ..plugins.arbiter import Observation
 from ..nav.behaviours import N_BEHAVIOURS
+from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
 from ..runner.simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
@@ -82,13 +82,27 @@ FLAT_LAYOUT = _flat_layout(181, 8)
 class ImmunavParallelEnv(ParallelEnv):
     """N robots in one scenario; see the module docstring for spaces, rewards and infos."""
 
-    metadata = {"name": "immunav_v0", "render_modes": ["rgb_array", "human"], "is_parallelizable": True,
-                "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "immunav_v0",
+        "render_modes": ["rgb_array", "human"],
+        "is_parallelizable": True,
+        "render_fps": 10,
+    }
 
-    def __init__(self, scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None,
-                 *, action_type: str = "behaviour", obs_type: str = "flat", max_cycles: int | None = None,
-                 scenario_options: dict[str, Any] | None = None, config: SimConfig | None = None,
-                 motion: str | None = None, render_size: tuple[int, int] = (320, 240)) -> None:
+    def __init__(
+        self,
+        scenario: str | Scenario = "one-door-v0",
+        n_robots: int = 4,
+        render_mode: str | None = None,
+        *,
+        action_type: str = "behaviour",
+        obs_type: str = "flat",
+        max_cycles: int | None = None,
+        scenario_options: dict[str, Any] | None = None,
+        config: SimConfig | None = None,
+        motion: str | None = None,
+        render_size: tuple[int, int] = (320, 240),
+    ) -> None:
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
         if action_type not in ("behaviour", "wheels"):
@@ -99,11 +113,12 @@ class ImmunavParallelEnv(ParallelEnv):
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
-        self.scenario = scenario if isinstance(scenario, Scenario) else _scenarios().create(scenario,
-                                                                                          scenario_options)
+        self.scenario = scenario if isinstance(scenario, Scenario) else _scenarios().create(scenario, scenario_options)
         if n_robots > self.scenario.max_robots:
-            raise ScenarioError(f"{type(self.scenario).__name__} holds at most {self.scenario.max_robots} "
-                                f"robot(s), asked for {n_robots}")
+            raise ScenarioError(
+                f"{type(self.scenario).__name__} holds at most {self.scenario.max_robots} "
+                f"robot(s), asked for {n_robots}"
+            )
         cfg = config or SimConfig()
         if motion is not None:
             cfg = replace(cfg, world=replace(cfg.world, motion=motion))
@@ -120,8 +135,9 @@ class ImmunavParallelEnv(ParallelEnv):
         self._layout = _flat_layout(lay.laser.beams, lay.sonar.count)
         self._obs_space = self._make_obs_space(lay)
         vmax = cfg.world.robot.max_wheel_speed
-        self._act_space = (spaces.Discrete(N_BEHAVIOURS) if action_type == "behaviour"
-                           else spaces.Box(-vmax, vmax, (2,), np.float32))
+        self._act_space = (
+            spaces.Discrete(N_BEHAVIOURS) if action_type == "behaviour" else spaces.Box(-vmax, vmax, (2,), np.float32)
+        )
         self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
         self._act_spaces = {a: self._act_space for a in self.possible_agents}
         n = int(n_robots)
@@ -137,23 +153,26 @@ class ImmunavParallelEnv(ParallelEnv):
         door_lo = np.array([0, -1, 0], np.float32)
         door_hi = np.array([1, 1, _DOOR_MAX_M], np.float32)
         if self.obs_type == "dict":
-            return spaces.Dict({
-                "laser": spaces.Box(0, laser_hi, dtype=np.float32),
-                "sonar": spaces.Box(0, sonar_hi, dtype=np.float32),
-                "antigens": spaces.MultiBinary(N_ANTIGENS),
-                "door": spaces.Box(door_lo, door_hi, dtype=np.float32),
-                "contact": spaces.MultiBinary(1),
-            })
-        lo = np.concatenate([np.zeros(lay.laser.beams + lay.sonar.count + N_ANTIGENS, np.float32), door_lo,
-                             np.zeros(1, np.float32)])
+            return spaces.Dict(
+                {
+                    "laser": spaces.Box(0, laser_hi, dtype=np.float32),
+                    "sonar": spaces.Box(0, sonar_hi, dtype=np.float32),
+                    "antigens": spaces.MultiBinary(N_ANTIGENS),
+                    "door": spaces.Box(door_lo, door_hi, dtype=np.float32),
+                    "contact": spaces.MultiBinary(1),
+                }
+            )
+        lo = np.concatenate(
+            [np.zeros(lay.laser.beams + lay.sonar.count + N_ANTIGENS, np.float32), door_lo, np.zeros(1, np.float32)]
+        )
         hi = np.concatenate([laser_hi, sonar_hi, np.ones(N_ANTIGENS, np.float32), door_hi, np.ones(1, np.float32)])
         return spaces.Box(lo, hi, dtype=np.float32)
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - PettingZoo's recommended pattern; one env, few agents
+    @functools.cache  # noqa: B019 - PettingZoo's recommended pattern; one env, few agents
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[agent]
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Space:
         return self._act_spaces[agent]
 
@@ -186,8 +205,9 @@ class ImmunavParallelEnv(ParallelEnv):
                 raise ValueError(f"behaviour actions must be in 0..{N_BEHAVIOURS - 1}, got {bad}")
             self.sim.step(behaviours=beh)
         else:
-            self.sim.step(wheels={idx[a]: np.asarray(act, dtype=float) for a, act in actions.items()
-                                  if act is not None})
+            self.sim.step(
+                wheels={idx[a]: np.asarray(act, dtype=float) for a, act in actions.items() if act is not None}
+            )
         self._cycles += 1
         dt = self.sim.config.world.control_dt
         truncate = self.sim.truncated or (self.max_cycles is not None and self._cycles >= self.max_cycles)
@@ -229,19 +249,28 @@ class ImmunavParallelEnv(ParallelEnv):
             bearing, dist = o.door.bearing_distance(o.odom)
             door[:] = (1.0, bearing / math.pi, min(dist, _DOOR_MAX_M))
         if self.obs_type == "dict":
-            return {"laser": o.readings.laser.astype(np.float32), "sonar": o.readings.sonar.astype(np.float32),
-                    "antigens": o.antigens.astype(np.int8), "door": door,
-                    "contact": np.array([o.in_contact], np.int8)}
-        return np.concatenate([o.readings.laser, o.readings.sonar, o.antigens, door,
-                               (float(o.in_contact),)]).astype(np.float32)
+            return {
+                "laser": o.readings.laser.astype(np.float32),
+                "sonar": o.readings.sonar.astype(np.float32),
+                "antigens": o.antigens.astype(np.int8),
+                "door": door,
+                "contact": np.array([o.in_contact], np.int8),
+            }
+        return np.concatenate([o.readings.laser, o.readings.sonar, o.antigens, door, (float(o.in_contact),)]).astype(
+            np.float32
+        )
 
     def _info(self, i: int) -> dict[str, Any]:
         st = self.sim.world.robots[i]
         o = self.sim.observations[i]
         running = self.sim.running(i)
-        return {"collisions": len(st.collisions), "antigens": antigen_names(o.antigens) if o is not None else [],
-                "behaviour": int(running) if running is not None else -1, "passed": st.passed_time is not None,
-                "time": self.sim.time}
+        return {
+            "collisions": len(st.collisions),
+            "antigens": antigen_names(o.antigens) if o is not None else [],
+            "behaviour": int(running) if running is not None else -1,
+            "passed": st.passed_time is not None,
+            "time": self.sim.time,
+        }
 
     def metrics(self, agent: str):
         """The paper's measures for one robot so far (:class:`~.simulation.RobotMetrics`)."""
@@ -267,14 +296,14 @@ def _zeros(space: spaces.Dict) -> dict:
     return {k: np.zeros(s.shape, s.dtype) for k, s in space.spaces.items()}
 
 
-def parallel_env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None,
-                 **options) -> ImmunavParallelEnv:
+def parallel_env(
+    scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options
+) -> ImmunavParallelEnv:
     """The multi-robot ``ParallelEnv``; ``options`` are :class:`ImmunavParallelEnv`'s keyword arguments."""
     return ImmunavParallelEnv(scenario, n_robots, render_mode, **options)
 
 
-def raw_env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None,
-            **options):
+def raw_env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options):
     """The AEC form, converted from the parallel env by PettingZoo."""
     return parallel_to_aec(parallel_env(scenario, n_robots, render_mode, **options))
 

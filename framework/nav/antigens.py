@@ -82,18 +82,37 @@ def d_mro(params: AntigenParams, door_distance: float | None) -> float:
     return params.d_mro_min + f * (params.d_mro_search - params.d_mro_min)
 
 
-def compute_antigens(readings: Readings, radius: float, params: AntigenParams, door_known: bool,
-                     door_distance: float | None, stuck: bool, sectors: Sectors | None = None) -> np.ndarray:
+def compute_antigens(
+    readings: Readings,
+    radius: float,
+    params: AntigenParams,
+    door_known: bool,
+    door_distance: float | None,
+    stuck: bool,
+    sectors: Sectors | None = None,
+) -> np.ndarray:
     """The 9 antigen flags (bool array indexed by :class:`Antigen`).
 
     ``sectors`` (from :func:`sectors`) saves recomputing the beam ranges of each sector at every call.
     """
-    left, centre, right, rear = sectors or make_sectors(readings.laser_angles, readings.sonar.size,
-                                                        params.side_deg)
+    left, centre, right, rear = sectors or make_sectors(readings.laser_angles, readings.sonar.size, params.side_deg)
     lim = d_mro(params, door_distance) + radius
     # One compiled call (framework/_kernels.py) for the rules in the table above.
-    return antigen_flags(readings.laser, readings.sonar, left.start, left.stop, centre.start, centre.stop,
-                         right.start, right.stop, rear, lim, params.avtol, door_known, stuck)
+    return antigen_flags(
+        readings.laser,
+        readings.sonar,
+        left.start,
+        left.stop,
+        centre.start,
+        centre.stop,
+        right.start,
+        right.stop,
+        rear,
+        lim,
+        params.avtol,
+        door_known,
+        stuck,
+    )
 
 
 def dominant(antigens: np.ndarray) -> int:

@@ -44,12 +44,19 @@ from typing import Literal
 
 import numpy as np
 
-from .door import DoorSighting, TrackedDoor
 from ..sim.robot import RobotSpec
 from ..sim.sensors import Readings, rear_transducers
+from .door import DoorSighting, TrackedDoor
 
-__all__ = ["Behaviour", "BehaviourParams", "BehaviourContext", "BehaviourRunner", "BehaviourSet", "BEHAVIOUR_SETS",
-           "N_BEHAVIOURS"]
+__all__ = [
+    "Behaviour",
+    "BehaviourParams",
+    "BehaviourContext",
+    "BehaviourRunner",
+    "BehaviourSet",
+    "BEHAVIOUR_SETS",
+    "N_BEHAVIOURS",
+]
 
 BehaviourSet = Literal["primitive", "assisted"]
 BEHAVIOUR_SETS: tuple[str, ...] = ("primitive", "assisted")
@@ -75,10 +82,18 @@ class Behaviour(IntEnum):
 N_BEHAVIOURS = len(Behaviour)
 
 # Signed turn angle (degrees, left > 0) of the turning behaviours.
-_TURNS = {Behaviour.TURN_RIGHT_25: -25, Behaviour.TURN_LEFT_25: 25, Behaviour.TURN_RIGHT_45: -45,
-          Behaviour.TURN_LEFT_45: 45}
-_ARCS = {Behaviour.FORWARD_RIGHT_25: -25, Behaviour.FORWARD_LEFT_25: 25, Behaviour.FORWARD_RIGHT_45: -45,
-         Behaviour.FORWARD_LEFT_45: 45}
+_TURNS = {
+    Behaviour.TURN_RIGHT_25: -25,
+    Behaviour.TURN_LEFT_25: 25,
+    Behaviour.TURN_RIGHT_45: -45,
+    Behaviour.TURN_LEFT_45: 45,
+}
+_ARCS = {
+    Behaviour.FORWARD_RIGHT_25: -25,
+    Behaviour.FORWARD_LEFT_25: 25,
+    Behaviour.FORWARD_RIGHT_45: -45,
+    Behaviour.FORWARD_LEFT_45: 45,
+}
 _NOT_PREEMPTIBLE = {Behaviour.REVERSE, *_TURNS}
 
 
@@ -141,8 +156,13 @@ def _wrap(a: float) -> float:
 class BehaviourRunner:
     """Runs one robot's current behaviour and applies the pre-emption rule."""
 
-    def __init__(self, spec: RobotSpec, params: BehaviourParams | None = None, control_dt: float = 0.1,
-                 behaviour_set: str = "primitive") -> None:
+    def __init__(
+        self,
+        spec: RobotSpec,
+        params: BehaviourParams | None = None,
+        control_dt: float = 0.1,
+        behaviour_set: str = "primitive",
+    ) -> None:
         if behaviour_set not in BEHAVIOUR_SETS:
             raise ValueError(f"unknown behaviour set {behaviour_set!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
         self.spec = spec
@@ -330,7 +350,7 @@ def _widest_opening(laser: np.ndarray, angles: np.ndarray, radius: float, reach:
     the body at ``reach`` metres, is largest (a single long beam through a gap narrower than the body is not a
     way out)."""
     step = float(angles[1] - angles[0])
-    half = max(1, int(math.ceil(math.atan2(radius * 1.2, reach) / step)))
+    half = max(1, math.ceil(math.atan2(radius * 1.2, reach) / step))
     padded = np.pad(laser, half, mode="edge")
     clear = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1).min(axis=1)
     return int(np.argmax(clear))

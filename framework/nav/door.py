@@ -34,8 +34,19 @@ import numpy as np
 
 from ..sim._kernels import door_candidates
 
-__all__ = ["DOOR_TOL", "DOOR_BIAS_K", "door_width", "door_distance", "angle_phi", "angle_omega", "heading_deviation", "DoorSighting",
-           "detect_doors", "DoorTracker", "TrackedDoor"]
+__all__ = [
+    "DOOR_TOL",
+    "DOOR_BIAS_K",
+    "door_width",
+    "door_distance",
+    "angle_phi",
+    "angle_omega",
+    "heading_deviation",
+    "DoorSighting",
+    "detect_doors",
+    "DoorTracker",
+    "TrackedDoor",
+]
 
 
 def door_width(x: float, y: float, theta: float) -> float:
@@ -85,8 +96,15 @@ DOOR_TOL = 0.02  # m, half-width of the acceptance band (see the module docstrin
 DOOR_BIAS_K = 0.6  # expected overshoot of eq. 3, in beam arcs at the door's distance
 
 
-def detect_doors(ranges: np.ndarray, angles: np.ndarray, width: float = 0.22, tol: float = DOOR_TOL,
-                 jump: float = 0.12, margin: float = 0.05, bias_k: float = DOOR_BIAS_K) -> list[DoorSighting]:
+def detect_doors(
+    ranges: np.ndarray,
+    angles: np.ndarray,
+    width: float = 0.22,
+    tol: float = DOOR_TOL,
+    jump: float = 0.12,
+    margin: float = 0.05,
+    bias_k: float = DOOR_BIAS_K,
+) -> list[DoorSighting]:
     """All gaps in one laser scan whose width (eq. 3) is within ``tol`` of ``width`` plus the expected
     overshoot ``bias_k · h · Δθ`` (see the module docstring), nearest first.
 
@@ -149,8 +167,16 @@ class TrackedDoor:
 class DoorTracker:
     """Turns per-scan sightings into a recognised door held in the odometry frame."""
 
-    def __init__(self, width: float = 0.22, tol: float = DOOR_TOL, confirm: int = 3, agree_m: float = 0.06,
-                 forget_s: float = 4.0, passed_m: float = 0.1, bias_k: float = DOOR_BIAS_K) -> None:
+    def __init__(
+        self,
+        width: float = 0.22,
+        tol: float = DOOR_TOL,
+        confirm: int = 3,
+        agree_m: float = 0.06,
+        forget_s: float = 4.0,
+        passed_m: float = 0.1,
+        bias_k: float = DOOR_BIAS_K,
+    ) -> None:
         self.width, self.tol, self.confirm, self.bias_k = width, tol, confirm, bias_k
         self.agree_m, self.forget_s, self.passed_m = agree_m, forget_s, passed_m
         self.reset()
@@ -169,8 +195,9 @@ class DoorTracker:
     def forget(self) -> None:
         self.door, self._candidate, self._streak = None, None, 0
 
-    def update(self, pose, ranges: np.ndarray, angles: np.ndarray, t: float,
-               new_collision: bool = False) -> TrackedDoor | None:
+    def update(
+        self, pose, ranges: np.ndarray, angles: np.ndarray, t: float, new_collision: bool = False
+    ) -> TrackedDoor | None:
         """Feed one scan taken at odometry ``pose``; returns the recognised door, if any."""
         if new_collision:
             self.forget()
@@ -227,5 +254,11 @@ def _blend(old: TrackedDoor, new: TrackedDoor, alpha: float = 0.5) -> TrackedDoo
     nx = (1 - alpha) * old.nx + alpha * sign * new.nx
     ny = (1 - alpha) * old.ny + alpha * sign * new.ny
     norm = max(math.hypot(nx, ny), 1e-9)
-    return TrackedDoor((1 - alpha) * old.cx + alpha * new.cx, (1 - alpha) * old.cy + alpha * new.cy,
-                       nx / norm, ny / norm, (1 - alpha) * old.width + alpha * new.width, new.last_seen)
+    return TrackedDoor(
+        (1 - alpha) * old.cx + alpha * new.cx,
+        (1 - alpha) * old.cy + alpha * new.cy,
+        nx / norm,
+        ny / norm,
+        (1 - alpha) * old.width + alpha * new.width,
+        new.last_seen,
+    )

@@ -40,8 +40,9 @@ def make_config(cls: type[T], options: Mapping[str, Any] | None, *, owner: str =
     where = f" for {owner}" if owner else ""
     unknown = sorted(set(options) - set(fields))
     if unknown:
-        raise ConfigError(f"unknown option(s) {', '.join(unknown)}{where}; valid options: "
-                          f"{', '.join(sorted(fields)) or '(none)'}")
+        raise ConfigError(
+            f"unknown option(s) {', '.join(unknown)}{where}; valid options: {', '.join(sorted(fields)) or '(none)'}"
+        )
     hints = typing.get_type_hints(cls)
     values = {k: _coerce(k, v, hints.get(k, Any), where) for k, v in options.items()}
     try:

@@ -21,8 +21,16 @@ from typing import Any, Generic, TypeVar
 from .arbiter import Arbiter
 from .scenario import Scenario
 
-__all__ = ["Registry", "PluginInfo", "PluginError", "arbiters", "scenarios", "ARBITER_GROUP", "SCENARIO_GROUP",
-           "split_id"]
+__all__ = [
+    "Registry",
+    "PluginInfo",
+    "PluginError",
+    "arbiters",
+    "scenarios",
+    "ARBITER_GROUP",
+    "SCENARIO_GROUP",
+    "split_id",
+]
 
 log = logging.getLogger(__name__)
 
@@ -56,8 +64,6 @@ def split_id(plugin_id: str) -> tuple[str, int]:
     return m["name"], int(m["version"])
 
 
-
-
 def _origin(ep: md.EntryPoint) -> str:
     """Who provides an entry point: "built in" for immunav itself, else "<distribution> <version>"."""
     dist = getattr(ep, "dist", None)
@@ -83,8 +89,9 @@ def _version_of(plugin_id: str) -> int | None:
 class Registry(Generic[T]):
     """Plugins of one kind (``base`` subclasses), by versioned id."""
 
-    def __init__(self, kind: str, base: type, group: str | None = None,
-                 entry_points: Iterable[md.EntryPoint] | None = None) -> None:
+    def __init__(
+        self, kind: str, base: type, group: str | None = None, entry_points: Iterable[md.EntryPoint] | None = None
+    ) -> None:
         self.kind, self.base, self.group = kind, base, group
         self._explicit_eps = list(entry_points) if entry_points is not None else None
         self._entries: dict[str, tuple[Any, str]] = {}  # id -> (class or EntryPoint, origin)
@@ -98,22 +105,28 @@ class Registry(Generic[T]):
         split_id(plugin_id)
         self._check_class(plugin_id, cls, origin)
         if plugin_id in self._entries:
-            raise PluginError(f"{self.kind} {plugin_id!r} from {origin} is already registered by "
-                              f"{self._entries[plugin_id][1]}")
+            raise PluginError(
+                f"{self.kind} {plugin_id!r} from {origin} is already registered by {self._entries[plugin_id][1]}"
+            )
         self._entries[plugin_id] = (cls, origin)
 
     def _check_class(self, plugin_id: str, cls: Any, origin: str) -> None:
         if not (isinstance(cls, type) and issubclass(cls, self.base)):
-            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls!r} is not a subclass of "
-                              f"{self.base.__module__}.{self.base.__name__}")
+            raise PluginError(
+                f"{self.kind} {plugin_id!r} from {origin}: {cls!r} is not a subclass of "
+                f"{self.base.__module__}.{self.base.__name__}"
+            )
         if getattr(cls, "__abstractmethods__", None):
-            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement "
-                              f"{', '.join(sorted(cls.__abstractmethods__))}")
+            raise PluginError(
+                f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement "
+                f"{', '.join(sorted(cls.__abstractmethods__))}"
+            )
         config = getattr(cls, "Config", None)
-        if not (isinstance(config, type) and dataclasses.is_dataclass(config)
-                and config.__dataclass_params__.frozen):
-            raise PluginError(f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__}.Config must be a frozen "
-                              f"dataclass, got {config!r}")
+        if not (isinstance(config, type) and dataclasses.is_dataclass(config) and config.__dataclass_params__.frozen):
+            raise PluginError(
+                f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__}.Config must be a frozen "
+                f"dataclass, got {config!r}"
+            )
 
     def _entry_points(self) -> list[md.EntryPoint]:
         if self._explicit_eps is not None:
@@ -129,26 +142,31 @@ class Registry(Generic[T]):
             eps = self._entry_points()
         except Exception as exc:  # a broken installed distribution must not take the registry down
             log.warning("cannot list entry points of %s: %s", self.group, exc)
-            self._errors[f"({self.group})"] = PluginInfo(f"({self.group})", "entry points",
-                                                         error=f"cannot list entry points: {exc}")
+            self._errors[f"({self.group})"] = PluginInfo(
+                f"({self.group})", "entry points", error=f"cannot list entry points: {exc}"
+            )
             return
         for ep in eps:
             origin = _origin(ep)
             try:
                 split_id(ep.name)
             except PluginError as exc:
-                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=f"{self.kind} from "
-                                                                   f"{origin} ({ep.value}): {exc}")
+                self._errors[f"{ep.name} ({origin})"] = PluginInfo(
+                    ep.name, origin, error=f"{self.kind} from {origin} ({ep.value}): {exc}"
+                )
                 continue
             if ep.name in self._entries:
                 prev_obj, prev = self._entries[ep.name]
                 if prev == origin and getattr(prev_obj, "value", None) == ep.value:
                     continue  # the same distribution seen twice on sys.path (e.g. an editable install)
-                msg = (f"duplicate {self.kind} id {ep.name!r}: provided by {prev} and by {origin} "
-                       f"({ep.value}); keeping the one from {prev}")
+                msg = (
+                    f"duplicate {self.kind} id {ep.name!r}: provided by {prev} and by {origin} "
+                    f"({ep.value}); keeping the one from {prev}"
+                )
                 log.warning(msg)
-                self._errors[f"{ep.name} ({origin})"] = PluginInfo(ep.name, origin, error=msg,
-                                                                   version=_version_of(ep.name))
+                self._errors[f"{ep.name} ({origin})"] = PluginInfo(
+                    ep.name, origin, error=msg, version=_version_of(ep.name)
+                )
                 continue
             self._entries[ep.name] = (ep, origin)
 
@@ -160,13 +178,13 @@ class Registry(Generic[T]):
                 self._check_class(plugin_id, cls, origin)
             except PluginError as exc:
                 del self._entries[plugin_id]
-                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=str(exc),
-                                                     version=_version_of(plugin_id))
+                self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=str(exc), version=_version_of(plugin_id))
                 raise
             except Exception as exc:  # any import-time failure of a third-party module
                 del self._entries[plugin_id]
-                msg = f"{self.kind} {plugin_id!r} from {origin} failed to load ({obj.value}): " \
-                      f"{type(exc).__name__}: {exc}"
+                msg = (
+                    f"{self.kind} {plugin_id!r} from {origin} failed to load ({obj.value}): {type(exc).__name__}: {exc}"
+                )
                 self._errors[plugin_id] = PluginInfo(plugin_id, origin, error=msg, version=_version_of(plugin_id))
                 log.warning(msg)
                 raise PluginError(msg) from exc

@@ -15,8 +15,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .arbiter import NoConfig
 from ..sim.geometry import Arena
+from .arbiter import NoConfig
 
 __all__ = ["Scenario", "ScenarioError", "RoomConfig"]
 
@@ -43,11 +43,13 @@ class RoomConfig:
         if not (self.width > self.min_side and self.depth > self.min_side):
             raise ValueError(f"the room must be larger than {self.min_side} m a side, got {self.width} x {self.depth}")
         if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(f"door_width must be between 0.05 m and the wall's length less 0.05 m, "
-                             f"got {self.door_width}")
+            raise ValueError(
+                f"door_width must be between 0.05 m and the wall's length less 0.05 m, got {self.door_width}"
+            )
         if not (self.wall_height > 0 and self.wall_thickness > 0):
-            raise ValueError(f"wall_height and wall_thickness must be > 0, got {self.wall_height}, "
-                             f"{self.wall_thickness}")
+            raise ValueError(
+                f"wall_height and wall_thickness must be > 0, got {self.wall_height}, {self.wall_thickness}"
+            )
 
 
 class Scenario(ABC):

@@ -79,12 +79,19 @@ class RunMetrics:
     def as_dict(self) -> dict[str, Any]:
         """JSON-able; for a single cycle ``passed`` is that cycle's, for a run whether every cycle passed."""
         times = self.pass_times
-        return {"passed": self.cycles > 0 and self.passes == self.cycles, "time_s": round(self.time_s, 3),
-                "collisions": self.collisions, "path_m": round(self.path_m, 4), "fitness": self.fitness,
-                "stuck_s": round(self.stuck_s, 3), "cycles": self.cycles, "passes": self.passes,
-                "pass_rate": self.pass_rate,
-                "mean_pass_time_s": round(statistics.fmean(times), 3) if times else None,
-                "per_cycle": list(self.per_cycle)}
+        return {
+            "passed": self.cycles > 0 and self.passes == self.cycles,
+            "time_s": round(self.time_s, 3),
+            "collisions": self.collisions,
+            "path_m": round(self.path_m, 4),
+            "fitness": self.fitness,
+            "stuck_s": round(self.stuck_s, 3),
+            "cycles": self.cycles,
+            "passes": self.passes,
+            "pass_rate": self.pass_rate,
+            "mean_pass_time_s": round(statistics.fmean(times), 3) if times else None,
+            "per_cycle": list(self.per_cycle),
+        }
 
 
 @dataclass
@@ -125,8 +132,16 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
             obs = sim.observations[i]
             choices[i] = int(arbs[i].decide(obs))
             if trace is not None:
-                trace({"cycle": sim.cycle, "t": round(obs.time, 3), "robot": i,
-                       "antigens": antigen_names(obs.antigens), "chosen": choices[i], **arbs[i].trace()})
+                trace(
+                    {
+                        "cycle": sim.cycle,
+                        "t": round(obs.time, 3),
+                        "robot": i,
+                        "antigens": antigen_names(obs.antigens),
+                        "chosen": choices[i],
+                        **arbs[i].trace(),
+                    }
+                )
         sim.step(behaviours=choices)
         if record:
             poses.append(np.array([r.pose for r in sim.world.robots]))
@@ -134,14 +149,32 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
     cut = not sim.done()
     robots = [sim.metrics(i) for i in range(sim.n_robots)]
     if cut:  # stopped by the budget: the time actually spent, no failure penalty
-        robots = [m if m.passed else RobotMetrics(False, sim.time, m.collisions, m.path_m, 1.0 / cycle_cost(
-            False, sim.time, m.collisions, sim.time_limit, cut=True), m.stuck_s) for m in robots]
+        robots = [
+            m
+            if m.passed
+            else RobotMetrics(
+                False,
+                sim.time,
+                m.collisions,
+                m.path_m,
+                1.0 / cycle_cost(False, sim.time, m.collisions, sim.time_limit, cut=True),
+                m.stuck_s,
+            )
+            for m in robots
+        ]
     return EpisodeResult(sim.seed or 0, robots, np.array(poses) if record else None, chosen_log, cut)
 
 
-def run_episode(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: int,
-                config: SimConfig | None = None, *, record: bool = False, trace: TraceFn | None = None,
-                sim: Simulation | None = None) -> EpisodeResult:
+def run_episode(
+    scenario: Scenario,
+    arbiters: Arbiter | Sequence[Arbiter],
+    seed: int,
+    config: SimConfig | None = None,
+    *,
+    record: bool = False,
+    trace: TraceFn | None = None,
+    sim: Simulation | None = None,
+) -> EpisodeResult:
     """One cycle of ``scenario`` from ``seed`` with one arbiter per robot (``config.cycles`` is not read).
 
     ``record`` keeps every true pose and chosen behaviour; ``trace`` is called with one dict per robot per
@@ -164,9 +197,16 @@ def run_episode(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed:
             sim.close()
 
 
-def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: int,
-               config: SimConfig | None = None, *, record: bool = False, trace: TraceFn | None = None,
-               sim: Simulation | None = None) -> RunResult:
+def run_cycles(
+    scenario: Scenario,
+    arbiters: Arbiter | Sequence[Arbiter],
+    seed: int,
+    config: SimConfig | None = None,
+    *,
+    record: bool = False,
+    trace: TraceFn | None = None,
+    sim: Simulation | None = None,
+) -> RunResult:
     """A run of the paper's protocol from ``seed``: cycles until ``config.max_cycles`` or ``config.budget_s``.
 
     Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
@@ -193,8 +233,12 @@ def run_cycles(scenario: Scenario, arbiters: Arbiter | Sequence[Arbiter], seed: 
             if res.cut or budget - used < half_step or (max_cycles is not None and len(results) >= max_cycles):
                 break
             sim.next_cycle()
-        run = RunResult(seed, [_run_metrics([c.robots[i] for c in results], results, sim.time_limit)
-                               for i in range(sim.n_robots)], results, [a.stats() for a in arbs])
+        run = RunResult(
+            seed,
+            [_run_metrics([c.robots[i] for c in results], results, sim.time_limit) for i in range(sim.n_robots)],
+            results,
+            [a.stats() for a in arbs],
+        )
         log.info("seed %d: %s", seed, [m.as_dict() for m in run.robots])
         return run
     finally:
@@ -210,6 +254,13 @@ def _run_metrics(per: list[RobotMetrics], cycles: list[EpisodeResult], limit: fl
         total += cycle_cost(m.passed, m.time_s, m.collisions, limit, cut=cut)
         rows.append({**m.as_dict(), "cut": True} if cut else m.as_dict())
     ended = sum(not r.get("cut") for r in rows)
-    return RunMetrics(ended, sum(m.passed for m in per), sum(m.collisions for m in per),
-                      float(sum(m.time_s for m in per)), float(sum(m.path_m for m in per)),
-                      1.0 / total if total > 0 else 0.0, float(sum(m.stuck_s for m in per)), tuple(rows))
+    return RunMetrics(
+        ended,
+        sum(m.passed for m in per),
+        sum(m.collisions for m in per),
+        float(sum(m.time_s for m in per)),
+        float(sum(m.path_m for m in per)),
+        1.0 / total if total > 0 else 0.0,
+        float(sum(m.stuck_s for m in per)),
+        tuple(rows),
+    )

@@ -16,18 +16,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..sim._kernels import mean_abs_diff
 from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sectors
-from ..plugins.arbiter import ArbiterContext, Observation
-from ..nav.behaviours import (BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner,
-                              BehaviourSet)
+from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
 from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
-from ..sim.geometry import Arena
+from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError
+from ..sim._kernels import mean_abs_diff
+from ..sim.geometry import Arena
 from ..sim.world import World, WorldConfig
 
-__all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S",
-           "COLLISION_PENALTY_S"]
+__all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
 
 FAIL_PENALTY_S = 800.0  # paper §1.1: a failed cycle
 COLLISION_PENALTY_S = 500.0  # paper §1.1: per collision
@@ -75,14 +73,17 @@ class SimConfig:
             raise ValueError(f"time_limit must be a finite number > 0 s, got {self.time_limit}")
         if self.behaviour_set not in BEHAVIOUR_SETS:
             raise ValueError(f"unknown behaviour set {self.behaviour_set!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
-        if self.cycles is not None and (isinstance(self.cycles, bool) or not isinstance(self.cycles, int)
-                                        or self.cycles < 1):
+        if self.cycles is not None and (
+            isinstance(self.cycles, bool) or not isinstance(self.cycles, int) or self.cycles < 1
+        ):
             raise ValueError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
         if self.budget_s is not None and not 0 < self.budget_s < math.inf:
             raise ValueError(f"budget_s must be a finite number > 0 of simulated seconds, got {self.budget_s!r}")
         if not self.door_tol > 0 or self.door_bias_k < 0 or self.door_confirm < 1:
-            raise ValueError(f"need door_tol > 0, door_bias_k >= 0 and door_confirm >= 1, got {self.door_tol}, "
-                             f"{self.door_bias_k}, {self.door_confirm}")
+            raise ValueError(
+                f"need door_tol > 0, door_bias_k >= 0 and door_confirm >= 1, got {self.door_tol}, "
+                f"{self.door_bias_k}, {self.door_confirm}"
+            )
 
     @property
     def max_cycles(self) -> int | None:
@@ -104,20 +105,25 @@ class RobotMetrics:
     stuck_s: float = 0.0  # time with the 'stuck' antigen present
 
     def as_dict(self) -> dict:
-        return {"passed": self.passed, "time_s": round(self.time_s, 3), "collisions": self.collisions,
-                "path_m": round(self.path_m, 4), "fitness": self.fitness, "stuck_s": round(self.stuck_s, 3)}
+        return {
+            "passed": self.passed,
+            "time_s": round(self.time_s, 3),
+            "collisions": self.collisions,
+            "path_m": round(self.path_m, 4),
+            "fitness": self.fitness,
+            "stuck_s": round(self.stuck_s, 3),
+        }
 
 
 class _RobotBrain:
     """The per-robot parts shared by all arbiters."""
 
-    def __init__(self, sim: "Simulation") -> None:
+    def __init__(self, sim: Simulation) -> None:
         cfg = sim.config
         self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt, cfg.behaviour_set)
-        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door_tol, cfg.door_confirm,
-                                   bias_k=cfg.door_bias_k)
+        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door_tol, cfg.door_confirm, bias_k=cfg.door_bias_k)
         self.stuck_s = 0.0
-        window = max(1, int(round(cfg.antigens.stuck_window_s * cfg.world.control_hz)))
+        window = max(1, round(cfg.antigens.stuck_window_s * cfg.world.control_hz))
         self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
         self.speeds: deque[float] = deque(maxlen=window)
         self.speed_sum = 0.0
@@ -133,8 +139,9 @@ class Simulation:
         self.config = config or SimConfig()
         self.n_robots = n_robots
         if n_robots > scenario.max_robots:
-            raise ScenarioError(f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), "
-                                f"asked for {n_robots}")
+            raise ScenarioError(
+                f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), asked for {n_robots}"
+            )
         self.world = World(self.config.world, n_robots)
         lay = self.world.layout
         self._sectors = make_sectors(lay.laser_angles, lay.sonar.count, self.config.antigens.side_deg)
@@ -177,8 +184,9 @@ class Simulation:
         return self.observations
 
     def _place(self, start_ss, world_ss, arb_ss) -> list[Observation | None]:
-        poses = self.scenario.starts(self.arena, np.random.default_rng(start_ss), self.n_robots,
-                                     self.config.world.robot.radius)
+        poses = self.scenario.starts(
+            self.arena, np.random.default_rng(start_ss), self.n_robots, self.config.world.robot.radius
+        )
         self.world.reset(self.arena, poses, np.random.default_rng(world_ss))
         self._arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
@@ -212,8 +220,7 @@ class Simulation:
     def arbiter_context(self) -> ArbiterContext:
         """What an arbiter driving this simulation is told (:meth:`~.arbiter.Arbiter.setup`)."""
         cfg = self.config
-        return ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, self.scenario.door_width,
-                              cfg.antigens.side_deg)
+        return ArbiterContext(cfg.behaviour_set, cfg.world.control_dt, self.scenario.door_width, cfg.antigens.side_deg)
 
     @property
     def truncated(self) -> bool:
@@ -271,15 +278,27 @@ class Simulation:
             if stuck and t > 0:
                 brain.stuck_s += cfg.world.control_dt
             dist = door.bearing_distance(st.odom)[1] if door is not None else None
-            antigens = compute_antigens(rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck,
-                                        self._sectors)
+            antigens = compute_antigens(
+                rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck, self._sectors
+            )
             runner = brain.runner
             out[i] = Observation(
-                readings=rd, antigens=antigens, door=door, sighting=brain.tracker.last_sighting,
-                odom=st.odom.copy(), time=t, running=runner.current, running_since=runner.started_at,
-                running_done=runner.done, preemptible=runner.preemptible,
-                in_contact=st.in_contact, new_collision=new_collision, collisions=len(st.collisions),
-                stuck=stuck, door_width=self.scenario.door_width)
+                readings=rd,
+                antigens=antigens,
+                door=door,
+                sighting=brain.tracker.last_sighting,
+                odom=st.odom.copy(),
+                time=t,
+                running=runner.current,
+                running_since=runner.started_at,
+                running_done=runner.done,
+                preemptible=runner.preemptible,
+                in_contact=st.in_contact,
+                new_collision=new_collision,
+                collisions=len(st.collisions),
+                stuck=stuck,
+                door_width=self.scenario.door_width,
+            )
         self.observations = out
 
     def _stuck(self, brain: _RobotBrain, rd, in_contact: bool, t: float) -> bool:
@@ -302,8 +321,14 @@ class Simulation:
         passed = st.passed_time is not None
         time_s = st.passed_time if passed else self.time_limit
         n = len(st.collisions)
-        return RobotMetrics(passed, float(time_s), n, st.path_m, fitness(passed, float(time_s), n, self.time_limit),
-                            self._brains[i].stuck_s)
+        return RobotMetrics(
+            passed,
+            float(time_s),
+            n,
+            st.path_m,
+            fitness(passed, float(time_s), n, self.time_limit),
+            self._brains[i].stuck_s,
+        )
 
     def done(self) -> bool:
         return not self.active() or self.truncated
@@ -312,4 +337,3 @@ class Simulation:
 def antigen_names(flags: np.ndarray) -> list[str]:
     """Names of the antigens present, for traces."""
     return [Antigen(k).name.lower() for k in np.flatnonzero(flags)]
-

@@ -12,8 +12,15 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["cast_rays", "clearances", "postprocess", "door_candidates", "static_clearance", "antigen_flags",
-           "mean_abs_diff"]
+__all__ = [
+    "cast_rays",
+    "clearances",
+    "postprocess",
+    "door_candidates",
+    "static_clearance",
+    "antigen_flags",
+    "mean_abs_diff",
+]
 
 
 @njit(cache=True, nogil=True)
@@ -167,8 +174,7 @@ def door_candidates(r, jump, margin):
 
 
 @njit(cache=True, nogil=True)
-def antigen_flags(laser, sonar, left0, left1, centre0, centre1, right0, right1, rear, lim, avtol, door_known,
-                  stuck):
+def antigen_flags(laser, sonar, left0, left1, centre0, centre1, right0, right1, rear, lim, avtol, door_known, stuck):
     """The 9 antigen flags of :mod:`.antigens` (see its table) from one robot's readings."""
     a = np.zeros(9, dtype=np.bool_)
     mean = laser.sum() / laser.shape[0]

@@ -16,8 +16,17 @@ import numpy as np
 from ._kernels import clearance_grid as _clearance_grid
 from ._kernels import static_clearance
 
-__all__ = ["Box", "Cylinder", "Rect", "Arena", "enclosure_walls", "clearance_grid", "free_grid", "flood",
-           "unreachable_stages"]
+__all__ = [
+    "Box",
+    "Cylinder",
+    "Rect",
+    "Arena",
+    "enclosure_walls",
+    "clearance_grid",
+    "free_grid",
+    "flood",
+    "unreachable_stages",
+]
 
 Kind = Literal["wall", "door_frame", "obstacle"]
 
@@ -36,8 +45,10 @@ class Box:
 
     def __post_init__(self) -> None:
         if self.hx <= 0 or self.hy <= 0 or self.height <= 0:
-            raise ValueError(f"box {self.name!r}: half extents and height must be > 0, got "
-                             f"hx={self.hx}, hy={self.hy}, height={self.height}")
+            raise ValueError(
+                f"box {self.name!r}: half extents and height must be > 0, got "
+                f"hx={self.hx}, hy={self.hy}, height={self.height}"
+            )
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -58,8 +69,9 @@ class Cylinder:
 
     def __post_init__(self) -> None:
         if self.radius <= 0 or self.height <= 0:
-            raise ValueError(f"cylinder {self.name!r}: radius and height must be > 0, got "
-                             f"radius={self.radius}, height={self.height}")
+            raise ValueError(
+                f"cylinder {self.name!r}: radius and height must be > 0, got radius={self.radius}, height={self.height}"
+            )
 
 
 @dataclass(frozen=True)
@@ -124,10 +136,18 @@ class Arena:
         return float(static_clearance(float(x), float(y), self.box_arrays(), self.circle_arrays(), 0.0))
 
 
-def enclosure_walls(width: float, depth: float, *, thickness: float = 0.02, height: float = 0.5,
-                    doors: dict[str, list[tuple[float, float]]] | None = None,
-                    cx: float = 0.0, cy: float = 0.0, prefix: str = "",
-                    omit: tuple[str, ...] = ()) -> tuple[Box, ...]:
+def enclosure_walls(
+    width: float,
+    depth: float,
+    *,
+    thickness: float = 0.02,
+    height: float = 0.5,
+    doors: dict[str, list[tuple[float, float]]] | None = None,
+    cx: float = 0.0,
+    cy: float = 0.0,
+    prefix: str = "",
+    omit: tuple[str, ...] = (),
+) -> tuple[Box, ...]:
     """The walls of a rectangular room whose *inside* is ``width`` × ``depth``, centred at (cx, cy).
 
     ``doors`` maps a side (``"north"``, ``"south"``, ``"east"``, ``"west"``) to a list of openings, each
@@ -188,8 +208,7 @@ def clearance_grid(arena: Arena, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return _clearance_grid(np.asarray(xs, float), np.asarray(ys, float), arena.box_arrays(), arena.circle_arrays())
 
 
-def free_grid(arena: Arena, radius: float, resolution: float = 0.01
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def free_grid(arena: Arena, radius: float, resolution: float = 0.01) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(free, xs, ys): the cells of ``arena.bounds`` where a disc of ``radius`` fits (configuration space).
 
     A cell is free when its centre's clearance is at least ``radius + resolution / 2``: every point of the
@@ -219,12 +238,12 @@ def flood(free: np.ndarray, seed: np.ndarray) -> np.ndarray:
 
 def _rect_mask(rect: Rect, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
     X, Y = np.meshgrid(xs, ys)
-    return ((X >= rect.xmin + margin) & (X <= rect.xmax - margin) & (Y >= rect.ymin + margin)
-            & (Y <= rect.ymax - margin))
+    return (rect.xmin + margin <= X) & (rect.xmax - margin >= X) & (rect.ymin + margin <= Y) & (rect.ymax - margin >= Y)
 
 
-def unreachable_stages(arena: Arena, radius: float, *, start_clearance: float = 0.0,
-                       resolution: float = 0.01) -> list[str]:
+def unreachable_stages(
+    arena: Arena, radius: float, *, start_clearance: float = 0.0, resolution: float = 0.01
+) -> list[str]:
     """Why a robot of ``radius`` could fail to reach the arena's goals in order, as messages (empty: it can).
 
     Stage 0 starts from every free cell of the start regions where a robot may be placed (clearance
@@ -250,8 +269,10 @@ def unreachable_stages(arena: Arena, radius: float, *, start_clearance: float = 
         cut = stage & ~reach
         if cut.any():
             iy, ix = np.argwhere(cut)[0]
-            problems.append(f"{int(cut.sum())} of {int(stage.sum())} cells of stage {k} cannot reach goal {k}, "
-                            f"e.g. ({xs[ix]:.2f}, {ys[iy]:.2f})")
+            problems.append(
+                f"{int(cut.sum())} of {int(stage.sum())} cells of stage {k} cannot reach goal {k}, "
+                f"e.g. ({xs[ix]:.2f}, {ys[iy]:.2f})"
+            )
             break
         stage = target
     return problems

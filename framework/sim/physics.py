@@ -66,8 +66,10 @@ class PhysicsClient:
     def _connect(self) -> int:
         if self.config.gui and sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
             # PyBullet would end the whole process ("cannot connect to X server"): refuse instead.
-            raise DisplayError("the PyBullet GUI needs a display and DISPLAY is not set; run headless "
-                               "(gui=False, render_mode='rgb_array') or under xvfb-run")
+            raise DisplayError(
+                "the PyBullet GUI needs a display and DISPLAY is not set; run headless "
+                "(gui=False, render_mode='rgb_array') or under xvfb-run"
+            )
         return p.connect(p.GUI if self.config.gui else p.DIRECT)
 
     def rebuild(self, arena: Arena, poses: np.ndarray) -> Bodies:
@@ -75,10 +77,12 @@ class PhysicsClient:
         cfg, cid = self.config, self.id
         p.resetSimulation(physicsClientId=cid)
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
-        p.setPhysicsEngineParameter(fixedTimeStep=cfg.dt, numSolverIterations=cfg.solver_iterations,
-                                    physicsClientId=cid)
-        bodies = Bodies(floor=p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid),
-                                                physicsClientId=cid))
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.dt, numSolverIterations=cfg.solver_iterations, physicsClientId=cid
+        )
+        bodies = Bodies(
+            floor=p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=cid), physicsClientId=cid)
+        )
         for b in arena.boxes:
             he = [b.hx, b.hy, b.height / 2]
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=he, physicsClientId=cid)
@@ -87,8 +91,9 @@ class PhysicsClient:
             bodies.names[bid] = b.name
         for c in arena.cylinders:
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=c.radius, height=c.height, physicsClientId=cid)
-            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=c.radius, length=c.height,
-                                      rgbaColor=_COLOURS[c.kind], physicsClientId=cid)
+            vis = p.createVisualShape(
+                p.GEOM_CYLINDER, radius=c.radius, length=c.height, rgbaColor=_COLOURS[c.kind], physicsClientId=cid
+            )
             bid = p.createMultiBody(0, col, vis, basePosition=[c.cx, c.cy, c.height / 2], physicsClientId=cid)
             bodies.names[bid] = c.name
         build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
@@ -99,8 +104,14 @@ class PhysicsClient:
             bodies.robot_index[bid] = i
         if cfg.motion == "dynamic":
             for bid in bodies.robots:
-                p.setJointMotorControlArray(bid, [0, 1], p.VELOCITY_CONTROL, targetVelocities=[0, 0],
-                                            forces=[cfg.robot.motor_force] * 2, physicsClientId=cid)
+                p.setJointMotorControlArray(
+                    bid,
+                    [0, 1],
+                    p.VELOCITY_CONTROL,
+                    targetVelocities=[0, 0],
+                    forces=[cfg.robot.motor_force] * 2,
+                    physicsClientId=cid,
+                )
         return bodies
 
     def close(self) -> None:
@@ -115,6 +126,7 @@ class PhysicsClient:
     def __enter__(self) -> PhysicsClient:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()

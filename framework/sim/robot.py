@@ -41,15 +41,25 @@ class RobotSpec:
     sensor_height: float = 0.08
 
     def __post_init__(self) -> None:
-        for name in ("radius", "body_height", "wheel_radius", "track", "max_wheel_speed", "body_mass",
-                     "wheel_mass", "motor_force"):
+        for name in (
+            "radius",
+            "body_height",
+            "wheel_radius",
+            "track",
+            "max_wheel_speed",
+            "body_mass",
+            "wheel_mass",
+            "motor_force",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"robot {name} must be > 0, got {getattr(self, name)!r}")
         if self.track / 2 + self.wheel_width / 2 > self.radius:
             raise ValueError(f"robot wheels (track {self.track}) must fit inside the body radius {self.radius}")
         if not self.clearance < self.sensor_height < self.clearance + self.body_height:
-            raise ValueError(f"sensor_height {self.sensor_height} must lie within the body "
-                             f"({self.clearance}..{self.clearance + self.body_height})")
+            raise ValueError(
+                f"sensor_height {self.sensor_height} must lie within the body "
+                f"({self.clearance}..{self.clearance + self.body_height})"
+            )
 
     @property
     def max_speed(self) -> float:
@@ -73,26 +83,44 @@ def build_wheeled_body(client: int, spec: RobotSpec, x: float, y: float, yaw: fl
     caster_r = spec.clearance / 2 - 0.0025
     col = p.createCollisionShapeArray(
         [p.GEOM_CYLINDER, p.GEOM_SPHERE, p.GEOM_SPHERE],
-        radii=[spec.radius, caster_r, caster_r], lengths=[spec.body_height, 0.0, 0.0],
-        collisionFramePositions=[[0, 0, 0], [0.75 * spec.radius, 0, caster_r - zc],
-                                 [-0.75 * spec.radius, 0, caster_r - zc]],
-        physicsClientId=client)
+        radii=[spec.radius, caster_r, caster_r],
+        lengths=[spec.body_height, 0.0, 0.0],
+        collisionFramePositions=[
+            [0, 0, 0],
+            [0.75 * spec.radius, 0, caster_r - zc],
+            [-0.75 * spec.radius, 0, caster_r - zc],
+        ],
+        physicsClientId=client,
+    )
     vis = _body_visual(client, spec, [0.2, 0.4, 0.9, 1])
     axle = p.getQuaternionFromEuler([math.pi / 2, 0, 0])
-    wheel = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.wheel_radius, height=spec.wheel_width,
-                                   collisionFrameOrientation=axle, physicsClientId=client)
+    wheel = p.createCollisionShape(
+        p.GEOM_CYLINDER,
+        radius=spec.wheel_radius,
+        height=spec.wheel_width,
+        collisionFrameOrientation=axle,
+        physicsClientId=client,
+    )
     wz = spec.wheel_radius - zc
     body = p.createMultiBody(
-        baseMass=spec.body_mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
-        basePosition=[x, y, zc], baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
-        linkMasses=[spec.wheel_mass] * 2, linkCollisionShapeIndices=[wheel, wheel],
+        baseMass=spec.body_mass,
+        baseCollisionShapeIndex=col,
+        baseVisualShapeIndex=vis,
+        basePosition=[x, y, zc],
+        baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
+        linkMasses=[spec.wheel_mass] * 2,
+        linkCollisionShapeIndices=[wheel, wheel],
         linkVisualShapeIndices=[-1, -1],
         linkPositions=[[0, spec.track / 2, wz], [0, -spec.track / 2, wz]],
-        linkOrientations=[[0, 0, 0, 1]] * 2, linkInertialFramePositions=[[0, 0, 0]] * 2,
-        linkInertialFrameOrientations=[[0, 0, 0, 1]] * 2, linkParentIndices=[0, 0],
-        linkJointTypes=[p.JOINT_REVOLUTE] * 2, linkJointAxis=[[0, 1, 0]] * 2, physicsClientId=client)
-    p.changeDynamics(body, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0,
-                     physicsClientId=client)
+        linkOrientations=[[0, 0, 0, 1]] * 2,
+        linkInertialFramePositions=[[0, 0, 0]] * 2,
+        linkInertialFrameOrientations=[[0, 0, 0, 1]] * 2,
+        linkParentIndices=[0, 0],
+        linkJointTypes=[p.JOINT_REVOLUTE] * 2,
+        linkJointAxis=[[0, 1, 0]] * 2,
+        physicsClientId=client,
+    )
+    p.changeDynamics(body, -1, lateralFriction=0.0, spinningFriction=0.0, rollingFriction=0.0, physicsClientId=client)
     for j in (0, 1):
         p.changeDynamics(body, j, lateralFriction=1.0, physicsClientId=client)
     return body
@@ -103,19 +131,27 @@ def build_kinematic_body(client: int, spec: RobotSpec, x: float, y: float, yaw: 
 
     It has mass > 0: PyBullet reports no contacts between a mass-0 body and static walls.
     """
-    col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height,
-                                 physicsClientId=client)
+    col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height, physicsClientId=client)
     vis = _body_visual(client, spec, [0.9, 0.4, 0.2, 1])
-    return p.createMultiBody(baseMass=spec.body_mass, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
-                             basePosition=[x, y, spec.base_z],
-                             baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=client)
+    return p.createMultiBody(
+        baseMass=spec.body_mass,
+        baseCollisionShapeIndex=col,
+        baseVisualShapeIndex=vis,
+        basePosition=[x, y, spec.base_z],
+        baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
+        physicsClientId=client,
+    )
 
 
 def _body_visual(client: int, spec: RobotSpec, rgba: list[float]) -> int:
     """The body's look: a cylinder with a light mark on top at the front, so pictures show the heading."""
     mark = spec.radius * 0.35
     return p.createVisualShapeArray(
-        [p.GEOM_CYLINDER, p.GEOM_BOX], radii=[spec.radius, 0], lengths=[spec.body_height, 0],
+        [p.GEOM_CYLINDER, p.GEOM_BOX],
+        radii=[spec.radius, 0],
+        lengths=[spec.body_height, 0],
         halfExtents=[[0, 0, 0], [mark, mark / 2, 0.002]],
         visualFramePositions=[[0, 0, 0], [spec.radius - mark, 0, spec.body_height / 2 + 0.002]],
-        rgbaColors=[rgba, [1, 1, 0.3, 1]], physicsClientId=client)
+        rgbaColors=[rgba, [1, 1, 0.3, 1]],
+        physicsClientId=client,
+    )

@@ -44,8 +44,7 @@ class LaserSpec:
         if not 0 < self.fov_deg <= 360:
             raise ValueError(f"laser fov_deg must be in (0, 360], got {self.fov_deg}")
         if self.max_range <= 0 or self.noise_std < 0:
-            raise ValueError(f"laser max_range must be > 0 and noise_std >= 0, got "
-                             f"{self.max_range}, {self.noise_std}")
+            raise ValueError(f"laser max_range must be > 0 and noise_std >= 0, got {self.max_range}, {self.noise_std}")
 
     @property
     def angles(self) -> np.ndarray:
@@ -102,15 +101,17 @@ class SensorLayout:
         self.offsets = offsets
         self.cos_off = np.cos(offsets)
         self.sin_off = np.sin(offsets)
-        self.max_ranges = np.concatenate([np.full(laser.beams, laser.max_range),
-                                          np.full(sonar.count * sonar.rays_per_cone, sonar.max_range)])
+        self.max_ranges = np.concatenate(
+            [np.full(laser.beams, laser.max_range), np.full(sonar.count * sonar.rays_per_cone, sonar.max_range)]
+        )
         self.cast_range = float(self.max_ranges.max())
         self.n_rays = offsets.size
         self.laser_angles = laser.angles
         self.laser_angles.flags.writeable = False
         self._noise_std = np.concatenate([np.full(laser.beams, laser.noise_std), np.full(sonar.count, sonar.noise_std)])
-        self._reading_max = np.concatenate([np.full(laser.beams, laser.max_range),
-                                            np.full(sonar.count, sonar.max_range)])
+        self._reading_max = np.concatenate(
+            [np.full(laser.beams, laser.max_range), np.full(sonar.count, sonar.max_range)]
+        )
         self._noisy = bool(self._noise_std.any())
 
     def split(self, ranges: np.ndarray, rng: np.random.Generator | None, clearance: np.ndarray) -> list[Readings]:
@@ -123,8 +124,9 @@ class SensorLayout:
             z = rng.standard_normal((n, self._noise_std.size))
         else:
             z = np.zeros((n, self._noise_std.size))
-        out = _k.postprocess(ranges, self.laser.beams, self.sonar.count, self.sonar.rays_per_cone, z,
-                             self._noise_std, self._reading_max)
+        out = _k.postprocess(
+            ranges, self.laser.beams, self.sonar.count, self.sonar.rays_per_cone, z, self._noise_std, self._reading_max
+        )
         nl = self.laser.beams
         return [Readings(out[i, :nl], out[i, nl:], self.laser_angles, float(clearance[i])) for i in range(n)]
 

@@ -72,8 +72,10 @@ class WorldConfig:
             raise ValueError(f"dt and control_hz must be > 0, got dt={self.dt}, control_hz={self.control_hz}")
         ratio = 1.0 / (self.dt * self.control_hz)
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(f"physics rate 1/dt = {1 / self.dt:g} Hz must be a whole multiple of control_hz = "
-                             f"{self.control_hz:g} Hz (e.g. dt = 1/60 with 10, 12, 15, 20, 30 or 60 Hz)")
+            raise ValueError(
+                f"physics rate 1/dt = {1 / self.dt:g} Hz must be a whole multiple of control_hz = "
+                f"{self.control_hz:g} Hz (e.g. dt = 1/60 with 10, 12, 15, 20, 30 or 60 Hz)"
+            )
         if self.motion not in ("dynamic", "kinematic"):
             raise ValueError(f"motion must be 'dynamic' or 'kinematic', got {self.motion!r}")
         if self.sensing not in ("planar", "pybullet"):
@@ -87,7 +89,7 @@ class WorldConfig:
 
     @property
     def substeps(self) -> int:
-        return int(round(1.0 / (self.dt * self.control_hz)))
+        return round(1.0 / (self.dt * self.control_hz))
 
     @property
     def control_dt(self) -> float:
@@ -183,8 +185,9 @@ class World:
     def __enter__(self) -> World:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.close()
 
     def body(self, i: int) -> int:
@@ -204,12 +207,13 @@ class World:
             return out
         poses = self._poses if len(idx) == self.n_robots else self._poses[idx]
         rs = self.config.robot.radius
-        clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[:len(idx)])
+        clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[: len(idx)])
         self._clear[idx] = clear
         lay = self.layout
         if self.config.sensing == "planar":
-            ranges = _k.cast_rays(poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles,
-                                  rs, len(idx) > 1)
+            ranges = _k.cast_rays(
+                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, len(idx) > 1
+            )
         else:
             self.sync_bodies()
             ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
@@ -224,8 +228,9 @@ class World:
         z, cid = self.config.robot.base_z, self.client
         for i in self._stale:
             x, y, yaw = self.robots[i].pose
-            p.resetBasePositionAndOrientation(self._bodies[i], [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]),
-                                              physicsClientId=cid)
+            p.resetBasePositionAndOrientation(
+                self._bodies[i], [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=cid
+            )
         self._stale.clear()
 
     # ----------------------------------------------------------------- stepping
@@ -264,8 +269,14 @@ class World:
         cfg, cid = self.config, self.client
         force = [cfg.robot.motor_force] * 2
         for i in idx:
-            p.setJointMotorControlArray(self._bodies[i], [0, 1], p.VELOCITY_CONTROL,
-                                        targetVelocities=cmd[i].tolist(), forces=force, physicsClientId=cid)
+            p.setJointMotorControlArray(
+                self._bodies[i],
+                [0, 1],
+                p.VELOCITY_CONTROL,
+                targetVelocities=cmd[i].tolist(),
+                forces=force,
+                physicsClientId=cid,
+            )
         reach = self._reach()
         near = [i for i in idx if self._clear[i] < reach]
         # Robots that may touch another robot this step; the others touch only static elements, which the
@@ -293,8 +304,9 @@ class World:
             bid = self._bodies[i]
             pos, q = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
             js = p.getJointStates(bid, [0, 1], physicsClientId=cid)
-            self._advance(self.robots[i], pos[0], pos[1], p.getEulerFromQuaternion(q)[2],
-                          r * (js[0][1] + js[1][1]) * 0.5)
+            self._advance(
+                self.robots[i], pos[0], pos[1], p.getEulerFromQuaternion(q)[2], r * (js[0][1] + js[1][1]) * 0.5
+            )
 
     def _step_kinematic(self, idx: list[int], cmd: np.ndarray) -> None:
         """Unicycle motion. A move is checked with PyBullet only when the exact planar clearance at the last
@@ -328,8 +340,12 @@ class World:
             self._advance(st, nx, ny, nyaw, v)
 
     def _place(self, i: int, x: float, y: float, yaw: float) -> None:
-        p.resetBasePositionAndOrientation(self._bodies[i], [x, y, self.config.robot.base_z],
-                                          p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=self.client)
+        p.resetBasePositionAndOrientation(
+            self._bodies[i],
+            [x, y, self.config.robot.base_z],
+            p.getQuaternionFromEuler([0, 0, yaw]),
+            physicsClientId=self.client,
+        )
 
     def _advance(self, st: RobotState, x: float, y: float, yaw: float, v_enc: float) -> None:
         """Record the new true pose and integrate odometry (encoder speed along the gyro heading)."""
