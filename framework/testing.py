@@ -23,7 +23,7 @@ import numpy as np
 from .nav.behaviours import N_BEHAVIOURS
 from .plugins.arbiter import Arbiter
 from .plugins.config import ConfigError, make_config
-from .plugins.registry import PluginError, split_id
+from .plugins.registry import PluginError, _frozen, split_id
 from .plugins.scenario import Scenario, ScenarioError
 from .runner.simulation import SimConfig, Simulation
 from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
@@ -42,13 +42,13 @@ def _fail(who: str, what: str) -> None:
     raise ConformanceError(f"{who}: {what}")
 
 
-def _check_class(who: str, cls: type, base: type, plugin_id: str | None) -> None:
+def _check_class(who: str, cls: Any, base: type, plugin_id: str | None) -> None:
     if not (isinstance(cls, type) and issubclass(cls, base)):
         _fail(who, f"{cls!r} is not a subclass of {base.__module__}.{base.__name__}")
     if getattr(cls, "__abstractmethods__", None):
         _fail(who, f"does not implement {', '.join(sorted(cls.__abstractmethods__))}")
     config = cls.Config
-    if not (dataclasses.is_dataclass(config) and isinstance(config, type) and config.__dataclass_params__.frozen):
+    if not (dataclasses.is_dataclass(config) and isinstance(config, type) and _frozen(config)):
         _fail(who, f"Config must be a frozen dataclass, got {config!r}")
     try:
         config()
@@ -76,7 +76,7 @@ def _check_class(who: str, cls: type, base: type, plugin_id: str | None) -> None
             _fail(who, f"the id says version {version} but {cls.__name__}.version is {cls.version}")
 
 
-def _split(obj: Any, base: type) -> tuple[type, Any]:
+def _split(obj: Any, base: type) -> tuple[Any, Any]:
     """(class, instance) from a class or an instance."""
     if isinstance(obj, type):
         return obj, None
@@ -118,7 +118,7 @@ def _rollout(who: str, arb: Arbiter, sim: Simulation, seed: int) -> list[int]:
     arb.reset(sim.arbiter_rng(0))
     choices: list[int] = []
     while not sim.done():
-        obs = sim.observations[0]
+        obs = sim.observation(0)
         c = arb.decide(obs)
         if isinstance(c, bool) or not isinstance(c, (int, np.integer)):
             _fail(who, f"decide() must return an int behaviour index, got {c!r} at t={obs.time:.1f} s")
@@ -296,7 +296,8 @@ def _check_bodies_match_sensing(who: str, scen: Scenario, seed: int, robot: Robo
     for sensing in ("planar", "pybullet"):
         sim = Simulation(scen, 1, _sim_config(1.0, sensing=sensing, **quiet))
         try:
-            obs = sim.reset(seed)[0]
+            sim.reset(seed)
+            obs = sim.observation(0)
             if obs.in_contact:
                 _fail(who, f"seed {seed}: the robot starts in contact with something")
             readings[sensing] = (obs.readings.laser.copy(), obs.readings.sonar.copy())

@@ -74,7 +74,9 @@ def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progre
             if bar is not None:
                 bar.update(1)
     finally:
-        outcomes.close()
+        close = getattr(outcomes, "close", None)  # a generator: closing it cancels what is still in flight
+        if close is not None:
+            close()
         if bar is not None:
             bar.close()
     return report

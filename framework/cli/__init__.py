@@ -75,7 +75,7 @@ def _rank(name: str) -> int:
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``immunav run: error: ...``) and exit code 2."""
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str):  # never returns: exits with code 2
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 

@@ -9,7 +9,7 @@ Spaces, rewards and infos are the PettingZoo env's for its one agent (see :mod:`
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium
 
@@ -19,7 +19,7 @@ __all__ = ["SingleRobotEnv", "gym_env", "register_envs"]
 
 
 class SingleRobotEnv(gymnasium.Env):
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012 - gymnasium.Env declares it so
 
     def __init__(self, scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> None:
         self._env = ImmunavParallelEnv(scenario, 1, render_mode, **options)

@@ -121,7 +121,7 @@ class ImmunavParallelEnv(ParallelEnv):
             )
         cfg = config or SimConfig()
         if motion is not None:
-            cfg = replace(cfg, world=replace(cfg.world, motion=motion))
+            cfg = replace(cfg, world=replace(cfg.world, motion=motion))  # type: ignore[arg-type]  # checked by WorldConfig
         if render_mode == "human":
             cfg = replace(cfg, world=replace(cfg.world, gui=True))
         self.render_mode = render_mode
@@ -243,7 +243,9 @@ class ImmunavParallelEnv(ParallelEnv):
     def _observe(self, i: int):
         o = self.sim.observations[i]
         if o is None:  # passed: its last observation is all that is left; a zero one is as good
-            return np.zeros(self._obs_space.shape, np.float32) if self.obs_type == "flat" else _zeros(self._obs_space)
+            if self.obs_type == "flat":
+                return np.zeros(self._obs_space.shape, np.float32)
+            return _zeros(self._obs_space)  # type: ignore[arg-type]  # a Dict space when obs_type is "dict"
         door = np.zeros(3, np.float32)
         if o.door is not None:
             bearing, dist = o.door.bearing_distance(o.odom)

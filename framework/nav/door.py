@@ -218,7 +218,7 @@ class DoorTracker:
             elif match is not None:
                 if self.door is not None:
                     self.door = _blend(self.door, match)
-                else:
+                elif self._candidate is not None:
                     self._candidate = _blend(self._candidate, match)
                     self._streak += 1
         elif self.door is None:

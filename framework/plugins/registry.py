@@ -64,6 +64,12 @@ def split_id(plugin_id: str) -> tuple[str, int]:
     return m["name"], int(m["version"])
 
 
+def _frozen(config: type) -> bool:
+    """Whether a dataclass type is frozen."""
+    params = getattr(config, "__dataclass_params__", None)
+    return bool(params is not None and params.frozen)
+
+
 def _origin(ep: md.EntryPoint) -> str:
     """Who provides an entry point: "built in" for immunav itself, else "<distribution> <version>"."""
     dist = getattr(ep, "dist", None)
@@ -116,13 +122,13 @@ class Registry(Generic[T]):
                 f"{self.kind} {plugin_id!r} from {origin}: {cls!r} is not a subclass of "
                 f"{self.base.__module__}.{self.base.__name__}"
             )
-        if getattr(cls, "__abstractmethods__", None):
+        missing = sorted(getattr(cls, "__abstractmethods__", ()))
+        if missing:
             raise PluginError(
-                f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement "
-                f"{', '.join(sorted(cls.__abstractmethods__))}"
+                f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement {', '.join(missing)}"
             )
         config = getattr(cls, "Config", None)
-        if not (isinstance(config, type) and dataclasses.is_dataclass(config) and config.__dataclass_params__.frozen):
+        if not (isinstance(config, type) and dataclasses.is_dataclass(config) and _frozen(config)):
             raise PluginError(
                 f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__}.Config must be a frozen "
                 f"dataclass, got {config!r}"
@@ -131,7 +137,7 @@ class Registry(Generic[T]):
     def _entry_points(self) -> list[md.EntryPoint]:
         if self._explicit_eps is not None:
             return self._explicit_eps
-        return list(md.entry_points(group=self.group))
+        return list(md.entry_points(group=self.group)) if self.group else []
 
     def _scan(self) -> None:
         """Record the entry points (not yet imported) the first time anything is asked."""
@@ -218,7 +224,7 @@ class Registry(Generic[T]):
         from .config import make_config
 
         plugin_id = self.resolve(name)
-        cls = self._load(plugin_id)
+        cls: Any = self._load(plugin_id)
         return cls(make_config(cls.Config, options, owner=f"{self.kind} {plugin_id}"))
 
     def ids(self) -> list[str]:

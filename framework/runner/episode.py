@@ -129,7 +129,7 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
     while not sim.done() and sim.time + half_step < limit:
         choices: dict[int, int] = {}
         for i in sim.active():
-            obs = sim.observations[i]
+            obs = sim.observation(i)
             choices[i] = int(arbs[i].decide(obs))
             if trace is not None:
                 trace(
@@ -143,7 +143,7 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
                     }
                 )
         sim.step(behaviours=choices)
-        if record:
+        if poses is not None:
             poses.append(np.array([r.pose for r in sim.world.robots]))
             chosen_log.append([choices.get(i, -1) for i in range(sim.n_robots)])
     cut = not sim.done()

@@ -184,6 +184,7 @@ class Simulation:
         return self.observations
 
     def _place(self, start_ss, world_ss, arb_ss) -> list[Observation | None]:
+        assert self.arena is not None
         poses = self.scenario.starts(
             self.arena, np.random.default_rng(start_ss), self.n_robots, self.config.world.robot.radius
         )
@@ -192,6 +193,13 @@ class Simulation:
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
         self._observe()
         return self.observations
+
+    def observation(self, i: int) -> Observation:
+        """What robot i senses now; an error for a robot that has left the world."""
+        obs = self.observations[i]
+        if obs is None:
+            raise ValueError(f"robot {i} has left the world (it passed its last goal)")
+        return obs
 
     def running(self, i: int) -> Behaviour | None:
         """The behaviour robot i is running (or ran last, once it has left the world)."""
@@ -319,7 +327,7 @@ class Simulation:
     def metrics(self, i: int) -> RobotMetrics:
         st = self.world.robots[i]
         passed = st.passed_time is not None
-        time_s = st.passed_time if passed else self.time_limit
+        time_s = st.passed_time if st.passed_time is not None else self.time_limit
         n = len(st.collisions)
         return RobotMetrics(
             passed,
@@ -336,4 +344,4 @@ class Simulation:
 
 def antigen_names(flags: np.ndarray) -> list[str]:
     """Names of the antigens present, for traces."""
-    return [Antigen(k).name.lower() for k in np.flatnonzero(flags)]
+    return [Antigen(int(k)).name.lower() for k in np.flatnonzero(flags)]

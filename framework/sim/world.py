@@ -251,6 +251,7 @@ class World:
             self._step_kinematic(idx, cmd)
         self._steps += 1
         self.time = self._steps * cfg.control_dt  # exact multiples, no drift from repeated addition
+        assert self.arena is not None, "step() before reset()"
         goals = self.arena.goals
         rad = cfg.robot.radius
         for i in idx:
