@@ -53,7 +53,7 @@ def _t_interval(xs: list[float]) -> tuple[float, float, float]:
     m = statistics.fmean(xs)
     if len(xs) < 2:
         return m, m, m
-    half = t.ppf(0.975, len(xs) - 1) * statistics.stdev(xs) / math.sqrt(len(xs))
+    half = float(t.ppf(0.975, len(xs) - 1)) * statistics.stdev(xs) / math.sqrt(len(xs))
     return m, m - half, m + half
 
 
@@ -146,7 +146,7 @@ def run(
         "hand_on_vs_off_wilcoxon_p": p,
     }
     out["targets"] = {
-        "a_hand_learning_no_worse": on["mean_fitness"] >= off["fitness_ci"][0],
+        "a_hand_learning_no_worse": bool(on["mean_fitness"] >= off["fitness_ci"][0]),
         "b_naive_late_half_of_early": naive["late_time_s"] <= naive["early_time_s"] / 2,
         "b_naive_pass_rate_not_falling": naive["late_pass_rate"] >= naive["early_pass_rate"],
     }

@@ -1,4 +1,4 @@
-"""The behaviours turn and drive as documented (framework/behaviours.py), under wheel dynamics."""
+"""The behaviours turn and drive as documented (framework/nav/behaviours.py), under wheel dynamics."""
 
 from __future__ import annotations
 

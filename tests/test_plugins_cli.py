@@ -77,3 +77,40 @@ def test_options_reach_the_plugins(capsys):
 
     row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert row["passed"] is True and row["arbiter"] == "subsumption"
+
+
+def test_a_distribution_adds_a_command_through_an_entry_point(capsys, monkeypatch):
+    from test_registry import FakeDistribution, eps
+
+    from immunav.framework.cli import Command
+
+    def hello(a) -> int:
+        print(f"hello {a.name}")
+        return 0
+
+    def configure(ap) -> None:
+        ap.add_argument("--name", default="world")
+
+    import sys
+    import types
+
+    mod = types.ModuleType("fake_cmd_mod")
+    mod.COMMAND = Command("hello", "say hello", configure, hello)
+    mod.NOT_A_COMMAND = object()
+    monkeypatch.setitem(sys.modules, "fake_cmd_mod", mod)
+    dist = FakeDistribution(
+        "greeter",
+        {"hello": "fake_cmd_mod:COMMAND", "broken": "fake_cmd_mod:NOT_A_COMMAND"},
+        version="2.0",
+        group="immunav.commands",
+    )
+    real = cli.metadata.entry_points
+    monkeypatch.setattr(
+        cli.metadata, "entry_points", lambda group: list(real(group=group)) + list(eps(dist, group="immunav.commands"))
+    )
+    assert cli.main(["hello", "--name", "robots"]) == 0
+    assert "hello robots" in capsys.readouterr().out
+    assert cli.main(["plugins"]) == 0
+    captured = capsys.readouterr()
+    assert "hello" in captured.out and "greeter 2.0" in captured.out
+    assert "command 'broken' could not be loaded" in captured.err  # skipped, the others still run
