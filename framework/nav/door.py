@@ -179,14 +179,17 @@ class DoorTracker:
     ) -> None:
         self.width, self.tol, self.confirm, self.bias_k = width, tol, confirm, bias_k
         self.agree_m, self.forget_s, self.passed_m = agree_m, forget_s, passed_m
-        self.reset()
-
-    def reset(self) -> None:
         self.door: TrackedDoor | None = None
         self._candidate: TrackedDoor | None = None
         self._streak = 0
         self.last_sighting: DoorSighting | None = None
         self.passed: list[TrackedDoor] = []  # doors gone through; seen again from the far side, they are ignored
+
+    def reset(self) -> None:
+        """Forget every door, recognised, candidate and passed."""
+        self.forget()
+        self.last_sighting = None
+        self.passed = []
 
     @property
     def known(self) -> bool:
