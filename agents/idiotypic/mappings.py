@@ -17,7 +17,8 @@ set (:mod:`immunav.framework.nav.behaviours`): ``primitive_mapping.json`` and ``
       "behaviours": "primitive",                                               # optional: the set it is for
       "paratope": {"reverse": {"stuck": 6.0, "obstacle_behind": -8.0}, ...},   # antibody -> antigen -> affinity
       "paratope_why": {"reverse": "why these numbers", ...},                  # optional
-      "idiotope": [{"recogniser": "turn_left_45", "recognised": "reverse", "affinity": 0.8, "why": "..."}]
+      "idiotope": [{"recogniser": "turn_left_45", "recognised": "reverse", "affinity": 0.8, "why": "..."}],
+      "provenance": {"command": "immunav train ...", ...}                      # optional: how it was made
     }
 
 Names are the lower-case enum names (``turn_left_45``, ``object_centre``). An antibody or antigen left out has
@@ -60,6 +61,7 @@ class Mapping:
     paratope_why: dict[str, str] = field(default_factory=dict)
     idiotope_why: dict[tuple[str, str], str] = field(default_factory=dict)  # (recogniser, recognised) -> why
     behaviours: str | None = None  # the behaviour set it was designed for; None: any
+    provenance: dict[str, Any] | None = None  # how it was made (``immunav train`` writes it), free-form JSON
 
     def __post_init__(self) -> None:
         self.paratope = np.array(self.paratope, dtype=float)
@@ -79,6 +81,7 @@ class Mapping:
             dict(self.paratope_why),
             dict(self.idiotope_why),
             self.behaviours,
+            None if self.provenance is None else dict(self.provenance),
         )
 
     def require_set(self, behaviour_set: str, name: str = "") -> None:
@@ -117,6 +120,8 @@ class Mapping:
         if self.paratope_why:
             out["paratope_why"] = dict(self.paratope_why)
         out["idiotope"] = idio
+        if self.provenance is not None:
+            out["provenance"] = self.provenance
         return out
 
     @classmethod
@@ -127,7 +132,16 @@ class Mapping:
             raise MappingError(f"{source}: 'format' must be {FORMAT!r}, got {data.get('format')!r}")
         if data.get("version", 1) != 1:
             raise MappingError(f"{source}: unsupported version {data.get('version')!r} (this reader knows 1)")
-        allowed = {"format", "version", "description", "behaviours", "paratope", "paratope_why", "idiotope"}
+        allowed = {
+            "format",
+            "version",
+            "description",
+            "behaviours",
+            "paratope",
+            "paratope_why",
+            "idiotope",
+            "provenance",
+        }
         extra = sorted(set(data) - allowed)
         if extra:
             raise MappingError(f"{source}: unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
@@ -159,6 +173,9 @@ class Mapping:
         behaviours = data.get("behaviours")
         if behaviours is not None and behaviours not in sets:
             raise MappingError(f"{source}: 'behaviours' must be one of {', '.join(sets)}, got {behaviours!r}")
+        provenance = data.get("provenance")
+        if provenance is not None and not isinstance(provenance, dict):
+            raise MappingError(f"{source}: 'provenance' must be a JSON object, got {type(provenance).__name__}")
         return cls(
             para,
             idio,
@@ -166,6 +183,7 @@ class Mapping:
             dict(data.get("paratope_why", {})),
             {k: v for k, v in why.items() if v},
             behaviours,
+            provenance,
         )
 
     def save(self, path: str | Path) -> None:

@@ -224,29 +224,39 @@ def _close_sims() -> None:
 atexit.register(_close_sims)
 
 
+def cached_simulation(
+    scenario: str, scenario_options: dict[str, Any], sim: dict[str, Any], robots: int = 1
+) -> Simulation:
+    """This process's :class:`Simulation` for a (scenario, options, settings, robots), built on first use and
+    kept: its PyBullet client is reused from run to run, since a world rebuilt from a seed is bit-identical
+    (``docs/design.md``). For worker functions (:func:`run_job`, the offline trainer's evaluations)."""
+    key = _canonical([scenario, scenario_options, sim, robots])
+    found = _SIMS.get(key)
+    if found is None:
+        found = _SIMS[key] = Simulation(
+            scenarios().create(scenario, scenario_options), robots, sim_config_from_dict(sim)
+        )
+    return found
+
+
 def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     """Run one job (a :meth:`Job.to_dict`) and return its metrics, wall time and this process's versions.
 
     A top-level function so worker processes and Ray tasks can import it. The arbiter and scenario are built
     fresh for every run (what an arbiter learns is carried across the cycles of its run, never into another
-    run), the PyBullet client is reused (``reuse``): a world rebuilt from a seed is bit-identical
-    (``docs/design.md``).
+    run), the PyBullet client is reused (``reuse``, :func:`cached_simulation`).
     """
     from ..runner.episode import run_cycles
 
     c, seed = job["config"], int(job["seed"])
-    scen = scenarios().create(c["scenario"], c["scenario_options"])
     arb = arbiters().create(c["arbiter"], c["arbiter_options"])
     cfg = sim_config_from_dict(c["sim"])
-    key = _canonical([c["scenario"], c["scenario_options"], c["sim"], c.get("robots", 1)])
     t0 = time.perf_counter()
     if reuse:
-        sim = _SIMS.get(key)
-        if sim is None:
-            sim = _SIMS[key] = Simulation(scen, c.get("robots", 1), cfg)
+        sim = cached_simulation(c["scenario"], c["scenario_options"], c["sim"], c.get("robots", 1))
         res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
     else:
-        res = run_cycles(scen, arb, seed, cfg)
+        res = run_cycles(scenarios().create(c["scenario"], c["scenario_options"]), arb, seed, cfg)
     metrics = res.metrics.as_dict()
     if res.arbiter_stats[0]:
         metrics["arbiter_stats"] = res.arbiter_stats[0]

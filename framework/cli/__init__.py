@@ -27,7 +27,7 @@ __all__ = ["main", "build_parser", "Command", "UsageError", "commands"]
 log = logging.getLogger(__name__)
 
 GROUP = "immunav.commands"
-_BUILT_IN_ORDER = ("run", "bench", "graph", "plugins")
+_BUILT_IN_ORDER = ("run", "bench", "train", "graph", "plugins")
 
 
 class UsageError(Exception):

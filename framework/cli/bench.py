@@ -25,7 +25,7 @@ from typing import Any
 from ..plugins.config import ConfigError
 from ..plugins.registry import scenarios
 from . import Command, UsageError
-from .options import add_world_arguments, sim_config_from_args
+from .options import add_world_arguments, sim_config_from_args, split_specs
 
 __all__ = ["COMMAND"]
 
@@ -106,21 +106,6 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     out.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
 
 
-def _split_specs(values: list[str]) -> list[str]:
-    """``["idiotypic:idiotope=false,b=1,random"]`` -> ``["idiotypic:idiotope=false,b=1", "random"]``."""
-    specs: list[str] = []
-    for value in values:
-        for piece in value.split(","):
-            piece = piece.strip()
-            if not piece:
-                continue
-            if "=" in piece and ":" not in piece and specs and ":" in specs[-1]:
-                specs[-1] += "," + piece  # another option of the previous spec
-            else:
-                specs.append(piece)
-    return specs
-
-
 def _bench(a: argparse.Namespace) -> int:
     from ..batch import StoreError
 
@@ -147,11 +132,11 @@ def _run(a: argparse.Namespace) -> int:
         raise UsageError("--backend ray needs Ray: pip install 'immunav[ray]'")
     if a.ray_address and a.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
-    scen_specs = _split_specs(a.scenarios)
+    scen_specs = split_specs(a.scenarios)
     if scen_specs == ["all"]:
         scen_specs = scenarios().ids()
     jobs = plan_jobs(
-        _split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
+        split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
     )  # every name and option checked before the file is touched
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))

@@ -30,6 +30,7 @@ __all__ = [
     "sim_config_from_args",
     "make_plugins",
     "make_simulation",
+    "split_specs",
 ]
 
 
@@ -191,3 +192,18 @@ def make_simulation(scenario: Any, config: SimConfig, n_robots: int = 1) -> Simu
         return Simulation(scenario, n_robots, config)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+
+
+def split_specs(values: list[str]) -> list[str]:
+    """``["idiotypic:idiotope=false,b=1,random"]`` -> ``["idiotypic:idiotope=false,b=1", "random"]``."""
+    specs: list[str] = []
+    for value in values:
+        for piece in value.split(","):
+            piece = piece.strip()
+            if not piece:
+                continue
+            if "=" in piece and ":" not in piece and specs and ":" in specs[-1]:
+                specs[-1] += "," + piece  # another option of the previous spec
+            else:
+                specs.append(piece)
+    return specs

@@ -1,0 +1,406 @@
+"""``immunav train``: optimise the idiotypic network's mapping offline with CMA-ES (``docs/training.md``).
+
+    immunav train --out trained.json [--optimise paratope|idiotope|both] [--init hand|naive|random|FILE]
+                  [--popsize 10] [--generations 10 | --budget N] [--scenarios one-door-v0,...] [--seeds 10]
+                  [--cycles K] [--train-time-limit S] [--holdout-seeds 20] [--holdout-scenarios ...]
+                  [--backend process|ray] [--resume] [--report DIR] [--json]
+
+Registered through the ``immunav.commands`` entry points by this plugin package, not by the framework.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import shlex
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from immunav.framework.batch import parse_spec, sim_config_to_dict
+from immunav.framework.batch.summary import _markdown
+from immunav.framework.cli import Command, UsageError
+from immunav.framework.cli.options import add_world_arguments, bounded, positive_int, sim_config_from_args, split_specs
+from immunav.framework.plugins.config import parse_options
+from immunav.framework.plugins.registry import scenarios
+
+from .training import PARAMETER_SETS, TrainError, TrainSettings, check_settings_against, evaluate_mapping, train
+
+__all__ = ["COMMAND"]
+
+
+def _configure(ap: argparse.ArgumentParser) -> None:
+    what = ap.add_argument_group("what to optimise")
+    what.add_argument(
+        "--optimise",
+        choices=PARAMETER_SETS,
+        default="paratope",
+        help="which affinities CMA-ES changes (default: %(default)s)",
+    )
+    what.add_argument(
+        "--init",
+        default="hand",
+        metavar="hand|naive|random|FILE",
+        help="the starting mean: the hand-designed mapping, small random affinities, uniform within "
+        "the bounds, or a mapping file (default: %(default)s)",
+    )
+    what.add_argument("--init-seed", type=bounded(int, 0, "seeds are >= 0, got {v}"), default=0, metavar="S")
+    what.add_argument("--bounds", default="-10,10", metavar="LO,HI", help="affinity bounds (default: %(default)s)")
+    what.add_argument(
+        "--arbiter-opt",
+        action="append",
+        metavar="KEY=VALUE",
+        default=[],
+        help="an idiotypic option for every candidate, e.g. idiotope=false (repeatable)",
+    )
+    search = ap.add_argument_group("the search")
+    search.add_argument("--popsize", type=bounded(int, 2, "must be >= 2, got {v}"), default=10)
+    search.add_argument("--generations", type=positive_int, default=None, metavar="G", help="(default: 10)")
+    search.add_argument(
+        "--budget",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="evaluations (candidates) in all, instead of --generations",
+    )
+    search.add_argument(
+        "--sigma",
+        type=bounded(float, 1e-9, "must be > 0, got {v}"),
+        default=1.0,
+        help="CMA-ES's first step size (default: %(default)s)",
+    )
+    search.add_argument(
+        "--seed", type=bounded(int, 0, "seeds are >= 0, got {v}"), default=0, help="CMA-ES's seed (default: 0)"
+    )
+    data = ap.add_argument_group("training and held-out runs")
+    data.add_argument(
+        "--scenarios",
+        default="one-door-v0",
+        metavar="SPEC,...",
+        help="training scenarios, id[:key=value] separated by commas (default: %(default)s)",
+    )
+    data.add_argument("--seeds", type=positive_int, default=10, metavar="N", help="training seeds (default: 10)")
+    data.add_argument(
+        "--seed-start",
+        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        default=1000,
+        metavar="S",
+        help="first training seed (default: 1000; held-out seeds start at 0)",
+    )
+    data.add_argument(
+        "--batch",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="seeds per generation, drawn afresh from the training seeds (default: all of them)",
+    )
+    data.add_argument(
+        "--train-time-limit",
+        type=bounded(float, 1e-9, "must be > 0, got {v}"),
+        default=None,
+        metavar="S",
+        help="a cycle's time limit while training (failed cycles dominate the cost)",
+    )
+    data.add_argument(
+        "--holdout-seeds",
+        type=bounded(int, 0, "must be >= 0, got {v}"),
+        default=20,
+        metavar="N",
+        help="held-out seeds 0..N-1 to judge the result on (0: skip; default: 20)",
+    )
+    data.add_argument(
+        "--holdout-scenarios",
+        default="",
+        metavar="SPEC,...",
+        help="held-out scenarios besides the training ones (default: none)",
+    )
+    add_world_arguments(data)
+    how = ap.add_argument_group("how")
+    how.add_argument("--out", type=Path, required=True, metavar="FILE", help="write the optimised mapping here")
+    how.add_argument("--resume", action="store_true", help="go on from the state next to --out (FILE.state)")
+    how.add_argument("--backend", choices=["process", "ray"], default="process")
+    how.add_argument("--workers", type=positive_int, default=None)
+    how.add_argument("--ray-address", default=None, metavar="ADDR")
+    how.add_argument(
+        "--report",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write the learning curve and the held-out table (PNG and CSV) here",
+    )
+    how.add_argument("--no-progress", action="store_true")
+    how.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _specs(text: str) -> tuple[str, ...]:
+    """Scenario specs (``id[:key=value,...]``, comma-separated as in ``bench``), each checked now."""
+    out = tuple(split_specs([text]))
+    for spec in out:  # an unknown scenario or option is an error before anything runs
+        scenarios().create(*parse_spec(spec))
+    return out
+
+
+def settings_from_args(a: argparse.Namespace) -> TrainSettings:
+    if a.budget is not None and a.generations is not None:
+        raise UsageError("give --budget or --generations, not both")
+    generations = a.generations or (math.ceil(a.budget / a.popsize) if a.budget else 10)
+    try:
+        lo, hi = (float(v) for v in a.bounds.split(","))
+    except ValueError:
+        raise UsageError(f"--bounds must be LO,HI (two numbers), got {a.bounds!r}") from None
+    cfg = sim_config_from_args(a)
+    a.judge_sim = sim_config_to_dict(cfg)  # held-out runs: the protocol as given, at the full time limit
+    if a.train_time_limit is not None:
+        cfg = replace(cfg, time_limit=a.train_time_limit)
+    if a.resume and not (a.out.with_name(a.out.name + ".state")).exists():
+        raise UsageError(f"nothing to resume: no {a.out.name}.state next to {a.out}")
+    try:
+        s = TrainSettings(
+            optimise=a.optimise,
+            init=a.init,
+            init_seed=a.init_seed,
+            lower=lo,
+            upper=hi,
+            sigma0=a.sigma,
+            popsize=a.popsize,
+            generations=generations,
+            seed=a.seed,
+            scenarios=_specs(a.scenarios),
+            seeds=tuple(range(a.seed_start, a.seed_start + a.seeds)),
+            batch=a.batch,
+            arbiter_options=parse_options(a.arbiter_opt),
+            sim=sim_config_to_dict(cfg),
+        )
+        check_settings_against(s)
+    except TrainError as exc:
+        raise UsageError(str(exc)) from None
+    return s
+
+
+def _train(a: argparse.Namespace) -> int:
+    s = settings_from_args(a)
+    holdout = _specs(a.holdout_scenarios)
+    state = a.out.with_name(a.out.name + ".state")
+    bar = None
+    if not a.no_progress and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=s.generations, unit="gen", desc="train", dynamic_ncols=True)
+
+    def shown(row: dict[str, Any]) -> None:
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(evals=row["evaluations"], best=f"{row['best']:.4g}", mean=f"{row['mean']:.4g}")
+        else:
+            print(
+                f"train: generation {row['generation'] + 1}/{s.generations}, {row['evaluations']} evaluations, "
+                f"best {row['best']:.4g}, mean {row['mean']:.4g}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    try:
+        res = train(
+            s,
+            state,
+            resume=a.resume,
+            backend=a.backend,
+            workers=a.workers,
+            ray_address=a.ray_address,
+            on_generation=shown,
+        )
+    except TrainError as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    from immunav.framework import __version__
+    from immunav.framework.batch import git_commit
+
+    res.best.description = (
+        f"Optimised by immunav train (CMA-ES, {s.optimise}) from {s.init}: run L_f "
+        f"{res.best_fitness:.4g} on the training set against {res.start_fitness:.4g} at the start."
+    )
+    res.best.provenance = {
+        "command": "immunav " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "immunav train",
+        "settings": s.to_dict(),
+        "generations": len(res.history),
+        "evaluations": res.evaluations,
+        "best_fitness": res.best_fitness,
+        "start_fitness": res.start_fitness,
+        "history": [{k: r[k] for k in ("generation", "best", "mean", "sigma")} for r in res.history],
+        "immunav": __version__,
+        "git_commit": git_commit(),
+    }
+    try:
+        res.best.save(a.out)
+    except OSError as exc:
+        raise UsageError(f"cannot write {str(a.out)!r}: {exc.strerror}") from None
+    report: dict[str, Any] = {
+        "out": str(a.out),
+        "best_fitness": res.best_fitness,
+        "start_fitness": res.start_fitness,
+        "generations": len(res.history),
+        "evaluations": res.evaluations,
+        "history": res.history,
+        "holdout": {},
+    }
+    if a.holdout_seeds:
+        from scipy.stats import mannwhitneyu
+
+        from immunav.framework.batch import make_executor
+
+        seeds = list(range(a.holdout_seeds))
+        scen = list(dict.fromkeys([*s.scenarios, *holdout]))
+        with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:
+            judged = {
+                name: evaluate_mapping(m, s, scen, seeds, ex, sim=a.judge_sim)
+                for name, m in (("start", res.start), ("optimised", res.best))
+            }
+        for sc in scen:
+            x, y = judged["optimised"][sc]["fitness"], judged["start"][sc]["fitness"]
+            p = 1.0 if x == y else float(mannwhitneyu(x, y, alternative="two-sided").pvalue)
+            report["holdout"][sc] = {
+                name: {k: v for k, v in judged[name][sc].items() if k != "fitness"} for name in judged
+            } | {"mann_whitney_p": p}
+    if a.report:
+        _write_report(a.report, report)
+    if a.json:
+        print(json.dumps(report))
+    else:
+        print(_format(report, s))
+    return 0
+
+
+def _format(rep: dict[str, Any], s: TrainSettings) -> str:
+    lines = [
+        f"wrote {rep['out']}: {s.optimise} from {s.init}, {rep['generations']} generations of {s.popsize} "
+        f"({rep['evaluations']} evaluations); run L_f on the training set {rep['start_fitness']:.4g} -> "
+        f"{rep['best_fitness']:.4g}"
+    ]
+    if rep["holdout"]:
+        head = [
+            "held out",
+            "mapping",
+            "cycles passed (95 % CI)",
+            "time per pass",
+            "collisions/run",
+            "mean run L_f (95 % CI)",
+            "Mann–Whitney p",
+        ]
+        body = []
+        for sc, by in rep["holdout"].items():
+            for name in ("start", "optimised"):
+                b = by[name]
+                lo, hi = b["pass_rate_ci"]
+                tp = "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s"
+                body.append(
+                    [
+                        sc if name == "start" else "",
+                        name,
+                        f"{b['passes']}/{b['cycles']} ({100 * lo:.0f}–{100 * hi:.0f} %)",
+                        tp,
+                        f"{b['collisions_per_run']:.2f}",
+                        f"{b['mean_fitness']:.4g} ({b['fitness_ci'][0]:.4g}–{b['fitness_ci'][1]:.4g})",
+                        f"{by['mann_whitney_p']:.3g}" if name == "optimised" else "",
+                    ]
+                )
+        lines.append(_markdown(head, body))
+    return "\n".join(lines)
+
+
+def _write_report(out: Path, rep: dict[str, Any]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "learning_curve.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["generation", "evaluations", "best", "mean", "best_so_far", "sigma"])
+            for r in rep["history"]:
+                w.writerow([r["generation"], r["evaluations"], r["best"], r["mean"], r["best_so_far"], r["sigma"]])
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        gens = [r["generation"] + 1 for r in rep["history"]]
+        ax.plot(gens, [r["best"] for r in rep["history"]], marker="o", ms=3, label="best of the generation")
+        ax.plot(gens, [r["mean"] for r in rep["history"]], marker="o", ms=3, label="mean of the generation")
+        ax.axhline(rep["start_fitness"], color="grey", ls="--", label="starting mapping (training set)")
+        ax.set_xlabel("generation")
+        ax.set_ylabel("run L_f (training seeds)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / "learning_curve.png", dpi=130)
+        plt.close(fig)
+        if rep["holdout"]:
+            with open(out / "holdout.csv", "w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow(
+                    [
+                        "scenario",
+                        "mapping",
+                        "runs",
+                        "cycles",
+                        "passes",
+                        "pass_rate",
+                        "pass_rate_low",
+                        "pass_rate_high",
+                        "mean_pass_time_s",
+                        "collisions_per_run",
+                        "mean_fitness",
+                        "fitness_low",
+                        "fitness_high",
+                        "mann_whitney_p",
+                    ]
+                )
+                for sc, by in rep["holdout"].items():
+                    for name in ("start", "optimised"):
+                        b = by[name]
+                        w.writerow(
+                            [
+                                sc,
+                                name,
+                                b["runs"],
+                                b["cycles"],
+                                b["passes"],
+                                b["pass_rate"],
+                                *b["pass_rate_ci"],
+                                b["mean_pass_time_s"],
+                                b["collisions_per_run"],
+                                b["mean_fitness"],
+                                *b["fitness_ci"],
+                                by["mann_whitney_p"] if name == "optimised" else "",
+                            ]
+                        )
+            fig, ax = plt.subplots(figsize=(max(5, 1.6 * len(rep["holdout"])), 3.6))
+            scen = list(rep["holdout"])
+            for k, name in enumerate(("start", "optimised")):
+                ms = [rep["holdout"][sc][name]["mean_fitness"] for sc in scen]
+                err = [
+                    [m - rep["holdout"][sc][name]["fitness_ci"][0] for m, sc in zip(ms, scen)],
+                    [rep["holdout"][sc][name]["fitness_ci"][1] - m for m, sc in zip(ms, scen)],
+                ]
+                ax.bar([i + 0.38 * k for i in range(len(scen))], ms, 0.36, yerr=err, capsize=3, label=name)
+            ax.set_xticks([i + 0.19 for i in range(len(scen))], scen, fontsize=8, rotation=15)
+            ax.set_ylabel("mean run L_f, 95 % interval")
+            ax.set_title("held-out seeds", fontsize=10)
+            ax.legend(fontsize=8)
+            ax.grid(axis="y", alpha=0.3)
+            fig.tight_layout()
+            fig.savefig(out / "holdout.png", dpi=130)
+            plt.close(fig)
+    except OSError as exc:
+        raise UsageError(f"cannot write the report in {str(out)!r}: {exc.strerror}") from None
+
+
+COMMAND = Command(
+    "train",
+    "optimise the idiotypic network's mapping offline (CMA-ES) and judge it on held-out runs",
+    _configure,
+    _train,
+)
