@@ -225,7 +225,7 @@ def _train(a: argparse.Namespace) -> int:
         f"{res.best_fitness:.4g} on the training set against {res.start_fitness:.4g} at the start."
     )
     res.best.provenance = {
-        "command": "immunav " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "immunav train",
+        "command": "immunav " + shlex.join(getattr(a, "argv", ["train"])),
         "settings": s.to_dict(),
         "generations": len(res.history),
         "evaluations": res.evaluations,

@@ -4,7 +4,7 @@
     immunav bench ...   immunav graph ...   immunav plugins
 
 A command is a :class:`Command` (name, one-line help, a function that adds its options to a parser, a handler
-that returns the exit code); a distribution adds one by declaring it in its ``pyproject.toml``::
+that takes the parsed namespace, whose ``argv`` is the command line as typed, and returns the exit code); a distribution adds one by declaring it in its ``pyproject.toml``::
 
     [project.entry-points."immunav.commands"]
     my-report = "my_package.cli:COMMAND"
@@ -101,6 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     found = commands()
     a = build_parser(found).parse_args(argv)
+    a.argv = list(sys.argv[1:] if argv is None else argv)  # what was typed, for provenance records
     logging.basicConfig(
         level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
         format="%(levelname)s %(name)s: %(message)s",
