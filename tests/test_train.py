@@ -45,8 +45,26 @@ def test_encode_and_decode_are_inverse_on_each_parameter_set():
 
 def test_a_tiny_run_improves_a_poor_mapping_and_writes_a_loadable_file(tmp_path, capsys):
     out = tmp_path / "m.json"
-    assert main(["train", "--out", str(out), "--init", "naive", "--generations", "2", "--holdout-seeds", "2",
-                 "--report", str(tmp_path / "rep"), "--json", *TINY]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(out),
+                "--init",
+                "naive",
+                "--generations",
+                "2",
+                "--holdout-seeds",
+                "2",
+                "--report",
+                str(tmp_path / "rep"),
+                "--json",
+                *TINY,
+            ]
+        )
+        == 0
+    )
     rep = json.loads(capsys.readouterr().out)
     assert rep["best_fitness"] >= rep["start_fitness"] and rep["evaluations"] == 8
     assert len(rep["history"]) == 2 and rep["holdout"]["one-door-v0"]["optimised"]["runs"] == 2
@@ -74,8 +92,12 @@ def test_a_killed_run_resumes_to_the_same_end(tmp_path):
     assert main([*args, "--out", str(ref)]) == 0
     out = tmp_path / "killed.json"
     state = out.with_name(out.name + ".state")
-    proc = subprocess.Popen([sys.executable, "-c", CLI, *args, "--out", str(out)], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CLI, *args, "--out", str(out)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.time() + 120
         while _generations(state) < 2 and time.time() < deadline and proc.poll() is None:
@@ -93,8 +115,10 @@ def test_a_killed_run_resumes_to_the_same_end(tmp_path):
     assert main([*args, "--out", str(out), "--resume"]) == 0
     a, b = Mapping.load(ref), Mapping.load(out)
     np.testing.assert_array_equal(a.paratope, b.paratope)
-    assert a.provenance["history"] == b.provenance["history"] and a.provenance["best_fitness"] == \
-        b.provenance["best_fitness"]
+    assert (
+        a.provenance["history"] == b.provenance["history"]
+        and a.provenance["best_fitness"] == b.provenance["best_fitness"]
+    )
 
 
 @pytest.mark.slow
@@ -107,22 +131,26 @@ def test_ray_gives_the_same_history_as_processes(tmp_path):
     np.testing.assert_array_equal(on_processes.best.paratope, on_ray.best.paratope)
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--budget", "0"], "--budget: must be >= 1"),
-    (["--popsize", "1"], "--popsize: must be >= 2"),
-    (["--optimise", "everything"], "invalid choice: 'everything'"),
-    (["--init", "/no/such/mapping.json"], "cannot read mapping file"),
-    (["--init", ASSISTED], "is for the assisted behaviour set"),
-    (["--budget", "8", "--generations", "2"], "not both"),
-    (["--bounds", "5,-5"], "lower < upper"),
-    (["--arbiter-opt", "learn=true"], "learning off"),
-    (["--scenarios", "moon-v0"], "unknown scenario 'moon-v0'"),
-    (["--resume"], "nothing to resume"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--budget", "0"], "--budget: must be >= 1"),
+        (["--popsize", "1"], "--popsize: must be >= 2"),
+        (["--optimise", "everything"], "invalid choice: 'everything'"),
+        (["--init", "/no/such/mapping.json"], "cannot read mapping file"),
+        (["--init", ASSISTED], "is for the assisted behaviour set"),
+        (["--budget", "8", "--generations", "2"], "not both"),
+        (["--bounds", "5,-5"], "lower < upper"),
+        (["--arbiter-opt", "learn=true"], "learning off"),
+        (["--scenarios", "moon-v0"], "unknown scenario 'moon-v0'"),
+        (["--resume"], "nothing to resume"),
+    ],
+)
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
     out = tmp_path / "m.json"
-    r = subprocess.run([sys.executable, "-c", CLI, "train", "--out", str(out), *TINY, *args], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-c", CLI, "train", "--out", str(out), *TINY, *args], capture_output=True, text=True
+    )
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr
     assert list(tmp_path.iterdir()) == []
