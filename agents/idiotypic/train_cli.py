@@ -98,6 +98,13 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         help="seeds per generation, drawn afresh from the training seeds (default: all of them)",
     )
     data.add_argument(
+        "--select",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="score the final choice on the first N training seeds (default: all)",
+    )
+    data.add_argument(
         "--train-time-limit",
         type=bounded(float, 1e-9, "must be > 0, got {v}"),
         default=None,
@@ -171,6 +178,7 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
             scenarios=_specs(a.scenarios),
             seeds=tuple(range(a.seed_start, a.seed_start + a.seeds)),
             batch=a.batch,
+            select=a.select,
             arbiter_options=parse_options(a.arbiter_opt),
             sim=sim_config_to_dict(cfg),
         )

@@ -7,7 +7,7 @@ optimises the network structure offline, updating the paratope mapping table"; `
   of seeds × scenarios. Every candidate of a generation is scored on the same seeds (common random numbers), so
   differences between candidates are differences of mappings, not of luck; with ``batch`` set, each generation
   draws its seeds afresh from the training pool (from the training seed), and at the end the best candidate seen
-  and the final search mean are scored on the whole pool and the better is kept.
+  and the final search mean are scored on the whole pool (or its first ``select`` seeds) and the better is kept.
 - **Plateaus**: L_f changes only when another antibody wins somewhere, so it is piecewise constant in the
   affinities. CMA-ES ranks candidates and adapts its step size; a first step ``sigma0`` of the order of the
   affinity differences that decide winners (1.0 by default) and a population of ten or more keep samples on
@@ -77,6 +77,7 @@ class TrainSettings:
     scenarios: tuple[str, ...] = ("one-door-v0",)
     seeds: tuple[int, ...] = tuple(range(1000, 1010))
     batch: int | None = None
+    select: int | None = None  # training seeds the final choice is scored on (the first ones; None: all)
     arbiter_options: dict[str, Any] = field(default_factory=dict)
     sim: dict[str, Any] = field(default_factory=dict)  # a SimConfig as sim_config_to_dict gives it
 
@@ -93,6 +94,8 @@ class TrainSettings:
             raise TrainError(f"generations must be >= 1, got {self.generations}")
         if not self.seeds or not self.scenarios:
             raise TrainError("training needs at least one seed and one scenario")
+        if self.select is not None and not 1 <= self.select <= len(self.seeds):
+            raise TrainError(f"select must be between 1 and the {len(self.seeds)} training seeds, got {self.select}")
         if self.batch is not None and not 1 <= self.batch <= len(self.seeds):
             raise TrainError(f"batch must be between 1 and the {len(self.seeds)} training seeds, got {self.batch}")
         if "learn" in self.arbiter_options and str(self.arbiter_options["learn"]).lower() in ("true", "1", "yes"):
@@ -418,7 +421,8 @@ def train(
             for name, x in [("start", encode(start, settings.optimise)), *candidates.items()]:
                 m = start if name == "start" else decode(x, start, settings.optimise)
                 m = Mapping.from_dict(m.to_dict(), name)  # exactly what the written file will hold
-                scored[name] = _mean_fitness(_run_all(ex, _items(m, settings, settings.scenarios, settings.seeds)))
+                pool = settings.seeds[: settings.select] if settings.select else settings.seeds
+                scored[name] = _mean_fitness(_run_all(ex, _items(m, settings, settings.scenarios, pool)))
             pick = max(candidates, key=lambda n: scored[n])
             state["final"] = {"pick": pick, "scores": scored, "vector": [float(v) for v in candidates[pick]]}
             _save(path, state)
