@@ -229,8 +229,11 @@ def plot(res: dict[str, Any], path: str | Path) -> Path:
     ax2.set_xlabel("cycle")
     ax2.set_ylabel("cycles passed (%)")
     ax2.set_ylim(-5, 105)
+    from matplotlib.ticker import MaxNLocator
+
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax2.legend(fontsize=8)
     fig.suptitle(f"Learning over cycles, {res['scenario']}, {res['runs']} runs", fontsize=10)
     fig.tight_layout()

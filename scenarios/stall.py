@@ -1,7 +1,7 @@
 """Stall-prone variants of the paper's room: where an arbiter's memory and choices should show.
 
 From region B of ``one-door-v0`` the door lies within ~30° of the robot's way, so nearly any sensible arbiter
-passes it the same way. These rooms make it harder, each in one way (``docs/plugins.md`` has the figures):
+passes it the same way. These rooms make it harder, each in one way (``docs/idiotypic.md`` §8.2 has the figures):
 
 | id | what changes | why it is hard |
 |---|---|---|
