@@ -25,7 +25,7 @@ from typing import Any
 
 from immunav.framework import SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
-from immunav.framework.batch.summary import _markdown, paired_wilcoxon
+from immunav.framework.batch.summary import markdown_table, paired_wilcoxon
 
 SCENARIOS = ("one-door-v0", "cluttered-v0", "corner-door-v0", "deep-jambs-v0", "dead-end-v0", "one-door-anywhere-v0")
 CELLS = {
@@ -142,9 +142,9 @@ def format_result(res: dict[str, Any]) -> str:
         ]
         lines += [
             f"\n{scen}",
-            _markdown(head, body),
+            markdown_table(head, body),
             "",
-            _markdown(["paired test (run L_f)", "mean a vs b", "runs a better / b better", "Wilcoxon p"], tests),
+            markdown_table(["paired test (run L_f)", "mean a vs b", "runs a better / b better", "Wilcoxon p"], tests),
         ]
     return "\n".join(lines)
 

@@ -30,7 +30,7 @@ from typing import Any
 
 from immunav.framework import BEHAVIOUR_SETS, SimConfig, WorldConfig, arbiters, scenarios
 from immunav.framework.batch import parse_spec, plan_jobs, run_jobs, summarise
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch.summary import markdown_table
 
 DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
 OPTIONAL_ROWS = {"wall-follower": "pip install ./examples/wall_follower"}  # third-party: skipped if missing
@@ -188,7 +188,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                 ch,
             ]
         )
-    return _markdown(head, body)
+    return markdown_table(head, body)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -32,7 +32,7 @@ from typing import Any
 
 from immunav.framework import SimConfig, arbiters, run_cycles, run_episode, scenarios
 from immunav.framework.batch import plan_jobs, run_jobs
-from immunav.framework.batch.summary import _markdown, cycles_of, paired_wilcoxon
+from immunav.framework.batch.summary import cycles_of, markdown_table, paired_wilcoxon
 
 SCENARIO = "one-door-v0"
 WINDOW = 5
@@ -189,7 +189,7 @@ def format_result(res: dict[str, Any]) -> str:
     lines = [
         f"{res['scenario']}, primitive behaviours, {res['runs']} runs of {res['cycles']} cycles "
         f"(late: the last {res['window']}); failures count at 1000 s",
-        _markdown(head, body),
+        markdown_table(head, body),
     ]
     m, lo, hi = res["hand_on_minus_off_fitness"]
     lines.append(

@@ -1,25 +1,28 @@
 """Offline optimisation of the immune network (CMA-ES, ``immunav train``), judged on runs it never saw.
 
 Protocol (fixed before the figures were looked at; ``docs/training.md``): primitive behaviours, wheel dynamics,
-default noise. Training pool: seeds 1000–1099 of ``one-door-v0`` and ``cluttered-v0``, single passes capped at
-``--train-time-limit`` (60) s while training; each generation draws ``--batch`` (5) seeds from the pool, the same
-for every candidate (common random numbers); ``--popsize`` (8) × ``--generations`` (10) evaluations; the final
-choice is scored on the first ``--select`` (20) pool seeds. Held out: seeds 0–``--holdout-seeds``−1 (100) of
+default noise. Training pool: seeds 1000–1099 of ``one-door-v0`` and ``cluttered-v0``; a candidate's fitness is
+the mean run L_f of runs of ``--cycles`` (3) cycles, each cycle capped at ``--train-time-limit`` (60) s while
+training; each generation draws ``--batch`` (5) seeds from the pool, the same for every candidate (common random
+numbers); ``--popsize`` (8) × ``--generations`` (8) candidates; the final choice (start, best seen, final mean) is
+scored on the first ``--select`` (20) pool seeds. Held out: seeds 0–``--holdout-seeds``−1 (100) of
 ``one-door-v0``, ``two-door-v0``, ``two-room-v0`` and the stall-prone variants, single passes at the full 1000 s.
 
 Rows: the hand-designed mapping; optimised from naive (the paratope; a naive mapping has no idiotope);
-optimised from hand (paratope and idiotope); the same with on-line reinforcement on (the two-timescale scheme:
-here within each held-out episode, since held-out runs are single passes); optimised from hand with the idiotope
-terms off (the paratope only, ``idiotope=false``, the same budget: each side of the ablation gets its best
-mapping). Per row and scenario: cycles passed (95 % Wilson), mean time per pass, collisions, mean L_f with a 95 %
+optimised from hand (the paratope, with the hand-designed idiotope terms on); the same with on-line reinforcement
+on (the two-timescale scheme; held-out runs are single passes, so here it learns within each episode only);
+optimised from hand with the idiotope terms off (the paratope, ``idiotope=false``: the same parameters and the
+same budget as the row with them on, so each side of the ablation gets its own best mapping). Per row and scenario: cycles passed (95 % Wilson), mean time per pass, collisions, mean L_f with a 95 %
 t-interval, and a two-sided Mann–Whitney p-value of L_f against the hand-designed mapping.
 
 Targets: optimised from naive reaches at least the hand-designed L_f on held-out ``one-door-v0`` (within its
 interval or better); the best optimised mapping passes >= 98 % with <= 0.05 collisions per episode on every
-held-out scenario. Speed: evaluations per wall second of a small fixed training with 1 and 2 workers, beside the
-machine's own two-process yardstick (``benchmarks/parallel.py``), and the experiment's wall time.
+held-out scenario ("best" chosen by its training-set fitness, not on the held-out runs). Speed: candidate
+evaluations per wall second of a small fixed training on a warmed pool of 1 and of 2 workers (its final choice
+included), beside the machine's own two-process yardstick (``benchmarks/parallel.py``), and the experiment's wall
+time.
 
-    python benchmarks/offline.py [--popsize 8] [--generations 10] [--holdout-seeds 100] [--state-dir DIR] [--json]
+    python benchmarks/offline.py [--popsize 8] [--generations 8] [--holdout-seeds 100] [--state-dir DIR] [--json]
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from immunav.agents.idiotypic import default_mapping
 from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, train
 from immunav.framework import SimConfig
 from immunav.framework.batch import make_executor, sim_config_to_dict
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch.summary import markdown_table
 
 TRAIN_SCENARIOS = ("one-door-v0", "cluttered-v0")
 HELD_OUT = (
@@ -61,6 +64,7 @@ def _settings(
     select: int,
     time_limit: float,
     arbiter_options: dict[str, Any] | None = None,
+    cycles: int = 3,
 ) -> TrainSettings:
     return TrainSettings(
         optimise=optimise,
@@ -73,26 +77,26 @@ def _settings(
         batch=batch,
         select=select,
         arbiter_options=arbiter_options or {},
-        sim=sim_config_to_dict(SimConfig(time_limit=time_limit)),
+        sim=sim_config_to_dict(SimConfig(time_limit=time_limit, cycles=cycles)),
     )
 
 
-def _yardstick() -> float:
+def yardstick() -> float:
     spec = importlib.util.spec_from_file_location("parallel", Path(__file__).with_name("parallel.py"))
     mod = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
     spec.loader.exec_module(mod)  # type: ignore[union-attr]
-    return mod._yardstick(2) / mod._yardstick(1)
+    return mod.yardstick(2) / mod.yardstick(1)
 
 
 def speed(workers: tuple[int, ...] = (1, 2)) -> dict[str, Any]:
-    """Evaluations per wall second of the same small training on 1 and 2 workers (pools warmed first)."""
+    """Candidate evaluations per wall second of the same small training on a warmed pool of 1 and of 2 workers."""
     s = _settings("hand", "paratope", 4, 2, 5, 5, 60.0)
     rows = []
     for w in workers:
-        with tempfile.TemporaryDirectory() as tmp:
-            train(_settings("hand", "paratope", 2, 1, 1, 1, 60.0), Path(tmp) / "warm.state", workers=w)
+        with tempfile.TemporaryDirectory() as tmp, make_executor("process", w) as ex:
+            train(_settings("hand", "paratope", 2, 1, 2, 2, 60.0), Path(tmp) / "warm.state", executor=ex)
             t0 = time.perf_counter()
-            train(s, Path(tmp) / "s.state", workers=w)
+            train(s, Path(tmp) / "s.state", executor=ex)
             wall = time.perf_counter() - t0
         evals = s.popsize * s.generations
         rows.append(
@@ -101,13 +105,13 @@ def speed(workers: tuple[int, ...] = (1, 2)) -> dict[str, Any]:
     return {
         "rows": rows,
         "speedup": round(rows[-1]["evaluations_per_s"] / rows[0]["evaluations_per_s"], 2),
-        "machine_speedup": round(_yardstick(), 2),
+        "machine_speedup": round(yardstick(), 2),
     }
 
 
 def run(
     popsize: int = 8,
-    generations: int = 10,
+    generations: int = 8,
     batch: int = 5,
     select: int = 20,
     time_limit: float = 60.0,
@@ -123,7 +127,7 @@ def run(
         where.mkdir(parents=True, exist_ok=True)
         plan = {
             "optimised from naive": _settings("naive", "paratope", popsize, generations, batch, select, time_limit),
-            "optimised from hand": _settings("hand", "both", popsize, generations, batch, select, time_limit),
+            "optimised from hand": _settings("hand", "paratope", popsize, generations, batch, select, time_limit),
             "optimised, idiotope off": _settings(
                 "hand", "paratope", popsize, generations, batch, select, time_limit, {"idiotope": False}
             ),
@@ -186,9 +190,7 @@ def run(
     }
     one = held["optimised from naive"]["one-door-v0"]
     hand_one = held["hand-designed"]["one-door-v0"]
-    best_name = max(
-        (n for n in rows if n != "hand-designed"), key=lambda n: sum(b["mean_fitness"] for b in held[n].values())
-    )
+    best_name = max(trained, key=lambda n: trained[n].best_fitness)  # by the training set, not the held-out runs
     best = held[best_name]
     out["best_optimised"] = best_name
     out["targets"] = {
@@ -240,7 +242,7 @@ def format_result(res: dict[str, Any]) -> str:
                     "" if name == "hand-designed" else f"{b['mann_whitney_p_vs_hand']:.3g}",
                 ]
             )
-    lines += [f"\nheld-out seeds 0–{res['holdout_seeds'] - 1}, single passes at 1000 s", _markdown(head, body)]
+    lines += [f"\nheld-out seeds 0–{res['holdout_seeds'] - 1}, single passes at 1000 s", markdown_table(head, body)]
     lines.append(f"best optimised row: {res['best_optimised']}")
     lines.append("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in res["targets"].items()))
     if "speed" in res:
@@ -257,7 +259,7 @@ def format_result(res: dict[str, Any]) -> str:
 def _main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--popsize", type=int, default=8)
-    ap.add_argument("--generations", type=int, default=10)
+    ap.add_argument("--generations", type=int, default=8)
     ap.add_argument("--batch", type=int, default=5)
     ap.add_argument("--select", type=int, default=20)
     ap.add_argument("--train-time-limit", type=float, default=60.0)

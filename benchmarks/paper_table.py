@@ -34,7 +34,7 @@ from typing import Any
 
 from immunav.framework import BEHAVIOUR_SETS, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch.summary import markdown_table
 
 PAPER = {
     "idiotypic": {"runs": 10, "time": "17 min", "collisions": "0"},
@@ -118,7 +118,7 @@ def format_result(res: dict[str, Any]) -> str:
         [
             f"{res['runs']} runs each (paper: 10), K = {res['cycles']} cycles per run, one-door-v0, {res['behaviours']} "
             f"behaviours, wheel dynamics, default noise",
-            _markdown(head, body),
+            markdown_table(head, body),
             f"run time ratio random / immune: paper {res['paper']['time_ratio_random_over_immune']:.2f}x, ours "
             f"{res['time_ratio_random_over_immune']:.1f}x",
             "\nNote: the paper's minutes are its Webots robot's time to complete the task, measured in a way it does not "

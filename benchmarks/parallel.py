@@ -49,7 +49,7 @@ def _measure(jobs: list[dict], workers: int) -> dict:
     }
 
 
-def _yardstick(workers: int, tasks: int = 16, n: int = 15_000_000) -> float:
+def yardstick(workers: int, tasks: int = 16, n: int = 15_000_000) -> float:
     """Tasks/s of a CPU-bound builtin (``sum(range(n))``, no simulation) on ``workers`` processes."""
     ex = ProcessExecutor(workers)
     try:
@@ -71,7 +71,7 @@ def run(episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float
     jobs = [j.to_dict() for j in plan_jobs(["random"], ["one-door-v0"], list(range(episodes)), cfg)]
     rows = [_measure(jobs, w) for w in workers]
     speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
-    machine = _yardstick(workers[-1]) / _yardstick(workers[0])
+    machine = yardstick(workers[-1]) / yardstick(workers[0])
     return {
         "rows": rows,
         "speedup": round(speedup, 2),

@@ -23,7 +23,7 @@ import numpy as np
 from .nav.behaviours import N_BEHAVIOURS
 from .plugins.arbiter import Arbiter
 from .plugins.config import ConfigError, make_config
-from .plugins.registry import PluginError, _frozen, split_id
+from .plugins.registry import PluginError, is_frozen_dataclass, split_id
 from .plugins.scenario import Scenario, ScenarioError
 from .runner.simulation import SimConfig, Simulation
 from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
@@ -48,7 +48,7 @@ def _check_class(who: str, cls: Any, base: type, plugin_id: str | None) -> None:
     if getattr(cls, "__abstractmethods__", None):
         _fail(who, f"does not implement {', '.join(sorted(cls.__abstractmethods__))}")
     config = cls.Config
-    if not (dataclasses.is_dataclass(config) and isinstance(config, type) and _frozen(config)):
+    if not (dataclasses.is_dataclass(config) and isinstance(config, type) and is_frozen_dataclass(config)):
         _fail(who, f"Config must be a frozen dataclass, got {config!r}")
     try:
         config()

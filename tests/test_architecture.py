@@ -49,6 +49,8 @@ def test_no_framework_module_imports_a_layer_above_its_own(path, package):
     own = _layer(package + ("." + path.stem if path.name != "__init__.py" else ""))
     for name in _imports(path, package):
         assert not name.startswith(("immunav.agents", "immunav.scenarios")), f"{path.name} imports plugin {name}"
+        if own is not None:  # inside a layer: never through the package's public face, which imports them all
+            assert name != "immunav.framework", f"{path.relative_to(ROOT)} imports immunav.framework itself"
         target = _layer(name)
         if own is not None and target is not None:
             assert target <= own, f"{path.relative_to(ROOT)} (layer {own}) imports {name} (layer {target})"
@@ -60,6 +62,6 @@ def test_plugin_packages_do_not_import_each_other(top, other):
         assert not [n for n in _imports(path, package) if n.startswith(other)], path
 
 
-def test_the_layer_table_is_complete():
+def test_the_layer_table_of_the_doc_is_complete():
     subpackages = {p.name for p in (ROOT / "framework").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    assert subpackages | {"testing"} == set(LAYERS)
+    assert subpackages | {"testing"} == set(LAYERS), LAYERS

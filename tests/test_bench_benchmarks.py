@@ -81,3 +81,24 @@ def test_compare_benchmark_json_keeps_one_entry_per_arbiter():
         {"arbiter", "success_rate", "mean_time_s", "collisions_per_episode", "mean_fitness"} <= set(r) for r in rows
     )
     assert rows[0]["time_ratio_vs_rs"] == 1.0 and set(mod.targets(rows)) == set(mod.TARGETS)
+
+
+def test_offline_benchmark_trains_three_ways_and_judges_five_rows_held_out():
+    mod = _load("offline")
+    res = mod.run(popsize=2, generations=1, batch=1, select=1, time_limit=20.0, holdout_seeds=2, measure_speed=False)
+    assert set(res["training"]) == {"optimised from naive", "optimised from hand", "optimised, idiotope off"}
+    assert set(res["held_out"]) == {
+        "hand-designed",
+        "optimised from naive",
+        "optimised from hand",
+        "optimised from hand + online reinforcement",
+        "optimised, idiotope off",
+    }
+    for by in res["held_out"].values():
+        assert set(by) == set(mod.HELD_OUT) and all(b["runs"] == 2 for b in by.values())
+    assert res["best_optimised"] in res["training"] and set(res["targets"]) == {
+        "naive_reaches_hand_on_one_door",
+        "best_passes_98_everywhere",
+        "best_collisions_005_everywhere",
+    }
+    assert "held-out seeds 0–1" in mod.format_result(res)

@@ -84,7 +84,7 @@ def test_planar_caster_agrees_with_pybullet_rays_within_1_mm(arena) -> None:
     hit a few mm earlier along the ray. So: ranges agree within 1 mm for 99 % of rays, and every PyBullet hit
     lies within 1 mm of the exact surface.
     """
-    from immunav.framework.sim import _kernels
+    from immunav.framework.sim import kernels
     from immunav.framework.sim.sensors import SensorLayout
 
     lay = SensorLayout(LaserSpec(), SonarSpec())
@@ -96,7 +96,7 @@ def test_planar_caster_agrees_with_pybullet_rays_within_1_mm(arena) -> None:
         for _ in range(40):
             pose = np.array([(rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4), rng.uniform(-math.pi, math.pi))])
             w.reset(arena, pose, np.random.default_rng(0))  # the robot's own body stands at the pose
-            planar = _kernels.cast_rays(pose, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.06, False)[0]
+            planar = kernels.cast_rays(pose, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.06, False)[0]
             pyb = np.minimum(lay.cast_pybullet(w.client, pose, 0.08, 0.061)[0], lay.max_ranges)
             hit_p, hit_b = planar < lay.max_ranges, pyb < lay.max_ranges - 1e-9
             # Hit or miss may differ only for a ray that grazes a box corner (within 1 mm of it).

@@ -24,7 +24,21 @@ from immunav.framework.batch import sim_config_to_dict
 from immunav.framework.cli import main
 
 ASSISTED = str(Path(idiotypic.__file__).parent / "assisted_mapping.json")
-TINY = ["--popsize", "4", "--seeds", "2", "--motion", "kinematic", "--train-time-limit", "20", "--no-progress"]
+TINY = [
+    "--popsize",
+    "4",
+    "--seeds",
+    "2",
+    "--cycles",
+    "1",
+    "--motion",
+    "kinematic",
+    "--train-time-limit",
+    "20",
+    "--holdout-scenarios",
+    "",
+    "--no-progress",
+]
 CLI = "import sys; from immunav.framework.cli import main; sys.exit(main())"
 
 
@@ -66,7 +80,7 @@ def test_a_tiny_run_improves_a_poor_mapping_and_writes_a_loadable_file(tmp_path,
         == 0
     )
     rep = json.loads(capsys.readouterr().out)
-    assert rep["best_fitness"] >= rep["start_fitness"] and rep["evaluations"] == 8
+    assert rep["best_fitness"] > rep["start_fitness"] and rep["evaluations"] == 8  # a naive start is easy to beat
     assert len(rep["history"]) == 2 and rep["holdout"]["one-door-v0"]["optimised"]["runs"] == 2
     m = Mapping.load(out)
     assert m.provenance["best_fitness"] == rep["best_fitness"] and m.provenance["settings"]["init"] == "naive"
@@ -75,6 +89,40 @@ def test_a_tiny_run_improves_a_poor_mapping_and_writes_a_loadable_file(tmp_path,
     np.testing.assert_allclose(arb.mapping.paratope, m.paratope)
     for name in ("learning_curve.png", "learning_curve.csv", "holdout.png", "holdout.csv"):
         assert (tmp_path / "rep" / name).stat().st_size > 100
+    assert not (tmp_path / "m.json.state").exists()  # done: the mapping holds the result, a rerun starts afresh
+    assert m.behaviours == "primitive"  # trained with the primitive set: refused by the assisted one
+
+
+def test_a_search_that_finds_nothing_better_keeps_the_start(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    assert (
+        main(
+            [
+                "train",
+                "--out",
+                str(out),
+                "--init",
+                "hand",
+                "--sigma",
+                "1e-9",
+                "--generations",
+                "1",
+                "--batch",
+                "1",
+                "--select",
+                "2",
+                "--holdout-seeds",
+                "0",
+                "--json",
+                *TINY,
+            ]
+        )
+        == 0
+    )
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["best_fitness"] == rep["start_fitness"]
+    np.testing.assert_array_equal(Mapping.load(out).paratope, idiotypic.default_mapping().paratope)
+    assert [len(h["seeds"]) for h in rep["history"]] == [1]  # --batch: one seed drawn for the generation
 
 
 def _generations(state: Path) -> int:
@@ -144,9 +192,14 @@ def test_ray_gives_the_same_history_as_processes(tmp_path):
         (["--arbiter-opt", "learn=true"], "learning off"),
         (["--scenarios", "moon-v0"], "unknown scenario 'moon-v0'"),
         (["--resume"], "nothing to resume"),
+        (["--seed-start", "5"], "overlap the training seeds"),
+        (["--optimise", "both", "--arbiter-opt", "idiotope=false"], "optimise the paratope"),
+        (["--arbiter-opt", "mapping=x.json"], "give the start with --init"),
+        (["--select", "3"], "select must be between 1 and the 2 training seeds"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle):
+    """(Each case fails before any run, so the whole table takes seconds.)"""
     out = tmp_path / "m.json"
     r = subprocess.run(
         [sys.executable, "-c", CLI, "train", "--out", str(out), *TINY, *args], capture_output=True, text=True
@@ -154,3 +207,13 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, args, needle
     lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("where,needle", [("folder", "is a folder"), ("missing/m.json", "does not exist")])
+def test_an_out_that_cannot_be_written_is_refused_before_training(tmp_path, where, needle):
+    (tmp_path / "folder").mkdir()
+    r = subprocess.run(
+        [sys.executable, "-c", CLI, "train", "--out", str(tmp_path / where), *TINY], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder"] and not any((tmp_path / "folder").iterdir())

@@ -5,7 +5,8 @@
                   [--cycles K] [--train-time-limit S] [--holdout-seeds 20] [--holdout-scenarios ...]
                   [--backend process|ray] [--resume] [--report DIR] [--json]
 
-Registered through the ``immunav.commands`` entry points by this plugin package, not by the framework.
+A command of the idiotypic plugin, declared under the ``immunav.commands`` entry points in the distribution's
+``pyproject.toml``: the framework itself knows nothing of it.
 """
 
 from __future__ import annotations
@@ -14,22 +15,35 @@ import argparse
 import csv
 import json
 import math
+import os
 import shlex
 import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from immunav.framework.batch import parse_spec, sim_config_to_dict
-from immunav.framework.batch.summary import _markdown
+from immunav.framework.batch import BackendError, parse_spec, sim_config_to_dict
+from immunav.framework.batch.summary import markdown_table
 from immunav.framework.cli import Command, UsageError
 from immunav.framework.cli.options import add_world_arguments, bounded, positive_int, sim_config_from_args, split_specs
 from immunav.framework.plugins.config import parse_options
 from immunav.framework.plugins.registry import scenarios
 
-from .training import PARAMETER_SETS, TrainError, TrainSettings, check_settings_against, evaluate_mapping, train
+from .training import (
+    PARAMETER_SETS,
+    TrainError,
+    TrainSettings,
+    check_settings_against,
+    completed_generations,
+    evaluate_mapping,
+    train,
+)
 
 __all__ = ["COMMAND"]
+
+
+DEFAULT_HOLDOUT = "two-door-v0,two-room-v0,one-door-anywhere-v0"
+DEFAULT_CYCLES = 3
 
 
 def _configure(ap: argparse.ArgumentParser) -> None:
@@ -47,8 +61,19 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         help="the starting mean: the hand-designed mapping, small random affinities, uniform within "
         "the bounds, or a mapping file (default: %(default)s)",
     )
-    what.add_argument("--init-seed", type=bounded(int, 0, "seeds are >= 0, got {v}"), default=0, metavar="S")
-    what.add_argument("--bounds", default="-10,10", metavar="LO,HI", help="affinity bounds (default: %(default)s)")
+    what.add_argument(
+        "--init-seed",
+        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        default=0,
+        metavar="S",
+        help="seed of a naive or random start (default: 0)",
+    )
+    what.add_argument(
+        "--bounds",
+        default="-10,10",
+        metavar="LO,HI",
+        help="affinity bounds; write --bounds=-5,5 when LO is negative (default: %(default)s)",
+    )
     what.add_argument(
         "--arbiter-opt",
         action="append",
@@ -57,14 +82,20 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         help="an idiotypic option for every candidate, e.g. idiotope=false (repeatable)",
     )
     search = ap.add_argument_group("the search")
-    search.add_argument("--popsize", type=bounded(int, 2, "must be >= 2, got {v}"), default=10)
+    search.add_argument(
+        "--popsize",
+        type=bounded(int, 2, "must be >= 2, got {v}"),
+        default=10,
+        help="candidates per generation (default: %(default)s)",
+    )
     search.add_argument("--generations", type=positive_int, default=None, metavar="G", help="(default: 10)")
     search.add_argument(
         "--budget",
         type=positive_int,
         default=None,
         metavar="N",
-        help="evaluations (candidates) in all, instead of --generations",
+        help="candidate evaluations in all, instead of --generations (rounded up to whole "
+        "generations); not --budget-s, a run's simulated time",
     )
     search.add_argument(
         "--sigma",
@@ -73,7 +104,10 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         help="CMA-ES's first step size (default: %(default)s)",
     )
     search.add_argument(
-        "--seed", type=bounded(int, 0, "seeds are >= 0, got {v}"), default=0, help="CMA-ES's seed (default: 0)"
+        "--seed",
+        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        default=0,
+        help="CMA-ES's seed, and the draws of --batch (default: 0)",
     )
     data = ap.add_argument_group("training and held-out runs")
     data.add_argument(
@@ -88,7 +122,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         type=bounded(int, 0, "seeds are >= 0, got {v}"),
         default=1000,
         metavar="S",
-        help="first training seed (default: 1000; held-out seeds start at 0)",
+        help="first training seed (default: %(default)s; held-out seeds are 0..N-1, disjoint)",
     )
     data.add_argument(
         "--batch",
@@ -109,28 +143,35 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         type=bounded(float, 1e-9, "must be > 0, got {v}"),
         default=None,
         metavar="S",
-        help="a cycle's time limit while training (failed cycles dominate the cost)",
+        help="a cycle's time limit while training (default: the scenario's, 1000 s; failed cycles dominate the cost)",
     )
     data.add_argument(
         "--holdout-seeds",
         type=bounded(int, 0, "must be >= 0, got {v}"),
         default=20,
         metavar="N",
-        help="held-out seeds 0..N-1 to judge the result on (0: skip; default: 20)",
+        help="judge on held-out seeds 0..N-1 at the full time limit (0: skip; default: %(default)s)",
     )
     data.add_argument(
         "--holdout-scenarios",
-        default="",
+        default=DEFAULT_HOLDOUT,
         metavar="SPEC,...",
-        help="held-out scenarios besides the training ones (default: none)",
+        help="unseen scenarios to judge on as well as the training ones (default: %(default)s)",
     )
     add_world_arguments(data)
     how = ap.add_argument_group("how")
     how.add_argument("--out", type=Path, required=True, metavar="FILE", help="write the optimised mapping here")
-    how.add_argument("--resume", action="store_true", help="go on from the state next to --out (FILE.state)")
-    how.add_argument("--backend", choices=["process", "ray"], default="process")
-    how.add_argument("--workers", type=positive_int, default=None)
-    how.add_argument("--ray-address", default=None, metavar="ADDR")
+    how.add_argument(
+        "--resume", action="store_true", help="go on from FILE.state, the state a killed run left next to --out"
+    )
+    how.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="local worker processes or Ray tasks (default: %(default)s)",
+    )
+    how.add_argument("--workers", type=positive_int, default=None, help="parallel workers (default: one per core)")
+    how.add_argument("--ray-address", default=None, metavar="ADDR", help="an existing Ray cluster (with --backend ray)")
     how.add_argument(
         "--report",
         type=Path,
@@ -138,7 +179,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="write the learning curve and the held-out table (PNG and CSV) here",
     )
-    how.add_argument("--no-progress", action="store_true")
+    how.add_argument("--no-progress", action="store_true", help="no progress bar")
     how.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -150,6 +191,22 @@ def _specs(text: str) -> tuple[str, ...]:
     return out
 
 
+def _check_out(out: Path, resume: bool) -> None:
+    """--out and its state can be written, before anything runs."""
+    state = out.with_name(out.name + ".state")
+    if out.is_dir() or state.is_dir():
+        raise UsageError(f"--out {str(out)!r} is a folder (or its .state is); give a file name")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} is not writable")
+    if resume and not state.exists():
+        raise UsageError(f"nothing to resume: no {state.name} next to {out}")
+    if not resume and state.exists():
+        raise UsageError(f"{state} holds an unfinished training: add --resume to go on with it, or remove it")
+
+
 def settings_from_args(a: argparse.Namespace) -> TrainSettings:
     if a.budget is not None and a.generations is not None:
         raise UsageError("give --budget or --generations, not both")
@@ -158,12 +215,19 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
         lo, hi = (float(v) for v in a.bounds.split(","))
     except ValueError:
         raise UsageError(f"--bounds must be LO,HI (two numbers), got {a.bounds!r}") from None
+    if a.cycles is None and a.budget_s is None:  # a run of several cycles: L_f over a run, not of one episode
+        a.cycles = DEFAULT_CYCLES
     cfg = sim_config_from_args(a)
     a.judge_sim = sim_config_to_dict(cfg)  # held-out runs: the protocol as given, at the full time limit
     if a.train_time_limit is not None:
         cfg = replace(cfg, time_limit=a.train_time_limit)
-    if a.resume and not (a.out.with_name(a.out.name + ".state")).exists():
-        raise UsageError(f"nothing to resume: no {a.out.name}.state next to {a.out}")
+    _check_out(a.out, a.resume)
+    seeds = range(a.seed_start, a.seed_start + a.seeds)
+    if a.holdout_seeds and a.seed_start < a.holdout_seeds:
+        raise UsageError(
+            f"held-out seeds 0..{a.holdout_seeds - 1} overlap the training seeds {seeds.start}.."
+            f"{seeds.stop - 1}: give --seed-start >= {a.holdout_seeds} (or fewer --holdout-seeds)"
+        )
     try:
         s = TrainSettings(
             optimise=a.optimise,
@@ -176,7 +240,7 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
             generations=generations,
             seed=a.seed,
             scenarios=_specs(a.scenarios),
-            seeds=tuple(range(a.seed_start, a.seed_start + a.seeds)),
+            seeds=tuple(seeds),
             batch=a.batch,
             select=a.select,
             arbiter_options=parse_options(a.arbiter_opt),
@@ -190,13 +254,14 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
 
 def _train(a: argparse.Namespace) -> int:
     s = settings_from_args(a)
-    holdout = _specs(a.holdout_scenarios)
+    holdout = [h for h in _specs(a.holdout_scenarios) if h not in s.scenarios]
     state = a.out.with_name(a.out.name + ".state")
     bar = None
     if not a.no_progress and sys.stderr.isatty():
         from tqdm import tqdm
 
-        bar = tqdm(total=s.generations, unit="gen", desc="train", dynamic_ncols=True)
+        done = completed_generations(state) if a.resume else 0
+        bar = tqdm(total=s.generations, initial=done, unit="gen", desc="train", dynamic_ncols=True)
 
     def shown(row: dict[str, Any]) -> None:
         if bar is not None:
@@ -204,7 +269,7 @@ def _train(a: argparse.Namespace) -> int:
             bar.set_postfix(evals=row["evaluations"], best=f"{row['best']:.4g}", mean=f"{row['mean']:.4g}")
         else:
             print(
-                f"train: generation {row['generation'] + 1}/{s.generations}, {row['evaluations']} evaluations, "
+                f"train: generation {row['generation'] + 1}/{s.generations}, {row['evaluations']} candidates, "
                 f"best {row['best']:.4g}, mean {row['mean']:.4g}",
                 file=sys.stderr,
                 flush=True,
@@ -220,7 +285,7 @@ def _train(a: argparse.Namespace) -> int:
             ray_address=a.ray_address,
             on_generation=shown,
         )
-    except TrainError as exc:
+    except (TrainError, BackendError) as exc:
         raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
@@ -228,9 +293,11 @@ def _train(a: argparse.Namespace) -> int:
     from immunav.framework import __version__
     from immunav.framework.batch import git_commit
 
+    kept = res.best_fitness <= res.start_fitness
     res.best.description = (
-        f"Optimised by immunav train (CMA-ES, {s.optimise}) from {s.init}: run L_f "
-        f"{res.best_fitness:.4g} on the training set against {res.start_fitness:.4g} at the start."
+        f"Optimised by immunav train (CMA-ES, {s.optimise}) from {s.init}: run L_f {res.best_fitness:.4g} on the "
+        f"training set against {res.start_fitness:.4g} at the start"
+        + (" (nothing better was found: this is the starting mapping)." if kept else ".")
     )
     res.best.provenance = {
         "command": "immunav " + shlex.join(getattr(a, "argv", ["train"])),
@@ -246,7 +313,11 @@ def _train(a: argparse.Namespace) -> int:
     try:
         res.best.save(a.out)
     except OSError as exc:
-        raise UsageError(f"cannot write {str(a.out)!r}: {exc.strerror}") from None
+        raise UsageError(
+            f"cannot write {str(a.out)!r}: {exc.strerror}; the training is kept in {state}, "
+            f"add --resume once the path is writable"
+        ) from None
+    state.unlink()  # the mapping holds the result and its history; a rerun starts afresh
     report: dict[str, Any] = {
         "out": str(a.out),
         "best_fitness": res.best_fitness,
@@ -263,7 +334,7 @@ def _train(a: argparse.Namespace) -> int:
 
         seeds = list(range(a.holdout_seeds))
         scen = list(dict.fromkeys([*s.scenarios, *holdout]))
-        with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:
+        with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:  # reached once before: no error
             judged = {
                 name: evaluate_mapping(m, s, scen, seeds, ex, sim=a.judge_sim)
                 for name, m in (("start", res.start), ("optimised", res.best))
@@ -284,10 +355,11 @@ def _train(a: argparse.Namespace) -> int:
 
 
 def _format(rep: dict[str, Any], s: TrainSettings) -> str:
+    gens = rep["generations"]
     lines = [
-        f"wrote {rep['out']}: {s.optimise} from {s.init}, {rep['generations']} generations of {s.popsize} "
-        f"({rep['evaluations']} evaluations); run L_f on the training set {rep['start_fitness']:.4g} -> "
-        f"{rep['best_fitness']:.4g}"
+        f"wrote {rep['out']}: {s.optimise} from {s.init}, {gens} generation{'s' * (gens != 1)} of {s.popsize} "
+        f"candidates; run L_f on the training set {rep['start_fitness']:.4g} -> {rep['best_fitness']:.4g}"
+        + (" (the start was kept: nothing better was found)" if rep["best_fitness"] <= rep["start_fitness"] else "")
     ]
     if rep["holdout"]:
         head = [
@@ -316,7 +388,7 @@ def _format(rep: dict[str, Any], s: TrainSettings) -> str:
                         f"{by['mann_whitney_p']:.3g}" if name == "optimised" else "",
                     ]
                 )
-        lines.append(_markdown(head, body))
+        lines.append(markdown_table(head, body))
     return "\n".join(lines)
 
 

@@ -51,6 +51,8 @@ __all__ = [
     "initial_mapping",
     "evaluate",
     "evaluate_mapping",
+    "completed_generations",
+    "check_settings_against",
 ]
 
 PARAMETER_SETS = ("paratope", "idiotope", "both")
@@ -276,7 +278,7 @@ def evaluate_mapping(
             "mean_pass_time_s": statistics.fmean(times) if times else None,
             "collisions_per_run": statistics.fmean(r["collisions"] for r in rs),
             "mean_fitness": m,
-            "fitness_ci": [m - half, m + half],
+            "fitness_ci": [max(0.0, m - half), m + half],  # L_f >= 0: a t-interval on few runs is clipped at 0
             "fitness": fit,
         }
     return out
@@ -304,11 +306,14 @@ def _batch_seeds(s: TrainSettings, generation: int) -> list[int]:
 def _save(path: Path, state: dict[str, Any]) -> None:
     """Write the state so that a kill at any moment leaves either the old file or the new one, whole."""
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        pickle.dump(state, fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            pickle.dump(state, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise TrainError(f"cannot write the training state {str(path)!r}: {exc.strerror}") from None
 
 
 def _load(path: Path) -> dict[str, Any]:
@@ -326,6 +331,14 @@ def _load(path: Path) -> dict[str, Any]:
     return state
 
 
+def completed_generations(state_path: str | Path) -> int:
+    """How many generations a saved state holds (0 when there is none)."""
+    try:
+        return len(_load(Path(state_path))["history"])
+    except TrainError:
+        return 0
+
+
 def train(
     settings: TrainSettings,
     state_path: str | Path,
@@ -334,9 +347,14 @@ def train(
     backend: str = "process",
     workers: int | None = None,
     ray_address: str | None = None,
+    executor: Any = None,
     on_generation: Callable[[dict[str, Any]], None] | None = None,
 ) -> TrainResult:
-    """Run (or resume) CMA-ES for ``settings.generations`` generations; the state is saved after each one."""
+    """Run (or resume) CMA-ES for ``settings.generations`` generations; the state is saved after each one.
+
+    The executor is made from ``backend``/``workers``/``ray_address`` (before any file is written), unless one is
+    given (``executor``: it is used and left open).
+    """
     import cma
 
     path = Path(state_path)
@@ -353,6 +371,7 @@ def train(
         if path.exists():
             raise TrainError(f"a training state exists at {str(path)!r}: add --resume to go on with it, or remove it")
         start = initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
+        start.behaviours = behaviours  # what it will be trained and judged with
         x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
         es = cma.CMAEvolutionStrategy(
             x0,
@@ -375,57 +394,17 @@ def train(
             "es": es,
             "history": [],
             "best": None,
-            "done": False,
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
-        _save(path, state)
+    own = executor is None
+    ex = make_executor(backend, workers, ray_address=ray_address) if own else executor
+    try:
+        if not resume:
+            _save(path, state)
+        _search(settings, state, path, ex, on_generation)
+    finally:
+        if own:
+            ex.close()
     start = Mapping.from_dict(state["start"], "start")
-    es = state["es"]
-    with make_executor(backend, workers, ray_address=ray_address) as ex:
-        while len(state["history"]) < settings.generations:
-            g = len(state["history"])
-            xs = es.ask()
-            seeds = _batch_seeds(settings, g)
-            per = len(settings.scenarios) * len(seeds)
-            items = [
-                it
-                for x in xs
-                for it in _items(decode(x, start, settings.optimise), settings, settings.scenarios, seeds)
-            ]
-            results = _run_all(ex, items)
-            fits = [_mean_fitness(results[k * per : (k + 1) * per]) for k in range(len(xs))]
-            es.tell(xs, [-f for f in fits])
-            k = int(np.argmax(fits))
-            if state["best"] is None or fits[k] > state["best"]["fitness"]:
-                state["best"] = {"vector": [float(v) for v in xs[k]], "fitness": fits[k], "generation": g}
-            row = {
-                "generation": g,
-                "evaluations": (g + 1) * settings.popsize,
-                "best": fits[k],
-                "mean": statistics.fmean(fits),
-                "best_so_far": state["best"]["fitness"],
-                "sigma": float(es.sigma),
-                "seeds": seeds,
-            }
-            state["history"].append(row)
-            _save(path, state)
-            if on_generation is not None:
-                on_generation(row)
-        # Choose: the best candidate seen, or the search's final mean, scored on the whole training pool.
-        if "final" not in state:
-            candidates = {
-                "best seen": np.array(state["best"]["vector"]),
-                "final mean": np.clip(es.mean, settings.lower, settings.upper),
-            }
-            scored = {}
-            for name, x in [("start", encode(start, settings.optimise)), *candidates.items()]:
-                m = start if name == "start" else decode(x, start, settings.optimise)
-                m = Mapping.from_dict(m.to_dict(), name)  # exactly what the written file will hold
-                pool = settings.seeds[: settings.select] if settings.select else settings.seeds
-                scored[name] = _mean_fitness(_run_all(ex, _items(m, settings, settings.scenarios, pool)))
-            pick = max(candidates, key=lambda n: scored[n])
-            state["final"] = {"pick": pick, "scores": scored, "vector": [float(v) for v in candidates[pick]]}
-            _save(path, state)
     final = state["final"]
     best = Mapping.from_dict(decode(final["vector"], start, settings.optimise).to_dict(), "best")
     return TrainResult(
@@ -439,11 +418,75 @@ def train(
     )
 
 
+def _search(
+    settings: TrainSettings,
+    state: dict[str, Any],
+    path: Path,
+    ex: Any,
+    on_generation: Callable[[dict[str, Any]], None] | None,
+) -> None:
+    """The generations still to run, then the final choice; the state is saved after each step."""
+    start = Mapping.from_dict(state["start"], "start")
+    es = state["es"]
+    while len(state["history"]) < settings.generations:
+        g = len(state["history"])
+        xs = es.ask()
+        seeds = _batch_seeds(settings, g)
+        per = len(settings.scenarios) * len(seeds)
+        items = [
+            it for x in xs for it in _items(decode(x, start, settings.optimise), settings, settings.scenarios, seeds)
+        ]
+        results = _run_all(ex, items)
+        fits = [_mean_fitness(results[k * per : (k + 1) * per]) for k in range(len(xs))]
+        es.tell(xs, [-f for f in fits])
+        k = int(np.argmax(fits))
+        if state["best"] is None or fits[k] > state["best"]["fitness"]:
+            state["best"] = {"vector": [float(v) for v in xs[k]], "fitness": fits[k], "generation": g}
+        row = {
+            "generation": g,
+            "evaluations": (g + 1) * settings.popsize,
+            "best": fits[k],
+            "mean": statistics.fmean(fits),
+            "best_so_far": state["best"]["fitness"],
+            "sigma": float(es.sigma),
+            "seeds": seeds,
+        }
+        state["history"].append(row)
+        _save(path, state)
+        if on_generation is not None:
+            on_generation(row)
+    if "final" in state:
+        return
+    # The final choice, on the same pool seeds for all three: the starting mapping (kept on a tie: a search that
+    # found nothing better changes nothing), the best candidate seen, the search's final mean.
+    candidates = {
+        "start": encode(start, settings.optimise),
+        "best seen": np.array(state["best"]["vector"]),
+        "final mean": np.clip(es.mean, settings.lower, settings.upper),
+    }
+    pool = settings.seeds[: settings.select] if settings.select else settings.seeds
+    scored = {}
+    for name, x in candidates.items():
+        m = start if name == "start" else decode(x, start, settings.optimise)
+        m = Mapping.from_dict(m.to_dict(), name)  # exactly what the written file will hold
+        scored[name] = _mean_fitness(_run_all(ex, _items(m, settings, settings.scenarios, pool)))
+    pick = max(candidates, key=lambda n: scored[n])  # the first of equals: the start wins a tie
+    state["final"] = {"pick": pick, "scores": scored, "vector": [float(v) for v in candidates[pick]]}
+    _save(path, state)
+
+
 def check_settings_against(settings: TrainSettings) -> None:
     """Fail early (before any file is written) on a start that cannot be built or a bad arbiter option."""
     behaviours = settings.sim.get("behaviour_set", "primitive")
     initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
+    if "mapping" in settings.arbiter_options:
+        raise TrainError("the candidates are the mappings: give the start with --init, not --arbiter-opt mapping=")
     try:
-        make_config(IdiotypicConfig, {**settings.arbiter_options, "learn": False}, owner="arbiter idiotypic")
+        cfg = make_config(IdiotypicConfig, {**settings.arbiter_options, "learn": False}, owner="arbiter idiotypic")
     except ConfigError as exc:
         raise TrainError(str(exc)) from None
+    if not cfg.idiotope and settings.optimise != "paratope":
+        raise TrainError(
+            f"--optimise {settings.optimise} changes idiotope affinities that idiotope=false switches "
+            f"off; optimise the paratope"
+        )

@@ -31,6 +31,7 @@ __all__ = [
     "wilson_interval",
     "format_table",
     "format_pairs",
+    "markdown_table",
     "write_csv",
 ]
 
@@ -203,16 +204,17 @@ def format_table(groups: Sequence[GroupSummary]) -> str:
         ]
         for g in groups
     ]
-    return _markdown(head, body)
+    return markdown_table(head, body)
 
 
 def format_pairs(tests: Sequence[PairTest]) -> str:
     head = ["scenario", "settings", "a", "b", "measure", "U", "p", "p (Holm)"]
     body = [[t.scenario, t.settings, t.a, t.b, t.measure, f"{t.u:.1f}", f"{t.p:.3g}", f"{t.p_holm:.3g}"] for t in tests]
-    return _markdown(head, body)
+    return markdown_table(head, body)
 
 
-def _markdown(head: list[str], body: list[list[str]]) -> str:
+def markdown_table(head: list[str], body: list[list[str]]) -> str:
+    """A Markdown table with padded columns (the benchmarks' and commands' tables)."""
     widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(head)]
     line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
     return "\n".join([line(head), "|" + "|".join("-" * (w + 2) for w in widths) + "|", *map(line, body)])

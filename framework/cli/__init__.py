@@ -27,7 +27,7 @@ __all__ = ["main", "build_parser", "Command", "UsageError", "commands"]
 log = logging.getLogger(__name__)
 
 GROUP = "immunav.commands"
-_BUILT_IN_ORDER = ("run", "bench", "train", "graph", "plugins")
+_BUILT_IN_ORDER = ("run", "bench", "graph", "plugins")  # the framework's own; then the others by name
 
 
 class UsageError(Exception):
@@ -102,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     found = commands()
     a = build_parser(found).parse_args(argv)
     a.argv = list(sys.argv[1:] if argv is None else argv)  # what was typed, for provenance records
+    a.commands = found
     logging.basicConfig(
         level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
         format="%(levelname)s %(name)s: %(message)s",

@@ -19,7 +19,7 @@ def _plugins(a: argparse.Namespace) -> int:
             text = f"FAILED TO LOAD: {info.error}" if info.error else info.description
             print(f"  {info.id:<20} {version:<4} {info.origin:<28} {text}")
     print("commands:")
-    for cmd in commands().values():
+    for cmd in (getattr(a, "commands", None) or commands()).values():
         print(f"  {cmd.name:<20} {'':<4} {cmd.origin:<28} {cmd.help}")
     return 0
 

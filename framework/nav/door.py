@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim._kernels import door_candidates
+from ..sim.kernels import door_candidates
 
 __all__ = [
     "DOOR_TOL",

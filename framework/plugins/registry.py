@@ -30,6 +30,7 @@ __all__ = [
     "ARBITER_GROUP",
     "SCENARIO_GROUP",
     "split_id",
+    "is_frozen_dataclass",
 ]
 
 log = logging.getLogger(__name__)
@@ -64,8 +65,8 @@ def split_id(plugin_id: str) -> tuple[str, int]:
     return m["name"], int(m["version"])
 
 
-def _frozen(config: type) -> bool:
-    """Whether a dataclass type is frozen."""
+def is_frozen_dataclass(config: type) -> bool:
+    """Whether a dataclass type is frozen (plugin configurations must be)."""
     params = getattr(config, "__dataclass_params__", None)
     return bool(params is not None and params.frozen)
 
@@ -128,7 +129,7 @@ class Registry(Generic[T]):
                 f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__} does not implement {', '.join(missing)}"
             )
         config = getattr(cls, "Config", None)
-        if not (isinstance(config, type) and dataclasses.is_dataclass(config) and _frozen(config)):
+        if not (isinstance(config, type) and dataclasses.is_dataclass(config) and is_frozen_dataclass(config)):
             raise PluginError(
                 f"{self.kind} {plugin_id!r} from {origin}: {cls.__name__}.Config must be a frozen "
                 f"dataclass, got {config!r}"

@@ -21,8 +21,8 @@ from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, Behavi
 from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError
-from ..sim._kernels import mean_abs_diff
 from ..sim.geometry import Arena
+from ..sim.kernels import mean_abs_diff
 from ..sim.world import World, WorldConfig
 
 __all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]

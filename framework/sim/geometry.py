@@ -2,7 +2,7 @@
 
 Every solid thing in an arena is an axis-aligned box or an upright cylinder standing on the floor. The same
 description is turned into PyBullet bodies by :mod:`immunav.framework.sim.world` and into the arrays the numpy ray
-caster intersects (:func:`immunav.framework.sim._kernels.cast_rays`), so the two can never disagree about where a wall is.
+caster intersects (:func:`immunav.framework.sim.kernels.cast_rays`), so the two can never disagree about where a wall is.
 Coordinates are metres, x to the right, y up (towards the door in the paper's enclosure), yaw anticlockwise.
 """
 
@@ -13,8 +13,8 @@ from typing import Literal
 
 import numpy as np
 
-from ._kernels import clearance_grid as _clearance_grid
-from ._kernels import static_clearance
+from .kernels import clearance_grid as _clearance_grid
+from .kernels import static_clearance
 
 __all__ = [
     "Box",

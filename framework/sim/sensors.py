@@ -1,7 +1,7 @@
 """Laser range finder and sonar ring: ray layouts, the two sensing backends, and noise.
 
 Both sensors are cast in one batch per control step. The default backend is the planar ray caster (compiled loops over the
-arena description, :mod:`._kernels`); ``sensing="pybullet"`` casts the same rays with ``rayTestBatch`` against the PyBullet bodies
+arena description, :mod:`.kernels`); ``sensing="pybullet"`` casts the same rays with ``rayTestBatch`` against the PyBullet bodies
 (slower, kept as the reference the planar caster is tested against).
 
 - Laser: ``beams`` rays spread evenly over ``fov_deg`` centred on the heading, index 0 the rightmost beam
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from . import _kernels as _k
+from . import kernels as _k
 
 __all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings", "rear_transducers"]
 

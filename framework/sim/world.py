@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 import pybullet as p
 
-from . import _kernels as _k
+from . import kernels as _k
 from .geometry import Arena
 from .physics import Bodies, DisplayError, PhysicsClient
 from .robot import RobotSpec
