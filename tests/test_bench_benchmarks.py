@@ -102,3 +102,11 @@ def test_offline_benchmark_trains_three_ways_and_judges_five_rows_held_out():
         "best_collisions_005_everywhere",
     }
     assert "held-out seeds 0–1" in mod.format_result(res)
+
+
+def test_throughput_benchmark_reports_its_ratios_from_its_own_figures():
+    res = _load("throughput").run(episodes=1, repeats=1, time_limit=5.0)
+    for key in ("rtf_full", "rtf_bare", "rtf_kinematic", "rtf_full_361_beams"):
+        assert res[key] > 0
+    assert res["ratio"] == pytest.approx(res["rtf_full"] / res["rtf_bare"])
+    assert res["cost_361_beams"] == pytest.approx(res["rtf_full"] / res["rtf_full_361_beams"])
