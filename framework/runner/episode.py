@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import logging
 import statistics
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -115,8 +116,27 @@ def _setup(sim: Simulation, arbs: Sequence[Arbiter]) -> None:
         arb.setup(ctx)
 
 
-def _arbiters(arbiters: Arbiter | Sequence[Arbiter]) -> list[Arbiter]:
-    return [arbiters] if isinstance(arbiters, Arbiter) else list(arbiters)
+@contextmanager
+def _started(
+    scenario: Scenario,
+    arbiters: Arbiter | Sequence[Arbiter],
+    seed: int,
+    config: SimConfig | None,
+    sim: Simulation | None,
+) -> Iterator[tuple[Simulation, list[Arbiter]]]:
+    """The simulation (``sim``, or one of our own, closed at the end) reset to ``seed`` with its arbiters set up."""
+    arbs = [arbiters] if isinstance(arbiters, Arbiter) else list(arbiters)
+    own = sim is None
+    sim = sim or Simulation(scenario, len(arbs), config)
+    try:
+        if sim.n_robots != len(arbs):
+            raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
+        _setup(sim, arbs)
+        sim.reset(seed)
+        yield sim, arbs
+    finally:
+        if own:
+            sim.close()
 
 
 def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, trace: TraceFn | None) -> EpisodeResult:
@@ -181,20 +201,10 @@ def run_episode(
     decision (time, antigens present, the behaviour chosen and the arbiter's own :meth:`~Arbiter.trace`).
     A ``sim`` may be passed to reuse its PyBullet client across episodes.
     """
-    arbs = _arbiters(arbiters)
-    own = sim is None
-    sim = sim or Simulation(scenario, len(arbs), config)
-    if sim.n_robots != len(arbs):
-        raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
-    try:
-        _setup(sim, arbs)
-        sim.reset(seed)
+    with _started(scenario, arbiters, seed, config, sim) as (sim, arbs):
         result = _cycle(sim, arbs, float("inf"), record, trace)
-        log.info("seed %d: %s", seed, [m.as_dict() for m in result.robots])
-        return result
-    finally:
-        if own:
-            sim.close()
+    log.info("seed %d: %s", seed, [m.as_dict() for m in result.robots])
+    return result
 
 
 def run_cycles(
@@ -212,20 +222,13 @@ def run_cycles(
     Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
     ``record`` and ``trace`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
     """
-    arbs = _arbiters(arbiters)
-    own = sim is None
-    sim = sim or Simulation(scenario, len(arbs), config)
-    cfg = sim.config
-    if sim.n_robots != len(arbs):
-        raise ValueError(f"the simulation has {sim.n_robots} robots but {len(arbs)} arbiters were given")
-    budget = cfg.budget_s if cfg.budget_s is not None else float("inf")
-    max_cycles = cfg.max_cycles
-    half_step = cfg.world.control_dt / 2
     results: list[EpisodeResult] = []
     used = 0.0
-    try:
-        _setup(sim, arbs)
-        sim.reset(seed)
+    with _started(scenario, arbiters, seed, config, sim) as (sim, arbs):
+        cfg = sim.config
+        budget = cfg.budget_s if cfg.budget_s is not None else float("inf")
+        max_cycles = cfg.max_cycles
+        half_step = cfg.world.control_dt / 2
         while True:
             res = _cycle(sim, arbs, budget - used, record, trace)
             results.append(res)
@@ -239,11 +242,8 @@ def run_cycles(
             results,
             [a.stats() for a in arbs],
         )
-        log.info("seed %d: %s", seed, [m.as_dict() for m in run.robots])
-        return run
-    finally:
-        if own:
-            sim.close()
+    log.info("seed %d: %s", seed, [m.as_dict() for m in run.robots])
+    return run
 
 
 def _run_metrics(per: list[RobotMetrics], cycles: list[EpisodeResult], limit: float) -> RunMetrics:
