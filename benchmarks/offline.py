@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from immunav.agents.idiotypic import default_mapping
-from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, train
+from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, judged_cells, train
 from immunav.framework import SimConfig
 from immunav.framework.batch import make_executor, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
@@ -229,16 +229,11 @@ def format_result(res: dict[str, Any]) -> str:
     for scen in HELD_OUT:
         for name, by in res["held_out"].items():
             b = by[scen]
-            lo, hi = b["pass_rate_ci"]
-            tp = "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s"
             body.append(
                 [
                     scen if name == "hand-designed" else "",
                     name,
-                    f"{100 * b['pass_rate']:.0f} % ({100 * lo:.0f}–{100 * hi:.0f})",
-                    tp,
-                    f"{b['collisions_per_run']:.2f}",
-                    f"{b['mean_fitness']:.4f} ({b['fitness_ci'][0]:.4f}–{b['fitness_ci'][1]:.4f})",
+                    *judged_cells(b),
                     "" if name == "hand-designed" else f"{b['mann_whitney_p_vs_hand']:.3g}",
                 ]
             )

@@ -36,6 +36,7 @@ from .training import (
     check_settings_against,
     completed_generations,
     evaluate_mapping,
+    judged_cells,
     train,
 )
 
@@ -374,17 +375,11 @@ def _format(rep: dict[str, Any], s: TrainSettings) -> str:
         body = []
         for sc, by in rep["holdout"].items():
             for name in ("start", "optimised"):
-                b = by[name]
-                lo, hi = b["pass_rate_ci"]
-                tp = "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s"
                 body.append(
                     [
                         sc if name == "start" else "",
                         name,
-                        f"{b['passes']}/{b['cycles']} ({100 * lo:.0f}–{100 * hi:.0f} %)",
-                        tp,
-                        f"{b['collisions_per_run']:.2f}",
-                        f"{b['mean_fitness']:.4g} ({b['fitness_ci'][0]:.4g}–{b['fitness_ci'][1]:.4g})",
+                        *judged_cells(by[name]),
                         f"{by['mann_whitney_p']:.3g}" if name == "optimised" else "",
                     ]
                 )

@@ -53,6 +53,7 @@ __all__ = [
     "evaluate_mapping",
     "completed_generations",
     "check_settings_against",
+    "judged_cells",
 ]
 
 PARAMETER_SETS = ("paratope", "idiotope", "both")
@@ -282,6 +283,18 @@ def evaluate_mapping(
             "fitness": fit,
         }
     return out
+
+
+def judged_cells(b: dict[str, Any]) -> list[str]:
+    """One scenario's figures from :func:`evaluate_mapping` as table cells: passed (95 % CI), time per pass,
+    collisions per run, mean L_f (95 % CI)."""
+    lo, hi = b["pass_rate_ci"]
+    return [
+        f"{b['passes']}/{b['cycles']} ({100 * lo:.0f}–{100 * hi:.0f} %)",
+        "-" if b["mean_pass_time_s"] is None else f"{b['mean_pass_time_s']:.1f} s",
+        f"{b['collisions_per_run']:.2f}",
+        f"{b['mean_fitness']:.4f} ({b['fitness_ci'][0]:.4f}–{b['fitness_ci'][1]:.4f})",
+    ]
 
 
 # ---------------------------------------------------------------------------------------------- the search
