@@ -94,7 +94,7 @@ class IdiotypicArbiter(Arbiter):
             "stuck": 0,
             "changed_stuck": 0,
         }
-        self._last: dict[str, Any] = {}
+        self._last: tuple | None = None  # (winner, idiotope changed it, y, c) of the last decision
 
     def _use(self, mapping: Mapping) -> None:
         cfg = self.config
@@ -126,20 +126,17 @@ class IdiotypicArbiter(Arbiter):
         self.network.reset()
         if self.reinforcer is not None:
             self.reinforcer.reset()
-        self._last = {}
+        self._last = None
 
     def decide(self, obs: Observation) -> int:
         cfg, net = self.config, self.network
-        dom = dominant(obs.antigens)
         if self.reinforcer is not None:
-            self.reinforcer.update(obs, dom)
+            self.reinforcer.update(obs, dominant(obs.antigens))
         y = obs.antigens.astype(float)
-        before = net.c
-        net.c = net.advance(before, y, idiotope=cfg.idiotope)
-        winner = int(np.argmax(net.c))
         changed = False
         if cfg.measure_influence and cfg.idiotope:
-            alone = int(np.argmax(net.advance(before, y, idiotope=False)))
+            net.c, alone = net.advance_pair(net.c, y)
+            winner = int(net.c.argmax())
             changed = alone != winner
             s = self._counts
             s["decisions"] += 1
@@ -151,21 +148,24 @@ class IdiotypicArbiter(Arbiter):
             if obs.stuck:
                 s["stuck"] += 1
                 s["changed_stuck"] += changed
-        self._last = {"winner": winner, "dominant": dom, "changed": changed, "y": y, "c": net.c}
+        else:
+            net.c = net.advance(net.c, y, idiotope=cfg.idiotope)
+            winner = int(net.c.argmax())
+        self._last = (winner, changed, y, net.c)
         return winner
 
     def trace(self) -> dict[str, Any]:
         """The antigens' concentrations, every antibody's concentration and the winner of the last decision."""
-        if not self._last:
+        if self._last is None:
             return {}
-        d = self._last
+        winner, changed, y, c = self._last
         out: dict[str, Any] = {
-            "winner": ANTIBODY_NAMES[d["winner"]],
-            "dominant": ANTIGEN_NAMES[d["dominant"]],
-            "idiotope_changed_winner": d["changed"],
+            "winner": ANTIBODY_NAMES[winner],
+            "dominant": ANTIGEN_NAMES[dominant(y)],
+            "idiotope_changed_winner": changed,
         }
-        out.update({f"y_{n}": float(v) for n, v in zip(ANTIGEN_NAMES, d["y"])})
-        out.update({f"c_{n}": round(float(v), 6) for n, v in zip(ANTIBODY_NAMES, d["c"])})
+        out.update({f"y_{n}": float(v) for n, v in zip(ANTIGEN_NAMES, y)})
+        out.update({f"c_{n}": round(float(v), 6) for n, v in zip(ANTIBODY_NAMES, c)})
         return out
 
     # ------------------------------------------------------------------ introspection

@@ -20,6 +20,12 @@ Keeping concentrations finite and non-negative for any input:
   down by the same factor (a finite pool of resources); this never changes which antibody leads;
 - non-finite inputs are rejected.
 
+The integration is compiled (numba, :func:`_integrate`): the arbiter integrates once per decision, and once more
+from the same concentrations without the idiotope terms to measure their influence, so a numpy version's ~25
+small array calls per integration were most of a kinematic control step. :meth:`Network.advance_reference` is
+the same integration written with numpy, kept as the specification the compiled one is tested against (equal to
+1e-12).
+
 ``time_scale`` is the network time integrated per decision (in ``substeps`` steps): the paper's time-scale factor (§2.2).
 Too small and a new antigen cannot raise its antibody above the current winner before the robot acts; too large
 and the network over-reacts to every flicker of a sensor flag (and, with strong idiotope terms, coarse steps
@@ -32,6 +38,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 __all__ = ["Dynamics", "Network"]
 
@@ -114,12 +121,41 @@ class Network:
 
         Pure: ``c`` is not changed. See the module docstring for how the result stays finite and >= 0.
         """
+        y, steps, h = self._check(y, time)
         D = self.dynamics
+        return _integrate(
+            np.asarray(c, dtype=float),
+            self._antigen_term(y),
+            self._wb,
+            h,
+            steps,
+            D.c_min,
+            D.c_total,
+            self._floor,
+            self._free,
+            idiotope,
+        )
+
+    def advance_pair(self, c: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, int]:
+        """One decision's integration with the idiotope terms, and the winner without them from the same ``c``
+        (to measure the idiotope's influence): ``(concentrations, winner_without_idiotope)``. One compiled call."""
+        D = self.dynamics
+        c = np.asarray(c, dtype=float)
         y = np.asarray(y, dtype=float)
-        if not np.isfinite(y).all():
+        out = np.empty_like(c)
+        alone = _decide(
+            c, y, self.paratope, D.b, D.k2, self._wb, D.h, D.substeps, D.c_min, D.c_total, self._floor, self._free, out
+        )
+        if alone < 0:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
-        steps = D.substeps if time is None else max(1, math.ceil(time / D.h - 1e-9))
-        h = D.h if time is None else time / steps
+        return out, alone
+
+    def advance_reference(
+        self, c: np.ndarray, y: np.ndarray, idiotope: bool = True, time: float | None = None
+    ) -> np.ndarray:
+        """:meth:`advance` written with numpy array operations: the specification of the compiled integration."""
+        y, steps, h = self._check(y, time)
+        D = self.dynamics
         base = self._antigen_term(y)
         c = np.asarray(c, dtype=float)
         for _ in range(steps):
@@ -128,3 +164,56 @@ class Network:
             if total > D.c_total:  # shrink the part above the floor: keeps the order, the floor and the total
                 c = D.c_min + (c - D.c_min) * (self._free / (total - self._floor))
         return c
+
+    def _check(self, y: np.ndarray, time: float | None) -> tuple[np.ndarray, int, float]:
+        D = self.dynamics
+        y = np.asarray(y, dtype=float)
+        if not np.isfinite(y).all():
+            raise ValueError(f"antigen concentrations must be finite, got {y!r}")
+        steps = D.substeps if time is None else max(1, math.ceil(time / D.h - 1e-9))
+        return y, steps, D.h if time is None else time / steps
+
+
+@njit(cache=True, nogil=True)
+def _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, idiotope):  # pragma: no cover - compiled
+    """``steps`` multiplicative Euler steps of eq. 2 from ``c`` (see :meth:`Network.advance_reference`)."""
+    n = c.shape[0]
+    out = c.copy()
+    rate = np.empty(n)
+    for _ in range(steps):
+        for i in range(n):
+            r = base[i]
+            if idiotope:
+                for j in range(n):
+                    r += wb[i, j] * out[j]
+            rate[i] = r
+        total = 0.0
+        for i in range(n):
+            v = out[i] * math.exp(min(h * rate[i], 50.0))
+            if v < c_min:
+                v = c_min
+            out[i] = v
+            total += v
+        if total > c_total:
+            f = free / (total - floor)
+            for i in range(n):
+                out[i] = c_min + (out[i] - c_min) * f
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, out):  # pragma: no cover - compiled
+    """:func:`_integrate` with the idiotope terms into ``out``, and returns the winner without them (-1 when
+    ``y`` is not finite)."""
+    n, m = paratope.shape
+    base = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for p in range(m):
+            if not math.isfinite(y[p]):
+                return -1
+            acc += paratope[i, p] * y[p]
+        base[i] = b * acc - k2
+    out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
+    alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
+    return int(np.argmax(alone))

@@ -134,7 +134,11 @@ class _RobotBrain:
 class Simulation:
     """A scenario's world with N robots, stepped one control period at a time."""
 
-    def __init__(self, scenario: Scenario, n_robots: int = 1, config: SimConfig | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, n_robots: int = 1, config: SimConfig | None = None, reuse_bodies: bool = True
+    ) -> None:
+        """``reuse_bodies``: keep the arena's static bodies from reset to reset while its geometry is unchanged
+        (:class:`~.world.World`); replays are bit-identical either way."""
         self.scenario = scenario
         self.config = config or SimConfig()
         self.n_robots = n_robots
@@ -142,7 +146,7 @@ class Simulation:
             raise ScenarioError(
                 f"{type(scenario).__name__} holds at most {scenario.max_robots} robot(s), asked for {n_robots}"
             )
-        self.world = World(self.config.world, n_robots)
+        self.world = World(self.config.world, n_robots, reuse_bodies)
         lay = self.world.layout
         self._sectors = make_sectors(lay.laser_angles, lay.sonar.count, self.config.antigens.side_deg)
         self.time_limit = self.config.time_limit or scenario.time_limit

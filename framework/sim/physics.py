@@ -48,9 +48,14 @@ class Bodies:
 class PhysicsClient:
     """A PyBullet client of its own, configured by a :class:`~.world.WorldConfig`; connects on first use."""
 
-    def __init__(self, config: WorldConfig) -> None:
+    def __init__(self, config: WorldConfig, reuse_bodies: bool = True) -> None:
         self.config = config
+        self.reuse_bodies = reuse_bodies
         self._id: int | None = None
+        self._bodies: Bodies | None = None
+        self._static: tuple | None = None  # what the static bodies were built from: (boxes, cylinders, robots)
+        self._present: set[int] = set()  # indices of the robots whose bodies exist
+        self._shapes: dict[str, int] = {}  # the robots' shape ids, shared by every robot body of this client
 
     @property
     def id(self) -> int:
@@ -72,10 +77,66 @@ class PhysicsClient:
             )
         return p.connect(p.GUI if self.config.gui else p.DIRECT)
 
+    def remove_robot(self, i: int) -> None:
+        """Remove robot i's body (it has left the world); a later :meth:`rebuild` builds it again."""
+        if self._bodies is not None and i in self._present:
+            self._present.discard(i)
+            p.removeBody(self._bodies.robots[i], physicsClientId=self.id)
+
     def rebuild(self, arena: Arena, poses: np.ndarray) -> Bodies:
+        """The client holding ``arena`` with one robot at each of ``poses`` (N, 3), as if built from nothing.
+
+        When the client already holds the same static geometry (and ``reuse_bodies``), only the robots' bodies
+        are removed and built again (~1.3 ms instead of ~4–5 ms for one-door-v0); otherwise the client is cleared
+        (``resetSimulation``) and everything is built. Both give bit-identical runs: a robot body built anew has
+        fresh contact caches. (Resetting a robot body's pose and velocities in place does not: PyBullet keeps
+        its contact manifolds with warm-start impulses, and replays diverged in 5 of 12 seeds with contacts.)
+        """
+        poses = np.asarray(poses, dtype=float)
+        key = (arena.boxes, arena.cylinders, len(poses))
+        if self.reuse_bodies and self._bodies is not None and key == self._static:
+            return self._respawn(self._bodies, poses)
+        self._bodies = self._full(arena, poses)
+        self._static = key
+        self._present = set(range(len(poses)))
+        return self._bodies
+
+    def _respawn(self, bodies: Bodies, poses: np.ndarray) -> Bodies:
+        """Remove the robots' bodies that remain and build every robot again at ``poses``, in index order."""
+        cid = self.id
+        for i in sorted(self._present):
+            p.removeBody(bodies.robots[i], physicsClientId=cid)
+        for bid in bodies.robots:
+            del bodies.names[bid], bodies.robot_index[bid]
+        bodies.robots.clear()
+        self._add_robots(bodies, poses)
+        self._present = set(range(len(poses)))
+        return bodies
+
+    def _add_robots(self, bodies: Bodies, poses: np.ndarray) -> None:
+        cfg, cid = self.config, self.id
+        build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
+        for i, (x, y, yaw) in enumerate(poses):
+            bid = build(cid, cfg.robot, float(x), float(y), float(yaw), self._shapes)
+            bodies.robots.append(bid)
+            bodies.names[bid] = f"robot_{i}"
+            bodies.robot_index[bid] = i
+        if cfg.motion == "dynamic":
+            for bid in bodies.robots:
+                p.setJointMotorControlArray(
+                    bid,
+                    [0, 1],
+                    p.VELOCITY_CONTROL,
+                    targetVelocities=[0, 0],
+                    forces=[cfg.robot.motor_force] * 2,
+                    physicsClientId=cid,
+                )
+
+    def _full(self, arena: Arena, poses: np.ndarray) -> Bodies:
         """Clear the client and build ``arena`` with one robot at each of ``poses`` (N, 3)."""
         cfg, cid = self.config, self.id
         p.resetSimulation(physicsClientId=cid)
+        self._shapes = {}  # shape ids die with the simulation
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
         p.setPhysicsEngineParameter(
             fixedTimeStep=cfg.dt, numSolverIterations=cfg.solver_iterations, physicsClientId=cid
@@ -96,22 +157,7 @@ class PhysicsClient:
             )
             bid = p.createMultiBody(0, col, vis, basePosition=[c.cx, c.cy, c.height / 2], physicsClientId=cid)
             bodies.names[bid] = c.name
-        build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
-        for i, (x, y, yaw) in enumerate(np.asarray(poses, dtype=float)):
-            bid = build(cid, cfg.robot, float(x), float(y), float(yaw))
-            bodies.robots.append(bid)
-            bodies.names[bid] = f"robot_{i}"
-            bodies.robot_index[bid] = i
-        if cfg.motion == "dynamic":
-            for bid in bodies.robots:
-                p.setJointMotorControlArray(
-                    bid,
-                    [0, 1],
-                    p.VELOCITY_CONTROL,
-                    targetVelocities=[0, 0],
-                    forces=[cfg.robot.motor_force] * 2,
-                    physicsClientId=cid,
-                )
+        self._add_robots(bodies, poses)
         return bodies
 
     def close(self) -> None:
@@ -122,6 +168,8 @@ class PhysicsClient:
             except p.error:  # already gone (e.g. the GUI window was closed)
                 pass
             self._id = None
+            self._bodies = None
+            self._static = None
 
     def __enter__(self) -> PhysicsClient:
         return self

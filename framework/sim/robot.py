@@ -77,30 +77,18 @@ class RobotSpec:
         return self.clearance + self.body_height / 2
 
 
-def build_wheeled_body(client: int, spec: RobotSpec, x: float, y: float, yaw: float) -> int:
-    """A body with two driven wheel joints (0 = left, 1 = right) and two casters, standing on the floor."""
+def build_wheeled_body(
+    client: int, spec: RobotSpec, x: float, y: float, yaw: float, shapes: dict[str, int] | None = None
+) -> int:
+    """A body with two driven wheel joints (0 = left, 1 = right) and two casters, standing on the floor.
+
+    ``shapes``: a cache of this client's shape ids, filled on first use, so bodies built again later (a world
+    reset) share them (shapes live until the client's ``resetSimulation``)."""
+    shapes = {} if shapes is None else shapes
+    if "wheeled" not in shapes:
+        shapes["wheeled"], shapes["wheeled_vis"], shapes["wheel"] = _wheeled_shapes(client, spec)
+    col, vis, wheel = shapes["wheeled"], shapes["wheeled_vis"], shapes["wheel"]
     zc = spec.base_z
-    caster_r = spec.clearance / 2 - 0.0025
-    col = p.createCollisionShapeArray(
-        [p.GEOM_CYLINDER, p.GEOM_SPHERE, p.GEOM_SPHERE],
-        radii=[spec.radius, caster_r, caster_r],
-        lengths=[spec.body_height, 0.0, 0.0],
-        collisionFramePositions=[
-            [0, 0, 0],
-            [0.75 * spec.radius, 0, caster_r - zc],
-            [-0.75 * spec.radius, 0, caster_r - zc],
-        ],
-        physicsClientId=client,
-    )
-    vis = _body_visual(client, spec, [0.2, 0.4, 0.9, 1])
-    axle = p.getQuaternionFromEuler([math.pi / 2, 0, 0])
-    wheel = p.createCollisionShape(
-        p.GEOM_CYLINDER,
-        radius=spec.wheel_radius,
-        height=spec.wheel_width,
-        collisionFrameOrientation=axle,
-        physicsClientId=client,
-    )
     wz = spec.wheel_radius - zc
     body = p.createMultiBody(
         baseMass=spec.body_mass,
@@ -126,17 +114,50 @@ def build_wheeled_body(client: int, spec: RobotSpec, x: float, y: float, yaw: fl
     return body
 
 
-def build_kinematic_body(client: int, spec: RobotSpec, x: float, y: float, yaw: float) -> int:
+def _wheeled_shapes(client: int, spec: RobotSpec) -> tuple[int, int, int]:
+    zc = spec.base_z
+    caster_r = spec.clearance / 2 - 0.0025
+    col = p.createCollisionShapeArray(
+        [p.GEOM_CYLINDER, p.GEOM_SPHERE, p.GEOM_SPHERE],
+        radii=[spec.radius, caster_r, caster_r],
+        lengths=[spec.body_height, 0.0, 0.0],
+        collisionFramePositions=[
+            [0, 0, 0],
+            [0.75 * spec.radius, 0, caster_r - zc],
+            [-0.75 * spec.radius, 0, caster_r - zc],
+        ],
+        physicsClientId=client,
+    )
+    vis = _body_visual(client, spec, [0.2, 0.4, 0.9, 1])
+    axle = p.getQuaternionFromEuler([math.pi / 2, 0, 0])
+    wheel = p.createCollisionShape(
+        p.GEOM_CYLINDER,
+        radius=spec.wheel_radius,
+        height=spec.wheel_width,
+        collisionFrameOrientation=axle,
+        physicsClientId=client,
+    )
+    return col, vis, wheel
+
+
+def build_kinematic_body(
+    client: int, spec: RobotSpec, x: float, y: float, yaw: float, shapes: dict[str, int] | None = None
+) -> int:
     """A plain cylinder for kinematic motion: moved by pose resets, never stepped, used only for queries.
 
-    It has mass > 0: PyBullet reports no contacts between a mass-0 body and static walls.
+    It has mass > 0: PyBullet reports no contacts between a mass-0 body and static walls. ``shapes`` as in
+    :func:`build_wheeled_body`.
     """
-    col = p.createCollisionShape(p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height, physicsClientId=client)
-    vis = _body_visual(client, spec, [0.9, 0.4, 0.2, 1])
+    shapes = {} if shapes is None else shapes
+    if "kinematic" not in shapes:
+        shapes["kinematic"] = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=spec.radius, height=spec.body_height, physicsClientId=client
+        )
+        shapes["kinematic_vis"] = _body_visual(client, spec, [0.9, 0.4, 0.2, 1])
     return p.createMultiBody(
         baseMass=spec.body_mass,
-        baseCollisionShapeIndex=col,
-        baseVisualShapeIndex=vis,
+        baseCollisionShapeIndex=shapes["kinematic"],
+        baseVisualShapeIndex=shapes["kinematic_vis"],
         basePosition=[x, y, spec.base_z],
         baseOrientation=p.getQuaternionFromEuler([0, 0, yaw]),
         physicsClientId=client,

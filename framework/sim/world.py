@@ -4,7 +4,8 @@ A :class:`World` advances one *control period* per :meth:`World.step`: it applie
 command (with the seeded wheel noise), advances physics, detects collisions, updates odometry, path length and
 goal progress. :meth:`World.sense` casts laser and sonar for every active robot in one batch. Connecting and
 building the bodies is :class:`~.physics.PhysicsClient`'s; :meth:`World.reset` rebuilds them from the arena
-description (bit-identical replays, unlike PyBullet's ``saveState``/``restoreState``). A world is a context
+description (bit-identical replays, unlike PyBullet's ``saveState``/``restoreState``), keeping the static bodies
+when the arena's geometry is unchanged (``reuse_bodies``; replays stay bit-identical). A world is a context
 manager; :meth:`World.close` disconnects and is safe to call twice.
 """
 
@@ -126,13 +127,13 @@ class RobotState:
 class World:
     """N robots in one arena, in one PyBullet client of their own."""
 
-    def __init__(self, config: WorldConfig | None = None, n_robots: int = 1) -> None:
+    def __init__(self, config: WorldConfig | None = None, n_robots: int = 1, reuse_bodies: bool = True) -> None:
         if n_robots < 1:
             raise ValueError(f"n_robots must be >= 1, got {n_robots}")
         self.config = config or WorldConfig()
         self.n_robots = n_robots
         self.layout = SensorLayout(self.config.laser, self.config.sonar)
-        self.physics = PhysicsClient(self.config)
+        self.physics = PhysicsClient(self.config, reuse_bodies)
         self.arena: Arena | None = None
         self.rng = np.random.default_rng(0)
         self.time = 0.0
@@ -419,7 +420,7 @@ class World:
             st.active = False
             self._active.remove(i)
             self._stale.discard(i)
-            p.removeBody(self._bodies[i], physicsClientId=self.client)
+            self.physics.remove_robot(i)
 
 
 def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> tuple[float, float, float]:
