@@ -7,9 +7,11 @@ Measured in one process, one worker, side by side:
   one (:func:`immunav.framework.batch.run_job`'s path: a fresh arbiter from the registry, the process's reused
   :class:`~immunav.framework.Simulation` reset to the seed, decisions until the door is passed), with wheel
   dynamics and with kinematic motion;
-- **bare**: the same episodes' wheel commands (recorded in the dynamic pass) replayed into the same world with
-  nothing else: motor commands and ``stepSimulation`` only, timed per control period (world building not
-  counted). ``ratio_to_bare_dynamic`` = (simulated s per wall s of the full workload) / (that of the replay);
+- **bare**: the same episodes replayed with physics only, as ``throughput.py`` replays: each episode's world
+  reset to its recorded start (:meth:`~immunav.framework.World.reset`, PyBullet's part of setting up an episode;
+  no arena drawing, start sampling or sensing) and its wheel commands (recorded in the dynamic pass) applied with
+  ``stepSimulation``, nothing else. ``ratio_to_bare_dynamic`` = (simulated s per wall s of the full workload) /
+  (that of the replay). ``ratio_to_stepping_only`` is the stricter ratio to the stepping alone;
 - **setup**: ``world_setup_ms``, the world's reset to a new start (:meth:`~immunav.framework.World.reset`), and
   ``setup_ms``, everything an episode does before its first decision (arbiter built and set up, simulation reset
   and first sensing);
@@ -70,6 +72,7 @@ def _episodes(sim: Simulation, seeds: list[int], record: list | None = None, obs
         sim.reset(seed)
         arb.reset(sim.arbiter_rng(0))
         robot = sim.world.robots[0]
+        cmds.append((sim.arena, robot.pose.copy()))
         while not sim.done():
             o = sim.observations[0]
             if obs is not None:
@@ -81,25 +84,29 @@ def _episodes(sim: Simulation, seeds: list[int], record: list | None = None, obs
     return sim_s, time.perf_counter() - t0
 
 
-def _bare(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[float, float]:
-    """The recorded wheel commands replayed into the same world: physics only, world building not timed."""
+def _bare(sim: Simulation, recorded: list[list]) -> tuple[float, float, float]:
+    """The recorded episodes replayed with physics only: their world rebuilt at the same start (PyBullet's
+    work to set up an episode) and their wheel commands stepped. (simulated s, wall s, wall s of stepping alone)"""
     world = sim.world
     force = [world.config.robot.motor_force] * 2
     substeps = world.config.substeps
-    sim_s = wall = 0.0
-    for seed, cmds in zip(seeds, recorded):
-        sim.reset(seed)
-        cid, body = world.client, world.body(0)
+    sim_s = wall = stepping = 0.0
+    for (arena, start), *cmds in recorded:
         t0 = time.perf_counter()
+        world.reset(arena, start[None, :], world.rng)
+        cid, body = world.client, world.body(0)
+        t1 = time.perf_counter()
         for c in cmds:
             p.setJointMotorControlArray(
                 body, [0, 1], p.VELOCITY_CONTROL, targetVelocities=c, forces=force, physicsClientId=cid
             )
             for _ in range(substeps):
                 p.stepSimulation(physicsClientId=cid)
-        wall += time.perf_counter() - t0
+        t2 = time.perf_counter()
+        wall += t2 - t0
+        stepping += t2 - t1
         sim_s += len(cmds) * world.config.control_dt
-    return sim_s, wall
+    return sim_s, wall, stepping
 
 
 def _setup_ms(sim: Simulation, seeds: list[int]) -> tuple[float, float]:
@@ -176,7 +183,9 @@ def run(seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: i
     kin = Simulation(scenario, 1, _config("kinematic"))
     dyn_c = Simulation(scenario, 1, _config("dynamic", cycles))
     kin_c = Simulation(scenario, 1, _config("kinematic", cycles))
-    rates: dict[str, list[float]] = {k: [] for k in ("dyn", "kin", "bare", "dyn_rtf", "runs_dyn", "runs_kin")}
+    rates: dict[str, list[float]] = {
+        k: [] for k in ("dyn", "kin", "bare", "stepping", "dyn_rtf", "runs_dyn", "runs_kin")
+    }
     observations: list = []
     try:
         _episodes(kin, ids[:2])  # warm-up: numba kernels compiled (or loaded from the disk cache)
@@ -186,8 +195,9 @@ def run(seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: i
             s, w = _episodes(dyn, ids, recorded, observations if rep == 0 else None)
             rates["dyn"].append(seeds / w)
             rates["dyn_rtf"].append(s / w)
-            bs, bw = _bare(dyn, ids, recorded)
+            bs, bw, step_w = _bare(dyn, recorded)
             rates["bare"].append(bs / bw)
+            rates["stepping"].append(bs / step_w)
             _, w = _episodes(kin, ids)
             rates["kin"].append(seeds / w)
             n_runs = max(1, seeds // cycles)
@@ -210,6 +220,8 @@ def run(seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: i
         "rtf_dynamic": round(med["dyn_rtf"], 1),
         "rtf_bare_dynamic": round(med["bare"], 1),
         "ratio_to_bare_dynamic": round(med["dyn_rtf"] / med["bare"], 3),
+        "rtf_stepping_only": round(med["stepping"], 1),
+        "ratio_to_stepping_only": round(med["dyn_rtf"] / med["stepping"], 3),
         "world_setup_ms": round(world_ms, 3),
         "setup_ms": round(setup_ms, 3),
         "decision_us": round(decision, 2),
@@ -234,6 +246,8 @@ def format_result(res: dict) -> str:
         ("real-time factor, dynamic workload", "rtf_dynamic", "x"),
         ("real-time factor, bare physics replay", "rtf_bare_dynamic", "x"),
         ("workload / bare physics (dynamic)", "ratio_to_bare_dynamic", ""),
+        ("real-time factor, stepping alone", "rtf_stepping_only", "x"),
+        ("workload / stepping alone", "ratio_to_stepping_only", ""),
         ("world setup per episode", "world_setup_ms", " ms"),
         ("setup before the first decision", "setup_ms", " ms"),
         ("one idiotypic decision", "decision_us", " us"),

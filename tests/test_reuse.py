@@ -24,9 +24,11 @@ def _poses(sim: Simulation, arbiter: str, seed: int, n: int) -> tuple[np.ndarray
     [
         ("one-door", "dynamic", "random", 1),  # the random arbiter hits walls: contacts are replayed too
         ("one-door", "kinematic", "random", 1),
-        ("one-door", "dynamic", "idiotypic", 1),
+        ("one-door", "dynamic", "idiotypic", 1),  # passes: its body was removed and is built again
+        ("one-door", "kinematic", "idiotypic", 1),  # passes: its body was parked and is moved back
         ("cluttered", "dynamic", "random", 1),  # a new layout per seed: the client is cleared and rebuilt
         ("arena-v0", "dynamic", "random", 3),
+        ("arena-v0", "kinematic", "random", 3),
     ],
     ids=lambda v: str(v),
 )

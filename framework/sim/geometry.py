@@ -9,6 +9,7 @@ Coordinates are metres, x to the right, y up (towards the door in the paper's en
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -120,20 +121,28 @@ class Arena:
             raise ValueError("arena needs at least one start region")
 
     def box_arrays(self) -> np.ndarray:
-        """Boxes as an (B, 4) array of (xmin, ymin, xmax, ymax)."""
+        """Boxes as an (B, 4) array of (xmin, ymin, xmax, ymax) (a new array: the caller may change it)."""
+        return self._box_array.copy()
+
+    def circle_arrays(self) -> np.ndarray:
+        """Cylinders as a (C, 3) array of (cx, cy, r) (a new array)."""
+        return self._circle_array.copy()
+
+    @cached_property
+    def _box_array(self) -> np.ndarray:
         if not self.boxes:
             return np.zeros((0, 4))
         return np.array([b.bounds for b in self.boxes], dtype=float)
 
-    def circle_arrays(self) -> np.ndarray:
-        """Cylinders as a (C, 3) array of (cx, cy, r)."""
+    @cached_property
+    def _circle_array(self) -> np.ndarray:
         if not self.cylinders:
             return np.zeros((0, 3))
         return np.array([(c.cx, c.cy, c.radius) for c in self.cylinders], dtype=float)
 
     def clearance(self, x: float, y: float) -> float:
         """Distance from a point to the nearest solid element (negative inside one)."""
-        return float(static_clearance(float(x), float(y), self.box_arrays(), self.circle_arrays(), 0.0))
+        return float(static_clearance(float(x), float(y), self._box_array, self._circle_array, 0.0))
 
 
 def enclosure_walls(

@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = ["PhysicsClient", "Bodies", "DisplayError"]
 
+_PARK = 1.0e4  # m: where kinematic robots that have left the world wait, far from any arena
 _COLOURS = {"wall": [0.75, 0.75, 0.72, 1], "door_frame": [0.55, 0.35, 0.2, 1], "obstacle": [0.3, 0.6, 0.3, 1]}
 
 
@@ -56,6 +57,7 @@ class PhysicsClient:
         self._static: tuple | None = None  # what the static bodies were built from: (boxes, cylinders, robots)
         self._present: set[int] = set()  # indices of the robots whose bodies exist
         self._shapes: dict[str, int] = {}  # the robots' shape ids, shared by every robot body of this client
+        self._parked: set[int] = set()  # kinematic robots moved out of the arena
 
     @property
     def id(self) -> int:
@@ -78,19 +80,32 @@ class PhysicsClient:
         return p.connect(p.GUI if self.config.gui else p.DIRECT)
 
     def remove_robot(self, i: int) -> None:
-        """Remove robot i's body (it has left the world); a later :meth:`rebuild` builds it again."""
-        if self._bodies is not None and i in self._present:
-            self._present.discard(i)
-            p.removeBody(self._bodies.robots[i], physicsClientId=self.id)
+        """Take robot i's body out of the arena (it has left the world). A wheeled body is removed (a later
+        :meth:`rebuild` builds it again); a kinematic body, which is never stepped, is parked far outside the
+        arena, to be put back in place by the next :meth:`rebuild`."""
+        if self._bodies is None or i not in self._present:
+            return
+        self._present.discard(i)
+        bid = self._bodies.robots[i]
+        if self.config.motion == "kinematic":
+            p.resetBasePositionAndOrientation(
+                bid, [_PARK + 10.0 * i, _PARK, 0.0], [0, 0, 0, 1], physicsClientId=self.id
+            )
+            self._parked.add(i)
+        else:
+            p.removeBody(bid, physicsClientId=self.id)
 
     def rebuild(self, arena: Arena, poses: np.ndarray) -> Bodies:
         """The client holding ``arena`` with one robot at each of ``poses`` (N, 3), as if built from nothing.
 
-        When the client already holds the same static geometry (and ``reuse_bodies``), only the robots' bodies
-        are removed and built again (~1.3 ms instead of ~4–5 ms for one-door-v0); otherwise the client is cleared
-        (``resetSimulation``) and everything is built. Both give bit-identical runs: a robot body built anew has
-        fresh contact caches. (Resetting a robot body's pose and velocities in place does not: PyBullet keeps
-        its contact manifolds with warm-start impulses, and replays diverged in 5 of 12 seeds with contacts.)
+        When the client already holds the same static geometry (and ``reuse_bodies``), only the robots are
+        reset: wheeled bodies are removed and built again (~1.3 ms instead of ~4–5 ms for one-door-v0),
+        kinematic bodies are moved to their new poses; otherwise the client is cleared (``resetSimulation``) and
+        everything is built. All give bit-identical runs: a wheeled body built anew has fresh contact caches, and
+        a kinematic body is only ever read by geometric queries. (Resetting a wheeled body's pose, velocities
+        and joints in place does not: some of PyBullet's state survives, e.g. contact manifolds with warm-start
+        impulses; replays diverged in 5 of 12 seeds with contacts, and in 7 of 12 without, even with its
+        collision filters reset and its links put to sleep while waiting.)
         """
         poses = np.asarray(poses, dtype=float)
         key = (arena.boxes, arena.cylinders, len(poses))
@@ -99,11 +114,22 @@ class PhysicsClient:
         self._bodies = self._full(arena, poses)
         self._static = key
         self._present = set(range(len(poses)))
+        self._parked = set()
         return self._bodies
 
     def _respawn(self, bodies: Bodies, poses: np.ndarray) -> Bodies:
-        """Remove the robots' bodies that remain and build every robot again at ``poses``, in index order."""
+        """Every robot at ``poses``: kinematic bodies are moved there (only geometric queries ever read them);
+        wheeled bodies that remain are removed and every robot is built again, in index order."""
         cid = self.id
+        if self.config.motion == "kinematic":
+            z = self.config.robot.base_z
+            for bid, (x, y, yaw) in zip(bodies.robots, poses):
+                p.resetBasePositionAndOrientation(
+                    bid, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=cid
+                )
+            self._present = set(range(len(poses)))
+            self._parked.clear()
+            return bodies
         for i in sorted(self._present):
             p.removeBody(bodies.robots[i], physicsClientId=cid)
         for bid in bodies.robots:

@@ -206,10 +206,14 @@ class World:
         out: list[Readings | None] = [None] * self.n_robots
         if not idx:
             return out
-        poses = self._poses if len(idx) == self.n_robots else self._poses[idx]
+        everyone = len(idx) == self.n_robots
+        poses = self._poses if everyone else self._poses[idx]
         rs = self.config.robot.radius
         clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[: len(idx)])
-        self._clear[idx] = clear
+        if everyone:
+            self._clear[:] = clear
+        else:
+            self._clear[idx] = clear
         lay = self.layout
         if self.config.sensing == "planar":
             ranges = _k.cast_rays(
@@ -240,7 +244,8 @@ class World:
         cfg = self.config
         vmax = cfg.robot.max_wheel_speed
         cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
-        np.clip(cmd, -vmax, vmax, out=cmd)
+        np.minimum(cmd, vmax, out=cmd)  # np.clip, at a fifth of its cost on (N, 2)
+        np.maximum(cmd, -vmax, out=cmd)
         if cfg.wheel_noise > 0:
             cmd *= 1.0 + cfg.wheel_noise * self.rng.standard_normal(cmd.shape)
         idx = self._active
