@@ -1,7 +1,10 @@
-"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion.
+"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion; and swarms of up to 64.
 
 - **full**: one robot in ``one-door-v0`` with wheel dynamics, laser + sonar, antigens, door tracking and the
-  ``random`` arbiter deciding at 10 Hz: everything ``immunav run`` does.
+  ``random`` arbiter deciding at 10 Hz: everything ``immunav run`` does. The same three figures (full, bare,
+  ratio, kinematic) are also measured with the ``idiotypic`` arbiter on the same seeds (``idiotypic`` in the
+  JSON): its episodes are short (it passes in ~7 s), so they weigh the per-episode setup more; see
+  ``benchmarks/episodes.py`` for that workload in detail.
 - **bare**: the same world rebuilt from the same seeds, stepped with *the very wheel commands the full loop
   applied* (recorded), and nothing else: no sensing, no arbitration, no bookkeeping. So the robot makes the same
   moves and contacts, and ``ratio = rtf_full / rtf_bare`` is the share of wall time that is physics.
@@ -13,13 +16,15 @@ RTF = simulated seconds per wall-clock second. Each figure is the median of ``--
 episodes, measured side by side in one process. Targets (2-core CI machine): full >= 250x, ratio >= 0.6,
 kinematic >= 1000x.
 
-``--robots 1,2,4,8,16`` adds the multi-robot table: N robots with full sensing (each sees the
-others) and ``random`` arbiters in ``arena-v0`` (3 m × 3 m, the scenario that holds 16), for both motion
-modes, ``--multi-seconds`` simulated seconds each; it prints the real-time factor and robot-seconds per wall
-second (N × RTF). Targets: 16 robots >= 10x with wheel dynamics, >= 100x kinematic; robot-seconds per wall
-second at 16 robots >= 0.5 of that at 1 robot (sensing grows linearly with the robots).
+``--robots 1,16,64`` adds the multi-robot table: N robots with full sensing (each sees the others) and
+``random`` arbiters in ``swarm-v0`` (3 m × 3 m, three doors, holds 64), for both motion modes,
+``--multi-seconds`` simulated seconds each; it prints the real-time factor and robot-seconds per wall second
+(N × RTF). Targets: at 16 robots >= 10x with wheel dynamics and >= 100x kinematic; at 64 robots >= 3x with
+wheel dynamics and >= 20x kinematic; robot-seconds per wall second at the largest count >= 0.5 of that at 1
+robot. (Robot-robot sensing is culled by distance and angle, :func:`~immunav.framework.sim.kernels.
+robots_block_rays`, so it does not cost n² × rays; contacts come from PyBullet's broadphase.)
 
-    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--robots 1,2,4,8,16] [--json]
+    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--robots 1,16,64] [--json]
 """
 
 from __future__ import annotations
@@ -35,11 +40,14 @@ import pybullet as p
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
-MULTI_TARGETS = {"dynamic": 10.0, "kinematic": 100.0, "scaling": 0.5}
+MULTI_TARGETS = {16: {"dynamic": 10.0, "kinematic": 100.0}, 64: {"dynamic": 3.0, "kinematic": 20.0}}
+SCALING_TARGET = 0.5
+MAX_ROBOTS = 64
 
 
 def _full(sim: Simulation, arbiter, seeds: list[int], record: list | None) -> tuple[float, float]:
     sim_s = 0.0
+    arbiter.setup(sim.arbiter_context)
     t0 = time.perf_counter()
     for seed in seeds:
         obs = sim.reset(seed)
@@ -80,6 +88,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     """Measure the three loops; returns the figures (RTFs are medians over ``repeats``)."""
     scenario = scenarios().create("one-door")
     arbiter = arbiters().create("random")
+    immune = arbiters().create("idiotypic")
     seeds = list(range(seed, seed + episodes))
     base = SimConfig(time_limit=time_limit)
     dyn = Simulation(scenario, 1, base)
@@ -87,6 +96,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     fine_world = WorldConfig()
     fine = Simulation(scenario, 1, replace(base, world=replace(fine_world, laser=replace(fine_world.laser, beams=361))))
     full, bare, kinematic, full361 = [], [], [], []
+    i_full, i_bare, i_kin = [], [], []
     sim_s = 0.0
     try:
         _full(kin, arbiter, seeds[:1], None)  # warm-up: compiles the numba kernels (cached on disk after)
@@ -101,6 +111,13 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
             kinematic.append(s / w)
             s, w = _full(fine, arbiter, seeds, None)
             full361.append(s / w)
+            recorded = []
+            s, w = _full(dyn, immune, seeds, recorded)
+            i_full.append(s / w)
+            s, w = _bare(dyn, seeds, recorded)
+            i_bare.append(s / w)
+            s, w = _full(kin, immune, seeds, None)
+            i_kin.append(s / w)
     finally:
         dyn.close()
         kin.close()
@@ -115,19 +132,25 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
         "simulated_s_per_repeat": round(sim_s, 1),
     }
     out["ratio"] = out["rtf_full"] / out["rtf_bare"]
+    idio = {"rtf_full": statistics.median(i_full), "rtf_bare": statistics.median(i_bare)}
+    idio["ratio"] = idio["rtf_full"] / idio["rtf_bare"]
+    idio["rtf_kinematic"] = statistics.median(i_kin)
+    out["idiotypic"] = idio
     out["cost_361_beams"] = out["rtf_full"] / out["rtf_full_361_beams"]
     return out
 
 
 def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0) -> dict:
-    """RTF and robot-seconds per wall second for N robots in arena-v0, per motion mode (medians)."""
-    scenario = scenarios().create("arena-v0")
+    """RTF and robot-seconds per wall second for N robots in swarm-v0, per motion mode (medians)."""
+    scenario = scenarios().create("swarm-v0")
     out: dict = {}
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
             sim = Simulation(scenario, n, SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=seconds))
             arbs = [arbiters().create("random") for _ in range(n)]
+            for a in arbs:
+                a.setup(sim.arbiter_context)
             rtfs, robot_s = [], []
             try:
                 for _ in range(repeats):
@@ -149,20 +172,28 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
         base = rows[0]["robot_s_per_s"]
         for r in rows:
             r["scaling"] = r["robot_s_per_s"] / base
+            target = MULTI_TARGETS.get(r["robots"], {}).get(motion)
+            if target is not None:
+                r["rtf_target"] = target
+                r["meets_rtf_target"] = r["rtf"] >= target
+        rows[-1]["meets_scaling_target"] = rows[-1]["scaling"] >= SCALING_TARGET
         out[motion] = rows
     return out
 
 
 def _multi_table(multi: dict) -> str:
-    lines = [f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}", "-" * 51]
+    lines = [f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}{'met':>6}", "-" * 57]
     for motion, rows in multi.items():
         for r in rows:
+            flags = [r[k] for k in ("meets_rtf_target", "meets_scaling_target") if k in r]
+            met = ("yes" if all(flags) else "NO") if flags else ""
             lines.append(
                 f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}{r['scaling']:>11.2f}x"
+                f"{met:>6}"
             )
     lines.append(
-        f"targets at 16 robots: RTF >= {MULTI_TARGETS['dynamic']:g}x dynamic, "
-        f">= {MULTI_TARGETS['kinematic']:g}x kinematic; robot-s/s >= {MULTI_TARGETS['scaling']:g} of 1 robot's"
+        "targets: RTF at 16 robots >= 10x dynamic, >= 100x kinematic; at 64 >= 3x dynamic, >= 20x kinematic; "
+        f"robot-s/s at the most robots >= {SCALING_TARGET:g} of 1 robot's"
     )
     return "\n".join(lines)
 
@@ -181,6 +212,11 @@ def _table(res: dict) -> str:
         tgt = TARGETS.get(key)
         tgt_s = f">= {tgt:g}" if tgt is not None else ""
         lines.append(f"{label:<44}{res[key]:>9.2f}{unit:1}{tgt_s:>10}")
+    im = res["idiotypic"]
+    lines.append(
+        f"{'idiotypic arbiter: full / bare / ratio / kinematic':<44}{im['rtf_full']:>8.0f}x / {im['rtf_bare']:.0f}x"
+        f" / {im['ratio']:.2f} / {im['rtf_kinematic']:.0f}x"
+    )
     lines.append(
         f"({res['episodes']} episodes, {res['simulated_s_per_repeat']} simulated s per repeat, "
         f"median of {res['repeats']})"
@@ -194,9 +230,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=120.0, help="cap per episode, simulated seconds")
-    ap.add_argument(
-        "--robots", default=None, metavar="N,N,...", help="also measure N robots in arena-v0, e.g. 1,2,4,8,16"
-    )
+    ap.add_argument("--robots", default=None, metavar="N,N,...", help="also measure N robots in swarm-v0, e.g. 1,16,64")
     ap.add_argument("--multi-seconds", type=float, default=30.0, help="simulated seconds per multi-robot run")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = ap.parse_args(argv)
@@ -206,8 +240,8 @@ def main(argv: list[str] | None = None) -> None:
             robots = [int(x) for x in a.robots.split(",")]
         except ValueError:
             ap.error(f"--robots takes whole numbers separated by commas, got {a.robots!r}")
-        if not robots or min(robots) < 1 or max(robots) > 16:
-            ap.error(f"--robots: each count must be in 1..16 (arena-v0 holds 16), got {a.robots!r}")
+        if not robots or min(robots) < 1 or max(robots) > MAX_ROBOTS:
+            ap.error(f"--robots: each count must be in 1..{MAX_ROBOTS} (swarm-v0 holds {MAX_ROBOTS}), got {a.robots!r}")
     res = run(a.episodes, a.repeats, a.seed, a.time_limit)
     if robots:
         res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed)

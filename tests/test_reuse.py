@@ -93,3 +93,30 @@ def test_compiled_network_rejects_non_finite_antigens():
     for call in (lambda: net.advance(net.c, y), lambda: net.advance_pair(net.c, y)):
         with pytest.raises(ValueError, match="finite"):
             call()
+
+
+def test_culled_robot_rays_equal_the_full_cast_bit_for_bit():
+    """Robot-robot sensing culled by distance and angle reads exactly what testing every ray against every
+    other robot reads, from sparse to touching crowds of up to 64."""
+    from immunav.framework.sim import kernels
+    from immunav.framework.sim.sensors import LaserSpec, SensorLayout, SonarSpec
+
+    lay = SensorLayout(LaserSpec(), SonarSpec())
+    rng = np.random.default_rng(5)
+    boxes = np.array([[-1.6, -1.6, 1.6, -1.5], [-1.6, 1.5, 1.6, 1.6]])
+    circles = np.array([[0.3, 0.2, 0.05]])
+    blocked = 0
+    for trial in range(200):
+        n = int(rng.integers(2, 65))
+        poses = np.column_stack([rng.uniform(-1.5, 1.5, n), rng.uniform(-1.5, 1.5, n), rng.uniform(-np.pi, np.pi, n)])
+        if trial % 3 == 0:
+            poses[:, :2] *= 0.15  # a crowd: discs touching and overlapping
+        full = kernels.cast_rays(poses, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.06, True)
+        culled = kernels.cast_rays(poses, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.06, False)
+        static = culled.copy()
+        kernels.robots_block_rays(
+            culled, poses, lay.cos_off, lay.sin_off, lay.sorted_off, lay.order, 0.06, lay.cast_range
+        )
+        np.testing.assert_array_equal(culled, full)
+        blocked += int((culled < static).sum())
+    assert blocked > 10_000  # the robots did block many rays

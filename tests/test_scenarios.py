@@ -157,3 +157,35 @@ def test_every_scenario_is_solved_by_the_subsumption_arbiter(scenario_id):
     for seed in range(3):
         m = run_episode(scen, arbiters().create("subsumption-v0"), seed, cfg).metrics
         assert m.passed, f"{scenario_id} seed {seed}: not passed in 200 s ({m})"
+
+
+def test_swarm_holds_64_robots_that_see_each_other_and_pass_through_any_door():
+    from dataclasses import replace
+
+    from immunav.framework import SimConfig, Simulation, WorldConfig
+
+    sc = scenarios().create("swarm-v0")
+    assert sc.max_robots == 64 and len(sc.make_arena(np.random.default_rng(0)).doors) == 3
+    world = WorldConfig()
+    quiet = replace(world, motion="kinematic", laser=replace(world.laser, noise_std=0.0))
+    cfg = SimConfig(world=quiet, time_limit=30.0)
+    with Simulation(sc, 64, cfg) as sim, Simulation(sc, 1, cfg) as alone:
+        obs = sim.reset(0)
+        poses = np.array([r.pose for r in sim.world.robots])
+        gaps = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1)) + np.eye(64)
+        assert gaps.min() >= 2 * 0.06 + sc.start_clearance - 1e-9  # every start clear of every other robot
+        alone.reset(0)
+        shorter = 0
+        for i in range(16):  # each robot's laser, with and without the others in the room
+            walls_only = alone.place(poses[i : i + 1])[0].readings.laser
+            with_others = obs[i].readings.laser
+            assert (with_others <= walls_only + 1e-12).all()  # other robots can only shorten a beam
+            shorter += int((with_others < walls_only - 1e-6).sum())
+        assert shorter > 100
+    for x in (-0.75, 0.0, 0.75):  # a robot driven straight north through each door passes
+        with Simulation(sc, 1, cfg) as sim:
+            sim.reset(0)
+            sim.place(np.array([[x, 1.2, np.pi / 2]]))
+            while not sim.done():
+                sim.step(wheels={0: np.array([8.0, 8.0])})
+            assert sim.passed(0), x

@@ -14,6 +14,7 @@ from numba import njit
 
 __all__ = [
     "cast_rays",
+    "robots_block_rays",
     "clearances",
     "postprocess",
     "door_candidates",
@@ -68,6 +69,54 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
                         if 0.0 < t < best:
                             best = t
             out[i, k] = best
+    return out
+
+
+@njit(cache=True, nogil=True)
+def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_radius, reach):
+    """Shorten ``out`` (n, K), rays cast against the static elements only, where another robot's disc is hit
+    first: the same ranges as :func:`cast_rays` with ``robots_block`` (bit for bit), without its n² × K loop.
+
+    For each pair (i, j) within ``reach`` (the longest ray) of each other, only the rays whose angle lies within
+    the disc's angular radius asin(r/d) (plus 1 mrad, far beyond rounding) of the bearing can touch it; they are
+    found by binary search in ``sorted_off`` (the ray offsets in increasing order, ``order`` their indices). The
+    cost is n² distance tests plus the rays that can hit: ~1,000 of 64 × 64 × 221 at 64 robots.
+    """
+    n, K = poses.shape[0], sorted_off.shape[0]
+    r2 = robot_radius * robot_radius
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
+        ch, sh = math.cos(yaw), math.sin(yaw)
+        for j in range(n):
+            if j == i:
+                continue
+            fx, fy = ox - poses[j, 0], oy - poses[j, 1]
+            d = math.sqrt(fx * fx + fy * fy)
+            if d - robot_radius > reach + 1e-6:
+                continue  # every hit would be beyond the longest ray
+            if d <= robot_radius * 1.001:
+                lo, hi = sorted_off[0] - 1.0, sorted_off[K - 1] + 1.0  # touching or overlapping: every ray
+            else:
+                bearing = math.atan2(-fy, -fx) - yaw
+                bearing -= two_pi * math.floor((bearing + math.pi) / two_pi)  # into [-pi, pi)
+                half = math.asin(robot_radius / d) + 1e-3
+                lo, hi = bearing - half, bearing + half
+            for shift in (0.0, two_pi, -two_pi):  # the window may wrap across ±pi
+                if (shift > 0.0 and lo + two_pi > sorted_off[K - 1]) or (shift < 0.0 and hi - two_pi < sorted_off[0]):
+                    continue  # no ray that far round
+                a = np.searchsorted(sorted_off, lo + shift)
+                b = np.searchsorted(sorted_off, hi + shift, side="right")
+                for m in range(a, b):
+                    k = order[m]
+                    dx = ch * cos_off[k] - sh * sin_off[k]
+                    dy = sh * cos_off[k] + ch * sin_off[k]
+                    bb = dx * fx + dy * fy
+                    disc = bb * bb - (fx * fx + fy * fy - r2)
+                    if disc >= 0.0:
+                        t = -bb - math.sqrt(disc)
+                        if 0.0 < t < out[i, k]:
+                            out[i, k] = t
     return out
 
 

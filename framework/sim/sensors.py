@@ -105,6 +105,8 @@ class SensorLayout:
             [np.full(laser.beams, laser.max_range), np.full(sonar.count * sonar.rays_per_cone, sonar.max_range)]
         )
         self.cast_range = float(self.max_ranges.max())
+        self.order = np.argsort(offsets, kind="stable")  # the rays by angle, for robot-robot culling
+        self.sorted_off = offsets[self.order]
         self.n_rays = offsets.size
         self.laser_angles = laser.angles
         self.laser_angles.flags.writeable = False

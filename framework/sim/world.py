@@ -217,8 +217,12 @@ class World:
         lay = self.layout
         if self.config.sensing == "planar":
             ranges = _k.cast_rays(
-                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, len(idx) > 1
+                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, False
             )
+            if len(idx) > 1:  # the other robots' discs, culled by distance and angle (not n² × rays)
+                _k.robots_block_rays(
+                    ranges, poses, lay.cos_off, lay.sin_off, lay.sorted_off, lay.order, rs, lay.cast_range
+                )
         else:
             self.sync_bodies()
             ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
