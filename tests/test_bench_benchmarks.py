@@ -110,3 +110,28 @@ def test_throughput_benchmark_reports_its_ratios_from_its_own_figures():
         assert res[key] > 0
     assert res["ratio"] == pytest.approx(res["rtf_full"] / res["rtf_bare"])
     assert res["cost_361_beams"] == pytest.approx(res["rtf_full"] / res["rtf_full_361_beams"])
+    im = res["idiotypic"]
+    assert im["ratio"] == pytest.approx(im["rtf_full"] / im["rtf_bare"]) and im["rtf_kinematic"] > 0
+    multi = _load("throughput").run_multi([1, 3], seconds=1.0, repeats=1)
+    for motion in ("dynamic", "kinematic"):
+        one, three = multi[motion]
+        assert (one["robots"], three["robots"]) == (1, 3)
+        assert three["robot_s_per_s"] == pytest.approx(3 * three["rtf"], rel=0.05)  # 1 s: nobody passed
+        assert three["scaling"] == pytest.approx(three["robot_s_per_s"] / one["robot_s_per_s"])
+        assert three["meets_scaling_target"] == (three["scaling"] >= 0.5)
+
+
+def test_episodes_benchmark_reports_its_figures_and_targets():
+    mod = _load("episodes")
+    res = mod.run(seeds=3, repeats=1, cycles=2, memory_episodes=4)
+    assert res["episodes_per_s_dynamic"] > 0 and res["episodes_per_s_kinematic"] > 0
+    assert res["kinematic_over_dynamic"] == pytest.approx(
+        res["episodes_per_s_kinematic"] / res["episodes_per_s_dynamic"], rel=0.01
+    )
+    assert res["ratio_to_bare_dynamic"] == pytest.approx(res["rtf_dynamic"] / res["rtf_bare_dynamic"], rel=0.01)
+    assert res["ratio_to_stepping_only"] <= res["ratio_to_bare_dynamic"] + 1e-9  # stepping alone is the faster bound
+    assert 0 < res["world_setup_ms"] < res["setup_ms"] and res["decision_us"] > 0
+    assert res["memory_episodes"] == 4 and "memory_growth_mb" in res
+    assert set(res["meets_targets"]) == set(mod.TARGETS)
+    text = mod.format_result(res)
+    assert "one idiotypic decision" in text and "seeds 0..2" in text
