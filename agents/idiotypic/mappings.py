@@ -28,6 +28,7 @@ that names its behaviour set is refused by a simulation running the other set; o
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -208,6 +209,12 @@ def default_mapping(behaviour_set: str = "primitive") -> Mapping:
     ``assisted_mapping.json``)."""
     if behaviour_set not in _FILES:
         raise MappingError(f"no mapping for behaviour set {behaviour_set!r}; valid: {', '.join(_FILES)}")
+    return _shipped(behaviour_set).copy()
+
+
+@functools.cache
+def _shipped(behaviour_set: str) -> Mapping:
+    """The shipped file of ``behaviour_set``, parsed once per process (an arbiter is built for every job)."""
     name = _FILES[behaviour_set]
     return Mapping.from_dict(json.loads(resources.files(__package__).joinpath(name).read_text()), name)
 

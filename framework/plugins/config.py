@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
@@ -43,12 +44,18 @@ def make_config(cls: type[T], options: Mapping[str, Any] | None, *, owner: str =
         raise ConfigError(
             f"unknown option(s) {', '.join(unknown)}{where}; valid options: {', '.join(sorted(fields)) or '(none)'}"
         )
-    hints = typing.get_type_hints(cls)
+    hints = _hints(cls)
     values = {k: _coerce(k, v, hints.get(k, Any), where) for k, v in options.items()}
     try:
         return cls(**values)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"bad option{where}: {exc}") from None
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """``typing.get_type_hints(cls)``, once per class (it evaluates every annotation: ~0.2 ms)."""
+    return typing.get_type_hints(cls)
 
 
 def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:
