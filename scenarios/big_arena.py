@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario, enclosure_walls
+from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario
 
 __all__ = ["BigArena", "BigArenaConfig"]
 
@@ -45,9 +45,7 @@ class BigArena(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(
-            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(0.0, c.door_width)]}
-        )
+        walls = c.walls({"north": [0.0]})
         # The outer wall spans the enclosure's width and leaves the strip beyond the door open at both ends.
         outer_y = hd + t + c.outer_wall_m + t / 2
         outer = Box("outer_wall", 0.0, outer_y, hw + t, t / 2, c.wall_height, "wall")
@@ -56,6 +54,6 @@ class BigArena(Scenario):
             boxes=(*walls, outer),
             start_regions=(Rect(-hw, -hd, hw, 0.0),),
             goals=(goal,),
-            doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
+            doors=(c.door(0.0),),
             bounds=Rect(-hw - t - 0.5, -hd - t, hw + t + 0.5, outer_y + t / 2),
         )

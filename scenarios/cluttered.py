@@ -24,7 +24,6 @@ from immunav.framework import (
     RoomConfig,
     Scenario,
     ScenarioError,
-    enclosure_walls,
 )
 from immunav.framework.sim.geometry import unreachable_stages
 
@@ -93,13 +92,11 @@ class Cluttered(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(
-            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(0.0, c.door_width)]}
-        )
+        walls = c.walls({"north": [0.0]})
         fixed = dict(
             start_regions=(Rect(-hw, -hd, hw, 0.0),),
             goals=(Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + 10.0),),
-            doors=((0.0, hd + t / 2, c.door_width, np.pi / 2),),
+            doors=(c.door(0.0),),
             bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
         )
         problems: list[str] = []

@@ -18,7 +18,7 @@ from typing import Literal
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario, enclosure_walls
+from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario
 
 __all__ = ["OneDoor", "OneDoorConfig"]
 
@@ -36,8 +36,7 @@ class OneDoorConfig(RoomConfig):
     start_region: Literal["b", "anywhere"] = "b"
 
     def __post_init__(self) -> None:
-        if self.width <= 0.3 or self.depth <= 0.3:
-            raise ValueError(f"enclosure must be larger than 0.3 m a side, got {self.width} × {self.depth}")
+        super().__post_init__()
         if not 0 <= self.jamb_depth <= self.depth / 2:
             raise ValueError(
                 f"jamb_depth must be between 0 and half the depth ({self.depth / 2} m), got {self.jamb_depth}"
@@ -56,16 +55,7 @@ class OneDoorConfig(RoomConfig):
                     f"x = {self.dead_end_x}) must be >= 0.14 m wide, >= 0.1 m deep and leave 0.14 m "
                     f"of floor round it in region B"
                 )
-        if not 0.05 < self.door_width < self.width - 0.05:
-            raise ValueError(
-                f"door_width must be between 0.05 m and the wall's length less 0.05 m, got {self.door_width}"
-            )
-        room = (self.width - self.door_width) / 2 - 0.02
-        if abs(self.door_offset) > room:
-            raise ValueError(
-                f"door_offset must be within ±{room:.3f} m for a {self.door_width} m door in a "
-                f"{self.width} m wall, got {self.door_offset}"
-            )
+        self.check_doors({"door_offset": self.door_offset})
 
 
 class OneDoor(Scenario):
@@ -80,9 +70,7 @@ class OneDoor(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        walls = enclosure_walls(
-            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(c.door_offset, c.door_width)]}
-        )
+        walls = c.walls({"north": [c.door_offset]})
         extra: list[Box] = []
         if c.jamb_depth > 0:  # along the door's edges, from the wall's inner face into the room
             for side, x in (
@@ -105,6 +93,6 @@ class OneDoor(Scenario):
             boxes=walls + tuple(extra),
             start_regions=(start,),
             goals=(goal,),
-            doors=((c.door_offset, hd + t / 2, c.door_width, np.pi / 2),),
+            doors=(c.door(c.door_offset),),
             bounds=Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
         )

@@ -15,7 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario, enclosure_walls
+from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario
 
 __all__ = ["Swarm", "SwarmConfig"]
 
@@ -61,19 +61,13 @@ class Swarm(Scenario):
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
         offsets = self.door_offsets()
-        walls = enclosure_walls(
-            c.width,
-            c.depth,
-            thickness=t,
-            height=c.wall_height,
-            doors={"north": [(x, c.door_width) for x in offsets]},
-        )
+        walls = c.walls({"north": offsets})
         outer_y = hd + t + c.outer_wall_m + t / 2
         outer = Box("outer_wall", 0.0, outer_y, hw + t, t / 2, c.wall_height, "wall")
         return Arena(
             boxes=(*walls, outer),
             start_regions=(Rect(-hw, -hd, hw, hd - c.depth / 3),),
             goals=(Rect(-hw - 10.0, hd + t, hw + 10.0, hd + t + c.outer_wall_m),),
-            doors=tuple((x, hd + t / 2, c.door_width, np.pi / 2) for x in offsets),
+            doors=tuple(c.door(x) for x in offsets),
             bounds=Rect(-hw - t - 0.5, -hd - t, hw + t + 0.5, outer_y + t / 2),
         )

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Rect, RoomConfig, Scenario, enclosure_walls
+from immunav.framework import Arena, Rect, RoomConfig, Scenario
 
 __all__ = ["TwoDoor", "TwoDoorConfig"]
 
@@ -30,11 +30,7 @@ class TwoDoorConfig(RoomConfig):
         super().__post_init__()
         if not self.door_width < self.width / 2:
             raise ValueError(f"door_width must be in (0.05, width / 2), got {self.door_width}")
-        if self.right_door_offset - self.left_door_offset < self.door_width + 0.05:
-            raise ValueError(
-                f"the doors overlap or touch: offsets {self.left_door_offset} and "
-                f"{self.right_door_offset} with width {self.door_width}"
-            )
+        self.check_doors({"left_door_offset": self.left_door_offset, "right_door_offset": self.right_door_offset})
         if self.corridor_depth < 0.2:
             raise ValueError(f"corridor_depth must be >= 0.2 m (room for the body), got {self.corridor_depth}")
 
@@ -52,24 +48,14 @@ class TwoDoor(Scenario):
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
         offsets = (c.left_door_offset, c.right_door_offset)
-        room = enclosure_walls(
-            c.width, c.depth, thickness=t, height=c.wall_height, doors={"north": [(o, c.door_width) for o in offsets]}
-        )
+        room = c.walls({"north": list(offsets)})
         corridor_y = hd + t + c.corridor_depth / 2  # centre of the corridor's inside
-        corridor = enclosure_walls(
-            c.width,
-            c.corridor_depth,
-            thickness=t,
-            height=c.wall_height,
-            cy=corridor_y,
-            prefix="corridor_",
-            omit=("south",),
-        )
+        corridor = c.walls(cy=corridor_y, prefix="corridor_", omit=("south",), depth=c.corridor_depth)
         goal = Rect(-hw, hd + t, hw, hd + t + c.corridor_depth)
         return Arena(
             boxes=room + corridor,
             start_regions=(Rect(-hw, -hd, hw, 0.0),),
             goals=(goal,),
-            doors=tuple((o, hd + t / 2, c.door_width, np.pi / 2) for o in offsets),
+            doors=tuple(c.door(o) for o in offsets),
             bounds=Rect(-hw - t, -hd - t, hw + t, hd + 2 * t + c.corridor_depth),
         )

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from immunav.framework import Arena, Rect, RoomConfig, Scenario, enclosure_walls
+from immunav.framework import Arena, Rect, RoomConfig, Scenario
 
 __all__ = ["TwoRoom", "TwoRoomConfig"]
 
@@ -28,10 +28,8 @@ class TwoRoomConfig(RoomConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("first_door_offset", "second_door_offset"):
-            off = getattr(self, name)
-            if abs(off) + self.door_width / 2 > self.width / 2 - 0.02:
-                raise ValueError(f"{name}={off} puts a {self.door_width} m door outside a {self.width} m wall")
+        for name in ("first_door_offset", "second_door_offset"):  # in two walls: each checked on its own
+            self.check_doors({name: getattr(self, name)})
 
 
 class TwoRoom(Scenario):
@@ -46,31 +44,12 @@ class TwoRoom(Scenario):
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config
         hw, hd, t = c.width / 2, c.depth / 2, c.wall_thickness
-        first = enclosure_walls(
-            c.width,
-            c.depth,
-            thickness=t,
-            height=c.wall_height,
-            doors={"north": [(c.first_door_offset, c.door_width)]},
-            prefix="a_",
-        )
+        first = c.walls({"north": [c.first_door_offset]}, prefix="a_")
         cy2 = hd + t + hd  # the second room's centre: its inside starts at the shared wall's far face
-        second = enclosure_walls(
-            c.width,
-            c.depth,
-            thickness=t,
-            height=c.wall_height,
-            cy=cy2,
-            doors={"north": [(c.second_door_offset, c.door_width)]},
-            prefix="b_",
-            omit=("south",),
-        )
+        second = c.walls({"north": [c.second_door_offset]}, cy=cy2, prefix="b_", omit=("south",))
         top = cy2 + hd  # inside face of the second room's far wall
         goals = (Rect(-hw, hd + t, hw, top), Rect(-hw - 10.0, top + t, hw + 10.0, top + t + 10.0))
-        doors = (
-            (c.first_door_offset, hd + t / 2, c.door_width, np.pi / 2),
-            (c.second_door_offset, top + t / 2, c.door_width, np.pi / 2),
-        )
+        doors = (c.door(c.first_door_offset), c.door(c.second_door_offset, cy=cy2))
         return Arena(
             boxes=first + second,
             start_regions=(Rect(-hw, -hd, hw, 0.0),),

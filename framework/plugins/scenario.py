@@ -5,20 +5,54 @@ for scenarios with random layouts). Optional: :meth:`Scenario.sample_starts` (de
 start regions, clear of walls and of each other, any heading), ``time_limit``, ``max_robots``, ``door_width``.
 Set ``Config`` to a frozen dataclass to take options (``immunav run --scenario-opt key=value``).
 :meth:`Scenario.starts` is owned by the framework: do not override it.
+
+A walled room's fields (size, door width, wall height and thickness), their checks and the pieces every room
+is built from (walls with doors cut in them, the record of a door, a door's place checked against its wall)
+live in :class:`RoomConfig`, which the built-ins share. The door width the robots are told
+(:attr:`Scenario.door_width`) is read from that description: a :class:`RoomConfig`'s ``door_width``, a
+scenario file's ``told_door_width``; a scenario without either says it with a class attribute.
+
+An impassable scenario is an error, not a 1000 s struggle: a ``RoomConfig`` refuses a door narrower than the
+robot's diameter plus :data:`DOOR_MARGIN_M`, and :func:`impassable` (run by the simulation on every new
+arena) names a door too narrow for the robot actually simulated or a start region that cannot reach a goal.
 """
 
 from __future__ import annotations
 
+import itertools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from ..sim.geometry import Arena
+from ..sim.geometry import Arena, Box, enclosure_walls, unreachable_stages
+from ..sim.robot import RobotSpec
 from .arbiter import NoConfig
 
-__all__ = ["Scenario", "ScenarioError", "RoomConfig"]
+__all__ = ["Scenario", "ScenarioError", "RoomConfig", "DOOR_MARGIN_M", "min_door_width", "impassable", "Side"]
+
+DOOR_MARGIN_M = 0.02  # a door must be at least the robot's diameter plus this wide to count as passable
+Side = Literal["north", "south", "east", "west"]
+_THROUGH = {"north": np.pi / 2, "south": -np.pi / 2, "east": 0.0, "west": np.pi}  # a door's through-yaw
+
+
+def min_door_width(radius: float | None = None) -> float:
+    """The narrowest door a robot of ``radius`` (default: the built-in robot's) can pass: its diameter plus
+    :data:`DOOR_MARGIN_M`."""
+    return 2 * (RobotSpec().radius if radius is None else radius) + DOOR_MARGIN_M
+
+
+def impassable(arena: Arena, radius: float, *, start_clearance: float = 0.0) -> list[str]:
+    """Why no robot of ``radius`` can do the task in ``arena``, as messages (empty: it can): every recorded door
+    narrower than :func:`min_door_width`, else what :func:`~.geometry.unreachable_stages` finds."""
+    narrow = [
+        f"door {k} at ({x:.2f}, {y:.2f}) is {w:g} m wide, narrower than the robot's diameter ({2 * radius:g} m) "
+        f"plus {DOOR_MARGIN_M} m"
+        for k, (x, y, w, _yaw) in enumerate(arena.doors)
+        if w < min_door_width(radius) - 1e-12
+    ]
+    return narrow or unreachable_stages(arena, radius, start_clearance=start_clearance)
 
 
 class ScenarioError(ValueError):
@@ -30,7 +64,8 @@ class RoomConfig:
     """The fields every walled-room scenario has, checked once: the room's inside ``width`` × ``depth``, the door
     width the robots are told and that the room is built with, the walls' height and thickness (metres).
     A scenario's ``Config`` subclasses it (redeclare a field to change its default; ``min_side`` is the
-    smallest side allowed) and adds its own fields and checks after calling ``super().__post_init__()``."""
+    smallest side allowed) and adds its own fields and checks after calling ``super().__post_init__()``;
+    :meth:`check_doors` checks doors' places along a wall, :meth:`walls` and :meth:`door` build the room."""
 
     min_side: ClassVar[float] = 0.3
     width: float = 1.0
@@ -42,14 +77,63 @@ class RoomConfig:
     def __post_init__(self) -> None:
         if not (self.width > self.min_side and self.depth > self.min_side):
             raise ValueError(f"the room must be larger than {self.min_side} m a side, got {self.width} x {self.depth}")
-        if not 0.05 < self.door_width < self.width - 0.05:
+        if not min_door_width() <= self.door_width < self.width - 0.05:
             raise ValueError(
-                f"door_width must be between 0.05 m and the wall's length less 0.05 m, got {self.door_width}"
+                f"door_width must be between {min_door_width():g} m (the robot's diameter plus {DOOR_MARGIN_M} m: "
+                f"narrower, no robot can pass) and the wall's length less 0.05 m, got {self.door_width}"
             )
         if not (self.wall_height > 0 and self.wall_thickness > 0):
             raise ValueError(
                 f"wall_height and wall_thickness must be > 0, got {self.wall_height}, {self.wall_thickness}"
             )
+
+    def check_doors(self, offsets: dict[str, float], side: Side = "north") -> None:
+        """Each named door offset (from the middle of the ``side`` wall) leaves 0.02 m of wall at both ends, and
+        no two doors overlap or come within 0.05 m of each other; a ``ValueError`` names the offending option."""
+        length = self.width if side in ("north", "south") else self.depth
+        room = (length - self.door_width) / 2 - 0.02
+        for name, off in offsets.items():
+            if abs(off) > room + 1e-12:
+                raise ValueError(
+                    f"{name} must be within ±{room:.3f} m for a {self.door_width} m door in a {length} m wall, "
+                    f"got {off}"
+                )
+        ordered = sorted(offsets.items(), key=lambda kv: kv[1])
+        for (a, x), (b, y) in itertools.pairwise(ordered):
+            if y - x < self.door_width + 0.05:
+                raise ValueError(
+                    f"the doors overlap or touch: {a}={x} and {b}={y} with door_width {self.door_width} "
+                    f"(centres at least {self.door_width + 0.05:g} m apart)"
+                )
+
+    def walls(
+        self,
+        doors: dict[str, list[float]] | None = None,
+        *,
+        cy: float = 0.0,
+        prefix: str = "",
+        omit: tuple[str, ...] = (),
+        depth: float | None = None,
+    ) -> tuple[Box, ...]:
+        """The room's walls (:func:`~.geometry.enclosure_walls`) with doors of ``door_width`` at the given offsets
+        per side, centred at (0, ``cy``); ``depth`` for a second enclosure of another depth (a corridor)."""
+        return enclosure_walls(
+            self.width,
+            self.depth if depth is None else depth,
+            thickness=self.wall_thickness,
+            height=self.wall_height,
+            doors={side: [(o, self.door_width) for o in offs] for side, offs in (doors or {}).items()},
+            cy=cy,
+            prefix=prefix,
+            omit=omit,
+        )
+
+    def door(self, offset: float, side: Side = "north", cy: float = 0.0) -> tuple[float, float, float, float]:
+        """The record (:attr:`~.geometry.Arena.doors`) of a door at ``offset`` in the ``side`` wall of the room
+        centred at (0, ``cy``): its centre in the middle of the wall's thickness, its width, its through-yaw."""
+        mid = (self.depth if side in ("north", "south") else self.width) / 2 + self.wall_thickness / 2
+        x, y = {"north": (offset, mid), "south": (offset, -mid), "east": (mid, offset), "west": (-mid, offset)}[side]
+        return (x, cy + y, self.door_width, _THROUGH[side])
 
 
 class Scenario(ABC):
@@ -58,15 +142,27 @@ class Scenario(ABC):
     version: ClassVar[int] = 0
     time_limit: float = 1000.0
     max_robots: int = 1
-    door_width: float = 0.22
+    told_door_width: float = 0.22  # what robots are told when the config is no RoomConfig (see door_width)
     start_clearance: float = 0.03  # metres between a starting body and the nearest wall or robot
 
     def __init__(self, config: Any = None) -> None:
         self.config = config if config is not None else self.Config()
         if not isinstance(self.config, self.Config):
             raise TypeError(f"{type(self).__name__} takes a {self.Config.__name__}, got {type(config).__name__}")
+
+    @property
+    def door_width(self) -> float:
+        """The door width the robots are told (their door tracker looks for it): from the scenario's description,
+        a :class:`RoomConfig`'s ``door_width``, else ``told_door_width``."""
+        if "told_door_width" in vars(self):  # set on the instance (``self.door_width = w``)
+            return float(vars(self)["told_door_width"])
         if isinstance(self.config, RoomConfig):
-            self.door_width = self.config.door_width
+            return self.config.door_width
+        return self.told_door_width
+
+    @door_width.setter
+    def door_width(self, value: float) -> None:
+        self.told_door_width = value
 
     @abstractmethod
     def make_arena(self, rng: np.random.Generator) -> Arena:

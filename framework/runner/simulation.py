@@ -10,6 +10,7 @@ layout, the start poses, the world's noise and each robot's arbiter, so one seed
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sector
 from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
 from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from ..plugins.arbiter import ArbiterContext, Observation
-from ..plugins.scenario import Scenario, ScenarioError
+from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
 from ..sim.kernels import mean_abs_diff
 from ..sim.world import World, WorldConfig
@@ -164,8 +165,20 @@ class Simulation:
         ss = np.random.SeedSequence(seed)
         arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)
         self.arena = self.scenario.make_arena(np.random.default_rng(arena_ss))
+        self._check_passable(self.arena)
         self.cycle = 0
         return self._place(start_ss, world_ss, arb_ss)
+
+    def _check_passable(self, arena: Arena) -> None:
+        """An arena no robot can pass (a door narrower than the body plus a margin, a start region cut off from
+        a goal) is a :class:`ScenarioError` now rather than a struggle until the time limit; a seeded family
+        redraws such layouts itself (``docs/plugins.md``). Checked once per distinct arena."""
+        problems = _passability(arena, self.config.world.robot.radius, self.scenario.start_clearance)
+        if problems:
+            raise ScenarioError(
+                f"{type(self.scenario).__name__} (seed {self.seed}) is impassable for a robot "
+                f"{2 * self.config.world.robot.radius:g} m across: {problems[0]}"
+            )
 
     def next_cycle(self) -> list[Observation | None]:
         """The next cycle of a run (:func:`~.episode.run_cycles`): the same arena, every robot at a fresh start
@@ -344,6 +357,11 @@ class Simulation:
 
     def done(self) -> bool:
         return not self.active() or self.truncated
+
+
+@functools.lru_cache(maxsize=256)
+def _passability(arena: Arena, radius: float, start_clearance: float) -> tuple[str, ...]:
+    return tuple(impassable(arena, radius, start_clearance=start_clearance))
 
 
 def antigen_names(flags: np.ndarray) -> list[str]:
