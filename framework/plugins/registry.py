@@ -5,6 +5,8 @@ and ``immunav.scenarios`` (``name-vN = "module:Class"``). Nothing is imported un
 for a name; a plugin that fails to load is recorded with its error and does not stop the others.
 
 Ids carry a version (``one-door-v0``); looking up the bare name (``one-door``) gives its highest version.
+The scenario registry also takes a scenario file's path (``room.yaml``) or a file-backed scenario's id
+(``room@0123456789ab``) wherever it takes a name (:mod:`.scenario_file`).
 """
 
 from __future__ import annotations
@@ -97,9 +99,17 @@ class Registry(Generic[T]):
     """Plugins of one kind (``base`` subclasses), by versioned id."""
 
     def __init__(
-        self, kind: str, base: type, group: str | None = None, entry_points: Iterable[md.EntryPoint] | None = None
+        self,
+        kind: str,
+        base: type,
+        group: str | None = None,
+        entry_points: Iterable[md.EntryPoint] | None = None,
+        files: Any = None,
     ) -> None:
+        """``files``: names that are files rather than registered ids (:class:`.scenario_file.ScenarioFiles`:
+        ``claims(name)``, ``create(name, options)``, ``plugin_class``)."""
         self.kind, self.base, self.group = kind, base, group
+        self._files = files
         self._explicit_eps = list(entry_points) if entry_points is not None else None
         self._entries: dict[str, tuple[Any, str]] = {}  # id -> (class or EntryPoint, origin)
         self._errors: dict[str, PluginInfo] = {}
@@ -201,7 +211,9 @@ class Registry(Generic[T]):
 
     # ---------------------------------------------------------------- lookup
     def resolve(self, name: str) -> str:
-        """The full id for ``name`` (a full id, or a bare name meaning its highest version)."""
+        """The full id for ``name`` (a full id, or a bare name meaning its highest version; a file's id)."""
+        if self._files is not None and self._files.claims(name):
+            return self._files.resolve(name)
         self._scan()
         if name in self._entries:
             return name
@@ -218,12 +230,16 @@ class Registry(Generic[T]):
 
     def get(self, name: str) -> type:
         """The plugin class for ``name``, importing it if needed."""
+        if self._files is not None and self._files.claims(name):
+            return self._files.plugin_class
         return self._load(self.resolve(name))
 
     def create(self, name: str, options: dict[str, Any] | None = None) -> Any:
         """An instance of plugin ``name`` configured from ``options`` (see :func:`.config.make_config`)."""
         from .config import make_config
 
+        if self._files is not None and self._files.claims(name):
+            return self._files.create(name, options)
         plugin_id = self.resolve(name)
         cls: Any = self._load(plugin_id)
         return cls(make_config(cls.Config, options, owner=f"{self.kind} {plugin_id}"))
@@ -266,5 +282,7 @@ def arbiters() -> Registry[Arbiter]:
 
 @functools.cache
 def scenarios() -> Registry[Scenario]:
-    """The default scenario registry (entry-point group ``immunav.scenarios``)."""
-    return Registry("scenario", Scenario, SCENARIO_GROUP)
+    """The default scenario registry (entry-point group ``immunav.scenarios``), which also reads scenario files."""
+    from .scenario_file import ScenarioFiles
+
+    return Registry("scenario", Scenario, SCENARIO_GROUP, files=ScenarioFiles())

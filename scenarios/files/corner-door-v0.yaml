@@ -1,0 +1,13 @@
+# corner-door-v0 as a file: the paper's room with its door 0.05 m from the north-east corner (offset 0.34 m).
+id: corner-door
+description: The paper's room with the door 0.05 m from the north-east corner.
+time_limit: 1000
+max_robots: 4
+wall: {height: 0.5, thickness: 0.02}
+rooms:
+  - {size: [1.0, 1.0]}
+doors:
+  - {wall: north, offset: 0.34, width: 0.22}
+start_regions: [[-0.5, -0.5, 0.5, 0.0]]
+goals: [[-10.5, 0.52, 10.5, 10.52]]
+bounds: [-0.52, -0.52, 0.52, 1.02]
