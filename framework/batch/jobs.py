@@ -69,6 +69,14 @@ class Job:
     def label(self) -> tuple[str, str, str]:
         """(arbiter, scenario, settings) as short readable names: ids plus the options that differ from defaults."""
         c = self.config
+        if c.get("robots", 1) > 1:  # a team (batch/teams.py)
+            from .teams import team_label_of
+
+            return (
+                team_label_of(c, _label),
+                _label(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {})),
+                sim_label(c["sim"]),
+            )
         return (
             _label(c["arbiter"], c["arbiter_options"], c.get("arbiter_defaults", {})),
             _label(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {})),
@@ -145,23 +153,36 @@ def _resolve(registry: Any, spec: str) -> tuple[str, dict[str, Any], dict[str, A
 
 
 def plan_jobs(
-    arbiter_specs: list[str], scenario_specs: list[str], seeds: list[int], sim: SimConfig | None = None
+    arbiter_specs: list[str],
+    scenario_specs: list[str],
+    seeds: list[int],
+    sim: SimConfig | None = None,
+    *,
+    robots: int = 1,
+    teams: list[list[str]] | None = None,
 ) -> list[Job]:
-    """Every (arbiter, scenario, seed) as a :class:`Job`, in a stable order. Validates every name and option."""
-    if not arbiter_specs or not scenario_specs:
-        raise ConfigError("give at least one arbiter and one scenario")
+    """Every (arbiter, scenario, seed) as a :class:`Job`, in a stable order. Validates every name and option.
+
+    ``robots`` > 1 makes each arbiter spec a team of that many robots; each of ``teams`` (one spec per robot)
+    is one more team (:mod:`.teams`)."""
+    teams = teams or []
+    if not (arbiter_specs or teams) or not scenario_specs:
+        raise ConfigError("give at least one arbiter (or team) and one scenario")
     if not seeds:
         raise ConfigError("no seeds to run (--seeds must be >= 1)")
     sim = sim or SimConfig()
     simd = sim_config_to_dict(sim)
     arbs = [_resolve(arbiters(), s) for s in arbiter_specs]
+    team_members = [[_resolve(arbiters(), s) for s in team] for team in teams]
     scens = [_resolve(scenarios(), s) for s in scenario_specs]
+    sizes = sorted({robots if arbiter_specs else 1, *(len(t) for t in teams)})
     for spec in scenario_specs:  # settings this scenario cannot run (a laser too coarse for the antigens' sectors)
         try:
-            ctx = Simulation(scenarios().create(*parse_spec(spec)), 1, sim).arbiter_context  # connects nothing yet
-        except ValueError as exc:
+            ctxs = [Simulation(scenarios().create(*parse_spec(spec)), n, sim).arbiter_context for n in sizes]
+        except ValueError as exc:  # also more robots than the scenario holds
             raise ConfigError(f"cannot simulate {spec}: {exc}") from None
-        for arb_spec in arbiter_specs:  # an arbiter that cannot drive it (a mapping of the other behaviour set)
+        ctx = ctxs[0]  # connects nothing yet
+        for arb_spec in arbiter_specs + [s for team in teams for s in team]:  # one that cannot drive it
             arbiters().create(*parse_spec(arb_spec)).setup(ctx)
     jobs: list[Job] = []
     for scen_id, scen_opts, scen_def in scens:
@@ -175,6 +196,21 @@ def plan_jobs(
                 "scenario_defaults": scen_def,
                 "sim": simd,
                 "robots": 1,
+            }
+            if robots > 1:
+                from .teams import team_config
+
+                config.update(team_config([(arb_id, arb_opts, arb_def)] * robots))
+            jobs.extend(Job(config, s) for s in seeds)
+        for members in team_members:
+            from .teams import team_config
+
+            config = {
+                "scenario": scen_id,
+                "scenario_options": scen_opts,
+                "scenario_defaults": scen_def,
+                "sim": simd,
+                **team_config(members),
             }
             jobs.extend(Job(config, s) for s in seeds)
     seen: set[tuple[str, int]] = set()
@@ -249,6 +285,10 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     from ..runner.episode import run_cycles
 
     c, seed = job["config"], int(job["seed"])
+    if c.get("robots", 1) > 1:  # a team row
+        from .teams import run_team_job
+
+        return run_team_job(c, seed, reuse)
     arb = arbiters().create(c["arbiter"], c["arbiter_options"])
     cfg = sim_config_from_dict(c["sim"])
     t0 = time.perf_counter()

@@ -26,6 +26,7 @@ from ..plugins.config import ConfigError
 from ..plugins.registry import scenarios
 from . import Command, UsageError
 from .options import add_world_arguments, sim_config_from_args, split_specs
+from .team_options import add_team_arguments, team_specs
 
 __all__ = ["COMMAND"]
 
@@ -44,9 +45,10 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     what.add_argument(
         "--arbiters",
         nargs="+",
-        default=["idiotypic", "random"],
+        default=None,
         metavar="SPEC",
-        help="arbiter specs id[:key=value,...], comma- or space-separated (default: idiotypic,random)",
+        help="arbiter specs id[:key=value,...], comma- or space-separated (default: idiotypic,random; none "
+        "with --team)",
     )
     what.add_argument(
         "--scenarios",
@@ -58,6 +60,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds (runs) per combination (default: 10)")
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
     add_world_arguments(what)
+    add_team_arguments(what, bench=True)
     how = ap.add_argument_group("how")
     how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
     how.add_argument("--workers", type=_int, default=None, metavar="N", help="parallel workers (default: one per core)")
@@ -135,8 +138,14 @@ def _run(a: argparse.Namespace) -> int:
     scen_specs = split_specs(a.scenarios)
     if scen_specs == ["all"]:
         scen_specs = scenarios().ids()
+    arbiter_specs = split_specs(a.arbiters if a.arbiters is not None else ([] if a.team else ["idiotypic", "random"]))
     jobs = plan_jobs(
-        split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
+        arbiter_specs,
+        scen_specs,
+        list(range(a.seed_start, a.seed_start + a.seeds)),
+        sim_config_from_args(a),
+        robots=a.robots,
+        teams=[team_specs(t) for t in a.team],
     )  # every name and option checked before the file is touched
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))

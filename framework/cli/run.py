@@ -16,6 +16,7 @@ from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
 from . import Command, UsageError
 from .options import add_sim_arguments, make_plugins, make_simulation, positive_int, seed_number, sim_config_from_args
+from .team_options import add_team_arguments, run_team, team_requested
 
 __all__ = ["COMMAND"]
 
@@ -40,6 +41,7 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
         help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl",
     )
     ap.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
+    add_team_arguments(ap)
 
 
 class _TraceWriter:
@@ -72,6 +74,8 @@ class _TraceWriter:
 def _run(a: argparse.Namespace) -> int:
     from ..runner.episode import run_cycles
 
+    if team_requested(a):
+        return run_team(a)
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
     single = cfg.max_cycles == 1

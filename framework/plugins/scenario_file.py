@@ -248,6 +248,8 @@ class _Reader:
     def name(self, obj: Any, where: str) -> str:
         if not isinstance(obj, str) or not _NAME.match(obj):
             raise self.fail(where, f"must be a name of letters, digits, '_', '-' or '.', got {_show(obj)}")
+        if obj.startswith("robot_"):
+            raise self.fail(where, f"names starting with 'robot_' are the robots' own, got {obj!r}")
         return obj
 
     # ------------------------------------------------------------------ the whole file

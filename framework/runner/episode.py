@@ -179,6 +179,7 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
                 m.path_m,
                 1.0 / cycle_cost(False, sim.time, m.collisions, sim.time_limit, cut=True),
                 m.stuck_s,
+                m.robot_collisions,
             )
             for m in robots
         ]

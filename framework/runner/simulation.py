@@ -104,6 +104,7 @@ class RobotMetrics:
     path_m: float
     fitness: float
     stuck_s: float = 0.0  # time with the 'stuck' antigen present
+    robot_collisions: int = 0  # of ``collisions``, those with another robot (the rest are with the arena)
 
     def as_dict(self) -> dict:
         return {
@@ -353,6 +354,7 @@ class Simulation:
             st.path_m,
             fitness(passed, float(time_s), n, self.time_limit),
             self._brains[i].stuck_s,
+            sum(c.other.startswith("robot_") for c in st.collisions),
         )
 
     def done(self) -> bool:
