@@ -135,3 +135,24 @@ def test_episodes_benchmark_reports_its_figures_and_targets():
     assert set(res["meets_targets"]) == set(mod.TARGETS)
     text = mod.format_result(res)
     assert "one idiotypic decision" in text and "seeds 0..2" in text
+
+
+def test_teams_benchmark_reports_each_team_with_its_figures():
+    res = _load("teams").run(
+        seeds=2,
+        sizes=(1, 2),
+        arbiters=("subsumption",),
+        scenarios=("one-door-v0",),
+        mixed=("subsumption", "random-stimulated"),
+        motion="kinematic",
+        time_limit=60.0,
+        workers=1,
+    )
+    rows = {r["team"]: r for r in res["rows"]}
+    assert set(rows) == {"1x subsumption-v0", "2x subsumption-v0", "subsumption-v0+random-stimulated-v0"}
+    for r in rows.values():
+        assert r["runs"] == 2 and r["pass_rate"] == r["all_passed"] / 2
+        assert r["ci95"][0] <= r["pass_rate"] <= r["ci95"][1]
+        assert (r["mean_last_pass_s"] is None) == (r["all_passed"] == 0)
+    assert rows["1x subsumption-v0"]["robot_collisions_per_robot"] == 0  # alone, there is no one to hit
+    assert "all passed (95 % CI)" in _load("teams").format_table(res)
