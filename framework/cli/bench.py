@@ -55,7 +55,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         nargs="+",
         default=["one-door-v0"],
         metavar="SPEC",
-        help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)",
+        help="scenario specs id[:key=value,...] or scenario files (.yaml), or 'all' (default: one-door-v0)",
     )
     what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds (runs) per combination (default: 10)")
     what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")

@@ -58,7 +58,9 @@ non_negative_float = bounded(float, 0.0, "must be a finite number >= 0, got {v}"
 
 def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
     """The options that choose a scenario, an arbiter and simulation settings (shared by run and bench)."""
-    ap.add_argument("--scenario", default="one-door-v0", help="scenario id (default: %(default)s)")
+    ap.add_argument(
+        "--scenario", default="one-door-v0", help="scenario id, or a scenario file (.yaml) (default: %(default)s)"
+    )
     ap.add_argument("--arbiter", default="random", help="arbiter id (default: %(default)s)")
     ap.add_argument(
         "--scenario-opt", action="append", metavar="KEY=VALUE", default=[], help="set a scenario option (repeatable)"
