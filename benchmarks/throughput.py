@@ -30,9 +30,8 @@ import statistics
 import time
 from dataclasses import replace
 
-import pybullet as p
-
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
 MULTI_TARGETS = {"dynamic": 10.0, "kinematic": 100.0, "scaling": 0.5}

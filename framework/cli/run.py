@@ -1,6 +1,7 @@
 """``immunav run``: run episodes, or runs of cycles, of one arbiter in one scenario and print their metrics.
 
 immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --budget-s T] [--episodes N] [--json]
+            [--trace FILE] [--record FILE.gif|.mp4] [--plots DIR] [--gui [--speed X]]
 """
 
 from __future__ import annotations
@@ -8,16 +9,39 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shlex
 import statistics
+import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from ..plugins.config import parse_options
-from ..plugins.registry import arbiters
+from ..plugins.registry import arbiters, scenarios
 from . import Command, UsageError
-from .options import add_sim_arguments, make_plugins, make_simulation, positive_int, seed_number, sim_config_from_args
+from .options import (
+    add_sim_arguments,
+    bounded,
+    make_plugins,
+    make_simulation,
+    positive_float,
+    positive_int,
+    seed_number,
+    sim_config_from_args,
+)
 
 __all__ = ["COMMAND"]
+
+
+def _size(text: str) -> tuple[int, int]:
+    w, sep, h = text.lower().partition("x")
+    side = bounded(int, 64, "each side must be >= 64 pixels, got {v}")
+    if not sep:
+        raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT (e.g. 480x480)")
+    try:
+        return side(w), side(h)
+    except argparse.ArgumentTypeError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
 
 
 def _configure_run(ap: argparse.ArgumentParser) -> None:
@@ -39,13 +63,50 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl",
     )
-    ap.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
+    ap.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="write trajectory, timeline (antigens, concentrations, winners) and network figures to DIR",
+    )
+    see = ap.add_argument_group("watching")
+    see.add_argument(
+        "--gui",
+        action="store_true",
+        help="watch in the PyBullet GUI at real time (or --speed), laser beams and the door estimate drawn "
+        "(needs a display)",
+    )
+    see.add_argument(
+        "--record",
+        type=Path,
+        metavar="FILE",
+        help="write a top-down video: .gif, or .mp4 (pip install 'immunav[video]')",
+    )
+    see.add_argument(
+        "--fps",
+        type=bounded(float, 0.1, "must be a number from 0.1 to 60, got {v}"),
+        default=None,
+        metavar="F",
+        help="--record: frames per second (default: 10)",
+    )
+    see.add_argument(
+        "--size", type=_size, default=None, metavar="WxH", help="--record: frame size in pixels (default: 480x480)"
+    )
+    see.add_argument("--no-laser", action="store_true", help="--record: leave the laser fan out")
+    see.add_argument(
+        "--speed",
+        type=positive_float,
+        default=None,
+        metavar="X",
+        help="--gui: X times real time; --record: X simulated seconds per second of video (default: 1)",
+    )
 
 
 class _TraceWriter:
-    """Writes decision records as JSON lines or CSV (columns fixed by the first record)."""
+    """Writes decision records as JSON lines (after a header line saying what ran) or CSV (columns fixed by the
+    first record)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, header: dict[str, Any]) -> None:
         if path.suffix not in (".csv", ".jsonl"):
             raise UsageError(f"--trace file must end in .csv or .jsonl, got {path.name!r}")
         try:
@@ -54,6 +115,8 @@ class _TraceWriter:
             raise UsageError(f"cannot write trace file {str(path)!r}: {exc.strerror}") from None
         self._csv = path.suffix == ".csv"
         self._writer: csv.DictWriter | None = None
+        if not self._csv:
+            self._fh.write(json.dumps(header) + "\n")
 
     def __call__(self, rec: dict[str, Any]) -> None:
         if not self._csv:
@@ -69,24 +132,98 @@ class _TraceWriter:
         self._fh.close()
 
 
+def _header(a: argparse.Namespace, cfg: Any) -> dict[str, Any]:
+    """What a trace's first line records: enough to rebuild the room and the arbiter (``immunav plot``)."""
+    from ..batch.jobs import sim_config_to_dict
+    from ..viz.plots import TRACE_FORMAT
+
+    return {
+        "immunav_trace": TRACE_FORMAT,
+        "command": "immunav " + shlex.join(getattr(a, "argv", ["run"])),
+        "scenario": scenarios().resolve(a.scenario),
+        "scenario_options": parse_options(a.scenario_opt),
+        "arbiter": arbiters().resolve(a.arbiter),
+        "arbiter_options": parse_options(a.arbiter_opt),
+        "sim": sim_config_to_dict(cfg),
+    }
+
+
+def _check_watching(a: argparse.Namespace) -> None:
+    if a.record is None:
+        given = [f for f, v in (("--fps", a.fps), ("--size", a.size), ("--no-laser", a.no_laser)) if v]
+        if given:
+            raise UsageError(f"{', '.join(given)} set(s) the video of --record, which was not given")
+    if a.speed is not None and not (a.gui or a.record):
+        raise UsageError("--speed paces --gui or --record; give one of them")
+
+
+def _observers(a: argparse.Namespace) -> tuple[Callable[[Any], None] | None, Any]:
+    """The ``on_step`` function of --gui and --record, and the recorder to close (or None)."""
+    from ..viz.live import LiveView
+    from ..viz.video import VideoError, VideoRecorder
+
+    fns: list[Callable[[Any], None]] = []
+    rec = None
+    if a.record is not None:
+        try:
+            rec = VideoRecorder(
+                a.record, fps=a.fps or 10.0, size=a.size or (480, 480), laser=not a.no_laser, speed=a.speed or 1.0
+            )
+        except VideoError as exc:
+            raise UsageError(f"--record: {exc}") from None
+        fns.append(rec)
+    if a.gui:
+        fns.append(LiveView(a.speed or 1.0))
+    if not fns:
+        return None, None
+    if len(fns) == 1:
+        return fns[0], rec
+
+    def both(sim: Any) -> None:
+        for fn in fns:
+            fn(sim)
+
+    return both, rec
+
+
 def _run(a: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from ..runner.episode import run_cycles
 
+    _check_watching(a)
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
     single = cfg.max_cycles == 1
     sim = make_simulation(scen, cfg)
-    trace = _TraceWriter(a.trace) if a.trace else None
+    trace = _TraceWriter(a.trace, _header(a, cfg)) if a.trace else None
+    kept: list[dict[str, Any]] | None = [] if a.plots else None
+    graphs: dict[int, Any] = {}
+    on_step, recorder = _observers(a)
     results = []
+    bar = tqdm(
+        total=a.episodes, desc="run", unit="run", file=sys.stderr, leave=False,
+        disable=True if a.json or a.episodes == 1 else None,  # None: only on a terminal
+    )  # fmt: skip
+    say = print if bar.disable else lambda line, flush=True: tqdm.write(line, file=sys.stdout)
     try:
         for seed in range(a.seed, a.seed + a.episodes):
             if seed > a.seed:  # every run starts from the arbiter as configured: nothing learnt is carried over
                 arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
 
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
-                trace({"seed": seed, **rec})  # type: ignore[misc]
+                rec = {"seed": seed, **rec}
+                if trace is not None:
+                    trace(rec)
+                if kept is not None:
+                    kept.append(rec)
 
-            res = run_cycles(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
+            res = run_cycles(
+                scen, arb, seed, cfg, trace=tagged if trace or kept is not None else None, sim=sim, on_step=on_step
+            )
+            if kept is not None and callable(getattr(arb, "interaction_graph", None)):
+                graphs[seed] = arb.interaction_graph()
+                graphs[seed].graph["title"] = f"{a.arbiter}'s network at the end of the run of seed {seed}"
             m = res.metrics.as_dict()
             if res.arbiter_stats[0]:
                 m["arbiter_stats"] = res.arbiter_stats[0]
@@ -94,13 +231,24 @@ def _run(a: argparse.Namespace) -> int:
             row = {"scenario": a.scenario, "arbiter": a.arbiter, "seed": seed, **m}
             if a.json:
                 if a.episodes > 1:
-                    print(json.dumps(row), flush=True)
+                    say(json.dumps(row), flush=True)
             else:
-                print(_format_row(row) if single else _format_run(row), flush=True)
+                say(_format_row(row) if single else _format_run(row), flush=True)
+            bar.update(1)
+    except OSError as exc:
+        raise UsageError(f"cannot write {exc.filename or a.record}: {exc.strerror}") from None
     finally:
+        bar.close()
         sim.close()
         if trace:
             trace.close()
+        if recorder is not None:
+            recorder.close()
+    written = [str(a.record)] if recorder is not None and recorder.frames else []
+    if kept is not None:
+        written += _plots(a, kept, graphs, scen)
+    for w in written:
+        print(f"wrote {w}", file=sys.stderr)
     if a.episodes == 1:
         if a.json:
             print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
@@ -108,6 +256,22 @@ def _run(a: argparse.Namespace) -> int:
     summary = _summary(results)
     print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, single))
     return 0
+
+
+def _plots(a: argparse.Namespace, records: list[dict[str, Any]], graphs: dict[int, Any], scen: Any) -> list[str]:
+    from ..viz.plots import arena_for, write_trace_plots
+
+    try:
+        files = write_trace_plots(
+            records,
+            a.plots,
+            lambda seed: arena_for(scen, seed),
+            graphs=graphs.get,
+            label=f"{a.arbiter} in {a.scenario}",
+        )
+    except OSError as exc:
+        raise UsageError(f"--plots: cannot write to {str(a.plots)!r}: {exc.strerror}") from None
+    return [str(f) for f in files]
 
 
 def _format_row(r: dict[str, Any]) -> str:

@@ -27,11 +27,12 @@ from ..plugins.arbiter import Arbiter
 from ..plugins.scenario import Scenario
 from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
-__all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn"]
+__all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn", "StepFn"]
 
 log = logging.getLogger(__name__)
 
 TraceFn = Callable[[dict[str, Any]], None]
+StepFn = Callable[[Simulation], None]  # called with the simulation once a cycle is placed and after every step
 
 
 @dataclass
@@ -139,10 +140,19 @@ def _started(
             sim.close()
 
 
-def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, trace: TraceFn | None) -> EpisodeResult:
+def _cycle(
+    sim: Simulation,
+    arbs: list[Arbiter],
+    limit: float,
+    record: bool,
+    trace: TraceFn | None,
+    on_step: StepFn | None = None,
+) -> EpisodeResult:
     """Run the cycle the simulation has just placed, until all pass, the time limit or ``limit`` (the budget)."""
     for i, arb in enumerate(arbs):
         arb.reset(sim.arbiter_rng(i))
+    if on_step is not None:
+        on_step(sim)
     poses = [np.array([r.pose for r in sim.world.robots])] if record else None
     chosen_log: list[list[int]] = []
     half_step = sim.config.world.control_dt / 2
@@ -152,17 +162,25 @@ def _cycle(sim: Simulation, arbs: list[Arbiter], limit: float, record: bool, tra
             obs = sim.observation(i)
             choices[i] = int(arbs[i].decide(obs))
             if trace is not None:
+                x, y, yaw = sim.world.robots[i].pose
                 trace(
                     {
                         "cycle": sim.cycle,
                         "t": round(obs.time, 3),
                         "robot": i,
+                        "x": round(float(x), 4),
+                        "y": round(float(y), 4),
+                        "yaw": round(float(yaw), 4),
+                        "collisions": obs.collisions,
+                        "running": -1 if obs.running is None else int(obs.running),
                         "antigens": antigen_names(obs.antigens),
                         "chosen": choices[i],
                         **arbs[i].trace(),
                     }
                 )
         sim.step(behaviours=choices)
+        if on_step is not None:
+            on_step(sim)
         if poses is not None:
             poses.append(np.array([r.pose for r in sim.world.robots]))
             chosen_log.append([choices.get(i, -1) for i in range(sim.n_robots)])
@@ -194,15 +212,18 @@ def run_episode(
     record: bool = False,
     trace: TraceFn | None = None,
     sim: Simulation | None = None,
+    on_step: StepFn | None = None,
 ) -> EpisodeResult:
     """One cycle of ``scenario`` from ``seed`` with one arbiter per robot (``config.cycles`` is not read).
 
     ``record`` keeps every true pose and chosen behaviour; ``trace`` is called with one dict per robot per
-    decision (time, antigens present, the behaviour chosen and the arbiter's own :meth:`~Arbiter.trace`).
-    A ``sim`` may be passed to reuse its PyBullet client across episodes.
+    decision (time, true pose, collisions so far, the behaviour running and the one chosen, antigens present,
+    and the arbiter's own :meth:`~Arbiter.trace`). ``on_step`` is called with the simulation once the cycle
+    is placed and after every control step (recorders and live views, :mod:`immunav.framework.viz`). A
+    ``sim`` may be passed to reuse its PyBullet client across episodes.
     """
     with _started(scenario, arbiters, seed, config, sim) as (sim, arbs):
-        result = _cycle(sim, arbs, float("inf"), record, trace)
+        result = _cycle(sim, arbs, float("inf"), record, trace, on_step)
     log.info("seed %d: %s", seed, [m.as_dict() for m in result.robots])
     return result
 
@@ -216,11 +237,12 @@ def run_cycles(
     record: bool = False,
     trace: TraceFn | None = None,
     sim: Simulation | None = None,
+    on_step: StepFn | None = None,
 ) -> RunResult:
     """A run of the paper's protocol from ``seed``: cycles until ``config.max_cycles`` or ``config.budget_s``.
 
     Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
-    ``record`` and ``trace`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
+    ``record``, ``trace`` and ``on_step`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
     """
     results: list[EpisodeResult] = []
     used = 0.0
@@ -230,7 +252,7 @@ def run_cycles(
         max_cycles = cfg.max_cycles
         half_step = cfg.world.control_dt / 2
         while True:
-            res = _cycle(sim, arbs, budget - used, record, trace)
+            res = _cycle(sim, arbs, budget - used, record, trace, on_step)
             results.append(res)
             used += sim.time
             if res.cut or budget - used < half_step or (max_cycles is not None and len(results) >= max_cycles):
