@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -39,7 +38,7 @@ from typing import Any
 from immunav.agents.idiotypic import default_mapping
 from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, judged_cells, train
 from immunav.framework import SimConfig
-from immunav.framework.batch import make_executor, sim_config_to_dict
+from immunav.framework.batch import make_executor, progress_bar, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
 
 TRAIN_SCENARIOS = ("one-door-v0", "cluttered-v0")
@@ -133,18 +132,15 @@ def run(
             ),
         }
         trained, training = {}, {}
+        bar = progress_bar(len(plan) * generations + 5, "offline", enabled=progress, unit="step")
         for name, s in plan.items():
             state = where / (name.replace(" ", "_").replace(",", "") + ".state")
             t0 = time.perf_counter()
-            shown = (
-                (
-                    lambda r, n=name: print(
-                        f"  {n}: generation {r['generation'] + 1}, best {r['best']:.4g}", file=sys.stderr, flush=True
-                    )
-                )
-                if progress
-                else None
-            )
+
+            def shown(r: dict[str, Any], n: str = name) -> None:
+                bar.set_postfix_str(f"{n}: best {r['best']:.4g}")
+                bar.update(1)
+
             res = train(s, state, resume=state.exists(), workers=workers, on_generation=shown)
             trained[name] = res
             training[name] = {
@@ -167,9 +163,10 @@ def run(
     held: dict[str, dict[str, Any]] = {}
     with make_executor("process", workers) as ex:
         for name, (mapping, s, learn) in rows.items():
-            if progress:
-                print(f"  judging {name}", file=sys.stderr, flush=True)
+            bar.set_postfix_str(f"judging {name}")
             held[name] = evaluate_mapping(mapping, s, HELD_OUT, seeds, ex, learn=learn, sim=judge)
+            bar.update(1)
+    bar.close()
     from scipy.stats import mannwhitneyu
 
     for by in held.values():
@@ -276,7 +273,7 @@ def _main() -> None:
         a.workers,
         a.state_dir,
         not a.no_speed,
-        progress=not a.json,
+        progress=not a.json,  # and only on a terminal (progress_bar)
     )
     print(json.dumps(res) if a.json else format_result(res))
 

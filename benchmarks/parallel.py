@@ -18,7 +18,7 @@ import time
 from dataclasses import replace
 
 from immunav.framework import SimConfig, WorldConfig
-from immunav.framework.batch import ProcessExecutor, plan_jobs, run_job
+from immunav.framework.batch import ProcessExecutor, plan_jobs, progress_bar, run_job
 
 TARGET = 1.8
 
@@ -64,14 +64,25 @@ def yardstick(workers: int, tasks: int = 16, n: int = 15_000_000) -> float:
     return tasks / wall
 
 
-def run(episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0) -> dict:
+def run(
+    episodes: int = 40, workers: tuple[int, ...] = (1, 2), time_limit: float = 300.0, progress: bool = False
+) -> dict:
     """Throughput per worker count; ``speedup`` is the largest count's episodes/s over the first's, and
     ``machine_speedup`` the same for the yardstick loop, measured alongside."""
     cfg = SimConfig(world=replace(WorldConfig(), motion="kinematic"), time_limit=time_limit)
     jobs = [j.to_dict() for j in plan_jobs(["random"], ["one-door-v0"], list(range(episodes)), cfg)]
-    rows = [_measure(jobs, w) for w in workers]
+    bar = progress_bar(len(workers) + 2, "parallel", enabled=progress, unit="step")
+    rows = []
+    for w in workers:
+        rows.append(_measure(jobs, w))
+        bar.update(1)
     speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
-    machine = yardstick(workers[-1]) / yardstick(workers[0])
+    yard = []
+    for w in (workers[0], workers[-1]):
+        yard.append(yardstick(w))
+        bar.update(1)
+    bar.close()
+    machine = yard[1] / yard[0]
     return {
         "rows": rows,
         "speedup": round(speedup, 2),
@@ -88,7 +99,7 @@ def _main() -> None:
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
-    res = run(a.episodes, tuple(a.workers), a.time_limit)
+    res = run(a.episodes, tuple(a.workers), a.time_limit, progress=not a.json)  # a bar on a terminal only
     if a.json:
         print(json.dumps(res))
         return

@@ -31,6 +31,7 @@ import time
 from dataclasses import replace
 
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework.batch import progress_bar
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
@@ -75,7 +76,7 @@ def _bare(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[floa
     return sim_s, time.perf_counter() - t0
 
 
-def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 120.0) -> dict:
+def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 120.0, progress: bool = False) -> dict:
     """Measure the three loops; returns the figures (RTFs are medians over ``repeats``)."""
     scenario = scenarios().create("one-door")
     arbiter = arbiters().create("random")
@@ -89,6 +90,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     sim_s = 0.0
     try:
         _full(kin, arbiter, seeds[:1], None)  # warm-up: compiles the numba kernels (cached on disk after)
+        bar = progress_bar(repeats, "throughput", enabled=progress, unit="repeat")
         for _ in range(repeats):
             recorded: list = []
             s, w = _full(dyn, arbiter, seeds, recorded)
@@ -100,6 +102,8 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
             kinematic.append(s / w)
             s, w = _full(fine, arbiter, seeds, None)
             full361.append(s / w)
+            bar.update(1)
+        bar.close()
     finally:
         dyn.close()
         kin.close()
@@ -118,10 +122,13 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     return out
 
 
-def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0) -> dict:
+def run_multi(
+    robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0, progress: bool = False
+) -> dict:
     """RTF and robot-seconds per wall second for N robots in arena-v0, per motion mode (medians)."""
     scenario = scenarios().create("arena-v0")
     out: dict = {}
+    bar = progress_bar(2 * len(robots) * repeats, "robots", enabled=progress, unit="run")
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
@@ -142,6 +149,7 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
                     wall = time.perf_counter() - t0
                     rtfs.append(sim.time / wall)
                     robot_s.append(active_s / wall)
+                    bar.update(1)
             finally:
                 sim.close()
             rows.append({"robots": n, "rtf": statistics.median(rtfs), "robot_s_per_s": statistics.median(robot_s)})
@@ -149,6 +157,7 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
         for r in rows:
             r["scaling"] = r["robot_s_per_s"] / base
         out[motion] = rows
+    bar.close()
     return out
 
 
@@ -207,9 +216,9 @@ def main(argv: list[str] | None = None) -> None:
             ap.error(f"--robots takes whole numbers separated by commas, got {a.robots!r}")
         if not robots or min(robots) < 1 or max(robots) > 16:
             ap.error(f"--robots: each count must be in 1..16 (arena-v0 holds 16), got {a.robots!r}")
-    res = run(a.episodes, a.repeats, a.seed, a.time_limit)
+    res = run(a.episodes, a.repeats, a.seed, a.time_limit, progress=not a.json)  # bars on a terminal only
     if robots:
-        res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed)
+        res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed, progress=not a.json)
     if a.json:
         print(json.dumps(res))
     else:

@@ -9,7 +9,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"sim": 1, "nav": 2, "plugins": 3, "runner": 4, "envs": 5, "batch": 5, "analysis": 5, "testing": 5, "cli": 6}
+LAYERS = {
+    "sim": 1,
+    "nav": 2,
+    "plugins": 3,
+    "runner": 4,
+    "envs": 5,
+    "batch": 5,
+    "analysis": 5,
+    "viz": 5,
+    "testing": 5,
+    "cli": 6,
+}
 
 
 def _imports(path: Path, package: str) -> list[str]:

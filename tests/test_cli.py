@@ -99,8 +99,10 @@ def test_run_of_cycles_prints_passes_and_the_run_time(capsys) -> None:
 def test_trace_writes_every_decision(tmp_path) -> None:
     path = tmp_path / "t.jsonl"
     assert main(["run", "--time-limit", "3", "--trace", str(path), "--motion", "kinematic"]) == 0
-    rows = [json.loads(ln) for ln in path.read_text().splitlines()]
-    assert len(rows) == 30 and {"t", "antigens", "chosen", "seed"} <= set(rows[0])
+    header, *rows = [json.loads(ln) for ln in path.read_text().splitlines()]
+    assert header["immunav_trace"] == 1 and header["scenario"] == "one-door-v0" and header["arbiter"] == "random-v0"
+    assert len(rows) == 30 and {"t", "x", "y", "yaw", "collisions", "antigens", "chosen", "seed"} <= set(rows[0])
+    assert [r["t"] for r in rows] == pytest.approx([k / 10 for k in range(30)])
 
 
 def test_gui_without_a_display_is_a_clear_error(monkeypatch) -> None:

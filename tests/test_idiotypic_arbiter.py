@@ -77,7 +77,8 @@ def test_cli_run_with_trace_file(tmp_path, capsys):
     path = tmp_path / "t.jsonl"
     assert main(["run", "--arbiter", "idiotypic", "--seed", "0", "--trace", str(path)]) == 0
     assert "passed" in capsys.readouterr().out
-    lines = [json.loads(x) for x in path.read_text().splitlines()]
+    header, *lines = [json.loads(x) for x in path.read_text().splitlines()]
+    assert header["arbiter"] == "idiotypic-v0" and header["arbiter_options"] == {}  # what ran, then each decision
     assert lines[0]["seed"] == 0 and "c_search" in lines[0] and "winner" in lines[0]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from .executor import BackendError, Executor, Outcome, ProcessExecutor, RayExecutor, default_workers, make_executor
 from .jobs import Job, package_versions, parse_spec, plan_jobs, run_job, sim_config_from_dict, sim_config_to_dict
-from .runner import BatchReport, git_commit, replay, run_batch, run_jobs
+from .runner import BatchReport, git_commit, progress_bar, replay, run_batch, run_jobs
 from .store import ResultStore, StoredRow, StoreError
 from .summary import GroupSummary, PairTest, format_pairs, format_table, pairwise, summarise, wilson_interval, write_csv
 
@@ -31,6 +31,7 @@ __all__ = [
     "pairwise",
     "parse_spec",
     "plan_jobs",
+    "progress_bar",
     "replay",
     "run_batch",
     "run_job",

@@ -13,7 +13,7 @@ from .executor import Executor
 from .jobs import Job, run_job
 from .store import ResultStore
 
-__all__ = ["run_batch", "run_jobs", "BatchReport", "git_commit", "replay"]
+__all__ = ["run_batch", "run_jobs", "BatchReport", "git_commit", "replay", "progress_bar"]
 
 log = logging.getLogger(__name__)
 
@@ -112,12 +112,27 @@ def run_jobs(
     return [by_key[(j.config_key, j.seed)] for j in jobs]
 
 
-def _bar(total: int, enabled: bool) -> Any:
-    if not enabled:
-        return None
+def progress_bar(total: int, desc: str, *, enabled: bool = True, unit: str = "it") -> Any:
+    """A tqdm bar on stderr that shows only on a terminal (tqdm's ``disable=None``) and never when not
+    ``enabled`` (``--json``, ``--no-progress``): what ``immunav run``, ``immunav bench`` and the benchmarks show."""
+    import sys
+
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="ep", desc="bench", dynamic_ncols=True, smoothing=0.1)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit=unit,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.1,
+        leave=False,
+        disable=None if enabled else True,
+    )
+
+
+def _bar(total: int, enabled: bool) -> Any:
+    return progress_bar(total, "bench", enabled=enabled, unit="run") if enabled else None
 
 
 def replay(row: Any) -> dict[str, Any]:

@@ -79,7 +79,11 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         default="spawn",
         help="how worker processes start (never fork: PyBullet) (default: %(default)s)",
     )
-    how.add_argument("--no-progress", action="store_true", help="no progress bar")
+    how.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress bar (there is none when not on a terminal, or with --json)",
+    )
     out = ap.add_argument_group("results")
     out.add_argument("--summary-only", action="store_true", help="summarise --db without running anything")
     out.add_argument(
@@ -151,7 +155,7 @@ def _run(a: argparse.Namespace) -> int:
             try:
                 with executor:
                     print(f"bench: {executor.workers} {a.backend} worker(s)", file=sys.stderr)
-                    report = run_batch(jobs, store, executor, progress=not a.no_progress)
+                    report = run_batch(jobs, store, executor, progress=not (a.no_progress or a.json))
             except StoreError as exc:
                 stored = store.count() - before
                 raise UsageError(

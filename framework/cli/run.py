@@ -189,6 +189,7 @@ def _observers(a: argparse.Namespace) -> tuple[Callable[[Any], None] | None, Any
 def _run(a: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from ..batch.runner import progress_bar
     from ..runner.episode import run_cycles
 
     _check_watching(a)
@@ -201,10 +202,7 @@ def _run(a: argparse.Namespace) -> int:
     graphs: dict[int, Any] = {}
     on_step, recorder = _observers(a)
     results = []
-    bar = tqdm(
-        total=a.episodes, desc="run", unit="run", file=sys.stderr, leave=False,
-        disable=True if a.json or a.episodes == 1 else None,  # None: only on a terminal
-    )  # fmt: skip
+    bar = progress_bar(a.episodes, "run", enabled=not a.json and a.episodes > 1, unit="run")  # on a terminal only
     say = print if bar.disable else lambda line, flush=True: tqdm.write(line, file=sys.stdout)
     try:
         for seed in range(a.seed, a.seed + a.episodes):

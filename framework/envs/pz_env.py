@@ -287,8 +287,10 @@ class ImmunavParallelEnv(ParallelEnv):
         if self.render_mode is None:
             gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
             return None
-        if self.render_mode == "human":
-            return None  # the PyBullet GUI shows the world as it steps
+        if self.render_mode == "human":  # the PyBullet GUI shows the world; debug lines, paced by render_fps
+            from ..viz.live import render_human
+
+            return render_human(self)
         from ..sim.render import top_down
 
         return top_down(self.sim.world, *self.render_size)

@@ -103,7 +103,11 @@ def _mean_ci(xs: list[float]) -> tuple[float, float]:
 def learning_figure(rows: Sequence[Any]) -> Any:
     """Learning curves of runs of cycles: per cycle index, the mean cycle time over the runs (a failed cycle at
     the time limit, as stored) with its 95 % t-interval, and the share of runs whose cycle passed."""
-    panels = {k: v for k, v in _panels(rows).items() if any(len(r.metrics.get("per_cycle", ())) > 1 for rs in v.values() for r in rs)}
+    panels = {
+        k: v
+        for k, v in _panels(rows).items()
+        if any(len(r.metrics.get("per_cycle", ())) > 1 for rs in v.values() for r in rs)
+    }
     if not panels:
         return None
     plt = _plt()
@@ -123,7 +127,9 @@ def learning_figure(rows: Sequence[Any]) -> Any:
             colour = cmap(k % 10)
             top.plot(x, [m for m, _ in stats], marker="o", ms=3, color=colour, label=f"{arb} ({len(rs)} runs)")
             top.fill_between(x, [m - h for m, h in stats], [m + h for m, h in stats], color=colour, alpha=0.15)
-            bottom.plot(x, [100 * sum(c["passed"] for c in per[i]) / len(per[i]) for i in idx], marker="o", ms=3, color=colour)
+            bottom.plot(
+                x, [100 * sum(c["passed"] for c in per[i]) / len(per[i]) for i in idx], marker="o", ms=3, color=colour
+            )
         top.set_title(_title(scen, settings), fontsize=9)
         top.set_ylabel("cycle time (s), mean and 95 % CI", fontsize=8)
         bottom.set_ylabel("runs whose cycle passed (%)", fontsize=8)

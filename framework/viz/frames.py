@@ -124,7 +124,9 @@ class FrameDrawer:
             r = radius * v.scale
             px, py = v.px(x, y)
             d.ellipse([px - r, py - r, px + r, py + r], fill=colour, outline=(20, 20, 20))
-            d.line([(px, py), v.px(x + radius * math.cos(yaw), y + radius * math.sin(yaw))], fill=(255, 255, 255), width=2)
+            d.line(
+                [(px, py), v.px(x + radius * math.cos(yaw), y + radius * math.sin(yaw))], fill=(255, 255, 255), width=2
+            )
         stamp = f"t = {sim.time:6.1f} s   cycle {sim.cycle + 1}" + (f"   {label}" if label else "")
         d.text((6, 4), stamp, fill=(0, 0, 0), font=self._font)
         return np.asarray(img, dtype=np.uint8)

@@ -68,7 +68,7 @@ class LiveView:
         self,
         speed: float = 1.0,
         *,
-        beams_every: int = 6,
+        beams_every: int = 10,
         clock: Callable[[], float] = time.perf_counter,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
@@ -78,6 +78,7 @@ class LiveView:
         self.beams_every = beams_every
         self._lines: dict[tuple[int, str, int], int] = {}  # (robot, what, k) -> debug item id
         self._client: int | None = None
+        self._gui = False
         self.steps = 0
 
     def __call__(self, sim: Simulation) -> None:
@@ -90,7 +91,19 @@ class LiveView:
         cid = sim.world.client
         if cid != self._client:  # a new client: its items are not ours to replace
             self._client, self._lines = cid, {}
-            _aim_camera(sim, cid)
+            self._gui = p.getConnectionInfo(cid).get("connectionMethod") == p.GUI
+            if self._gui:
+                _aim_camera(sim, cid)
+        gui = self._gui
+        if gui:  # replacing many items is several times faster with rendering held off meanwhile
+            p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 0, physicsClientId=cid)
+        try:
+            self._draw(sim, cid)
+        finally:
+            if gui:
+                p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 1, physicsClientId=cid)
+
+    def _draw(self, sim: Simulation, cid: int) -> None:
         z = sim.config.world.robot.sensor_height
         for i, st in enumerate(sim.world.robots):
             obs = sim.observations[i] if i < len(sim.observations) else None
@@ -101,15 +114,18 @@ class LiveView:
             if self.beams_every:
                 rd = obs.readings
                 for k in range(0, len(rd.laser), self.beams_every):
-                    a, r = yaw + float(rd.laser_angles[k]), float(rd.laser[k])
-                    self._line(cid, (i, "laser", k), [x, y, z], [x + r * math.cos(a), y + r * math.sin(a), z], _LASER_RGB)
+                    ang, r = yaw + float(rd.laser_angles[k]), float(rd.laser[k])
+                    end = [x + r * math.cos(ang), y + r * math.sin(ang), z]
+                    self._line(cid, (i, "laser", k), [x, y, z], end, _LASER_RGB)
             if obs.door is not None:
-                a, b = door_ends(obs.door, st.pose, obs.odom)
-                self._line(cid, (i, "door", 0), [*a, z], [*b, z], _DOOR_RGB, width=4.0)
+                (ax, ay), (bx, by) = door_ends(obs.door, st.pose, obs.odom)
+                self._line(cid, (i, "door", 0), [ax, ay, z], [bx, by, z], _DOOR_RGB, width=4.0)
             else:
                 self._line(cid, (i, "door", 0), [x, y, z], [x, y, z], _DOOR_RGB)  # hidden: zero length
 
-    def _line(self, cid: int, key: tuple[int, str, int], a: list[float], b: list[float], rgb: list[float], width=1.5):
+    def _line(
+        self, cid: int, key: tuple[int, str, int], a: list[float], b: list[float], rgb: list[float], width: float = 1.5
+    ) -> None:
         old = self._lines.get(key, -1)
         kwargs: dict[str, Any] = {"lineColorRGB": rgb, "lineWidth": width, "physicsClientId": cid}
         if old >= 0:
@@ -124,8 +140,8 @@ class LiveView:
 
 
 def _aim_camera(sim: Simulation, cid: int) -> None:
-    """Look down on the whole arena (GUI only; a DIRECT client has no camera)."""
-    if p.getConnectionInfo(cid).get("connectionMethod") != p.GUI or sim.arena is None:
+    """Look down on the whole arena (a GUI client)."""
+    if sim.arena is None:
         return
     b = sim.arena.bounds
     span = max(b.xmax - b.xmin, b.ymax - b.ymin)
@@ -142,7 +158,7 @@ def render_human(env: Any, *, clock: Callable[[], float] | None = None, sleep: C
     view = env.__dict__.get("_live_view")
     if view is None:
         view = env.__dict__["_live_view"] = LiveView(
-            clock=clock or time.perf_counter, sleep=sleep or time.sleep, beams_every=6
+            clock=clock or time.perf_counter, sleep=sleep or time.sleep, beams_every=10
         )
     sim = env.sim
     fps = float(env.metadata["render_fps"])

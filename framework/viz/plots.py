@@ -158,11 +158,15 @@ def _draw_room(ax: Any, arena: Arena) -> None:
         ax.add_patch(Rectangle((g.xmin, g.ymin), g.xmax - g.xmin, g.ymax - g.ymin, color="#e2f2e2", zorder=0))
     for s in arena.start_regions:
         ax.add_patch(
-            Rectangle((s.xmin, s.ymin), s.xmax - s.xmin, s.ymax - s.ymin, color="#ececf8", zorder=0, label="start region")
+            Rectangle(
+                (s.xmin, s.ymin), s.xmax - s.xmin, s.ymax - s.ymin, color="#ececf8", zorder=0, label="start region"
+            )
         )
-    for b in arena.boxes:
+    for bx in arena.boxes:
         ax.add_patch(
-            Rectangle((b.cx - b.hx, b.cy - b.hy), 2 * b.hx, 2 * b.hy, color=_KIND_COLOURS.get(b.kind, "grey"), zorder=2)
+            Rectangle(
+                (bx.cx - bx.hx, bx.cy - bx.hy), 2 * bx.hx, 2 * bx.hy, color=_KIND_COLOURS.get(bx.kind, "grey"), zorder=2
+            )
         )
     for c in arena.cylinders:
         ax.add_patch(Circle((c.cx, c.cy), c.radius, color=_KIND_COLOURS.get(c.kind, "grey"), zorder=2))
@@ -215,7 +219,9 @@ def trajectory_figure(records: Sequence[dict[str, Any]], arena: Arena, title: st
             beh = [b if b >= 0 else int(r["chosen"]) for b, r in zip(beh, rr[:-1])]
             if len(xy) > 1:
                 segs = np.stack([xy[:-1], xy[1:]], axis=1)
-                ax.add_collection(LineCollection(segs, colors=[colours[k] for k in beh], linewidths=1.6, zorder=3))
+                ax.add_collection(
+                    LineCollection(list(segs), colors=[colours[k] for k in beh], linewidths=1.6, zorder=3)
+                )
                 used.update(beh)
             ax.plot(*xy[0], marker="o", ms=6, mfc="white", mec="black", zorder=4)
             ax.plot(*xy[-1], marker="s", ms=5, color="black", zorder=4)
@@ -267,7 +273,11 @@ def timeline_figure(records: Sequence[dict[str, Any]], robot: int = 0, title: st
     conc = sorted({k for r in recs for k in r if k.startswith("c_")}, key=lambda k: _order(k[2:]))
     n = 3 if conc else 2
     fig, axes = plt.subplots(
-        n, 1, figsize=(10, 1.9 + 1.6 * n), sharex=True, gridspec_kw={"height_ratios": [1.1, 2.2, 0.5][: n - 1] + [0.5]}
+        n,
+        1,
+        figsize=(10, 1.9 + 1.6 * n),
+        sharex=True,
+        gridspec_kw={"height_ratios": [1.1, 2.2, 0.5] if conc else [1.1, 0.5]},
     )
     ax = axes[0]
     present = {a: np.array([a in r.get("antigens", ()) for r in recs]) for a in _ANTIGENS}

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..batch.jobs import sim_config_to_dict
+from ..batch.jobs import package_versions, sim_config_to_dict
 from ..batch.summary import GroupSummary, PairTest, cycles_of, pairwise, summarise
 from ..runner.simulation import SimConfig
 from .bench_figures import has_cycles, history_figure, learning_figure, per_seed_figure
@@ -171,8 +171,10 @@ def _summary_rows(groups: Sequence[GroupSummary]) -> list[list[str]]:
 def _pair_rows(tests: Sequence[PairTest]) -> list[list[str]]:
     e = html.escape
     return [
-        [e(t.scenario), e(t.settings), e(t.a), e(t.b), t.measure, f"{t.n_a}/{t.n_b}", f"{t.u:.1f}", f"{t.p:.3g}"]
-        + [f"<b>{t.p_holm:.3g}</b>" if t.p_holm < 0.05 else f"{t.p_holm:.3g}"]
+        [
+            *(e(t.scenario), e(t.settings), e(t.a), e(t.b), t.measure, f"{t.n_a}/{t.n_b}", f"{t.u:.1f}", f"{t.p:.3g}"),
+            f"<b>{t.p_holm:.3g}</b>" if t.p_holm < 0.05 else f"{t.p_holm:.3g}",
+        ]
         for t in tests
     ]
 
@@ -228,8 +230,6 @@ def render_report(
     rows: Sequence[Any], *, db: str = "results.sqlite", histories: Sequence[str | Path] = (), title: str | None = None
 ) -> str:
     """The report of ``rows`` (:meth:`~.batch.ResultStore.rows`) as one HTML document."""
-    from .. import __version__
-
     if not rows:
         raise ValueError("no rows to report")
     e = html.escape
@@ -243,7 +243,7 @@ def render_report(
     parts.append(
         f'<p class="meta">{len(rows)} runs from <code>{e(db)}</code>; {len(groups)} groups (arbiter × scenario × '
         f"settings); recorded at commit(s) {e(', '.join(commits))}; page made {e(when)} by immunav "
-        f"{e(__version__)}.</p>"
+        f"{e(package_versions()['immunav'])}.</p>"
     )
     parts.append('<h2 id="summary">Summary</h2>')
     parts.append(
@@ -311,4 +311,3 @@ def write_report(
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(path)
     return path
-
