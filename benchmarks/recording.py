@@ -72,7 +72,12 @@ def format_result(res: dict) -> str:
     head = ["", "wall time (median)", "frames", "file"]
     names = {"plain": "episode, not recorded", "gif": "recorded as GIF", "mp4": "recorded as MP4"}
     body = [
-        [names[r["what"]], f"{r['wall_s']:.2f} s", str(r["frames"] or "-"), "-" if r["file_mb"] is None else f"{r['file_mb']} MB"]
+        [
+            names[r["what"]],
+            f"{r['wall_s']:.2f} s",
+            str(r["frames"] or "-"),
+            "-" if r["file_mb"] is None else f"{r['file_mb']} MB",
+        ]
         for r in res["rows"]
     ]
     w, h = res["size"]

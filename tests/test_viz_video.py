@@ -123,3 +123,17 @@ def test_recording_options_are_checked(argv, message, capsys) -> None:
         code = exc.code
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_the_recording_benchmark_reports_its_three_rows() -> None:
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "recording.py"
+    spec = importlib.util.spec_from_file_location("bench_recording", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run(repeats=1, seconds=1.0, size=(96, 96))
+    assert [r["what"] for r in res["rows"]] == ["plain", "gif", "mp4"]
+    assert [r["frames"] for r in res["rows"]] == [0, 11, 11] and all(r["wall_s"] > 0 for r in res["rows"])
+    assert "recorded as MP4" in mod.format_result(res)

@@ -26,7 +26,8 @@ _KIND = {"wall": (120, 120, 115), "door_frame": (140, 90, 50), "obstacle": (77, 
 _BACKGROUND = (250, 250, 247)
 _GOAL = (222, 240, 222)
 _START = (236, 236, 248)
-_LASER = (250, 180, 180)
+_LASER = (240, 150, 150)
+_LASER_FILL = (253, 228, 228)
 _DOOR_ESTIMATE = (200, 0, 160)
 _COLLISION = (220, 0, 0)
 _HEADER_PX = 22
@@ -48,7 +49,7 @@ class _View:
 class FrameDrawer:
     """Frames of one arena at ``size`` (width, height) pixels; the static part is drawn once.
 
-    ``laser``: draw every beam of the laser fan. Call :meth:`draw` with the simulation after each step you want a
+    ``laser``: draw the laser fan (the area its beams sweep, outlined by their ends). Call :meth:`draw` with the simulation after each step you want a
     frame of; paths are kept per robot and restart with each cycle.
     """
 
@@ -71,7 +72,10 @@ class FrameDrawer:
         self._last_t = -1.0
 
     def _draw_static(self) -> Image.Image:
-        img = Image.new("RGB", self.size, _BACKGROUND)
+        # A palette image: every colour a frame uses is in its palette from the start (a GIF needs no
+        # quantising, and every frame shares one palette); ImageDraw takes RGB colours on it.
+        img = Image.new("P", self.size, 0)
+        img.putpalette([c for colour in _palette() for c in colour])
         d = ImageDraw.Draw(img)
         v = self._view
         for g in self.arena.goals:
@@ -80,7 +84,8 @@ class FrameDrawer:
             d.rectangle(_box(v, s.xmin, s.ymin, s.xmax, s.ymax), fill=_START)
         for bx in self.arena.boxes:
             d.rectangle(
-                _box(v, bx.cx - bx.hx, bx.cy - bx.hy, bx.cx + bx.hx, bx.cy + bx.hy), fill=_KIND.get(bx.kind, (90,) * 3)
+                _box(v, bx.cx - bx.hx, bx.cy - bx.hy, bx.cx + bx.hx, bx.cy + bx.hy),
+                fill=_KIND.get(bx.kind, (90, 90, 90)),
             )
         for c in self.arena.cylinders:
             d.ellipse(_box(v, c.cx - c.radius, c.cy - c.radius, c.cx + c.radius, c.cy + c.radius), fill=_KIND[c.kind])
@@ -88,6 +93,10 @@ class FrameDrawer:
 
     def draw(self, sim: Simulation, label: str = "") -> np.ndarray:
         """An (height, width, 3) uint8 frame of ``sim`` now; ``label`` is added to the time stamp."""
+        return np.asarray(self.draw_image(sim, label).convert("RGB"), dtype=np.uint8)
+
+    def draw_image(self, sim: Simulation, label: str = "") -> Image.Image:
+        """The frame as a Pillow palette ("P") image, every frame with the same palette."""
         if sim.arena is not self.arena:
             raise ValueError("this FrameDrawer was made for another arena")
         key = (sim.seed, sim.cycle)
@@ -112,13 +121,12 @@ class FrameDrawer:
             if not st.active or obs is None:
                 continue
             x, y, yaw = (float(a) for a in st.pose)
-            if self.laser:
-                ox, oy = v.px(x, y)
+            if self.laser:  # the fan as one polygon: the robot, then every beam's end, rightmost first
                 ang = yaw + obs.readings.laser_angles
                 ends_x = x + obs.readings.laser * np.cos(ang)
                 ends_y = y + obs.readings.laser * np.sin(ang)
-                for ex, ey in zip(ends_x, ends_y):
-                    d.line([(ox, oy), v.px(ex, ey)], fill=_LASER, width=1)
+                fan = [v.px(x, y), *(v.px(ex, ey) for ex, ey in zip(ends_x.tolist(), ends_y.tolist()))]
+                d.polygon(fan, fill=_LASER_FILL, outline=_LASER)
             if obs.door is not None:
                 self._door(d, obs.door, st.pose, obs.odom)
             r = radius * v.scale
@@ -129,7 +137,7 @@ class FrameDrawer:
             )
         stamp = f"t = {sim.time:6.1f} s   cycle {sim.cycle + 1}" + (f"   {label}" if label else "")
         d.text((6, 4), stamp, fill=(0, 0, 0), font=self._font)
-        return np.asarray(img, dtype=np.uint8)
+        return img
 
     def _door(self, d: ImageDraw.ImageDraw, door, pose: np.ndarray, odom: np.ndarray) -> None:
         a, b = door_ends(door, pose, odom)
@@ -170,6 +178,14 @@ def draw_frame(sim: Simulation, size: tuple[int, int] = (480, 480), *, laser: bo
 def _box(v: _View, xmin: float, ymin: float, xmax: float, ymax: float) -> list[float]:
     (x0, y1), (x1, y0) = v.px(xmin, ymin), v.px(xmax, ymax)
     return [x0, y0, max(x0, x1), max(y0, y1)]
+
+
+def _palette() -> list[tuple[int, int, int]]:
+    """Every colour a frame is drawn in, the background first (index 0)."""
+    fixed = [_BACKGROUND, _GOAL, _START, *_KIND.values(), (90, 90, 90), _LASER, _LASER_FILL, _DOOR_ESTIMATE]
+    fixed += [_COLLISION, (0, 0, 0), (20, 20, 20), (255, 255, 255)]
+    fixed += [*ROBOT_COLOURS, *(_pale(c) for c in ROBOT_COLOURS)]
+    return list(dict.fromkeys(fixed))
 
 
 def _pale(colour: tuple[int, int, int]) -> tuple[int, int, int]:

@@ -8,8 +8,10 @@
 that draws a :mod:`frame <.frames>` each time the video's clock is due and streams it to the file, so a long
 run never holds its frames in memory. The video shows ``speed`` simulated seconds per second at ``fps`` frames
 per second: a frame every ``speed / fps`` simulated seconds, taken at the control step that reaches it (a frame
-is repeated when the video asks for more frames than there are control steps). A cycle of T simulated seconds
-therefore has ``floor(T · fps / speed) + 1`` frames, its first at t = 0.
+is repeated when the video asks for more frames than there are control steps; a GIF merges repeated frames into
+one longer frame). A cycle of T simulated seconds therefore has ``floor(T · fps / speed) + 1`` frames, its first
+at t = 0. An MP4 is streamed to ffmpeg as it is drawn; a GIF is written at the end, its frames kept until then
+(one byte a pixel), so record long runs as MP4.
 
 For the PettingZoo env, collect ``env.render()`` frames (``render_mode="rgb_array"``) and :func:`write_video`
 them, or draw this module's frames of ``env.sim`` with a :class:`~.frames.FrameDrawer`.
@@ -58,8 +60,34 @@ def _writer(path: Path, fps: float) -> Any:
 
     if path.suffix.lower() == ".mp4":
         # macro_block_size=2: keep the size asked for (even), rather than imageio's default rounding up to 16
-        return iio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=2, pixelformat="yuv420p")
+        return iio.get_writer(
+            path,
+            fps=fps,
+            codec="libx264",
+            quality=6,
+            macro_block_size=2,
+            pixelformat="yuv420p",
+            ffmpeg_params=["-preset", "veryfast"],  # flat drawings: a slow preset buys little
+        )
     return iio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
+
+
+class _GifFrames:
+    """A GIF of palette frames, written when closed (Pillow writes a GIF at once): the frames wait in memory,
+    one byte a pixel (0.23 MB a 480 × 480 frame), so a long run is better recorded as MP4, which streams."""
+
+    def __init__(self, path: Path, fps: float) -> None:
+        self.path, self.duration = path, 1000.0 / fps
+        self.frames: list[Any] = []
+
+    def append(self, image: Any) -> None:
+        self.frames.append(image)
+
+    def close(self) -> None:
+        if self.frames:
+            first, *rest = self.frames
+            first.save(self.path, save_all=True, append_images=rest, duration=self.duration, loop=0)
+            self.frames = []
 
 
 class VideoRecorder:
@@ -102,15 +130,19 @@ class VideoRecorder:
         step = self.speed / self.fps
         while self._next * step <= sim.time + 1e-9:
             if frame is None:
-                frame = self._drawer.draw(sim)
+                frame = self._drawer.draw_image(sim, f"seed {sim.seed}")
             self._append(frame)
             self._next += 1
 
-    def _append(self, frame: np.ndarray) -> None:
+    def _append(self, frame: Any) -> None:
         if self._writer is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = _writer(self.path, self.fps)
-        self._writer.append_data(frame)
+            gif = self.path.suffix.lower() == ".gif"
+            self._writer = _GifFrames(self.path, self.fps) if gif else _writer(self.path, self.fps)
+        if isinstance(self._writer, _GifFrames):
+            self._writer.append(frame)
+        else:
+            self._writer.append_data(np.asarray(frame.convert("RGB")))
         self.frames += 1
 
     def close(self) -> None:
