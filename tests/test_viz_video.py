@@ -137,3 +137,11 @@ def test_the_recording_benchmark_reports_its_three_rows() -> None:
     assert [r["what"] for r in res["rows"]] == ["plain", "gif", "mp4"]
     assert [r["frames"] for r in res["rows"]] == [0, 11, 11] and all(r["wall_s"] > 0 for r in res["rows"])
     assert "recorded as MP4" in mod.format_result(res)
+
+
+def test_a_video_path_that_cannot_be_written_fails_before_the_run(tmp_path, capsys) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["run", "--time-limit", "1", "--record", str(blocker / "x.mp4")]) == 2
+    err = capsys.readouterr()
+    assert "cannot write a video in" in err.err and len(err.err.strip().splitlines()) == 1 and err.out == ""

@@ -258,7 +258,7 @@ def _train(a: argparse.Namespace) -> int:
     holdout = [h for h in _specs(a.holdout_scenarios) if h not in s.scenarios]
     state = a.out.with_name(a.out.name + ".state")
     bar = None
-    if not a.no_progress and sys.stderr.isatty():
+    if not (a.no_progress or a.json) and sys.stderr.isatty():  # a bar on a terminal, never with --json
         from tqdm import tqdm
 
         done = completed_generations(state) if a.resume else 0

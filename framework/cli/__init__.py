@@ -1,7 +1,7 @@
 """The ``immunav`` command line: one module per command, found through the ``immunav.commands`` entry points.
 
     immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --budget-s T] [--episodes N] [--json]
-    immunav bench ...   immunav graph ...   immunav plugins
+    immunav bench ...   immunav report ...   immunav plot ...   immunav graph ...   immunav plugins
 
 A command is a :class:`Command` (name, one-line help, a function that adds its options to a parser, a handler
 that takes the parsed namespace, whose ``argv`` is the command line as typed, and returns the exit code); a distribution adds one by declaring it in its ``pyproject.toml``::
@@ -27,7 +27,7 @@ __all__ = ["main", "build_parser", "Command", "UsageError", "commands"]
 log = logging.getLogger(__name__)
 
 GROUP = "immunav.commands"
-_BUILT_IN_ORDER = ("run", "bench", "graph", "plugins")  # the framework's own; then the others by name
+_BUILT_IN_ORDER = ("run", "bench", "report", "plot", "graph", "plugins")  # the framework's own; then the others by name
 
 
 class UsageError(Exception):

@@ -197,10 +197,10 @@ def _run(a: argparse.Namespace) -> int:
     scen, arb = make_plugins(a)
     single = cfg.max_cycles == 1
     sim = make_simulation(scen, cfg)
+    on_step, recorder = _observers(a)
     trace = _TraceWriter(a.trace, _header(a, cfg)) if a.trace else None
     kept: list[dict[str, Any]] | None = [] if a.plots else None
     graphs: dict[int, Any] = {}
-    on_step, recorder = _observers(a)
     results = []
     bar = progress_bar(a.episodes, "run", enabled=not a.json and a.episodes > 1, unit="run")  # on a terminal only
     say = print if bar.disable else lambda line, flush=True: tqdm.write(line, file=sys.stdout)
@@ -233,8 +233,13 @@ def _run(a: argparse.Namespace) -> int:
             else:
                 say(_format_row(row) if single else _format_run(row), flush=True)
             bar.update(1)
+        if recorder is not None:
+            recorder.close()  # a GIF is written here: its errors are the command's
     except OSError as exc:
-        raise UsageError(f"cannot write {exc.filename or a.record}: {exc.strerror}") from None
+        if recorder is None:
+            raise
+        why = exc.strerror or str(exc).splitlines()[0]
+        raise UsageError(f"--record: cannot write {str(exc.filename or a.record)!r}: {why}") from None
     finally:
         bar.close()
         sim.close()

@@ -71,7 +71,7 @@ def per_seed_figure(rows: Sequence[Any]) -> Any:
             ax.set_yscale("log")
         ax.set_ylabel("run time (simulated s)", fontsize=8)
         ax.set_title(_title(scen, settings) + "  (red ×: the run collided)", fontsize=9, loc="left")
-        ax.legend(fontsize=7, ncol=4, loc="upper right", frameon=False)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=7)
     axes[-1, 0].set_xlabel("seed")

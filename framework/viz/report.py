@@ -140,7 +140,7 @@ def _distribution_images(rows: Sequence[Any], groups: Sequence[GroupSummary]) ->
 def _table(head: Sequence[str], body: Sequence[Sequence[str]], cls: str = "") -> str:
     th = "".join(f"<th>{html.escape(h)}</th>" for h in head)
     trs = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in row) + "</tr>" for row in body)
-    return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>'
+    return f'<div class="scroll"><table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table></div>'
 
 
 def _time(t: float | None) -> str:
@@ -217,8 +217,9 @@ _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;margin:1.5em auto;max-width:1200px;
 padding:0 1em;color:#222;line-height:1.4}
 h1{font-size:1.5em;margin-bottom:.2em} h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ddd}
-.meta{color:#666;font-size:.9em} table{border-collapse:collapse;font-size:.85em;margin:.6em 0}
-th,td{border:1px solid #ddd;padding:.25em .5em;text-align:left;vertical-align:top} th{background:#f3f3f0}
+.meta{color:#666;font-size:.9em} table{border-collapse:collapse;font-size:.8em;margin:.6em 0}
+th,td{border:1px solid #ddd;padding:.25em .5em;text-align:left;vertical-align:top}
+td:nth-child(n+4){white-space:nowrap} .scroll{overflow-x:auto} th{background:#f3f3f0}
 tbody tr:nth-child(even){background:#fafaf8} img{max-width:100%;height:auto;display:block;margin:.6em 0;
 border:1px solid #eee} code.cmd{font-size:.85em;white-space:pre-wrap;word-break:break-all} .note{color:#555;
 font-size:.9em} .row{display:flex;flex-wrap:wrap;gap:.6em} .row img{flex:1 1 30%;min-width:300px;

@@ -55,6 +55,20 @@ def _check(path: Path, size: tuple[int, int], fps: float) -> None:
             raise VideoError(f"an MP4's width and height must be even (H.264, yuv420p), got {size[0]} x {size[1]}")
 
 
+def _check_writable(path: Path) -> None:
+    """Make the folder and try a file in it, so a path that cannot be written fails before anything runs."""
+    import tempfile
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=".immunav-", suffix=path.suffix):
+            pass
+    except OSError as exc:
+        raise VideoError(f"cannot write a video in {str(path.parent)!r}: {exc.strerror or exc}") from None
+    if path.is_dir():
+        raise VideoError(f"{str(path)!r} is a folder")
+
+
 def _writer(path: Path, fps: float) -> Any:
     import imageio.v2 as iio
 
@@ -110,6 +124,7 @@ class VideoRecorder:
         self.path = Path(path)
         self.size = (int(size[0]), int(size[1]))
         _check(self.path, self.size, fps)
+        _check_writable(self.path)
         if not 0 < speed < math.inf:
             raise VideoError(f"speed must be a finite number > 0, got {speed}")
         self.fps, self.laser, self.speed = float(fps), laser, float(speed)
