@@ -205,7 +205,9 @@ def trajectory_figure(records: Sequence[dict[str, Any]], arena: Arena, title: st
     rows = -(-len(shown) // cols)
     b = arena.bounds
     aspect = (b.ymax - b.ymin) / (b.xmax - b.xmin)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols + 1.8, 3.3 * aspect * rows + 0.8), squeeze=False)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(3.3 * cols + 2.0, 3.3 * aspect * rows + 0.8), squeeze=False, layout="constrained"
+    )
     used: set[int] = set()
     collided = False
     for ax, cyc in zip(axes.flat, shown):
@@ -243,10 +245,9 @@ def trajectory_figure(records: Sequence[dict[str, Any]], arena: Arena, title: st
     ]
     if collided:
         handles.append(Line2D([], [], marker="x", ls="", mew=2, color="red", label="collision"))
-    fig.legend(handles=handles, loc="center right", fontsize=7, frameon=False)
+    fig.legend(handles=handles, loc="outside right center", fontsize=7, frameon=False)
     more = f" ({len(shown)} of {len(cycles)} cycles)" if len(shown) < len(cycles) else ""
     fig.suptitle((title + more).strip(), fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1 - 1.6 / (3.3 * cols + 1.8), 1))
     return fig
 
 
