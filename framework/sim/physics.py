@@ -28,6 +28,7 @@ if TYPE_CHECKING:
 
 __all__ = ["PhysicsClient", "Bodies", "DisplayError"]
 
+_PARK = 1.0e4  # m: where kinematic robots that have left the world wait, far from any arena
 _COLOURS = {"wall": [0.75, 0.75, 0.72, 1], "door_frame": [0.55, 0.35, 0.2, 1], "obstacle": [0.3, 0.6, 0.3, 1]}
 
 
@@ -48,9 +49,15 @@ class Bodies:
 class PhysicsClient:
     """A PyBullet client of its own, configured by a :class:`~.world.WorldConfig`; connects on first use."""
 
-    def __init__(self, config: WorldConfig) -> None:
+    def __init__(self, config: WorldConfig, reuse_bodies: bool = True) -> None:
         self.config = config
+        self.reuse_bodies = reuse_bodies
         self._id: int | None = None
+        self._bodies: Bodies | None = None
+        self._static: tuple | None = None  # what the static bodies were built from: (boxes, cylinders, robots)
+        self._present: set[int] = set()  # indices of the robots whose bodies exist
+        self._shapes: dict[str, int] = {}  # the robots' shape ids, shared by every robot body of this client
+        self._parked: set[int] = set()  # kinematic robots moved out of the arena
 
     @property
     def id(self) -> int:
@@ -72,10 +79,90 @@ class PhysicsClient:
             )
         return p.connect(p.GUI if self.config.gui else p.DIRECT)
 
+    def remove_robot(self, i: int) -> None:
+        """Take robot i's body out of the arena (it has left the world). A wheeled body is removed (a later
+        :meth:`rebuild` builds it again); a kinematic body, which is never stepped, is parked far outside the
+        arena, to be put back in place by the next :meth:`rebuild`."""
+        if self._bodies is None or i not in self._present:
+            return
+        self._present.discard(i)
+        bid = self._bodies.robots[i]
+        if self.config.motion == "kinematic":
+            p.resetBasePositionAndOrientation(
+                bid, [_PARK + 10.0 * i, _PARK, 0.0], [0, 0, 0, 1], physicsClientId=self.id
+            )
+            self._parked.add(i)
+        else:
+            p.removeBody(bid, physicsClientId=self.id)
+
     def rebuild(self, arena: Arena, poses: np.ndarray) -> Bodies:
+        """The client holding ``arena`` with one robot at each of ``poses`` (N, 3), as if built from nothing.
+
+        When the client already holds the same static geometry (and ``reuse_bodies``), only the robots are
+        reset: wheeled bodies are removed and built again (~1.3 ms instead of ~4–5 ms for one-door-v0),
+        kinematic bodies are moved to their new poses; otherwise the client is cleared (``resetSimulation``) and
+        everything is built. All give bit-identical runs: a wheeled body built anew has fresh contact caches, and
+        a kinematic body is only ever read by geometric queries. (Resetting a wheeled body's pose, velocities
+        and joints in place does not: some of PyBullet's state survives, e.g. contact manifolds with warm-start
+        impulses; replays diverged in 5 of 12 seeds with contacts, and in 7 of 12 without, even with its
+        collision filters reset and its links put to sleep while waiting.)
+        """
+        poses = np.asarray(poses, dtype=float)
+        key = (arena.boxes, arena.cylinders, len(poses))
+        if self.reuse_bodies and self._bodies is not None and key == self._static:
+            return self._respawn(self._bodies, poses)
+        self._bodies = self._full(arena, poses)
+        self._static = key
+        self._present = set(range(len(poses)))
+        self._parked = set()
+        return self._bodies
+
+    def _respawn(self, bodies: Bodies, poses: np.ndarray) -> Bodies:
+        """Every robot at ``poses``: kinematic bodies are moved there (only geometric queries ever read them);
+        wheeled bodies that remain are removed and every robot is built again, in index order."""
+        cid = self.id
+        if self.config.motion == "kinematic":
+            z = self.config.robot.base_z
+            for bid, (x, y, yaw) in zip(bodies.robots, poses):
+                p.resetBasePositionAndOrientation(
+                    bid, [x, y, z], p.getQuaternionFromEuler([0, 0, yaw]), physicsClientId=cid
+                )
+            self._present = set(range(len(poses)))
+            self._parked.clear()
+            return bodies
+        for i in sorted(self._present):
+            p.removeBody(bodies.robots[i], physicsClientId=cid)
+        for bid in bodies.robots:
+            del bodies.names[bid], bodies.robot_index[bid]
+        bodies.robots.clear()
+        self._add_robots(bodies, poses)
+        self._present = set(range(len(poses)))
+        return bodies
+
+    def _add_robots(self, bodies: Bodies, poses: np.ndarray) -> None:
+        cfg, cid = self.config, self.id
+        build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
+        for i, (x, y, yaw) in enumerate(poses):
+            bid = build(cid, cfg.robot, float(x), float(y), float(yaw), self._shapes)
+            bodies.robots.append(bid)
+            bodies.names[bid] = f"robot_{i}"
+            bodies.robot_index[bid] = i
+        if cfg.motion == "dynamic":
+            for bid in bodies.robots:
+                p.setJointMotorControlArray(
+                    bid,
+                    [0, 1],
+                    p.VELOCITY_CONTROL,
+                    targetVelocities=[0, 0],
+                    forces=[cfg.robot.motor_force] * 2,
+                    physicsClientId=cid,
+                )
+
+    def _full(self, arena: Arena, poses: np.ndarray) -> Bodies:
         """Clear the client and build ``arena`` with one robot at each of ``poses`` (N, 3)."""
         cfg, cid = self.config, self.id
         p.resetSimulation(physicsClientId=cid)
+        self._shapes = {}  # shape ids die with the simulation
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
         p.setPhysicsEngineParameter(
             fixedTimeStep=cfg.dt, numSolverIterations=cfg.solver_iterations, physicsClientId=cid
@@ -96,22 +183,7 @@ class PhysicsClient:
             )
             bid = p.createMultiBody(0, col, vis, basePosition=[c.cx, c.cy, c.height / 2], physicsClientId=cid)
             bodies.names[bid] = c.name
-        build = build_wheeled_body if cfg.motion == "dynamic" else build_kinematic_body
-        for i, (x, y, yaw) in enumerate(np.asarray(poses, dtype=float)):
-            bid = build(cid, cfg.robot, float(x), float(y), float(yaw))
-            bodies.robots.append(bid)
-            bodies.names[bid] = f"robot_{i}"
-            bodies.robot_index[bid] = i
-        if cfg.motion == "dynamic":
-            for bid in bodies.robots:
-                p.setJointMotorControlArray(
-                    bid,
-                    [0, 1],
-                    p.VELOCITY_CONTROL,
-                    targetVelocities=[0, 0],
-                    forces=[cfg.robot.motor_force] * 2,
-                    physicsClientId=cid,
-                )
+        self._add_robots(bodies, poses)
         return bodies
 
     def close(self) -> None:
@@ -122,6 +194,8 @@ class PhysicsClient:
             except p.error:  # already gone (e.g. the GUI window was closed)
                 pass
             self._id = None
+            self._bodies = None
+            self._static = None
 
     def __enter__(self) -> PhysicsClient:
         return self

@@ -4,7 +4,8 @@ A :class:`World` advances one *control period* per :meth:`World.step`: it applie
 command (with the seeded wheel noise), advances physics, detects collisions, updates odometry, path length and
 goal progress. :meth:`World.sense` casts laser and sonar for every active robot in one batch. Connecting and
 building the bodies is :class:`~.physics.PhysicsClient`'s; :meth:`World.reset` rebuilds them from the arena
-description (bit-identical replays, unlike PyBullet's ``saveState``/``restoreState``). A world is a context
+description (bit-identical replays, unlike PyBullet's ``saveState``/``restoreState``), keeping the static bodies
+when the arena's geometry is unchanged (``reuse_bodies``; replays stay bit-identical). A world is a context
 manager; :meth:`World.close` disconnects and is safe to call twice.
 """
 
@@ -126,13 +127,13 @@ class RobotState:
 class World:
     """N robots in one arena, in one PyBullet client of their own."""
 
-    def __init__(self, config: WorldConfig | None = None, n_robots: int = 1) -> None:
+    def __init__(self, config: WorldConfig | None = None, n_robots: int = 1, reuse_bodies: bool = True) -> None:
         if n_robots < 1:
             raise ValueError(f"n_robots must be >= 1, got {n_robots}")
         self.config = config or WorldConfig()
         self.n_robots = n_robots
         self.layout = SensorLayout(self.config.laser, self.config.sonar)
-        self.physics = PhysicsClient(self.config)
+        self.physics = PhysicsClient(self.config, reuse_bodies)
         self.arena: Arena | None = None
         self.rng = np.random.default_rng(0)
         self.time = 0.0
@@ -205,15 +206,23 @@ class World:
         out: list[Readings | None] = [None] * self.n_robots
         if not idx:
             return out
-        poses = self._poses if len(idx) == self.n_robots else self._poses[idx]
+        everyone = len(idx) == self.n_robots
+        poses = self._poses if everyone else self._poses[idx]
         rs = self.config.robot.radius
         clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[: len(idx)])
-        self._clear[idx] = clear
+        if everyone:
+            self._clear[:] = clear
+        else:
+            self._clear[idx] = clear
         lay = self.layout
         if self.config.sensing == "planar":
             ranges = _k.cast_rays(
-                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, len(idx) > 1
+                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, False
             )
+            if len(idx) > 1:  # the other robots' discs, culled by distance and angle (not n² × rays)
+                _k.robots_block_rays(
+                    ranges, poses, lay.cos_off, lay.sin_off, lay.sorted_off, lay.order, rs, lay.cast_range
+                )
         else:
             self.sync_bodies()
             ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
@@ -239,7 +248,8 @@ class World:
         cfg = self.config
         vmax = cfg.robot.max_wheel_speed
         cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
-        np.clip(cmd, -vmax, vmax, out=cmd)
+        np.minimum(cmd, vmax, out=cmd)  # np.clip, at a fifth of its cost on (N, 2)
+        np.maximum(cmd, -vmax, out=cmd)
         if cfg.wheel_noise > 0:
             cmd *= 1.0 + cfg.wheel_noise * self.rng.standard_normal(cmd.shape)
         idx = self._active
@@ -419,7 +429,7 @@ class World:
             st.active = False
             self._active.remove(i)
             self._stale.discard(i)
-            p.removeBody(self._bodies[i], physicsClientId=self.client)
+            self.physics.remove_robot(i)
 
 
 def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> tuple[float, float, float]:
