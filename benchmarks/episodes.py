@@ -39,10 +39,10 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import pybullet as p
-
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework.batch import progress_bar
 from immunav.framework.runner.episode import run_cycles, run_episode
+from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
 TARGETS = {
     "ratio_to_bare_dynamic": (">=", 0.65),
@@ -155,7 +155,7 @@ def _rss_mb() -> float:
     return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024
 
 
-def _memory(dyn: Simulation, kin: Simulation, episodes: int) -> dict:
+def _memory(dyn: Simulation, kin: Simulation, episodes: int, bar=None) -> dict:
     reg = arbiters()
     sims = (dyn, kin)
     for i in range(200):
@@ -166,6 +166,8 @@ def _memory(dyn: Simulation, kin: Simulation, episodes: int) -> dict:
     for i in range(episodes):
         s = sims[i % 2]
         run_episode(s.scenario, reg.create("idiotypic"), 100_000 + i, s.config, sim=s)
+        if bar is not None and i % 100 == 99:
+            bar.update(1)
     return {
         "memory_episodes": episodes,
         "rss_before_mb": round(before, 1),
@@ -175,8 +177,11 @@ def _memory(dyn: Simulation, kin: Simulation, episodes: int) -> dict:
     }
 
 
-def run(seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: int = 10_000) -> dict:
-    """Measure everything in the module docstring; returns the figures."""
+def run(
+    seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: int = 10_000, progress: bool = False
+) -> dict:
+    """Measure everything in the module docstring; returns the figures (``progress``: a bar on a terminal)."""
+    bar = progress_bar(repeats + memory_episodes // 100, "episodes", enabled=progress, unit="step")
     scenario = scenarios().create("one-door")
     ids = list(range(seeds))
     dyn = Simulation(scenario, 1, _config("dynamic"))
@@ -206,10 +211,12 @@ def run(seeds: int = 100, repeats: int = 3, cycles: int = 10, memory_episodes: i
                 for seed in ids[:n_runs]:
                     run_cycles(scenario, arbiters().create("idiotypic"), seed, sim.config, sim=sim)
                 rates[key].append(n_runs / (time.perf_counter() - t0))
+            bar.update(1)
         world_ms, setup_ms = _setup_ms(dyn, ids)
         decision = _decision_us(dyn, observations)
-        memory = _memory(dyn, kin, memory_episodes) if memory_episodes else {}
+        memory = _memory(dyn, kin, memory_episodes, bar) if memory_episodes else {}
     finally:
+        bar.close()
         for s in (dyn, kin, dyn_c, kin_c):
             s.close()
     med = {k: statistics.median(v) for k, v in rates.items()}
@@ -281,7 +288,7 @@ def main(argv: list[str] | None = None) -> None:
             ap.error(f"--{name} must be >= 1, got {getattr(a, name)}")
     if a.memory_episodes < 0:
         ap.error(f"--memory-episodes must be >= 0, got {a.memory_episodes}")
-    res = run(a.seeds, a.repeats, a.cycles, a.memory_episodes)
+    res = run(a.seeds, a.repeats, a.cycles, a.memory_episodes, progress=not a.json)  # a bar on a terminal only
     print(json.dumps(res) if a.json else format_result(res))
 
 
