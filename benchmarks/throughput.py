@@ -35,9 +35,9 @@ import statistics
 import time
 from dataclasses import replace
 
-import pybullet as p
-
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework.batch import progress_bar
+from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
 MULTI_TARGETS = {16: {"dynamic": 10.0, "kinematic": 100.0}, 64: {"dynamic": 3.0, "kinematic": 20.0}}
@@ -84,7 +84,7 @@ def _bare(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[floa
     return sim_s, time.perf_counter() - t0
 
 
-def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 120.0) -> dict:
+def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 120.0, progress: bool = False) -> dict:
     """Measure the three loops; returns the figures (RTFs are medians over ``repeats``)."""
     scenario = scenarios().create("one-door")
     arbiter = arbiters().create("random")
@@ -100,6 +100,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     sim_s = 0.0
     try:
         _full(kin, arbiter, seeds[:1], None)  # warm-up: compiles the numba kernels (cached on disk after)
+        bar = progress_bar(repeats, "throughput", enabled=progress, unit="repeat")
         for _ in range(repeats):
             recorded: list = []
             s, w = _full(dyn, arbiter, seeds, recorded)
@@ -118,6 +119,8 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
             i_bare.append(s / w)
             s, w = _full(kin, immune, seeds, None)
             i_kin.append(s / w)
+            bar.update(1)
+        bar.close()
     finally:
         dyn.close()
         kin.close()
@@ -140,10 +143,13 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     return out
 
 
-def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0) -> dict:
+def run_multi(
+    robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0, progress: bool = False
+) -> dict:
     """RTF and robot-seconds per wall second for N robots in swarm-v0, per motion mode (medians)."""
     scenario = scenarios().create("swarm-v0")
     out: dict = {}
+    bar = progress_bar(2 * len(robots) * repeats, "robots", enabled=progress, unit="run")
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
@@ -166,6 +172,7 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
                     wall = time.perf_counter() - t0
                     rtfs.append(sim.time / wall)
                     robot_s.append(active_s / wall)
+                    bar.update(1)
             finally:
                 sim.close()
             rows.append({"robots": n, "rtf": statistics.median(rtfs), "robot_s_per_s": statistics.median(robot_s)})
@@ -178,6 +185,7 @@ def run_multi(robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: 
                 r["meets_rtf_target"] = r["rtf"] >= target
         rows[-1]["meets_scaling_target"] = rows[-1]["scaling"] >= SCALING_TARGET
         out[motion] = rows
+    bar.close()
     return out
 
 
@@ -242,9 +250,9 @@ def main(argv: list[str] | None = None) -> None:
             ap.error(f"--robots takes whole numbers separated by commas, got {a.robots!r}")
         if not robots or min(robots) < 1 or max(robots) > MAX_ROBOTS:
             ap.error(f"--robots: each count must be in 1..{MAX_ROBOTS} (swarm-v0 holds {MAX_ROBOTS}), got {a.robots!r}")
-    res = run(a.episodes, a.repeats, a.seed, a.time_limit)
+    res = run(a.episodes, a.repeats, a.seed, a.time_limit, progress=not a.json)  # bars on a terminal only
     if robots:
-        res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed)
+        res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed, progress=not a.json)
     if a.json:
         print(json.dumps(res))
     else:

@@ -68,7 +68,7 @@ def run_team(a: argparse.Namespace) -> int:
     from ..runner.episode import run_cycles
     from ..runner.teams import team_metrics
     from .options import make_simulation, sim_config_from_args
-    from .run import _TraceWriter
+    from .run import _header, _TraceWriter
 
     cfg = sim_config_from_args(a)
     specs = _team_of(a)
@@ -76,7 +76,7 @@ def run_team(a: argparse.Namespace) -> int:
     ids = [arbiters().resolve(name) for name, _ in parsed]
     scen = scenarios().create(a.scenario, parse_options(a.scenario_opt))
     sim = make_simulation(scen, cfg, len(specs))
-    trace = _TraceWriter(a.trace) if a.trace else None
+    trace = _TraceWriter(a.trace, {**_header(a, cfg), "team": list(specs)}) if a.trace else None
     results = []
     try:
         for seed in range(a.seed, a.seed + a.episodes):
