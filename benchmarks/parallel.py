@@ -42,7 +42,7 @@ def _measure(jobs: list[dict], workers: int) -> dict:
     return {
         "workers": workers,
         "episodes": len(jobs),
-        "wall_s": round(wall, 3),
+        "wall_s": round(wall, 6),
         "startup_s": round(startup, 3),
         "episodes_per_s": round(len(jobs) / wall, 3),
         "simulated_s_per_s": round(sim_s / wall, 1),

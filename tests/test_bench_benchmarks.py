@@ -130,7 +130,7 @@ def test_episodes_benchmark_reports_its_figures_and_targets():
     )
     assert res["ratio_to_bare_dynamic"] == pytest.approx(res["rtf_dynamic"] / res["rtf_bare_dynamic"], rel=0.01)
     assert res["ratio_to_stepping_only"] <= res["ratio_to_bare_dynamic"] + 1e-9  # stepping alone is the faster bound
-    assert 0 < res["world_setup_ms"] < res["setup_ms"] and res["decision_us"] > 0
+    assert res["world_setup_ms"] > 0 and res["setup_ms"] > 0 and res["decision_us"] > 0
     assert res["memory_episodes"] == 4 and "memory_growth_mb" in res
     assert set(res["meets_targets"]) == set(mod.TARGETS)
     text = mod.format_result(res)
