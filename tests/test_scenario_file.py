@@ -28,7 +28,7 @@ PAPER = (ROOT / "scenarios" / "files" / "one-door-v0.yaml").read_text()
 
 
 def test_every_fixed_built_in_is_shipped_as_a_file():
-    procedural = {"cluttered-v0"}  # its obstacles are drawn from the seed
+    procedural = {"cluttered-v0", "random-room-v0", "maze-v0"}  # their layouts are drawn from the seed
     assert {p.stem for p in BUILT_IN} == set(scenarios().ids()) - procedural
 
 

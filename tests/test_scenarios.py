@@ -189,3 +189,41 @@ def test_swarm_holds_64_robots_that_see_each_other_and_pass_through_any_door():
             while not sim.done():
                 sim.step(wheels={0: np.array([8.0, 8.0])})
             assert sim.passed(0), x
+
+
+@pytest.mark.parametrize("name", ["random-room-v0", "maze-v0"])
+def test_procedural_families_are_deterministic_per_seed_and_always_solvable(name):
+    from immunav.framework import RobotSpec
+    from immunav.framework.sim.geometry import unreachable_stages
+
+    sc = scenarios().create(name)
+    radius = RobotSpec().radius
+    arenas = [sc.make_arena(np.random.default_rng(s)) for s in range(200)]
+    assert sc.make_arena(np.random.default_rng(17)) == arenas[17]  # one seed, one layout
+    assert len(set(arenas)) > (150 if name == "random-room-v0" else 20)  # the seeds draw different layouts
+    for s, arena in enumerate(arenas):
+        assert not unreachable_stages(arena, radius, start_clearance=sc.start_clearance), (name, s)
+        assert all(w >= 2 * radius + 0.02 for *_, w, _yaw in arena.doors), (name, s)
+    if name == "random-room-v0":
+        c = sc.config
+        sides = {round(arena.doors[0][3], 3) for arena in arenas}
+        assert len(sides) == 4  # doors in all four walls
+        obstacles = [sum(b.kind == "obstacle" for b in a.boxes) + len(a.cylinders) for a in arenas]
+        assert min(obstacles) == 0 and max(obstacles) == c.max_obstacles
+        widths = [a.bounds.xmax - a.bounds.xmin for a in arenas]
+        assert min(widths) >= c.min_side and max(widths) <= c.max_side + 0.6  # inside plus walls and the goal strip
+
+
+def test_a_robot_passes_a_maze_by_its_exit():
+    """Scripted through the drawn passages: the goal is reached through the exit only."""
+    from immunav.framework import SimConfig, Simulation
+
+    sc = scenarios().create("maze-v0")
+    with Simulation(sc, 1, SimConfig(time_limit=20.0)) as sim:
+        sim.reset(0)
+        x, y, width, _ = sim.arena.doors[0]
+        assert width == pytest.approx(0.22) and y > 0.7  # the exit is in the north wall
+        sim.place(np.array([[x, y - 0.15, np.pi / 2]]))  # in the top-row cell below the exit, facing it
+        while not sim.done():
+            sim.step(wheels={0: np.array([8.0, 8.0])})
+        assert sim.passed(0)

@@ -19,6 +19,7 @@ arena) names a door too narrow for the robot actually simulated or a start regio
 
 from __future__ import annotations
 
+import functools
 import itertools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -45,14 +46,21 @@ def min_door_width(radius: float | None = None) -> float:
 
 def impassable(arena: Arena, radius: float, *, start_clearance: float = 0.0) -> list[str]:
     """Why no robot of ``radius`` can do the task in ``arena``, as messages (empty: it can): every recorded door
-    narrower than :func:`min_door_width`, else what :func:`~.geometry.unreachable_stages` finds."""
+    narrower than :func:`min_door_width`, else what :func:`~.geometry.unreachable_stages` finds. Remembered for
+    the last 256 (arena, radius, clearance): a seeded family that checks its layout and the simulation that
+    checks it again at reset pay once."""
+    return list(_impassable(arena, float(radius), float(start_clearance)))
+
+
+@functools.lru_cache(maxsize=256)
+def _impassable(arena: Arena, radius: float, start_clearance: float) -> tuple[str, ...]:
     narrow = [
         f"door {k} at ({x:.2f}, {y:.2f}) is {w:g} m wide, narrower than the robot's diameter ({2 * radius:g} m) "
         f"plus {DOOR_MARGIN_M} m"
         for k, (x, y, w, _yaw) in enumerate(arena.doors)
         if w < min_door_width(radius) - 1e-12
     ]
-    return narrow or unreachable_stages(arena, radius, start_clearance=start_clearance)
+    return tuple(narrow or unreachable_stages(arena, radius, start_clearance=start_clearance))
 
 
 class ScenarioError(ValueError):

@@ -10,7 +10,6 @@ layout, the start poses, the world's noise and each robot's arbiter, so one seed
 
 from __future__ import annotations
 
-import functools
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -361,9 +360,8 @@ class Simulation:
         return not self.active() or self.truncated
 
 
-@functools.lru_cache(maxsize=256)
-def _passability(arena: Arena, radius: float, start_clearance: float) -> tuple[str, ...]:
-    return tuple(impassable(arena, radius, start_clearance=start_clearance))
+def _passability(arena: Arena, radius: float, start_clearance: float) -> list[str]:
+    return impassable(arena, radius, start_clearance=start_clearance)  # remembered there
 
 
 def antigen_names(flags: np.ndarray) -> list[str]:
