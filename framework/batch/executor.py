@@ -1,4 +1,4 @@
-"""Run many independent tasks on local worker processes or Ray, behind one small interface.
+"""Run many independent tasks on local worker processes or Ray, behind one small interface, surviving the workers.
 
 An :class:`Executor` takes a picklable top-level function and an iterable of arguments and yields an
 :class:`Outcome` for each, in completion order, so a caller can store results as they arrive. The batch runner
@@ -6,28 +6,74 @@ uses it for episodes; an offline optimiser can use it for candidate evaluations.
 :class:`ProcessExecutor` is :class:`concurrent.futures.ProcessPoolExecutor` (``spawn`` or ``forkserver``, never
 ``fork``: a PyBullet client must not be forked after it connects), :class:`RayExecutor` is Ray tasks. Both keep
 at most ``2 × workers`` tasks in flight, so a stop (an error, Ctrl-C) leaves little work behind.
+
+What a task cannot take down (``docs/batch.md``):
+
+- **A worker that dies** (``os._exit``, a segfault, the OOM killer) fails its own task only. A process pool
+  breaks as a whole when one worker dies and fails every task in flight; the pool is rebuilt, the tasks that were
+  queued go again, and the few that may have been running are each re-run *alone*: one that kills its worker
+  alone is the culprit (``worker process died …``), the others succeed. Ray does this itself.
+- **A task that overruns** its wall-clock ``timeout`` is stopped inside its worker by ``SIGALRM`` (the worker
+  lives on) and fails with ``timed out …``; one stuck where Python signals cannot reach it is stopped from the
+  parent ``_GRACE_S`` seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
+- **The parent's death**: a local worker sets ``PR_SET_PDEATHSIG`` (Linux, through ``ctypes``) in its
+  initializer, so the kernel kills it with SIGKILL the moment the parent dies, even if it is stuck in C code
+  holding the GIL (where a watchdog thread could never run; elsewhere a thread polling ``os.getppid()`` is the
+  fallback). Ray's processes are the children of Ray's own daemons, out of reach of that; a small reaper
+  process (:mod:`.reaper`) watches the parent and kills them. Workers ignore SIGINT: Ctrl-C is the parent's to
+  handle, and a stopping parent kills its workers (:meth:`Executor.terminate`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import ctypes.util
+import functools
 import logging
 import multiprocessing
 import os
+import signal
+import socket
+import sys
+import threading
+import time
 from abc import ABC, abstractmethod
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
-__all__ = ["Executor", "Outcome", "ProcessExecutor", "RayExecutor", "make_executor", "default_workers", "BackendError"]
+__all__ = [
+    "Executor",
+    "Outcome",
+    "ProcessExecutor",
+    "RayExecutor",
+    "make_executor",
+    "default_workers",
+    "BackendError",
+    "TaskTimeout",
+]
 
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
+Timeout = float | Callable[[Any], float | None] | None
+
+_POLL_S = 0.5  # how often the parent looks at the clock while it waits
+_GRACE_S = 10.0  # after a task's timeout, how long its worker has to stop it before the parent kills the worker
+_PR_SET_PDEATHSIG = 1
 
 
 class BackendError(RuntimeError):
     """A backend that cannot start (Ray not installed, a cluster address that does not answer, ...)."""
+
+
+class TaskTimeout(BaseException):
+    """Raised inside a worker when its task overruns its wall-clock limit (a ``BaseException``, so a task's own
+    ``except Exception`` cannot swallow it; it is re-raised every second until the task gives up)."""
 
 
 @dataclass
@@ -51,30 +97,157 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+# ---------------------------------------------------------------------------------------------- in the worker
+def _on_alarm(signum: int, frame: object) -> None:
+    raise TaskTimeout()
+
+
+def _call(fn: Callable[[Any], Any], limit: float | None, item: Any) -> Any:
+    """Run ``fn(item)`` in a worker, stopped by ``SIGALRM`` after ``limit`` seconds (then every second)."""
+    if limit is None or threading.current_thread() is not threading.main_thread():
+        return fn(item)
+    previous = signal.signal(signal.SIGALRM, _on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, limit, 1.0)
+    try:
+        return fn(item)
+    except TaskTimeout:
+        raise TaskTimeout(f"timed out: still running after {limit:g} s of wall-clock time") from None
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _die_with_parent(parent: int) -> None:
+    """Make this process end when ``parent`` does: ``PR_SET_PDEATHSIG`` on Linux, else a polling thread."""
+    done = False
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+            done = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        except (OSError, AttributeError):
+            done = False
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+    if not done:
+
+        def watch() -> None:
+            while os.getppid() == parent:
+                time.sleep(1.0)
+            os._exit(1)
+
+        threading.Thread(target=watch, name="immunav-parent-watch", daemon=True).start()
+
+
+def _worker_init(parent: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent decides
+    _die_with_parent(parent)
+
+
+def _died(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "worker process died"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        return f"worker process died (killed by {name})"
+    return f"worker process died (exit code {exitcode})"
+
+
+# ---------------------------------------------------------------------------------------------- the parent's loop
+@dataclass
+class _Flight:
+    item: Any
+    limit: float | None
+    alone: bool = False  # re-run alone after a broken pool: its worker's death is its own
+    started: float | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
 class Executor(ABC):
     """Runs ``fn(item)`` for every item, concurrently; ``name`` is what a results row records as its backend."""
 
     name = "?"
     workers = 1
 
-    def imap_unordered(self, fn: Callable[[T], Any], items: Iterable[T]) -> Iterator[Outcome[T]]:
-        """Yield one :class:`Outcome` per item as each finishes, with at most ``2 × workers`` in flight. Closing
-        the iterator early cancels the rest."""
-        pending: dict[Any, T] = {}
-        it = iter(items)
+    def imap_unordered(
+        self, fn: Callable[[T], Any], items: Iterable[T], *, timeout: Timeout = None
+    ) -> Iterator[Outcome[T]]:
+        """Yield one :class:`Outcome` per item as each finishes, with at most ``2 × workers`` in flight.
+
+        ``timeout``: wall-clock seconds a task may run (a number, or a function of the item; None: no limit).
+        Closing the iterator early cancels the rest.
+        """
+        limit_of = timeout if callable(timeout) else (lambda _item: timeout)
+        fresh = iter(items)
+        again: deque[Any] = deque()  # in flight when a pool broke, not suspected: they go again first
+        alone: deque[Any] = deque()  # may have broken it: each re-run by itself
+        pending: dict[Any, _Flight] = {}
         window = 2 * self.workers
         try:
             while True:
-                for item in it:
-                    pending[self._submit(fn, item)] = item
-                    if len(pending) >= window:
+                while len(pending) < window:
+                    if alone:
+                        if pending:
+                            break
+                        item, solo = alone.popleft(), True
+                    elif again:
+                        item, solo = again.popleft(), False
+                    else:
+                        item = next(fresh, _END)
+                        if item is _END:
+                            break
+                        solo = False
+                    limit = limit_of(item)
+                    pending[self._submit(functools.partial(_call, fn, limit), item)] = _Flight(item, limit, solo)
+                    if solo:
                         break
                 if not pending:
                     return
-                for handle in self._wait(list(pending)):
-                    item = pending.pop(handle)
-                    value, error = self._result(handle)
-                    yield Outcome(item, value, error)
+                done = self._wait(list(pending), _POLL_S)
+                now = time.monotonic()
+                for flight in list(pending.values())[: self.workers]:  # FIFO: the oldest ones are running
+                    if flight.started is None:
+                        flight.started = now
+                lost: list[_Flight] = []
+                for handle in done:
+                    flight = pending.pop(handle)
+                    value, error, broken = self._result(handle)
+                    if broken:
+                        lost.append(flight)
+                    else:
+                        yield Outcome(flight.item, value, error)
+                if lost:
+                    lost += list(pending.values())  # the pool is gone: whatever was on it is lost too
+                    pending.clear()
+                    lost.sort(key=lambda f: f.started if f.started is not None else float("inf"))
+                    cause = self._recover()
+                    if len(lost) == 1 and lost[0].alone:
+                        yield Outcome(lost[0].item, None, cause)
+                    else:
+                        suspects = lost[: self.workers + 1]  # those that can have been running, and one in transit
+                        log.warning("%s; re-running %d task(s) one at a time to find which", cause, len(suspects))
+                        alone.extend(f.item for f in suspects)
+                        again.extendleft(f.item for f in reversed(lost[self.workers + 1 :]))
+                    continue
+                for handle, flight in list(pending.items()):
+                    if (
+                        flight.limit is not None
+                        and flight.started is not None
+                        and now - flight.started > flight.limit + _GRACE_S
+                    ):
+                        pending.pop(handle)
+                        others = self._stop(handle, list(pending))
+                        yield Outcome(
+                            flight.item,
+                            None,
+                            f"TaskTimeout: timed out: still running after {flight.limit:g} s of wall-clock "
+                            f"time, and did not stop: its worker was killed",
+                        )
+                        for h in reversed(others):  # lost with the killed worker: innocent, they go again
+                            again.appendleft(pending.pop(h).item)
+                        break  # the rest of ``pending`` may have changed
         finally:
             for handle in pending:
                 self._cancel(handle)
@@ -84,29 +257,49 @@ class Executor(ABC):
         """Start ``fn(item)``; returns a handle."""
 
     @abstractmethod
-    def _wait(self, handles: list[Any]) -> list[Any]:
-        """Block until at least one of ``handles`` has finished; returns those that have."""
+    def _wait(self, handles: list[Any], timeout: float) -> list[Any]:
+        """Wait up to ``timeout`` seconds for some of ``handles`` to finish; returns those that have."""
 
     @abstractmethod
-    def _result(self, handle: Any) -> tuple[Any, str | None]:
-        """(value, None) for a finished task, or (None, "Type: message") if it raised."""
+    def _result(self, handle: Any) -> tuple[Any, str | None, bool]:
+        """(value, None, False) for a finished task, (None, "Type: message", False) if it raised, or
+        (None, why, True) if its worker (and with it every task in flight) was lost."""
+
+    def _recover(self) -> str:
+        """After a lost worker: make the backend usable again; returns what happened, for the culprit's record."""
+        return "worker lost"
+
+    def _stop(self, handle: Any, others: list[Any]) -> list[Any]:
+        """Stop a task that overran its limit by force; returns those of ``others`` that were lost with it."""
+        self._cancel(handle)
+        return []
 
     @abstractmethod
     def _cancel(self, handle: Any) -> None:
         """Cancel a task that has not finished."""
 
     def close(self) -> None:  # noqa: B027 - optional: an executor with nothing to release needs no override
-        """Release the workers; safe to call twice."""
+        """Release the workers once their tasks are done; safe to call twice."""
+
+    def terminate(self) -> None:
+        """Stop the workers now, abandoning what runs (after an error or a signal); safe to call twice."""
+        self.close()
 
     def __enter__(self) -> Executor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.terminate()
+
+
+_END = object()
 
 
 class ProcessExecutor(Executor):
-    """Local worker processes (:class:`~concurrent.futures.ProcessPoolExecutor`)."""
+    """Local worker processes (:class:`~concurrent.futures.ProcessPoolExecutor`), rebuilt when one dies."""
 
     name = "process"
 
@@ -117,29 +310,128 @@ class ProcessExecutor(Executor):
                 f"got {start_method!r}"
             )
         self.workers = workers or default_workers()
-        self._pool: ProcessPoolExecutor | None = ProcessPoolExecutor(
-            self.workers, mp_context=multiprocessing.get_context(start_method)
+        self._context = multiprocessing.get_context(start_method)
+        self._pool: ProcessPoolExecutor | None = self._new_pool()
+        self._seen: dict[int, Any] = {}  # pid -> Process, to tell how a lost worker ended
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(
+            self.workers, mp_context=self._context, initializer=_worker_init, initargs=(os.getpid(),)
         )
+
+    def _processes(self) -> dict[int, Any]:
+        return dict(getattr(self._pool, "_processes", None) or {})
 
     def _submit(self, fn: Callable[[T], Any], item: T) -> Future:
         if self._pool is None:
             raise RuntimeError("the executor is closed")
-        return self._pool.submit(fn, item)
+        future = self._pool.submit(fn, item)
+        self._seen.update(self._processes())
+        return future
 
-    def _wait(self, handles: list[Any]) -> list[Any]:
-        return list(wait(handles, return_when=FIRST_COMPLETED)[0])
+    def _wait(self, handles: list[Any], timeout: float) -> list[Any]:
+        return list(wait(handles, timeout=timeout, return_when=FIRST_COMPLETED)[0])
 
-    def _result(self, handle: Any) -> tuple[Any, str | None]:
+    def _result(self, handle: Any) -> tuple[Any, str | None, bool]:
         exc = handle.exception()
-        return (None, f"{type(exc).__name__}: {exc}") if exc else (handle.result(), None)
+        if isinstance(exc, BrokenProcessPool):
+            return None, str(exc), True
+        if exc is not None:
+            return None, f"{type(exc).__name__}: {exc}", False
+        return handle.result(), None, False
+
+    def _recover(self) -> str:
+        dead = [p.exitcode for p in self._seen.values() if p.exitcode not in (None, -signal.SIGTERM)]
+        dead = dead or [p.exitcode for p in self._seen.values() if p.exitcode is not None]
+        self._seen.clear()
+        self._shutdown(kill=True)
+        self._pool = self._new_pool()
+        return _died(dead[0] if dead else None)
+
+    def _stop(self, handle: Any, others: list[Any]) -> list[Any]:
+        """A process pool cannot kill one task's worker alone: every worker goes, the pool is rebuilt and what
+        else was in flight is handed back to go again."""
+        self._shutdown(kill=True)
+        self._seen.clear()
+        self._pool = self._new_pool()
+        return others
 
     def _cancel(self, handle: Any) -> None:
         handle.cancel()
 
+    def _shutdown(self, kill: bool) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list(dict(getattr(pool, "_processes", None) or {}).values())
+        if kill:
+            for p in procs:
+                with contextlib.suppress(Exception):
+                    p.kill()
+        pool.shutdown(wait=not kill, cancel_futures=True)
+        for p in procs:
+            with contextlib.suppress(Exception):
+                p.join(timeout=5.0)
+
     def close(self) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+        self._shutdown(kill=False)
+
+    def terminate(self) -> None:
+        self._shutdown(kill=True)
+
+
+def _python_handlers() -> dict[int, Any]:
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    sigs = [signal.SIGINT, signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    return {s: signal.getsignal(s) for s in sigs}
+
+
+def _restore_handlers(handlers: dict[int, Any]) -> None:
+    for sig, handler in handlers.items():
+        if handler is not None:
+            with contextlib.suppress(ValueError, OSError, TypeError):
+                signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def _signal_out_of_cython() -> Iterator[None]:
+    """A signal handler that raises (Ctrl-C, SIGTERM) while Ray's Cython code waits comes out as a
+    ``SystemError`` "returned a result with an exception set"; give the caller the signal's exception."""
+    try:
+        yield
+    except SystemError as exc:
+        cause = exc.__cause__ or exc.__context__
+        if isinstance(cause, BaseException) and not isinstance(cause, Exception):
+            raise cause from None
+        raise
+
+
+def _as_function(fn: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """A plain function calling ``fn`` (Ray's decorator takes functions, not ``functools.partial`` objects)."""
+
+    def task(item: Any) -> Any:
+        return fn(item)
+
+    task.__name__ = task.__qualname__ = getattr(getattr(fn, "args", (fn,))[0], "__name__", "task")
+    return task
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """Refuse, in a few seconds, a Ray address nothing listens at (Ray itself would retry without end)."""
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://").rstrip("/")
+    host, sep, port = hostport.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise BackendError(f"Ray address {address!r} must be 'auto', 'host:port' or 'ray://host:port'")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s):
+            pass
+    except (OSError, ValueError, OverflowError) as exc:
+        raise BackendError(
+            f"cannot reach Ray at {address!r}: {getattr(exc, 'strerror', None) or exc or 'no answer'}"
+        ) from None
 
 
 class RayExecutor(Executor):
@@ -147,6 +439,7 @@ class RayExecutor(Executor):
 
     A local Ray gets ``workers`` CPUs (default: one per core); on a cluster, ``workers`` only bounds how many
     tasks are in flight (default: the cluster's CPUs). Ray is an optional extra: ``pip install 'immunav[ray]'``.
+    A local Ray started here is watched by a reaper (:mod:`.reaper`), so it does not outlive a killed parent.
     """
 
     name = "ray"
@@ -158,42 +451,65 @@ class RayExecutor(Executor):
             raise BackendError("--backend ray needs Ray: pip install 'immunav[ray]'") from None
         self._ray = ray
         self._owns = not ray.is_initialized()
+        self._reaper: Any = None
         if self._owns:
             kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             if address:
+                _check_reachable(address)
                 kwargs["address"] = address
             else:
                 kwargs["num_cpus"] = workers or default_workers()
+                from .reaper import Reaper
+
+                self._reaper = Reaper.start()
+            handlers = _python_handlers()
             try:
                 ray.init(**kwargs)
             except Exception as exc:  # ConnectionError, RuntimeError, ...: all mean "no cluster here"
+                self._stop_reaper(kill=True)
                 raise BackendError(f"cannot start Ray{f' at {address!r}' if address else ''}: {exc}") from None
+            finally:
+                _restore_handlers(handlers)  # Ray's C++ core installs its own SIGTERM handler in this process
         self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-        self._remote: dict[Callable, Any] = {}
+        self._remote: dict[tuple, Any] = {}
 
     def _submit(self, fn: Callable[[T], Any], item: T) -> Any:
-        remote = self._remote.get(fn)
+        key = fn.args if isinstance(fn, functools.partial) else (fn,)
+        remote = self._remote.get(key)
         if remote is None:
-            remote = self._remote[fn] = self._ray.remote(num_cpus=1, max_retries=0)(fn)
+            task = _as_function(fn)
+            remote = self._remote[key] = self._ray.remote(num_cpus=1, max_retries=0)(task)
         return remote.remote(item)
 
-    def _wait(self, handles: list[Any]) -> list[Any]:
-        return list(self._ray.wait(handles, num_returns=1)[0])
+    def _wait(self, handles: list[Any], timeout: float) -> list[Any]:
+        with _signal_out_of_cython():
+            return list(self._ray.wait(handles, num_returns=1, timeout=timeout)[0])
 
-    def _result(self, handle: Any) -> tuple[Any, str | None]:
+    def _result(self, handle: Any) -> tuple[Any, str | None, bool]:
         try:
-            return self._ray.get(handle), None
-        except Exception as exc:  # RayTaskError wraps the task's own exception
+            with _signal_out_of_cython():
+                return self._ray.get(handle), None, False
+        except Exception as exc:  # RayTaskError wraps the task's own exception; WorkerCrashedError, ...
             cause = getattr(exc, "cause", None) or exc
-            return None, f"{type(cause).__name__}: {cause}"
+            return None, f"{type(cause).__name__}: {cause}", False
 
     def _cancel(self, handle: Any) -> None:
-        self._ray.cancel(handle, force=True)
+        with contextlib.suppress(Exception):
+            self._ray.cancel(handle, force=True)
+
+    def _stop_reaper(self, kill: bool) -> None:
+        if self._reaper is not None:
+            self._reaper.stop(kill=kill)
+            self._reaper = None
 
     def close(self) -> None:
         if self._owns and self._ray.is_initialized():
             self._ray.shutdown()
         self._owns = False
+        self._stop_reaper(kill=True)  # whatever of this Ray is left after its shutdown
+
+    def terminate(self) -> None:
+        self.close()
 
 
 def make_executor(

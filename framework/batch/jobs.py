@@ -35,6 +35,7 @@ __all__ = [
     "sim_config_to_dict",
     "sim_config_from_dict",
     "package_versions",
+    "scenario_time_limit",
 ]
 
 
@@ -224,6 +225,21 @@ def _close_sims() -> None:
 atexit.register(_close_sims)
 
 
+def _drop_simulation(sim: Simulation) -> None:
+    for key, cached in list(_SIMS.items()):
+        if cached is sim:
+            del _SIMS[key]
+    try:
+        sim.close()
+    except Exception:  # a client already broken: nothing more to release
+        pass
+
+
+def scenario_time_limit(scenario: str, options: dict[str, Any] | None = None) -> float:
+    """One cycle's time limit of a scenario with these options."""
+    return float(scenarios().create(scenario, options or {}).time_limit)
+
+
 def cached_simulation(
     scenario: str, scenario_options: dict[str, Any], sim: dict[str, Any], robots: int = 1
 ) -> Simulation:
@@ -254,7 +270,11 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     if reuse:
         sim = cached_simulation(c["scenario"], c["scenario_options"], c["sim"], c.get("robots", 1))
-        res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
+        try:
+            res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
+        except BaseException:  # stopped half-way (an error, a timeout): the next run gets a fresh client
+            _drop_simulation(sim)
+            raise
     else:
         res = run_cycles(scenarios().create(c["scenario"], c["scenario_options"]), arb, seed, cfg)
     metrics = res.metrics.as_dict()

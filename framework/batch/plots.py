@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..validation import InputError, atomic_write
 from .summary import GroupSummary, cycles_of
 
 __all__ = ["write_plots"]
@@ -37,7 +38,12 @@ def write_plots(
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except (OSError, ValueError) as exc:
+        raise InputError(
+            f"cannot create the plots folder {str(out_dir)!r}: {getattr(exc, 'strerror', None) or exc}"
+        ) from None
     times: dict[tuple[str, str, str], list[float]] = defaultdict(list)
     colls: dict[tuple[str, str, str], list[int]] = defaultdict(list)
     for r in rows:
@@ -46,6 +52,8 @@ def write_plots(
         colls[key].append(r.metrics["collisions"])
     panels = _panels(groups)
     n = len(panels)
+    if not n:
+        return []
     width = max(4.5, 1.1 * max(len(gs) for gs in panels.values()) + 2.5) if panels else 5
     written: list[Path] = []
 
@@ -58,11 +66,14 @@ def write_plots(
             ax.grid(axis="y", alpha=0.3)
         fig.suptitle(title, fontsize=11)
         fig.tight_layout()
-        for fmt in formats:
-            path = out_dir / f"{stem}.{fmt}"
-            fig.savefig(path, dpi=130)
-            written.append(path)
-        plt.close(fig)
+        try:
+            for fmt in formats:
+                path = out_dir / f"{stem}.{fmt}"
+                with atomic_write(path, "wb", what="figure") as fh:  # whole, or not there at all
+                    fig.savefig(fh, dpi=130, format=fmt)
+                written.append(path)
+        finally:
+            plt.close(fig)
 
     def times_panel(ax: Any, scen: str, settings: str, gs: list[GroupSummary]) -> None:
         """Box plot with every passed cycle as a dot; log scale when times span decades."""

@@ -2,20 +2,57 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import signal
 import subprocess
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 from .executor import Executor
-from .jobs import Job, run_job
+from .jobs import Job, run_job, scenario_time_limit
 from .store import ResultStore
 
-__all__ = ["run_batch", "run_jobs", "BatchReport", "git_commit", "replay"]
+__all__ = ["run_batch", "run_jobs", "BatchReport", "git_commit", "replay", "default_timeout", "REAL_TIME_FACTOR"]
 
 log = logging.getLogger(__name__)
+
+REAL_TIME_FACTOR = 50.0  # simulated seconds per wall second a run is expected to reach at least (measured: 100-150)
+TIMEOUT_FACTOR = 10.0  # the default --episode-timeout is this times the expected wall time ...
+MIN_TIMEOUT_S = 60.0  # ... and at least this
+_HELD = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
+
+
+def default_timeout(config: dict[str, Any]) -> float:
+    """A run's default wall-clock limit: 10 × its longest simulated time / 50, at least 60 s.
+
+    The longest simulated time is ``budget_s`` if set, else cycles × the cycle's time limit (the scenario's
+    when ``time_limit`` is unset).
+    """
+    sim = config["sim"]
+    if sim.get("budget_s") is not None:
+        longest = float(sim["budget_s"])
+    else:
+        limit = sim.get("time_limit") or scenario_time_limit(config["scenario"], config["scenario_options"])
+        longest = float(limit) * int(sim.get("cycles") or 1)
+    return max(MIN_TIMEOUT_S, TIMEOUT_FACTOR * longest / REAL_TIME_FACTOR)
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT, SIGTERM and SIGHUP while a result is committed: one arriving then is handled right after."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 @cache
@@ -47,11 +84,21 @@ class BatchReport:
     failed: list[tuple[Job, str]] = field(default_factory=list)
 
 
-def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progress: bool = True) -> BatchReport:
+def run_batch(
+    jobs: list[Job],
+    store: ResultStore,
+    executor: Executor,
+    *,
+    progress: bool = True,
+    episode_timeout: float | None = None,
+) -> BatchReport:
     """Run the jobs ``store`` does not hold yet; each result is committed before the next is awaited.
 
-    A :class:`~.store.StoreError` (disk full, ...) stops the batch and propagates: what was stored stays, and the
-    same call later runs only what is missing. An episode that raises is reported in ``failed`` and not stored.
+    ``episode_timeout``: wall-clock seconds one run may take (None: :func:`default_timeout` of each). A run that
+    raises, whose worker dies or that overruns is recorded in the store's failures (``--summary-only`` lists
+    it), reported in ``failed`` and not stored; the others go on. A :class:`~.store.StoreError` (disk full, ...)
+    stops the batch and propagates: what was stored stays, and the same call later runs only what is missing.
+    A signal arriving while a result is committed waits until the commit is done.
     """
     todo = store.missing(jobs)
     report = BatchReport(planned=len(jobs), already=len(jobs) - len(todo))
@@ -61,16 +108,29 @@ def run_batch(jobs: list[Job], store: ResultStore, executor: Executor, *, progre
     bar = _bar(len(todo), progress)
     items = [j.to_dict() for j in todo]
     by_id = {id(d): j for d, j in zip(items, todo)}
-    outcomes = executor.imap_unordered(run_job, items)
+    limits: dict[str, float] = {}
+
+    def limit(item: dict[str, Any]) -> float:
+        if episode_timeout is not None:
+            return episode_timeout
+        key = by_id[id(item)].config_key if id(item) in by_id else Job(item["config"], item["seed"]).config_key
+        if key not in limits:
+            limits[key] = default_timeout(item["config"])
+        return limits[key]
+
+    outcomes = executor.imap_unordered(run_job, items, timeout=limit)
     try:
         for out in outcomes:
             job = by_id.get(id(out.item)) or Job(out.item["config"], out.item["seed"])
             report.ran += 1
-            if out.ok:
-                report.stored += store.add(job, out.value, backend=executor.name, git_commit=commit)
-            else:
-                report.failed.append((job, out.error or "?"))
-                log.error("%s seed %d failed: %s", "/".join(job.label), job.seed, out.error)
+            with _signals_held():
+                if out.ok:
+                    report.stored += store.add(job, out.value, backend=executor.name, git_commit=commit)
+                else:
+                    report.failed.append((job, out.error or "?"))
+                    store.add_failure(job, out.error or "?", backend=executor.name, git_commit=commit)
+            if not out.ok:
+                log.info("%s seed %d failed: %s", "/".join(job.label), job.seed, out.error)
             if bar is not None:
                 bar.update(1)
     finally:

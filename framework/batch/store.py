@@ -8,6 +8,10 @@
 - The file is checked before anything is written to it: a file that is not SQLite, an SQLite file of another
   application or of another schema version, a read-only file: a :class:`StoreError` naming the file and the
   reason, and the file is left exactly as it was.
+- A run that failed (it raised, its worker died, it overran ``--episode-timeout``) is a row of ``failures``
+  (one per ``(config_key, seed)``: the last reason, how many attempts), so a summary lists it; the table is
+  created on the first failure, so a file without one is still of schema 1 for any reader, and the row goes
+  when the run later succeeds.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from typing import Any
 
 from .jobs import Job
 
-__all__ = ["ResultStore", "StoreError", "StoredRow", "SCHEMA_VERSION", "APPLICATION_ID"]
+__all__ = ["ResultStore", "StoreError", "StoredRow", "FailedRun", "SCHEMA_VERSION", "APPLICATION_ID"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +59,23 @@ CREATE TABLE episodes (
     UNIQUE (config_key, seed)
 );
 """
+_FAILURES = """
+CREATE TABLE IF NOT EXISTS failures (
+    id           INTEGER PRIMARY KEY,
+    config_key   TEXT    NOT NULL,
+    seed         INTEGER NOT NULL,
+    arbiter      TEXT    NOT NULL,
+    scenario     TEXT    NOT NULL,
+    settings     TEXT    NOT NULL,
+    error        TEXT    NOT NULL,   -- FAILED <arbiter> <scenario> seed N: <this>
+    attempts     INTEGER NOT NULL,
+    config_json  TEXT    NOT NULL,
+    git_commit   TEXT,
+    backend      TEXT    NOT NULL,
+    finished_at  TEXT    NOT NULL,
+    UNIQUE (config_key, seed)
+)
+"""
 _COLUMNS = (
     "id",
     "config_key",
@@ -79,6 +100,37 @@ _COLUMNS = (
 
 class StoreError(Exception):
     """The database cannot be used as asked; the message names the file and why."""
+
+
+@dataclass(frozen=True)
+class FailedRun:
+    """A run that did not finish: the reason of its last attempt (``error``) and how many attempts there were."""
+
+    seed: int
+    arbiter: str
+    scenario: str
+    settings: str
+    error: str
+    attempts: int
+    config: dict[str, Any]
+    backend: str
+    finished_at: str
+
+    @property
+    def job(self) -> Job:
+        return Job(self.config, self.seed)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "seed": self.seed,
+            "arbiter": self.arbiter,
+            "scenario": self.scenario,
+            "settings": self.settings,
+            "error": self.error,
+            "attempts": self.attempts,
+            "backend": self.backend,
+            "finished_at": self.finished_at,
+        }
 
 
 @dataclass(frozen=True)
@@ -220,9 +272,38 @@ class ResultStore:
                     "ON CONFLICT (config_key, seed) DO NOTHING",
                     row,
                 )
-        except sqlite3.Error as exc:
+                if self._has_failures():
+                    self._con.execute(
+                        "DELETE FROM failures WHERE config_key = ? AND seed = ?", (job.config_key, job.seed)
+                    )
+        except (sqlite3.Error, OverflowError) as exc:
             raise StoreError(f"cannot write to results database {str(self.path)!r}: {exc}") from None
         return cur.rowcount == 1
+
+    def add_failure(self, job: Job, error: str, *, backend: str, git_commit: str | None) -> None:
+        """Record that ``job`` failed (or failed again) with ``error``, in its own transaction."""
+        arb, scen, settings = job.label
+        now = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        try:
+            with self._con:
+                self._con.execute("BEGIN IMMEDIATE")
+                self._con.execute(_FAILURES)
+                self._con.execute(
+                    "INSERT INTO failures (config_key, seed, arbiter, scenario, settings, error, attempts, "
+                    "config_json, git_commit, backend, finished_at) VALUES (?, ?, ?, ?, ?, ?, 1, ?, ?, ?, ?) "
+                    "ON CONFLICT (config_key, seed) DO UPDATE SET error = excluded.error, "
+                    "attempts = attempts + 1, git_commit = excluded.git_commit, backend = excluded.backend, "
+                    "finished_at = excluded.finished_at",
+                    (job.config_key, job.seed, arb, scen, settings, error, job.config_json, git_commit, backend, now),
+                )
+        except (sqlite3.Error, OverflowError) as exc:
+            raise StoreError(f"cannot write to results database {str(self.path)!r}: {exc}") from None
+
+    def _has_failures(self) -> bool:
+        return (
+            self._con.execute("SELECT 1 FROM sqlite_master WHERE type = 'table' AND name = 'failures'").fetchone()
+            is not None
+        )
 
     # ------------------------------------------------------------------ reading
     def done_keys(self) -> set[tuple[str, int]]:
@@ -242,13 +323,28 @@ class ResultStore:
             "backend, wall_s, config_key FROM episodes ORDER BY id"
         )
         keys = None if config_keys is None else set(config_keys)
-        return [
-            StoredRow(
-                r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8], r[9], r[10]
-            )
-            for r in self._con.execute(sql)
-            if keys is None or r[11] in keys
-        ]
+        return [self._stored(r) for r in self._execute(sql) if keys is None or r[11] in keys]
+
+    def failures(self, config_keys: Iterable[str] | None = None) -> list[FailedRun]:
+        """The runs that failed and have not been stored since (all, or those of the given configurations)."""
+        if not self._has_failures():
+            return []
+        keys = None if config_keys is None else set(config_keys)
+        sql = (
+            "SELECT f.seed, f.arbiter, f.scenario, f.settings, f.error, f.attempts, f.config_json, f.backend, "
+            "f.finished_at, f.config_key FROM failures f WHERE NOT EXISTS (SELECT 1 FROM episodes e WHERE "
+            "e.config_key = f.config_key AND e.seed = f.seed) ORDER BY f.id"
+        )
+        out = []
+        for r in self._execute(sql):
+            if keys is not None and r[9] not in keys:
+                continue
+            try:
+                config = json.loads(r[6])
+            except (TypeError, ValueError, RecursionError):
+                config = {}
+            out.append(FailedRun(r[0], r[1], r[2], r[3], r[4], r[5], config, r[7], r[8]))
+        return out
 
     def row(self, row_id: int) -> StoredRow:
         found = [r for r in self._rows_where("id = ?", (row_id,))]
@@ -264,12 +360,23 @@ class ResultStore:
             "SELECT id, seed, arbiter, scenario, settings, metrics_json, config_json, versions_json, git_commit, "
             f"backend, wall_s FROM episodes WHERE {where}"
         )
-        return [
-            StoredRow(
-                r[0], r[1], r[2], r[3], r[4], json.loads(r[5]), json.loads(r[6]), json.loads(r[7]), r[8], r[9], r[10]
-            )
-            for r in self._con.execute(sql, args)
-        ]
+        return [self._stored(r) for r in self._execute(sql, args)]
+
+    def _execute(self, sql: str, args: tuple = ()) -> list[tuple]:
+        try:
+            return self._con.execute(sql, args).fetchall()
+        except (sqlite3.Error, OverflowError) as exc:
+            raise StoreError(f"cannot read results database {str(self.path)!r}: {exc}") from None
+
+    def _stored(self, r: tuple) -> StoredRow:
+        """One row, its JSON columns parsed; a row edited into something else is a :class:`StoreError`."""
+        try:
+            parsed = [json.loads(r[k]) for k in (5, 6, 7)]
+            if not all(isinstance(p, dict) for p in parsed) or not isinstance(r[1], int):
+                raise ValueError("a JSON column is not an object")
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise StoreError(f"results database {str(self.path)!r}: row {r[0]} is damaged ({exc})") from None
+        return StoredRow(r[0], r[1], r[2], r[3], r[4], parsed[0], parsed[1], parsed[2], r[8], r[9], r[10])
 
     def close(self) -> None:
         self._con.close()

@@ -21,6 +21,8 @@ from itertools import combinations
 from pathlib import Path
 from typing import Any
 
+from ..validation import atomic_write
+
 __all__ = [
     "GroupSummary",
     "PairTest",
@@ -221,9 +223,9 @@ def markdown_table(head: list[str], body: list[list[str]]) -> str:
 
 
 def write_csv(path: str | Path, items: Sequence[Any]) -> None:
-    """Dataclass rows (summaries or tests) to CSV, one column per field."""
-    path = Path(path)
-    with path.open("w", newline="") as fh:
+    """Dataclass rows (summaries or tests) to CSV, one column per field; written whole or not at all
+    (:func:`~immunav.framework.validation.atomic_write`: a failure is an ``InputError`` naming ``path``)."""
+    with atomic_write(Path(path), "w", what="CSV file", newline="") as fh:
         if not items:
             return
         w = csv.DictWriter(fh, fieldnames=list(asdict(items[0])))

@@ -9,8 +9,11 @@ that takes the parsed namespace, whose ``argv`` is the command line as typed, an
     [project.entry-points."immunav.commands"]
     my-report = "my_package.cli:COMMAND"
 
-Every user error (an unknown name, a bad number, an impossible setting) prints one line saying what is
-allowed and exits with code 2, without a traceback.
+Every user error (an unknown name, a bad number, an impossible setting, a file that cannot be read or
+written) prints one line saying what is allowed and exits with code 2, without a traceback; a plugin's own
+exception is one line naming the plugin, exit code 1; SIGINT, SIGTERM and SIGHUP stop a command with one line
+and 128 + the signal's number. ``--debug`` (before or after the command) prints the traceback behind a failure.
+The codes: :mod:`.failures`.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ _BUILT_IN_ORDER = ("run", "bench", "graph", "plugins")  # the framework's own; t
 
 
 class UsageError(Exception):
-    """A mistake in what the user asked for: printed as one line, exit code 2."""
+    """A mistake in what the user asked for: printed as one line, exit code 2 (as is any
+    :class:`~immunav.framework.validation.InputError`)."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +83,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _add_debug(ap: argparse.ArgumentParser, default: object) -> None:
+    if not any("--debug" in act.option_strings for act in ap._actions):
+        ap.add_argument("--debug", action="store_true", default=default, help="print the traceback behind a failure")
+
+
 def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentParser:
     found = commands() if found is None else found
     ap = _Parser(
@@ -87,17 +96,23 @@ def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentPa
         "pluggable arbiters (idiotypic immune network, ...).",
     )
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
+    _add_debug(ap, False)
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for cmd in found.values():
-        cmd.configure(sub.add_parser(cmd.name, help=cmd.help, description=cmd.help))
+        sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+        cmd.configure(sp)
+        _add_debug(sp, argparse.SUPPRESS)  # so `immunav run ... --debug` works too, without hiding `immunav --debug`
     return ap
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ..plugins.config import ConfigError
+    """Run one command; returns its exit code (see :mod:`.failures`), never raises but ``SystemExit`` from
+    argparse (``--help``: 0, a malformed command line: 2)."""
     from ..plugins.registry import PluginError
     from ..plugins.scenario import ScenarioError
     from ..sim.world import DisplayError
+    from ..validation import InputError
+    from .failures import EXIT_USAGE, Stopped, explain, stop_on_signals
 
     found = commands()
     a = build_parser(found).parse_args(argv)
@@ -108,10 +123,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        return found[a.command].handler(a)
-    except (UsageError, ConfigError, PluginError, ScenarioError, DisplayError) as exc:
+        with stop_on_signals():
+            return found[a.command].handler(a)
+    except (UsageError, InputError, PluginError, ScenarioError, DisplayError) as exc:
         print(f"immunav {a.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    except Stopped as exc:
+        print(f"immunav {a.command}: stopped by {exc.name}{f': {exc.detail}' if exc.detail else ''}", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print(f"immunav {a.command}: interrupted (SIGINT)", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `immunav plugins | head -1`: the reader left; say nothing more
+        _silence_stdout()
+        return 141
+    except Exception as exc:
+        code, line = explain(exc, a.command, getattr(a, "debug", False))
+        print(line, file=sys.stderr)
+        return code
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not fail again (Python's advice)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (under a test harness)
+        pass

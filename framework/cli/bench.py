@@ -17,6 +17,7 @@ import argparse
 import importlib.util
 import json
 import logging
+import signal
 import sys
 from dataclasses import asdict
 from pathlib import Path
@@ -24,19 +25,28 @@ from typing import Any
 
 from ..plugins.config import ConfigError
 from ..plugins.registry import scenarios
+from ..validation import MAX_SEED
 from . import Command, UsageError
-from .options import add_world_arguments, sim_config_from_args, split_specs
+from .failures import Stopped
+from .options import (
+    MAX_SIM_S,
+    add_world_arguments,
+    float_option,
+    int_option,
+    seed_number,
+    sim_config_from_args,
+    split_specs,
+)
 
 __all__ = ["COMMAND"]
 
 log = logging.getLogger(__name__)
 
 
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+MAX_SEEDS = 100_000  # seeds per combination
+MAX_RUNS = 1_000_000  # runs planned in one batch (arbiters x scenarios x seeds)
+MAX_WORKERS = 256  # --workers; local processes are also held to 4 per core
+WORKERS_PER_CORE = 4
 
 
 def _configure(ap: argparse.ArgumentParser) -> None:
@@ -55,12 +65,35 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         metavar="SPEC",
         help="scenario specs id[:key=value,...], or 'all' (default: one-door-v0)",
     )
-    what.add_argument("--seeds", type=_int, default=10, metavar="N", help="seeds (runs) per combination (default: 10)")
-    what.add_argument("--seed-start", type=_int, default=0, metavar="S", help="first seed (default: 0)")
+    what.add_argument(
+        "--seeds",
+        type=int_option(1, MAX_SEEDS),
+        default=10,
+        metavar="N",
+        help=f"seeds (runs) per combination, 1 .. {MAX_SEEDS:,} (default: 10)",
+    )
+    what.add_argument(
+        "--seed-start", type=seed_number, default=0, metavar="S", help="first seed, 0 .. 2^63 - 1 (default: 0)"
+    )
     add_world_arguments(what)
     how = ap.add_argument_group("how")
     how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
-    how.add_argument("--workers", type=_int, default=None, metavar="N", help="parallel workers (default: one per core)")
+    how.add_argument(
+        "--workers",
+        type=int_option(1, MAX_WORKERS),
+        default=None,
+        metavar="N",
+        help=f"parallel workers, 1 .. {MAX_WORKERS}, local ones at most {WORKERS_PER_CORE} per core "
+        "(default: one per core)",
+    )
+    how.add_argument(
+        "--episode-timeout",
+        type=float_option(0.0, MAX_SIM_S, strict=True),
+        default=None,
+        metavar="S",
+        help="wall-clock seconds a run may take before it is stopped and recorded as FAILED (default: 10 times "
+        "what its simulated time should take, at least 60 s; see docs/batch.md)",
+    )
     how.add_argument(
         "--backend",
         choices=["process", "ray"],
@@ -84,7 +117,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     out.add_argument("--summary-only", action="store_true", help="summarise --db without running anything")
     out.add_argument(
         "--replay",
-        type=_int,
+        type=int_option(1, MAX_SEED),
         default=None,
         metavar="ROW",
         help="run row ROW of --db again and compare its metrics with the stored ones",
@@ -121,22 +154,30 @@ def _bench(a: argparse.Namespace) -> int:
 
 def _run(a: argparse.Namespace) -> int:
     from ..batch import BackendError, ResultStore, StoreError, make_executor, plan_jobs, run_batch
+    from ..batch.executor import default_workers
 
-    if a.seeds < 1:
-        raise UsageError(f"--seeds must be >= 1, got {a.seeds}")
-    if a.seed_start < 0:
-        raise UsageError(f"--seed-start must be >= 0, got {a.seed_start}")
-    if a.workers is not None and a.workers < 1:
-        raise UsageError(f"--workers must be >= 1, got {a.workers}")
+    if a.seed_start + a.seeds - 1 > MAX_SEED:
+        raise UsageError(f"--seed-start {a.seed_start} with --seeds {a.seeds} goes beyond the largest seed, {MAX_SEED}")
+    if a.backend == "process" and a.workers is not None and a.workers > WORKERS_PER_CORE * default_workers():
+        raise UsageError(
+            f"--workers {a.workers} is more than {WORKERS_PER_CORE} per core ({default_workers()} core(s) here: at most "
+            f"{WORKERS_PER_CORE * default_workers()}); more would only slow the batch down"
+        )
     if a.backend == "ray" and importlib.util.find_spec("ray") is None:
         raise UsageError("--backend ray needs Ray: pip install 'immunav[ray]'")
     if a.ray_address and a.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
-    scen_specs = split_specs(a.scenarios)
+    arb_specs, scen_specs = split_specs(a.arbiters), split_specs(a.scenarios)
     if scen_specs == ["all"]:
         scen_specs = scenarios().ids()
+    planned = len(arb_specs) * len(scen_specs) * a.seeds
+    if planned > MAX_RUNS:
+        raise UsageError(
+            f"{len(arb_specs)} arbiter(s) x {len(scen_specs)} scenario(s) x {a.seeds} seeds is {planned:,} runs; "
+            f"one batch holds at most {MAX_RUNS:,} (split it: the same --db collects them)"
+        )
     jobs = plan_jobs(
-        split_specs(a.arbiters), scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
+        arb_specs, scen_specs, list(range(a.seed_start, a.seed_start + a.seeds)), sim_config_from_args(a)
     )  # every name and option checked before the file is touched
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))
@@ -151,20 +192,32 @@ def _run(a: argparse.Namespace) -> int:
             try:
                 with executor:
                     print(f"bench: {executor.workers} {a.backend} worker(s)", file=sys.stderr)
-                    report = run_batch(jobs, store, executor, progress=not a.no_progress)
+                    report = run_batch(
+                        jobs, store, executor, progress=not a.no_progress, episode_timeout=a.episode_timeout
+                    )
             except StoreError as exc:
                 stored = store.count() - before
                 raise UsageError(
                     f"{exc}; {stored} run(s) of this batch were stored and are kept, "
                     f"{todo - stored} were not: run the same command again to resume"
                 ) from None
+            except (Stopped, KeyboardInterrupt) as exc:
+                stored = store.count() - before
+                detail = (
+                    f"{stored} run(s) of this batch were stored and are kept, {todo - stored} were not: "
+                    f"run the same command again to resume"
+                )
+                signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
+                raise Stopped(signum, detail) from None
             for job, err in report.failed:
-                print(f"bench: FAILED {'/'.join(job.label)} seed {job.seed}: {err}", file=sys.stderr)
-        planned = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
-        rows = [r for r in store.rows({k for k, _ in planned}) if (r.job.config_key, r.seed) in planned]
+                print(f"bench: FAILED {' '.join(job.label[:2])} seed {job.seed}: {err}", file=sys.stderr)
+        planned_keys = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
+        rows = [r for r in store.rows({k for k, _ in planned_keys}) if (r.job.config_key, r.seed) in planned_keys]
+        failures = [f for f in store.failures() if (f.job.config_key, f.seed) in planned_keys]
     _report(
         a,
         rows,
+        failures,
         extra={
             "planned": len(jobs),
             "already_stored": len(jobs) - todo,
@@ -173,7 +226,7 @@ def _run(a: argparse.Namespace) -> int:
             "failed": len(report.failed) if report else 0,
         },
     )
-    return 1 if report and report.failed else 0
+    return 1 if failures else 0
 
 
 def _summary_only(a: argparse.Namespace) -> int:
@@ -181,30 +234,28 @@ def _summary_only(a: argparse.Namespace) -> int:
 
     with ResultStore(a.db, readonly=True) as store:
         rows = store.rows()
-    if not rows:
+        failures = store.failures()
+    if not rows and not failures:
         raise UsageError(f"results database {str(a.db)!r} holds no runs")
-    _report(a, rows)
+    _report(a, rows, failures)
     return 0
 
 
-def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None = None) -> None:
+def _report(a: argparse.Namespace, rows: list[Any], failures: list[Any], extra: dict[str, Any] | None = None) -> None:
     from ..batch import format_pairs, format_table, pairwise, summarise, write_csv
 
     groups = summarise(rows)
     tests = pairwise(rows)
     written: list[str] = []
-    try:
-        if a.csv:
-            write_csv(a.csv, groups)
-            pairs_path = a.csv.with_name(a.csv.stem + "_pairwise.csv")
-            write_csv(pairs_path, tests)
-            written += [str(a.csv), str(pairs_path)]
-        if a.plots:
-            from ..batch.plots import write_plots
+    if a.csv:  # each file is written whole or not at all (validation.atomic_write): an error is exit 2
+        pairs_path = a.csv.with_name(a.csv.stem + "_pairwise.csv")
+        write_csv(a.csv, groups)
+        write_csv(pairs_path, tests)
+        written += [str(a.csv), str(pairs_path)]
+    if a.plots:
+        from ..batch.plots import write_plots
 
-            written += [str(p) for p in write_plots(rows, groups, a.plots)]
-    except OSError as exc:
-        raise UsageError(f"cannot write {exc.filename!r}: {exc.strerror}") from None
+        written += [str(p) for p in write_plots(rows, groups, a.plots)]
     if a.json:
         print(
             json.dumps(
@@ -212,15 +263,21 @@ def _report(a: argparse.Namespace, rows: list[Any], extra: dict[str, Any] | None
                     **({"batch": extra} if extra else {}),
                     "summary": [asdict(g) for g in groups],
                     "pairwise": [asdict(t) for t in tests],
+                    "failed": [f.as_dict() for f in failures],
                     "files": written,
                 }
             )
         )
         return
-    print(format_table(groups))
+    if groups:
+        print(format_table(groups))
     if tests:
         print("\nMann–Whitney U, two-sided (time: every run's simulated time, a failed cycle at the time limit):")
         print(format_pairs(tests))
+    if failures:
+        print(f"\n{len(failures)} run(s) FAILED and are not in the summary (the same command runs them again):")
+        for f in failures:
+            print(f"FAILED {f.arbiter} {f.scenario} seed {f.seed}: {f.error}")
     for w in written:
         print(f"wrote {w}", file=sys.stderr)
 

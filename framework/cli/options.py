@@ -1,12 +1,13 @@
 """Options shared by the commands that run simulations (``run``, ``bench``) and turning them into objects.
 
-Every number is parsed with its bounds (:func:`bounded`), so a bad value is one line and exit code 2.
+Every number is parsed with its bounds (:func:`int_option`, :func:`float_option`, built on
+:mod:`immunav.framework.validation`), so a bad value is one line and exit code 2. The upper bounds are there so
+that a typo cannot ask for years of work or all the memory; they are listed in ``docs/batch.md``.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -17,10 +18,13 @@ from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig, Simulation
 from ..sim.sensors import LaserSpec, SonarSpec
 from ..sim.world import WorldConfig
+from ..validation import InputError, bounded_int, check_seed, finite_float
 from . import UsageError
 
 __all__ = [
     "bounded",
+    "int_option",
+    "float_option",
     "positive_int",
     "positive_float",
     "non_negative_float",
@@ -31,29 +35,65 @@ __all__ = [
     "make_plugins",
     "make_simulation",
     "split_specs",
+    "MAX_CYCLES",
+    "MAX_SIM_S",
+    "MAX_COUNT",
+    "MAX_LASER_BEAMS",
+    "MAX_NOISE",
 ]
 
+MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
+MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
+MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
+MAX_LASER_BEAMS = 3601  # ten times the paper's 361
+MAX_NOISE = 10.0  # a noise standard deviation (m, or a fraction of the wheel speed)
 
-def bounded(convert: Callable[[str], float], minimum: float, below: str) -> Callable[[str], Any]:
-    """An argparse type: ``convert`` the text, refuse values under ``minimum`` with ``below`` (``{v}``: the text)."""
-    noun = "whole number" if convert is int else "number"
 
-    def parse(text: str):
+def int_option(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """An argparse type: a whole number within [``minimum``, ``maximum``]."""
+
+    def parse(text: str) -> int:
         try:
-            v = convert(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a {noun}") from None
-        if not minimum <= v < math.inf:  # also refuses NaN and infinity
-            raise argparse.ArgumentTypeError(below.format(v=text))
-        return v
+            return bounded_int(text, "the value", minimum=minimum, maximum=maximum)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("the value ")) from None
 
     return parse
 
 
-positive_int = bounded(int, 1, "must be >= 1, got {v}")
-positive_float = bounded(float, 1e-300, "must be a finite number > 0, got {v}")
-seed_number = bounded(int, 0, "seeds are >= 0, got {v}")
-non_negative_float = bounded(float, 0.0, "must be a finite number >= 0, got {v}")  # public: bench uses it too
+def float_option(minimum: float, maximum: float | None = None, *, strict: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number within [``minimum``, ``maximum``] (``> minimum`` if ``strict``)."""
+
+    def parse(text: str) -> float:
+        try:
+            return finite_float(text, "the value", minimum=minimum, maximum=maximum, strict_minimum=strict)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("the value ")) from None
+
+    return parse
+
+
+def bounded(
+    convert: Callable[[str], float], minimum: float, below: str = "", maximum: float | None = None
+) -> Callable[[str], Any]:
+    """An argparse type: ``convert`` is ``int`` or ``float``; the value must be within [``minimum``, ``maximum``]
+    (floats finite). ``below`` is kept for older callers; the message now always says the allowed range."""
+    if convert is int:
+        return int_option(int(minimum), None if maximum is None else int(maximum))
+    return float_option(minimum, maximum)
+
+
+def seed_number(text: str) -> int:
+    """An argparse type: a seed, 0 .. 2^63 - 1."""
+    try:
+        return check_seed(text, "the value")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("the value: ")) from None
+
+
+positive_int = int_option(1, MAX_COUNT)
+positive_float = float_option(0.0, MAX_SIM_S, strict=True)
+non_negative_float = float_option(0.0, MAX_NOISE)  # public: bench uses it too
 
 
 def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
@@ -88,18 +128,18 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
     )
     ap.add_argument(
         "--cycles",
-        type=positive_int,
+        type=int_option(1, MAX_CYCLES),
         default=None,
         metavar="K",
-        help="a run of K cycles, each from a fresh start pose, learning carried across (default: 1, "
-        "or as many as --budget-s allows)",
+        help=f"a run of K cycles (1 .. {MAX_CYCLES}), each from a fresh start pose, learning carried across "
+        "(default: 1, or as many as --budget-s allows)",
     )
     ap.add_argument(
         "--budget-s",
         type=positive_float,
         default=None,
         metavar="T",
-        help="end the run after T simulated seconds in all (the paper's fixed time)",
+        help=f"end the run after T simulated seconds in all (the paper's fixed time; at most {MAX_SIM_S:g})",
     )
     ap.add_argument(
         "--motion",
@@ -118,35 +158,36 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
         type=non_negative_float,
         default=None,
         metavar="SIGMA",
-        help=f"laser noise std, m (default: {LaserSpec().noise_std})",
+        help=f"laser noise std, m, 0 .. {MAX_NOISE:g} (default: {LaserSpec().noise_std})",
     )
     ap.add_argument(
         "--sonar-noise",
         type=non_negative_float,
         default=None,
         metavar="SIGMA",
-        help=f"sonar noise std, m (default: {SonarSpec().noise_std})",
+        help=f"sonar noise std, m, 0 .. {MAX_NOISE:g} (default: {SonarSpec().noise_std})",
     )
     ap.add_argument(
         "--wheel-noise",
         type=non_negative_float,
         default=None,
         metavar="FRACTION",
-        help=f"wheel speed noise std as a fraction (default: {WorldConfig().wheel_noise})",
+        help=f"wheel speed noise std as a fraction, 0 .. {MAX_NOISE:g} (default: {WorldConfig().wheel_noise})",
     )
     ap.add_argument(
         "--laser-beams",
-        type=bounded(int, 3, "must be >= 3, got {v}"),
+        type=int_option(3, MAX_LASER_BEAMS),
         default=None,
         metavar="N",
-        help=f"laser beams over its field of view (default: {LaserSpec().beams}; the paper's is 361)",
+        help=f"laser beams over its field of view, 3 .. {MAX_LASER_BEAMS} (default: {LaserSpec().beams}; the "
+        "paper's is 361)",
     )
     ap.add_argument(
         "--time-limit",
-        type=non_negative_float,
+        type=positive_float,
         default=None,
         metavar="S",
-        help="one cycle's time limit, simulated seconds (default: the scenario's)",
+        help=f"one cycle's time limit, simulated seconds, > 0 and <= {MAX_SIM_S:g} (default: the scenario's)",
     )
 
 
@@ -170,12 +211,12 @@ def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
         )
         return SimConfig(
             world=world,
-            time_limit=a.time_limit or None,
+            time_limit=a.time_limit,
             behaviour_set=a.behaviours,
             cycles=a.cycles,
             budget_s=a.budget_s,
         )
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 
 

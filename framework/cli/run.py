@@ -6,15 +6,20 @@ immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --bud
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
+import os
 import statistics
+import tempfile
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
+from ..validation import MAX_SEED
 from . import Command, UsageError
+from .failures import RunFailure
 from .options import add_sim_arguments, make_plugins, make_simulation, positive_int, seed_number, sim_config_from_args
 
 __all__ = ["COMMAND"]
@@ -43,35 +48,88 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
 
 
 class _TraceWriter:
-    """Writes decision records as JSON lines or CSV (columns fixed by the first record)."""
+    """Writes decision records as JSON lines or CSV (columns fixed by the first record) to a temporary file
+    beside ``path``, renamed to ``path`` by :meth:`commit`: a failed write leaves no half-written trace, and
+    :meth:`flush` (after each run, before its result is printed) surfaces a full disk as one line, exit 2."""
 
     def __init__(self, path: Path) -> None:
         if path.suffix not in (".csv", ".jsonl"):
             raise UsageError(f"--trace file must end in .csv or .jsonl, got {path.name!r}")
+        if path.is_dir():
+            raise UsageError(f"cannot write trace file {str(path)!r}: it is a folder")
+        self.path = path
+        self._tmp: str | None = None
         try:
-            self._fh = path.open("w", newline="")
-        except OSError as exc:
-            raise UsageError(f"cannot write trace file {str(path)!r}: {exc.strerror}") from None
+            if path.exists() and not path.is_file():  # /dev/stdout, a FIFO: written directly
+                self._fh: IO[str] = path.open("w", newline="")
+            else:
+                fd, self._tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent) or ".")
+                self._fh = os.fdopen(fd, "w", newline="")
+        except (OSError, ValueError) as exc:
+            raise UsageError(
+                f"cannot write trace file {str(path)!r}: {getattr(exc, 'strerror', None) or exc}"
+            ) from None
         self._csv = path.suffix == ".csv"
         self._writer: csv.DictWriter | None = None
 
     def __call__(self, rec: dict[str, Any]) -> None:
-        if not self._csv:
-            self._fh.write(json.dumps(rec) + "\n")
-            return
-        flat = {k: (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v) for k, v in rec.items()}
-        if self._writer is None:
-            self._writer = csv.DictWriter(self._fh, fieldnames=list(flat), extrasaction="ignore")
-            self._writer.writeheader()
-        self._writer.writerow(flat)
+        try:
+            if not self._csv:
+                self._fh.write(json.dumps(rec) + "\n")
+                return
+            flat = {k: (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v) for k, v in rec.items()}
+            if self._writer is None:
+                self._writer = csv.DictWriter(self._fh, fieldnames=list(flat), extrasaction="ignore")
+                self._writer.writeheader()
+            self._writer.writerow(flat)
+        except OSError as exc:
+            self._fail(exc)
 
-    def close(self) -> None:
-        self._fh.close()
+    def flush(self) -> None:
+        try:
+            self._fh.flush()
+        except OSError as exc:
+            self._fail(exc)
+
+    def commit(self) -> None:
+        """Flush, sync and rename the trace into place."""
+        try:
+            self._fh.flush()
+            if self._tmp is not None:
+                os.fsync(self._fh.fileno())
+            self._fh.close()
+            if self._tmp is not None:
+                os.chmod(self._tmp, 0o666 & ~_umask())
+                os.replace(self._tmp, self.path)
+                self._tmp = None
+        except OSError as exc:
+            self._fail(exc)
+
+    def discard(self) -> None:
+        """Close and remove the temporary file (after a failure); safe to call twice."""
+        with contextlib.suppress(OSError):
+            self._fh.close()
+        if self._tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self._tmp)
+            self._tmp = None
+
+    def _fail(self, exc: OSError) -> None:
+        self.discard()
+        raise UsageError(f"cannot write trace file {str(self.path)!r}: {exc.strerror or exc}; nothing was written")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _run(a: argparse.Namespace) -> int:
     from ..runner.episode import run_cycles
 
+    if a.seed + a.episodes - 1 > MAX_SEED:
+        raise UsageError(f"--seed {a.seed} with --episodes {a.episodes} goes beyond the largest seed, {MAX_SEED}")
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
     single = cfg.max_cycles == 1
@@ -86,7 +144,14 @@ def _run(a: argparse.Namespace) -> int:
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
                 trace({"seed": seed, **rec})  # type: ignore[misc]
 
-            res = run_cycles(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
+            try:
+                res = run_cycles(scen, arb, seed, cfg, trace=tagged if trace else None, sim=sim)
+            except Exception as exc:
+                if _is_input_error(exc):
+                    raise
+                raise RunFailure(f"seed {seed}, arbiter {a.arbiter} in scenario {a.scenario}") from exc
+            if trace:
+                trace.flush()  # a full disk is reported before this run's result is
             m = res.metrics.as_dict()
             if res.arbiter_stats[0]:
                 m["arbiter_stats"] = res.arbiter_stats[0]
@@ -97,10 +162,12 @@ def _run(a: argparse.Namespace) -> int:
                     print(json.dumps(row), flush=True)
             else:
                 print(_format_row(row) if single else _format_run(row), flush=True)
+        if trace:
+            trace.commit()
     finally:
         sim.close()
         if trace:
-            trace.close()
+            trace.discard()
     if a.episodes == 1:
         if a.json:
             print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
@@ -108,6 +175,16 @@ def _run(a: argparse.Namespace) -> int:
     summary = _summary(results)
     print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, single))
     return 0
+
+
+def _is_input_error(exc: BaseException) -> bool:
+    """A usage error raised while running (a scenario that cannot place its robots, a mapping for the other
+    behaviour set): reported as such, exit 2, not as a plugin failure."""
+    from ..plugins.registry import PluginError
+    from ..plugins.scenario import ScenarioError
+    from ..validation import InputError
+
+    return isinstance(exc, (UsageError, InputError, PluginError, ScenarioError))
 
 
 def _format_row(r: dict[str, Any]) -> str:

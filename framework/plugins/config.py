@@ -1,18 +1,26 @@
-"""Plugin configuration: frozen dataclasses built from user options, with unknown keys and bad types rejected."""
+"""Plugin configuration: frozen dataclasses built from user options, with unknown keys and bad types rejected.
+
+A float field takes only a finite number (``nan``, ``inf`` are refused here, before the plugin's own checks
+could be fooled by them), an int field only a whole number (``3.7``, ``"3.0"`` and ``true`` are refused), a
+bool field only a boolean word; the plugin's ``__post_init__`` then checks ranges.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
+
+from ..validation import InputError, bounded_int, describe, finite_float
 
 __all__ = ["make_config", "parse_options", "ConfigError"]
 
 T = TypeVar("T")
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """An option that a plugin's configuration does not accept."""
 
 
@@ -47,7 +55,7 @@ def make_config(cls: type[T], options: Mapping[str, Any] | None, *, owner: str =
     values = {k: _coerce(k, v, hints.get(k, Any), where) for k, v in options.items()}
     try:
         return cls(**values)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, ArithmeticError) as exc:  # the plugin's own checks (__post_init__)
         raise ConfigError(f"bad option{where}: {exc}") from None
 
 
@@ -63,25 +71,28 @@ def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:
         return _coerce(key, value, non_none[0], where)
     if origin is typing.Literal:
         if value not in args:
-            raise ConfigError(f"option {key}={value!r}{where} must be one of {', '.join(map(repr, args))}")
+            raise ConfigError(f"option {key}={describe(value)}{where} must be one of {', '.join(map(repr, args))}")
         return value
     if hint is bool:
         if isinstance(value, bool):
             return value
         if isinstance(value, str) and value.lower() in ("true", "1", "yes", "on", "false", "0", "no", "off"):
             return value.lower() in ("true", "1", "yes", "on")
-        raise ConfigError(f"option {key}={value!r}{where} must be a boolean (true/false)")
-    if hint in (int, float):
-        kind = "a whole number" if hint is int else "a number"
-        if isinstance(value, bool):
-            raise ConfigError(f"option {key}={value!r}{where} must be {kind}")
+        raise ConfigError(f"option {key}={describe(value)}{where} must be a boolean (true/false)")
+    if hint is int:
         try:
-            out = hint(value)
-        except (TypeError, ValueError):
-            raise ConfigError(f"option {key}={value!r}{where} must be {kind}") from None
-        if hint is int and isinstance(value, float) and value != out:
-            raise ConfigError(f"option {key}={value!r}{where} must be a whole number")
-        return out
+            return bounded_int(value, f"option {key}{where}")
+        except InputError as exc:
+            raise ConfigError(str(exc)) from None
+    if hint is float:
+        try:
+            return finite_float(value, f"option {key}{where}")
+        except InputError as exc:
+            raise ConfigError(str(exc)) from None
     if hint is str:
-        return str(value)
+        if isinstance(value, os.PathLike):  # a path given from Python
+            value = os.fspath(value)
+        if not isinstance(value, str):
+            raise ConfigError(f"option {key}={describe(value)}{where} must be a string")
+        return value
     return value
