@@ -29,8 +29,10 @@ class BigArenaConfig(RoomConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.outer_wall_m < 0.2:
-            raise ValueError(f"outer_wall_m must be >= 0.2 m (room for the body), got {self.outer_wall_m}")
+        if not 0.2 <= self.outer_wall_m <= self.max_side:
+            raise ValueError(
+                f"outer_wall_m must be >= 0.2 m (room for the body) and <= {self.max_side} m, got {self.outer_wall_m}"
+            )
 
 
 class BigArena(Scenario):

@@ -28,7 +28,11 @@ from immunav.framework import (
 )
 from immunav.framework.sim.geometry import unreachable_stages
 
-__all__ = ["Cluttered", "ClutteredConfig"]
+__all__ = ["Cluttered", "ClutteredConfig", "MAX_OBSTACLES"]
+
+MAX_OBSTACLES = 50  # a 1 m room holds a dozen before no route is left
+MAX_TRIES = 10_000
+_PLACEMENTS = 1_000  # draws per obstacle before a layout is given up (the door's clear disc may cover the room)
 
 
 @dataclass(frozen=True)
@@ -44,12 +48,17 @@ class ClutteredConfig(RoomConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.obstacles < 0:
-            raise ValueError(f"obstacles must be >= 0, got {self.obstacles}")
-        if not 0 < self.min_size <= self.max_size:
-            raise ValueError(f"need 0 < min_size <= max_size, got {self.min_size}, {self.max_size}")
-        if self.robot_radius <= 0 or self.max_tries < 1:
-            raise ValueError(f"robot_radius must be > 0 and max_tries >= 1, got {self.robot_radius}, {self.max_tries}")
+        if not 0 <= self.obstacles <= MAX_OBSTACLES:
+            raise ValueError(f"obstacles must be between 0 and {MAX_OBSTACLES}, got {self.obstacles}")
+        if not 0 < self.min_size <= self.max_size <= min(self.width, self.depth) / 2:
+            raise ValueError(
+                f"need 0 < min_size <= max_size <= half the room's shorter side, got {self.min_size}, {self.max_size}"
+            )
+        if not (0 < self.robot_radius <= 0.5 and 1 <= self.max_tries <= MAX_TRIES and self.door_clear_m >= 0):
+            raise ValueError(
+                f"robot_radius must be > 0 and <= 0.5 m, max_tries between 1 and {MAX_TRIES}, door_clear_m >= 0, "
+                f"got {self.robot_radius}, {self.max_tries}, {self.door_clear_m}"
+            )
 
 
 class Cluttered(Scenario):
@@ -67,7 +76,14 @@ class Cluttered(Scenario):
         door = np.array([0.0, hd])
         boxes: list[Box] = []
         cylinders: list[Cylinder] = []
+        draws = 0
         while len(boxes) + len(cylinders) < c.obstacles:
+            draws += 1
+            if draws > _PLACEMENTS * c.obstacles:
+                raise ScenarioError(
+                    f"cluttered-v0: cannot place {c.obstacles} obstacles of {c.min_size}-{c.max_size} m outside "
+                    f"the {c.door_clear_m} m clear disc round the door; use fewer, smaller ones or a smaller disc"
+                )
             size = float(rng.uniform(c.min_size, c.max_size))
             x = float(rng.uniform(-hw + size / 2, hw - size / 2))
             y = float(rng.uniform(-hd + size / 2, hd - size / 2))

@@ -36,8 +36,7 @@ class OneDoorConfig(RoomConfig):
     start_region: Literal["b", "anywhere"] = "b"
 
     def __post_init__(self) -> None:
-        if self.width <= 0.3 or self.depth <= 0.3:
-            raise ValueError(f"enclosure must be larger than 0.3 m a side, got {self.width} × {self.depth}")
+        super().__post_init__()  # room size (0.3 m .. 20 m a side), door width, walls
         if not 0 <= self.jamb_depth <= self.depth / 2:
             raise ValueError(
                 f"jamb_depth must be between 0 and half the depth ({self.depth / 2} m), got {self.jamb_depth}"

@@ -35,8 +35,14 @@ class TwoDoorConfig(RoomConfig):
                 f"the doors overlap or touch: offsets {self.left_door_offset} and "
                 f"{self.right_door_offset} with width {self.door_width}"
             )
-        if self.corridor_depth < 0.2:
-            raise ValueError(f"corridor_depth must be >= 0.2 m (room for the body), got {self.corridor_depth}")
+        for name in ("left_door_offset", "right_door_offset"):
+            off = getattr(self, name)
+            if abs(off) + self.door_width / 2 > self.width / 2 - 0.02:
+                raise ValueError(f"{name}={off} puts a {self.door_width} m door outside a {self.width} m wall")
+        if not 0.2 <= self.corridor_depth <= self.max_side:
+            raise ValueError(
+                f"corridor_depth must be >= 0.2 m (room for the body) and <= {self.max_side} m, got {self.corridor_depth}"
+            )
 
 
 class TwoDoor(Scenario):

@@ -22,7 +22,9 @@ set (:mod:`immunav.framework.nav.behaviours`): ``primitive_mapping.json`` and ``
     }
 
 Names are the lower-case enum names (``turn_left_45``, ``object_centre``). An antibody or antigen left out has
-affinity 0; an unknown name, a duplicate idiotope pair or a non-finite number is an error naming it. A mapping
+affinity 0; an unknown name, a duplicate idiotope pair, a non-finite number or a field of the wrong type is an
+error naming it. A file is read as UTF-8 JSON of at most 16 MiB and 64 levels of nesting
+(:func:`immunav.framework.validation.read_json_file`). A mapping
 that names its behaviour set is refused by a simulation running the other set; one that does not is taken by both.
 """
 
@@ -38,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, Antigen, Behaviour
+from immunav.framework.validation import InputError, atomic_write, describe, finite_float, read_json_file
 
 __all__ = ["Mapping", "MappingError", "ANTIBODY_NAMES", "ANTIGEN_NAMES", "FORMAT", "default_mapping", "naive_mapping"]
 
@@ -47,7 +50,7 @@ ANTIGEN_NAMES = tuple(a.name.lower() for a in Antigen)
 _FILES = {"primitive": "primitive_mapping.json", "assisted": "assisted_mapping.json"}
 
 
-class MappingError(ValueError):
+class MappingError(InputError):
     """A mapping file or dict that does not follow the format."""
 
 
@@ -127,11 +130,12 @@ class Mapping:
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "mapping") -> Mapping:
         if not isinstance(data, dict):
-            raise MappingError(f"{source}: expected a JSON object, got {type(data).__name__}")
+            raise MappingError(f"{source}: expected a JSON object, got {_kind(data)}")
         if data.get("format") != FORMAT:
-            raise MappingError(f"{source}: 'format' must be {FORMAT!r}, got {data.get('format')!r}")
-        if data.get("version", 1) != 1:
-            raise MappingError(f"{source}: unsupported version {data.get('version')!r} (this reader knows 1)")
+            raise MappingError(f"{source}: 'format' must be {FORMAT!r}, got {describe(data.get('format'))}")
+        version = data.get("version", 1)
+        if isinstance(version, bool) or version != 1:
+            raise MappingError(f"{source}: unsupported version {describe(version)} (this reader knows 1)")
         allowed = {
             "format",
             "version",
@@ -144,62 +148,79 @@ class Mapping:
         }
         extra = sorted(set(data) - allowed)
         if extra:
-            raise MappingError(f"{source}: unknown key(s) {', '.join(extra)}; allowed: {', '.join(sorted(allowed))}")
+            raise MappingError(
+                f"{source}: unknown key(s) {describe(', '.join(extra), 200)}; allowed: {', '.join(sorted(allowed))}"
+            )
         para = np.zeros((N_BEHAVIOURS, N_ANTIGENS))
         p_data = data.get("paratope", {})
         if not isinstance(p_data, dict):
-            raise MappingError(f"{source}: 'paratope' must map antibody names to {{antigen: affinity}}")
+            raise MappingError(
+                f"{source}: 'paratope' must map antibody names to {{antigen: affinity}}, got {_kind(p_data)}"
+            )
         for ab, row in p_data.items():
             i = _index(ab, ANTIBODY_NAMES, "antibody", source)
             if not isinstance(row, dict):
-                raise MappingError(f"{source}: paratope[{ab!r}] must map antigen names to affinities")
+                raise MappingError(f"{source}: paratope[{ab!r}] must map antigen names to affinities, got {_kind(row)}")
             for ag, v in row.items():
                 para[i, _index(ag, ANTIGEN_NAMES, "antigen", source)] = _finite(v, f"paratope[{ab!r}][{ag!r}]", source)
         idio = np.zeros((N_BEHAVIOURS, N_BEHAVIOURS))
         why: dict[tuple[str, str], str] = {}
         entries = data.get("idiotope", [])
         if not isinstance(entries, list):
-            raise MappingError(f"{source}: 'idiotope' must be a list of {{recogniser, recognised, affinity}}")
+            raise MappingError(
+                f"{source}: 'idiotope' must be a list of {{recogniser, recognised, affinity}}, got {_kind(entries)}"
+            )
         for n, e in enumerate(entries):
             if not isinstance(e, dict) or not {"recogniser", "recognised", "affinity"} <= set(e):
                 raise MappingError(f"{source}: idiotope entry {n} needs 'recogniser', 'recognised' and 'affinity'")
+            unknown = sorted(set(e) - {"recogniser", "recognised", "affinity", "why"})
+            if unknown:
+                raise MappingError(
+                    f"{source}: idiotope entry {n} has unknown key(s) {describe(', '.join(unknown), 200)}"
+                )
             i = _index(e["recogniser"], ANTIBODY_NAMES, "antibody", source)
             j = _index(e["recognised"], ANTIBODY_NAMES, "antibody", source)
-            if (e["recogniser"], e["recognised"]) in why or idio[j, i]:
-                raise MappingError(f"{source}: idiotope pair {e['recogniser']!r} -> {e['recognised']!r} given twice")
+            pair = (ANTIBODY_NAMES[i], ANTIBODY_NAMES[j])
+            if pair in why or idio[j, i]:
+                raise MappingError(f"{source}: idiotope pair {pair[0]!r} -> {pair[1]!r} given twice")
             idio[j, i] = _finite(e["affinity"], f"idiotope entry {n}", source)
-            why[(e["recogniser"], e["recognised"])] = str(e.get("why", ""))
+            why[pair] = _text(e.get("why", ""), f"idiotope entry {n} 'why'", source)
         sets = tuple(_FILES)
         behaviours = data.get("behaviours")
-        if behaviours is not None and behaviours not in sets:
-            raise MappingError(f"{source}: 'behaviours' must be one of {', '.join(sets)}, got {behaviours!r}")
+        if behaviours is not None and (not isinstance(behaviours, str) or behaviours not in sets):
+            raise MappingError(f"{source}: 'behaviours' must be one of {', '.join(sets)}, got {describe(behaviours)}")
         provenance = data.get("provenance")
         if provenance is not None and not isinstance(provenance, dict):
-            raise MappingError(f"{source}: 'provenance' must be a JSON object, got {type(provenance).__name__}")
+            raise MappingError(f"{source}: 'provenance' must be a JSON object, got {_kind(provenance)}")
+        p_why = data.get("paratope_why", {})
+        if not isinstance(p_why, dict):
+            raise MappingError(f"{source}: 'paratope_why' must map antibody names to text, got {_kind(p_why)}")
+        for ab, text in p_why.items():
+            _index(ab, ANTIBODY_NAMES, "antibody", source)
+            _text(text, f"paratope_why[{ab!r}]", source)
         return cls(
             para,
             idio,
-            str(data.get("description", "")),
-            dict(data.get("paratope_why", {})),
+            _text(data.get("description", ""), "'description'", source),
+            dict(p_why),
             {k: v for k, v in why.items() if v},
             behaviours,
             provenance,
         )
 
     def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        """Write the mapping as JSON, whole or not at all (a failure is an ``InputError`` naming the file)."""
+        with atomic_write(Path(path), "w", what="mapping file") as fh:
+            fh.write(json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> Mapping:
-        path = Path(path)
         try:
-            text = path.read_text()
-        except OSError as exc:
-            raise MappingError(f"cannot read mapping file {str(path)!r}: {exc.strerror}") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise MappingError(f"{path}: not valid JSON: {exc}") from None
+            data = read_json_file(path, "mapping file")
+        except MappingError:
+            raise
+        except InputError as exc:
+            raise MappingError(str(exc)) from None
         return cls.from_dict(data, str(path))
 
 
@@ -227,16 +248,30 @@ def naive_mapping(seed: int = 0, scale: float = 0.1) -> Mapping:
 
 
 def _index(name: Any, names: tuple[str, ...], kind: str, source: str) -> int:
-    try:
+    if isinstance(name, str) and name in names:
         return names.index(name)
-    except ValueError:
-        raise MappingError(f"{source}: unknown {kind} {name!r}; valid: {', '.join(names)}") from None
+    raise MappingError(f"{source}: unknown {kind} {describe(name)}; valid: {', '.join(names)}")
 
 
 def _finite(v: Any, where: str, source: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise MappingError(f"{source}: {where} must be a finite number, got {v!r}")
-    return float(v)
+    if not isinstance(v, (int, float)):  # not a numeric string either: the file holds numbers
+        raise MappingError(f"{source}: {where} must be a finite number, got {describe(v)}")
+    try:
+        return finite_float(v, where)
+    except InputError as exc:
+        raise MappingError(f"{source}: {exc}") from None
+
+
+def _text(v: Any, where: str, source: str) -> str:
+    if not isinstance(v, str):
+        raise MappingError(f"{source}: {where} must be text (a JSON string), got {_kind(v)}")
+    return v
+
+
+def _kind(v: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean", type(None): "null"}.get(
+        type(v), f"a number ({describe(v)})" if isinstance(v, (int, float)) else type(v).__name__
+    )
 
 
 def _num(v: float) -> float | int:

@@ -36,6 +36,9 @@ import numpy as np
 __all__ = ["Dynamics", "Network"]
 
 
+MAX_SUBSTEPS = 1000  # integration steps per decision (6 by default); more only costs time
+
+
 @dataclass(frozen=True)
 class Dynamics:
     """Parameters of eq. 2 and of its integration."""
@@ -57,8 +60,8 @@ class Dynamics:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"dynamics parameter {name} must be a finite number >= 0, got {v!r}")
-        if self.substeps < 1:
-            raise ValueError(f"substeps must be >= 1, got {self.substeps!r}")
+        if not 1 <= self.substeps <= MAX_SUBSTEPS:
+            raise ValueError(f"substeps must be between 1 and {MAX_SUBSTEPS}, got {self.substeps!r}")
         if self.c_min * 12 >= self.c_total:
             raise ValueError(f"c_min ({self.c_min}) must be well below c_total / 12 ({self.c_total / 12:.3g})")
 

@@ -25,9 +25,17 @@ from typing import Any
 from immunav.framework.batch import BackendError, parse_spec, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
 from immunav.framework.cli import Command, UsageError
-from immunav.framework.cli.options import add_world_arguments, bounded, positive_int, sim_config_from_args, split_specs
+from immunav.framework.cli.options import (
+    add_world_arguments,
+    bounded,
+    positive_int,
+    seed_number,
+    sim_config_from_args,
+    split_specs,
+)
 from immunav.framework.plugins.config import parse_options
 from immunav.framework.plugins.registry import scenarios
+from immunav.framework.validation import MAX_SEED, InputError, finite_float
 
 from .training import (
     PARAMETER_SETS,
@@ -64,7 +72,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     what.add_argument(
         "--init-seed",
-        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        type=seed_number,
         default=0,
         metavar="S",
         help="seed of a naive or random start (default: 0)",
@@ -106,7 +114,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     search.add_argument(
         "--seed",
-        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        type=seed_number,
         default=0,
         help="CMA-ES's seed, and the draws of --batch (default: 0)",
     )
@@ -120,7 +128,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     data.add_argument("--seeds", type=positive_int, default=10, metavar="N", help="training seeds (default: 10)")
     data.add_argument(
         "--seed-start",
-        type=bounded(int, 0, "seeds are >= 0, got {v}"),
+        type=seed_number,
         default=1000,
         metavar="S",
         help="first training seed (default: %(default)s; held-out seeds are 0..N-1, disjoint)",
@@ -194,6 +202,8 @@ def _specs(text: str) -> tuple[str, ...]:
 
 def _check_out(out: Path, resume: bool) -> None:
     """--out and its state can be written, before anything runs."""
+    if not out.name or out.name in (".", ".."):
+        raise UsageError(f"--out must name a file, got {str(out)!r}")
     state = out.with_name(out.name + ".state")
     if out.is_dir() or state.is_dir():
         raise UsageError(f"--out {str(out)!r} is a folder (or its .state is); give a file name")
@@ -213,16 +223,21 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
         raise UsageError("give --budget or --generations, not both")
     generations = a.generations or (math.ceil(a.budget / a.popsize) if a.budget else 10)
     try:
-        lo, hi = (float(v) for v in a.bounds.split(","))
-    except ValueError:
-        raise UsageError(f"--bounds must be LO,HI (two numbers), got {a.bounds!r}") from None
+        lo, hi = (finite_float(v, "--bounds") for v in a.bounds.split(","))
+    except (ValueError, InputError):
+        raise UsageError(f"--bounds must be LO,HI (two finite numbers), got {a.bounds!r}") from None
     if a.cycles is None and a.budget_s is None:  # a run of several cycles: L_f over a run, not of one episode
         a.cycles = DEFAULT_CYCLES
     cfg = sim_config_from_args(a)
     a.judge_sim = sim_config_to_dict(cfg)  # held-out runs: the protocol as given, at the full time limit
     if a.train_time_limit is not None:
-        cfg = replace(cfg, time_limit=a.train_time_limit)
+        try:
+            cfg = replace(cfg, time_limit=a.train_time_limit)
+        except ValueError as exc:
+            raise UsageError(f"--train-time-limit: {exc}") from None
     _check_out(a.out, a.resume)
+    if a.seed_start + a.seeds - 1 > MAX_SEED:
+        raise UsageError(f"--seed-start {a.seed_start} with --seeds {a.seeds} goes beyond the largest seed, {MAX_SEED}")
     seeds = range(a.seed_start, a.seed_start + a.seeds)
     if a.holdout_seeds and a.seed_start < a.holdout_seeds:
         raise UsageError(

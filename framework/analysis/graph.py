@@ -19,6 +19,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from ..validation import atomic_write
+
 __all__ = [
     "build_graph",
     "strongest",
@@ -141,12 +143,10 @@ def analyse(G: nx.DiGraph, top: int = 5) -> dict[str, Any]:
 def export_graph(G: nx.DiGraph, path: str | Path) -> Path:
     """Write ``G`` as GraphML (``.graphml``) or GEXF (``.gexf``), chosen by the suffix."""
     path = Path(path)
-    if path.suffix == ".graphml":
-        nx.write_graphml(G, path)
-    elif path.suffix == ".gexf":
-        nx.write_gexf(G, path)
-    else:
+    if path.suffix not in (".graphml", ".gexf"):
         raise ValueError(f"graph file must end in .graphml or .gexf, got {path.name!r}")
+    with atomic_write(path, "wb", what="graph file") as fh:  # a failed write leaves no half a file
+        (nx.write_graphml if path.suffix == ".graphml" else nx.write_gexf)(G, fh)
     return path
 
 

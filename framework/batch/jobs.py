@@ -23,9 +23,10 @@ from functools import cache
 from importlib import metadata
 from typing import Any
 
-from ..plugins.config import ConfigError, parse_options
+from ..plugins.config import ConfigError, coerce_field, parse_options
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig, Simulation
+from ..validation import describe
 
 __all__ = [
     "Job",
@@ -125,13 +126,22 @@ def sim_config_from_dict(data: dict[str, Any], cls: type = SimConfig) -> Any:
     values: dict[str, Any] = {}
     for k, v in data.items():
         hint = hints.get(k)
-        if isinstance(hint, type) and dataclasses.is_dataclass(hint) and isinstance(v, dict):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            if not isinstance(v, dict):
+                raise ConfigError(f"{cls.__name__}.{k} must be an object of {hint.__name__} fields, got {describe(v)}")
             values[k] = sim_config_from_dict(v, hint)
-        elif isinstance(v, list) and typing.get_origin(hint) is tuple:
+        elif typing.get_origin(hint) is tuple:
+            if not isinstance(v, (list, tuple)) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
+            ):
+                raise ConfigError(f"{cls.__name__}.{k} must be a list of numbers, got {describe(v)}")
             values[k] = tuple(v)
         else:
-            values[k] = v
-    return cls(**values)
+            values[k] = coerce_field(f"{cls.__name__}.{k}", v, hint)
+    try:
+        return cls(**values)
+    except (TypeError, ValueError, AttributeError, ArithmeticError) as exc:
+        raise ConfigError(f"a recorded {cls.__name__} that this immunav cannot run: {exc}") from None
 
 
 # ---------------------------------------------------------------------------------------------- planning

@@ -18,6 +18,7 @@ from ..plugins.arbiter import ArbiterContext
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
 from . import Command, UsageError
+from .options import int_option
 
 __all__ = ["COMMAND"]
 
@@ -42,7 +43,13 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         default=Path("network.graphml"),
         help="write the graph here, .graphml or .gexf (default: %(default)s)",
     )
-    ap.add_argument("--top", type=int, default=5, metavar="N", help="strongest edges to list (default: 5)")
+    ap.add_argument(
+        "--top",
+        type=int_option(0, 1000),
+        default=5,
+        metavar="N",
+        help="strongest edges to list, 0 .. 1000 (default: 5)",
+    )
     ap.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
 
@@ -59,10 +66,7 @@ def _graph(a: argparse.Namespace) -> int:
         raise UsageError(f"arbiter {a.arbiter!r} has no antibody network (no interaction_graph())")
     G = arb.interaction_graph()
     result = analyse(G, a.top)
-    try:
-        export_graph(G, a.out)
-    except OSError as exc:
-        raise UsageError(f"cannot write {str(a.out)!r}: {exc.strerror}") from None
+    export_graph(G, a.out)  # whole or not at all; a failure is one line, exit 2
     if a.json:
         print(json.dumps({"file": str(a.out), **result}))
     else:

@@ -18,7 +18,7 @@ from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig, Simulation
 from ..sim.sensors import LaserSpec, SonarSpec
 from ..sim.world import WorldConfig
-from ..validation import InputError, bounded_int, check_seed, finite_float
+from ..validation import MAX_SEED, InputError, bounded_int, check_seed, finite_float
 from . import UsageError
 
 __all__ = [
@@ -40,13 +40,15 @@ __all__ = [
     "MAX_COUNT",
     "MAX_LASER_BEAMS",
     "MAX_NOISE",
+    "MAX_WHEEL_NOISE",
 ]
 
 MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
 MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
 MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
 MAX_LASER_BEAMS = 3601  # ten times the paper's 361
-MAX_NOISE = 10.0  # a noise standard deviation (m, or a fraction of the wheel speed)
+MAX_NOISE = 10.0  # a sensor's noise standard deviation, m
+MAX_WHEEL_NOISE = 0.99  # the wheels' noise std, a fraction of the speed (WorldConfig takes [0, 1))
 
 
 def int_option(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
@@ -58,6 +60,7 @@ def int_option(minimum: int, maximum: int | None = None) -> Callable[[str], int]
         except InputError as exc:
             raise argparse.ArgumentTypeError(str(exc).removeprefix("the value ")) from None
 
+    parse.bounds = ("int", minimum, maximum)  # type: ignore[attr-defined]  # read by the fuzz tests (.fuzzing)
     return parse
 
 
@@ -70,6 +73,7 @@ def float_option(minimum: float, maximum: float | None = None, *, strict: bool =
         except InputError as exc:
             raise argparse.ArgumentTypeError(str(exc).removeprefix("the value ")) from None
 
+    parse.bounds = ("float", minimum, maximum)  # type: ignore[attr-defined]
     return parse
 
 
@@ -91,6 +95,7 @@ def seed_number(text: str) -> int:
         raise argparse.ArgumentTypeError(str(exc).removeprefix("the value: ")) from None
 
 
+seed_number.bounds = ("int", 0, MAX_SEED)  # type: ignore[attr-defined]
 positive_int = int_option(1, MAX_COUNT)
 positive_float = float_option(0.0, MAX_SIM_S, strict=True)
 non_negative_float = float_option(0.0, MAX_NOISE)  # public: bench uses it too
@@ -113,6 +118,9 @@ def _behaviour_set(text: str) -> str:
     if text not in BEHAVIOUR_SETS:
         raise argparse.ArgumentTypeError(f"unknown behaviour set {text!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
     return text
+
+
+_behaviour_set.values = BEHAVIOUR_SETS  # type: ignore[attr-defined]  # for the fuzz tests (.fuzzing)
 
 
 def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
@@ -169,10 +177,10 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
     )
     ap.add_argument(
         "--wheel-noise",
-        type=non_negative_float,
+        type=float_option(0.0, MAX_WHEEL_NOISE),
         default=None,
         metavar="FRACTION",
-        help=f"wheel speed noise std as a fraction, 0 .. {MAX_NOISE:g} (default: {WorldConfig().wheel_noise})",
+        help=f"wheel speed noise std as a fraction, 0 .. {MAX_WHEEL_NOISE:g} (default: {WorldConfig().wheel_noise})",
     )
     ap.add_argument(
         "--laser-beams",

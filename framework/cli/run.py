@@ -182,9 +182,10 @@ def _is_input_error(exc: BaseException) -> bool:
     behaviour set): reported as such, exit 2, not as a plugin failure."""
     from ..plugins.registry import PluginError
     from ..plugins.scenario import ScenarioError
+    from ..sim.world import DisplayError
     from ..validation import InputError
 
-    return isinstance(exc, (UsageError, InputError, PluginError, ScenarioError))
+    return isinstance(exc, (UsageError, InputError, PluginError, ScenarioError, DisplayError))
 
 
 def _format_row(r: dict[str, Any]) -> str:

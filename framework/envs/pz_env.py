@@ -13,8 +13,11 @@ body leaves the arena); the time limit (the scenario's, or ``max_cycles`` decisi
 
 **Actions.** ``action_type="behaviour"`` (default): ``Discrete(12)``, the paper's behaviours
 (:class:`~.behaviours.Behaviour`) under the same pre-emption rule as any arbiter, so every arbiter is also a
-policy (:class:`~.policies.ArbiterPolicy`). ``action_type="wheels"``: ``Box(-8, 8, (2,))``, the left and
-right wheel speeds in rad/s.
+policy (:class:`~.policies.ArbiterPolicy`); an action must be an integer (a Python or NumPy int, or a
+one-element integer array): ``3.7``, ``"3"`` or ``True`` is a ``ValueError``, not behaviour 3 or 1.
+``action_type="wheels"``: ``Box(-8, 8, (2,))``, the left and right wheel speeds in rad/s; values beyond ±8
+(±inf included) are clipped to ±8, NaN is a ``ValueError`` (it would otherwise pass the clip and corrupt the
+state).
 
 **Observations.** ``obs_type="flat"`` (default): a ``Box`` of float32, laid out as
 
@@ -60,6 +63,7 @@ from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
 from ..runner.simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
+from ..sim.render import check_render_size, top_down
 
 __all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT"]
 
@@ -125,7 +129,7 @@ class ImmunavParallelEnv(ParallelEnv):
         if render_mode == "human":
             cfg = replace(cfg, world=replace(cfg.world, gui=True))
         self.render_mode = render_mode
-        self.render_size = render_size
+        self.render_size = check_render_size(render_size)
         self.action_type, self.obs_type, self.max_cycles = action_type, obs_type, max_cycles
         self.sim = Simulation(self.scenario, int(n_robots), cfg)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
@@ -199,15 +203,11 @@ class ImmunavParallelEnv(ParallelEnv):
             raise ValueError(f"actions for agents that are not active: {sorted(unknown)}; active: {self.agents}")
         idx = {a: self._index[a] for a in self.agents}
         if self.action_type == "behaviour":
-            beh = {idx[a]: int(np.asarray(act).item()) for a, act in actions.items() if act is not None}
-            bad = [b for b in beh.values() if not 0 <= b < N_BEHAVIOURS]
-            if bad:
-                raise ValueError(f"behaviour actions must be in 0..{N_BEHAVIOURS - 1}, got {bad}")
+            beh = {idx[a]: _behaviour(a, act) for a, act in actions.items() if act is not None}
             self.sim.step(behaviours=beh)
         else:
-            self.sim.step(
-                wheels={idx[a]: np.asarray(act, dtype=float) for a, act in actions.items() if act is not None}
-            )
+            vmax = self.sim.config.world.robot.max_wheel_speed
+            self.sim.step(wheels={idx[a]: _wheels(a, act, vmax) for a, act in actions.items() if act is not None})
         self._cycles += 1
         dt = self.sim.config.world.control_dt
         truncate = self.sim.truncated or (self.max_cycles is not None and self._cycles >= self.max_cycles)
@@ -289,9 +289,33 @@ class ImmunavParallelEnv(ParallelEnv):
             return None
         if self.render_mode == "human":
             return None  # the PyBullet GUI shows the world as it steps
-        from ..sim.render import top_down
-
         return top_down(self.sim.world, *self.render_size)
+
+
+def _behaviour(agent: str, act: Any) -> int:
+    """A behaviour action as an int in 0..11; anything that is not an integer is refused, not truncated."""
+    arr = np.asarray(act) if not isinstance(act, (str, bytes)) else None
+    if arr is None or arr.dtype.kind not in "iu" or arr.size != 1 or arr.ndim > 1:
+        raise ValueError(
+            f"behaviour action of {agent} must be an integer 0..{N_BEHAVIOURS - 1}, got {act!r} ({type(act).__name__})"
+        )
+    b = int(arr.reshape(()))
+    if not 0 <= b < N_BEHAVIOURS:
+        raise ValueError(f"behaviour action of {agent} must be in 0..{N_BEHAVIOURS - 1}, got {b}")
+    return b
+
+
+def _wheels(agent: str, act: Any, vmax: float) -> np.ndarray:
+    """Two wheel speeds as floats within ±``vmax`` (±inf clipped like any value beyond); NaN is refused."""
+    try:
+        arr = np.asarray(act, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"wheel action of {agent} must be two numbers (left, right), got {act!r}") from None
+    if arr.shape != (2,):
+        raise ValueError(f"wheel action of {agent} must be two numbers (left, right), got shape {arr.shape}")
+    if np.isnan(arr).any():
+        raise ValueError(f"wheel action of {agent} must not be NaN, got {arr.tolist()}")
+    return np.clip(arr, -vmax, vmax)
 
 
 def _zeros(space: spaces.Dict) -> dict:

@@ -15,7 +15,7 @@ from typing import Any, TypeVar
 
 from ..validation import InputError, bounded_int, describe, finite_float
 
-__all__ = ["make_config", "parse_options", "ConfigError"]
+__all__ = ["make_config", "parse_options", "ConfigError", "coerce_field"]
 
 T = TypeVar("T")
 
@@ -57,6 +57,12 @@ def make_config(cls: type[T], options: Mapping[str, Any] | None, *, owner: str =
         return cls(**values)
     except (TypeError, ValueError, ArithmeticError) as exc:  # the plugin's own checks (__post_init__)
         raise ConfigError(f"bad option{where}: {exc}") from None
+
+
+def coerce_field(key: str, value: Any, hint: Any, where: str = "") -> Any:
+    """``value`` for a field of type ``hint`` (int, float, bool, str, a Literal, Optional of one), converted
+    from text as :func:`make_config` does; a :class:`ConfigError` naming ``key`` if it does not fit."""
+    return _coerce(key, value, hint, where)
 
 
 def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:

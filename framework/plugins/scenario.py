@@ -29,10 +29,13 @@ class ScenarioError(ValueError):
 class RoomConfig:
     """The fields every walled-room scenario has, checked once: the room's inside ``width`` × ``depth``, the door
     width the robots are told and that the room is built with, the walls' height and thickness (metres).
-    A scenario's ``Config`` subclasses it (redeclare a field to change its default; ``min_side`` is the
-    smallest side allowed) and adds its own fields and checks after calling ``super().__post_init__()``."""
+    A scenario's ``Config`` subclasses it (redeclare a field to change its default; ``min_side`` and
+    ``max_side`` bound a side) and adds its own fields and checks after calling ``super().__post_init__()``.
+    The upper bounds keep a typo from asking for a room that takes hours to build or to explore."""
 
     min_side: ClassVar[float] = 0.3
+    max_side: ClassVar[float] = 20.0
+    max_wall_height: ClassVar[float] = 5.0
     width: float = 1.0
     depth: float = 1.0
     door_width: float = 0.22
@@ -42,13 +45,16 @@ class RoomConfig:
     def __post_init__(self) -> None:
         if not (self.width > self.min_side and self.depth > self.min_side):
             raise ValueError(f"the room must be larger than {self.min_side} m a side, got {self.width} x {self.depth}")
+        if not (self.width <= self.max_side and self.depth <= self.max_side):
+            raise ValueError(f"the room must be at most {self.max_side} m a side, got {self.width} x {self.depth}")
         if not 0.05 < self.door_width < self.width - 0.05:
             raise ValueError(
                 f"door_width must be between 0.05 m and the wall's length less 0.05 m, got {self.door_width}"
             )
-        if not (self.wall_height > 0 and self.wall_thickness > 0):
+        if not (0 < self.wall_height <= self.max_wall_height and 0 < self.wall_thickness <= 0.5):
             raise ValueError(
-                f"wall_height and wall_thickness must be > 0, got {self.wall_height}, {self.wall_thickness}"
+                f"wall_height must be > 0 and <= {self.max_wall_height} m and wall_thickness > 0 and <= 0.5 m, "
+                f"got {self.wall_height}, {self.wall_thickness}"
             )
 
 

@@ -79,6 +79,14 @@ class SimConfig:
             raise ValueError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
         if self.budget_s is not None and not 0 < self.budget_s < math.inf:
             raise ValueError(f"budget_s must be a finite number > 0 of simulated seconds, got {self.budget_s!r}")
+        if self.budget_s is not None and self.budget_s < self.world.control_dt:  # not one decision would fit
+            raise ValueError(
+                f"budget_s must be at least one control period ({self.world.control_dt:g} s), got {self.budget_s!r}"
+            )
+        if self.time_limit is not None and self.time_limit < self.world.control_dt:
+            raise ValueError(
+                f"time_limit must be at least one control period ({self.world.control_dt:g} s), got {self.time_limit!r}"
+            )
         if not self.door_tol > 0 or self.door_bias_k < 0 or self.door_confirm < 1:
             raise ValueError(
                 f"need door_tol > 0, door_bias_k >= 0 and door_confirm >= 1, got {self.door_tol}, "

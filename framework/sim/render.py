@@ -7,11 +7,28 @@ import pybullet as p
 
 from .world import World
 
-__all__ = ["top_down"]
+__all__ = ["top_down", "check_render_size", "MAX_RENDER_SIDE"]
+
+MAX_RENDER_SIDE = 4096  # pixels: a frame of 4096 x 4096 is 50 MB
+
+
+def check_render_size(size: object) -> tuple[int, int]:
+    """``(width, height)``: two whole numbers 1 .. 4096 (a zero side would divide by zero when rendering)."""
+    try:
+        w, h = size  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValueError(f"render_size must be (width, height), got {size!r}") from None
+    for v in (w, h):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= MAX_RENDER_SIDE:
+            raise ValueError(f"render_size must be two whole numbers 1 .. {MAX_RENDER_SIDE} pixels, got {size!r}")
+    return int(w), int(h)
 
 
 def top_down(world: World, width: int = 320, height: int = 240, margin: float = 0.15) -> np.ndarray:
     """An (height, width, 3) uint8 image of the whole arena seen from above (y up in the image)."""
+    width, height = check_render_size((width, height))
+    if not (np.isfinite(margin) and margin >= 0):
+        raise ValueError(f"margin must be a finite number >= 0, got {margin!r}")
     if world.arena is None:
         raise RuntimeError("nothing to render: the world has not been reset")
     world.sync_bodies()
