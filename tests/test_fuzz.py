@@ -51,7 +51,7 @@ def test_every_command_line_gives_a_result_or_one_line_exit_2(harness, command):
         assert inv.acceptable, inv.describe()
         if inv.outcome == "usage":  # one line that says what is wrong, never a usage dump
             lines = [ln for ln in inv.err.splitlines() if "error" in ln]
-            assert lines and lines[-1].startswith(("immunav", "usage")) or "error:" in lines[-1], inv.describe()
+            assert (lines and lines[-1].startswith(("immunav", "usage"))) or "error:" in lines[-1], inv.describe()
 
     one()
     assert "ok" in seen or "capped" in seen or command == "plugins" or not seen  # some command lines ran

@@ -31,7 +31,6 @@ that names its behaviour set is refused by a simulation running the other set; o
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path

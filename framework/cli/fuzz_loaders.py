@@ -27,7 +27,7 @@ from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig
-from .fuzzing import LOADER_ERRORS, _JUNK, _st, file_documents, json_documents
+from .fuzzing import _JUNK, LOADER_ERRORS, _st, file_documents, json_documents
 
 __all__ = ["Loader", "loaders", "check"]
 
@@ -91,7 +91,7 @@ def _field_values(f: Any, text: bool) -> Any:
         )
     else:
         near = st.just(d)
-    anything = st.sampled_from(_JUNK + ["1e3", "true", "none", None, [], {}, 10**400, -1, 2**63]) | json_documents()
+    anything = st.sampled_from([*_JUNK, "1e3", "true", "none", None, [], {}, 10**400, -1, 2**63]) | json_documents()
     values = st.one_of(near, near, near, anything)
     if text:
         return values.map(
@@ -154,6 +154,18 @@ def _with_file(field: str, use: Callable[[dict[str, Any]], Any]) -> Callable[[by
     return load
 
 
+def _direct(use: Callable[[dict[str, Any]], Any]) -> Callable[[Any, Path], Any]:
+    def load(value: Any, folder: Path) -> Any:
+        return use(value)
+
+    return load
+
+
+def _recorded(value: Any, folder: Path) -> Any:
+    """A results row's simulation settings, as ``bench --replay`` reads them."""
+    return sim_config_from_dict(value if isinstance(value, dict) else {"x": value})
+
+
 def _store(content: bytes, folder: Path) -> Any:
     path = folder / f"store-{time.monotonic_ns()}.sqlite"
     path.write_bytes(content)
@@ -173,15 +185,15 @@ def loaders(seed_documents: list[Any] | None = None) -> dict[str, Loader]:
     for kind, registry, use in (("arbiter", arbiters(), _use_arbiter), ("scenario", scenarios(), _use_scenario)):
         for plugin_id in registry.ids():
             try:
-                fields = _fields(registry.get(plugin_id).Config)
+                fields = _fields(getattr(registry.get(plugin_id), "Config", None))
             except Exception:  # a plugin that does not load is reported by `immunav plugins`, not fuzzed
                 continue
             fn = use(plugin_id)
             out[f"{kind}:{plugin_id}:options"] = Loader(
-                f"{kind}:{plugin_id}:options", _options(fields, True), lambda v, d, fn=fn: fn(v)
+                f"{kind}:{plugin_id}:options", _options(fields, True), _direct(fn)
             )
             out[f"{kind}:{plugin_id}:values"] = Loader(
-                f"{kind}:{plugin_id}:values", _options(fields, False), lambda v, d, fn=fn: fn(v)
+                f"{kind}:{plugin_id}:values", _options(fields, False), _direct(fn)
             )
             for name, f in fields.items():
                 if f.type in (str, "str") and f.default == "":  # an option that may name a file
@@ -189,11 +201,7 @@ def loaders(seed_documents: list[Any] | None = None) -> dict[str, Loader]:
                         f"{kind}:{plugin_id}:{name}-file", file_documents(seed_documents), _with_file(name, fn)
                     )
     sim = sim_config_to_dict(SimConfig())
-    out["recorded-sim-config"] = Loader(
-        "recorded-sim-config",
-        json_documents([sim]),
-        lambda v, d: sim_config_from_dict(v) if isinstance(v, dict) else sim_config_from_dict({"x": v}),
-    )
+    out["recorded-sim-config"] = Loader("recorded-sim-config", json_documents([sim]), _recorded)
     out["results-file"] = Loader(
         "results-file", st.one_of(st.binary(max_size=512), file_documents()), _store, (*LOADER_ERRORS, StoreError)
     )

@@ -113,7 +113,7 @@ def _make_serial(backend: str = "process", workers: int | None = None, **kw: Any
 class _StderrNow(logging.StreamHandler):
     """A log handler writing to whatever ``sys.stderr`` is at the time (so the harness captures it)."""
 
-    @property  # type: ignore[override]
+    @property
     def stream(self) -> Any:
         return sys.stderr
 
@@ -245,8 +245,8 @@ class Harness:
                 id(_executor.RayExecutor): _Serial,
             }
         )
-        Simulation.__init__ = init  # type: ignore[method-assign]
-        Simulation.reset = reset  # type: ignore[method-assign]
+        Simulation.__init__ = init  # type: ignore[method-assign, assignment]
+        Simulation.reset = reset  # type: ignore[method-assign, assignment]
         try:
             yield
         finally:
@@ -390,7 +390,7 @@ def _fields(registry: Any) -> list[str]:
 
 def _option_pair(registry: Any, harness: Harness) -> Any:
     st = _st()
-    return st.tuples(st.sampled_from(_fields(registry) + ["warp", ""]), _any_value(harness)).map(
+    return st.tuples(st.sampled_from([*_fields(registry), "warp", ""]), _any_value(harness)).map(
         lambda kv: f"{kv[0]}={kv[1]}"
     )
 
@@ -416,7 +416,7 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
     if named:
         fitting = st.sampled_from([str(c) for c in named])
     elif bounds:
-        fitting = _numbers(*bounds, clean=clean)
+        fitting = _numbers(bounds[0], bounds[1], bounds[2], clean=clean)
     elif "arbiter" in dest and "opt" not in dest:
         fitting = _plugin_specs(arbiters(), harness)
     elif "scenario" in dest and "opt" not in dest:
@@ -426,7 +426,7 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
     elif dest.endswith("scenario_opt"):
         fitting = _option_pair(scenarios(), harness)
     elif dest == "db":
-        fitting = st.sampled_from(harness.files.get("sqlite", []) + [str(harness.workdir / "new.sqlite")])
+        fitting = st.sampled_from([*harness.files.get("sqlite", []), str(harness.workdir / "new.sqlite")])
     elif dest == "ray_address":
         fitting = st.sampled_from(["auto", "127.0.0.1:1", "ray://127.0.0.1:1", "nohost", "h:x"])
     elif action.type is not None and getattr(action.type, "__name__", "") in ("Path", "PurePath"):
@@ -456,7 +456,7 @@ def argv_strategy(harness: Harness, command: str, max_options: int = 6) -> Any:
     required = [a for a in actions if a.required]
     optional = [a for a in actions if not a.required]
     if not optional and not required:
-        return st.just([command]) | st.lists(st.sampled_from(_JUNK + ["--help"]), max_size=2).map(
+        return st.just([command]) | st.lists(st.sampled_from([*_JUNK, "--help"]), max_size=2).map(
             lambda j: [command, *j]
         )
     opts = st.lists(st.sampled_from(optional), max_size=max_options) if optional else st.just([])
@@ -472,7 +472,7 @@ def argv_strategy(harness: Harness, command: str, max_options: int = 6) -> Any:
         for action in chosen:
             argv += draw(_tokens(action, harness, clean or draw(st.integers(0, 3)) > 0))
         if not clean and not draw(st.integers(0, 9)):
-            argv.insert(draw(st.integers(1, len(argv))), draw(st.sampled_from(_JUNK + ["--help", "--nope"])))
+            argv.insert(draw(st.integers(1, len(argv))), draw(st.sampled_from([*_JUNK, "--help", "--nope"])))
         return argv
 
     return build()
@@ -509,7 +509,9 @@ def json_documents(seeds: list[Any] | None = None) -> Any:
     return st.one_of(
         values,
         st.sampled_from(seeds),
-        st.tuples(st.sampled_from(seeds), st.randoms(), numbers).map(lambda t: _mutate(*t, numbers_only=True)),
+        st.tuples(st.sampled_from(seeds), st.randoms(), numbers).map(
+            lambda t: _mutate(t[0], t[1], t[2], numbers_only=True)
+        ),
         st.tuples(st.sampled_from(seeds), st.randoms(), values).map(lambda t: _mutate(*t)),
     )
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pybullet as p
 
@@ -12,12 +14,11 @@ __all__ = ["top_down", "check_render_size", "MAX_RENDER_SIDE"]
 MAX_RENDER_SIDE = 4096  # pixels: a frame of 4096 x 4096 is 50 MB
 
 
-def check_render_size(size: object) -> tuple[int, int]:
+def check_render_size(size: Any) -> tuple[int, int]:
     """``(width, height)``: two whole numbers 1 .. 4096 (a zero side would divide by zero when rendering)."""
-    try:
-        w, h = size  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise ValueError(f"render_size must be (width, height), got {size!r}") from None
+    if not isinstance(size, (tuple, list)) or len(size) != 2:
+        raise ValueError(f"render_size must be (width, height), got {size!r}")
+    w, h = size[0], size[1]
     for v in (w, h):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= MAX_RENDER_SIDE:
             raise ValueError(f"render_size must be two whole numbers 1 .. {MAX_RENDER_SIDE} pixels, got {size!r}")
