@@ -223,9 +223,9 @@ def read_json_file(
         p = Path(path)
         name = str(p)
         if not p.exists():
-            raise InputError(f"{what} {name!r} does not exist")
+            raise InputError(f"cannot read {what} {name!r}: it does not exist")
         if not p.is_file():
-            raise InputError(f"{what} {name!r} is not a regular file")
+            raise InputError(f"cannot read {what} {name!r}: it is not a regular file")
         with p.open("rb") as fh:
             data = fh.read(max_bytes + 1)
     except InputError:
@@ -235,7 +235,7 @@ def read_json_file(
     except ValueError as exc:  # an embedded NUL in the path, ...
         raise InputError(f"cannot read {what} {describe(str(path))}: {exc}") from None
     if len(data) > max_bytes:
-        raise InputError(f"{what} {name!r} is larger than {max_bytes // 1024} KiB")
+        raise InputError(f"cannot read {what} {name!r}: it is larger than {max_bytes // 1024} KiB")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

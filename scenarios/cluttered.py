@@ -12,6 +12,7 @@ the scenario raises rather than hand out a blocked room.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -30,14 +31,18 @@ from immunav.framework.sim.geometry import unreachable_stages
 
 __all__ = ["Cluttered", "ClutteredConfig", "MAX_OBSTACLES"]
 
-MAX_OBSTACLES = 50  # a 1 m room holds a dozen before no route is left
-MAX_TRIES = 10_000
+MAX_OBSTACLES = 100  # a 1 m room holds a dozen before no route is left; a 20 m one more
+MAX_TRIES = 1_000
 _PLACEMENTS = 1_000  # draws per obstacle before a layout is given up (the door's clear disc may cover the room)
 
 
 @dataclass(frozen=True)
 class ClutteredConfig(RoomConfig):
-    """Room size, door width, the number and size of obstacles, the obstacle-free disc around the door."""
+    """Room size (at most 5 m a side: each layout is checked by a flood fill over a 1 cm grid), door width, the
+    number (at most 100) and size of obstacles, the obstacle-free disc around the door, layouts tried (at most
+    1,000) before giving up."""
+
+    max_side: ClassVar[float] = 5.0
 
     obstacles: int = 3
     min_size: float = 0.06

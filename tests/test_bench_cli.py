@@ -117,8 +117,8 @@ def _one_error_line(capsys, match: str) -> None:
         (["--arbiters", "nope"], "unknown arbiter 'nope'"),
         (["--scenarios", "nowhere-v0"], "unknown scenario 'nowhere-v0'"),
         (["--arbiters", "random:warp=9"], "unknown option(s) warp"),
-        (["--seeds", "0"], "--seeds must be >= 1, got 0"),
-        (["--workers", "0"], "--workers must be >= 1"),
+        (["--seeds", "0"], "--seeds: must be between 1 and 100000, got '0'"),
+        (["--workers", "0"], "--workers: must be between 1 and 256"),
     ],
     ids=["arbiter", "scenario", "option", "zero-seeds", "zero-workers"],
 )

@@ -77,11 +77,11 @@ def test_every_loader_loads_or_refuses_with_an_input_error(tmp_path, name):
         (["bench", "--replay", "18446744073709551616"], 2, "--replay"),
         (["bench", "--seeds", "1000000000000"], 2, "--seeds"),
         (["bench", "--arbiters", "idiotypic:substeps=1000000000"], 2, "substeps must be between 1 and 1000"),
-        (["bench", "--scenarios", "cluttered:obstacles=100000"], 2, "obstacles must be between 0 and 50"),
+        (["bench", "--scenarios", "cluttered:obstacles=100000"], 2, "obstacles must be between 0 and 100"),
         (["run", "--arbiter-opt", "hold_s=nan"], 2, "hold_s"),
         (["run", "--laser-noise", "inf"], 2, "--laser-noise: must be a finite number"),
         (["graph", "--top", "-5"], 2, "--top"),
-        (["run", "--scenario-opt", "width=nan"], 2, "option width for scenario one-door-v0 must be a finite number"),
+        (["run", "--scenario-opt", "width=nan"], 2, "option width='nan' for scenario one-door-v0 must be a finite number"),
         (["bench", "--backend", "ray", "--ray-address", "127.0.0.1:1"], 2, "cannot reach Ray at '127.0.0.1:1'"),
     ],
 )

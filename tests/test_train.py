@@ -182,7 +182,7 @@ def test_ray_gives_the_same_history_as_processes(tmp_path):
 @pytest.mark.parametrize(
     "args,needle",
     [
-        (["--budget", "0"], "--budget: must be >= 1"),
+        (["--budget", "0"], "--budget: must be between 1 and 1000000"),
         (["--popsize", "1"], "--popsize: must be >= 2"),
         (["--optimise", "everything"], "invalid choice: 'everything'"),
         (["--init", "/no/such/mapping.json"], "cannot read mapping file"),

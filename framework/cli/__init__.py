@@ -106,8 +106,8 @@ def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentPa
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run one command; returns its exit code (see :mod:`.failures`), never raises but ``SystemExit`` from
-    argparse (``--help``: 0, a malformed command line: 2)."""
+    """Run one command; returns its exit code (see :mod:`.failures`: ``--help`` 0, a malformed command line 2,
+    ...) and never raises, so it can be called in-process."""
     from ..plugins.registry import PluginError
     from ..plugins.scenario import ScenarioError
     from ..sim.world import DisplayError
@@ -115,7 +115,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     from .failures import EXIT_USAGE, Stopped, explain, stop_on_signals
 
     found = commands()
-    a = build_parser(found).parse_args(argv)
+    try:
+        a = build_parser(found).parse_args(argv)
+    except SystemExit as exc:  # argparse has printed its one line (or the help)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
     a.argv = list(sys.argv[1:] if argv is None else argv)  # what was typed, for provenance records
     a.commands = found
     logging.basicConfig(

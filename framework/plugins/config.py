@@ -87,14 +87,15 @@ def _coerce(key: str, value: Any, hint: Any, where: str) -> Any:
         raise ConfigError(f"option {key}={describe(value)}{where} must be a boolean (true/false)")
     if hint is int:
         try:
-            return bounded_int(value, f"option {key}{where}")
-        except InputError as exc:
-            raise ConfigError(str(exc)) from None
+            return bounded_int(value, "")
+        except InputError:
+            raise ConfigError(f"option {key}={describe(value)}{where} must be a whole number") from None
     if hint is float:
         try:
-            return finite_float(value, f"option {key}{where}")
+            return finite_float(value, "")
         except InputError as exc:
-            raise ConfigError(str(exc)) from None
+            kind = "a finite number" if "finite" in str(exc) else "a number"
+            raise ConfigError(f"option {key}={describe(value)}{where} must be {kind}") from None
     if hint is str:
         if isinstance(value, os.PathLike):  # a path given from Python
             value = os.fspath(value)
