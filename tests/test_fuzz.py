@@ -81,7 +81,11 @@ def test_every_loader_loads_or_refuses_with_an_input_error(tmp_path, name):
         (["run", "--arbiter-opt", "hold_s=nan"], 2, "hold_s"),
         (["run", "--laser-noise", "inf"], 2, "--laser-noise: must be a finite number"),
         (["graph", "--top", "-5"], 2, "--top"),
-        (["run", "--scenario-opt", "width=nan"], 2, "option width='nan' for scenario one-door-v0 must be a finite number"),
+        (
+            ["run", "--scenario-opt", "width=nan"],
+            2,
+            "option width='nan' for scenario one-door-v0 must be a finite number",
+        ),
         (["bench", "--backend", "ray", "--ray-address", "127.0.0.1:1"], 2, "cannot reach Ray at '127.0.0.1:1'"),
     ],
 )

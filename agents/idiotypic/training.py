@@ -414,9 +414,12 @@ def train(
         if not resume:
             _save(path, state)
         _search(settings, state, path, ex, on_generation)
-    finally:
+    except BaseException:  # an error or a signal: stop the workers now, the state on disk is whole
         if own:
-            ex.close()
+            ex.terminate()
+        raise
+    if own:
+        ex.close()
     start = Mapping.from_dict(state["start"], "start")
     final = state["final"]
     best = Mapping.from_dict(decode(final["vector"], start, settings.optimise).to_dict(), "best")

@@ -15,7 +15,7 @@ What a task cannot take down (``docs/batch.md``):
   alone is the culprit (``worker process died …``), the others succeed. Ray does this itself.
 - **A task that overruns** its wall-clock ``timeout`` is stopped inside its worker by ``SIGALRM`` (the worker
   lives on) and fails with ``timed out …``; one stuck where Python signals cannot reach it is stopped from the
-  parent ``_GRACE_S`` seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
+  parent ``grace_s`` (10) seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
 - **The parent's death**: a local worker sets ``PR_SET_PDEATHSIG`` (Linux, through ``ctypes``) in its
   initializer, so the kernel kills it with SIGKILL the moment the parent dies, even if it is stuck in C code
   holding the GIL (where a watchdog thread could never run; elsewhere a thread polling ``os.getppid()`` is the
@@ -111,7 +111,7 @@ def _call(fn: Callable[[Any], Any], limit: float | None, item: Any) -> Any:
     try:
         return fn(item)
     except TaskTimeout:
-        raise TaskTimeout(f"timed out: still running after {limit:g} s of wall-clock time") from None
+        raise TaskTimeout(f"timed out: still running after {limit:g} s of wall-clock time (the run's limit)") from None
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
@@ -143,6 +143,13 @@ def _worker_init(parent: int) -> None:
     _die_with_parent(parent)
 
 
+def _error_text(exc: BaseException) -> str:
+    """``Type: message`` of a task's exception; a timeout says so plainly."""
+    if isinstance(exc, TaskTimeout):
+        return str(exc) or "timed out"
+    return f"{type(exc).__name__}: {exc}"
+
+
 def _died(exitcode: int | None) -> str:
     if exitcode is None:
         return "worker process died"
@@ -170,6 +177,7 @@ class Executor(ABC):
 
     name = "?"
     workers = 1
+    grace_s = _GRACE_S  # after a task's timeout, how long it has to stop before its worker is killed
 
     def imap_unordered(
         self, fn: Callable[[T], Any], items: Iterable[T], *, timeout: Timeout = None
@@ -235,15 +243,15 @@ class Executor(ABC):
                     if (
                         flight.limit is not None
                         and flight.started is not None
-                        and now - flight.started > flight.limit + _GRACE_S
+                        and now - flight.started > flight.limit + self.grace_s
                     ):
                         pending.pop(handle)
                         others = self._stop(handle, list(pending))
                         yield Outcome(
                             flight.item,
                             None,
-                            f"TaskTimeout: timed out: still running after {flight.limit:g} s of wall-clock "
-                            f"time, and did not stop: its worker was killed",
+                            f"timed out: still running after {flight.limit:g} s of wall-clock time (the run's "
+                            f"limit), and it did not stop: its worker was killed",
                         )
                         for h in reversed(others):  # lost with the killed worker: innocent, they go again
                             again.appendleft(pending.pop(h).item)
@@ -337,10 +345,13 @@ class ProcessExecutor(Executor):
         if isinstance(exc, BrokenProcessPool):
             return None, str(exc), True
         if exc is not None:
-            return None, f"{type(exc).__name__}: {exc}", False
+            return None, _error_text(exc), False
         return handle.result(), None, False
 
     def _recover(self) -> str:
+        for p in self._seen.values():  # reap them, so their exit codes are known
+            with contextlib.suppress(Exception):
+                p.join(timeout=1.0)
         dead = [p.exitcode for p in self._seen.values() if p.exitcode not in (None, -signal.SIGTERM)]
         dead = dead or [p.exitcode for p in self._seen.values() if p.exitcode is not None]
         self._seen.clear()
@@ -490,8 +501,7 @@ class RayExecutor(Executor):
             with _signal_out_of_cython():
                 return self._ray.get(handle), None, False
         except Exception as exc:  # RayTaskError wraps the task's own exception; WorkerCrashedError, ...
-            cause = getattr(exc, "cause", None) or exc
-            return None, f"{type(cause).__name__}: {cause}", False
+            return None, _error_text(getattr(exc, "cause", None) or exc), False
 
     def _cancel(self, handle: Any) -> None:
         with contextlib.suppress(Exception):
