@@ -9,7 +9,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = {"sim": 1, "nav": 2, "plugins": 3, "runner": 4, "envs": 5, "batch": 5, "analysis": 5, "testing": 5, "cli": 6}
+LAYERS = {
+    "validation": 1,
+    "sim": 1,
+    "nav": 2,
+    "plugins": 3,
+    "runner": 4,
+    "envs": 5,
+    "batch": 5,
+    "analysis": 5,
+    "testing": 5,
+    "cli": 6,
+}
 
 
 def _imports(path: Path, package: str) -> list[str]:
@@ -64,4 +75,5 @@ def test_plugin_packages_do_not_import_each_other(top, other):
 
 def test_the_layer_table_of_the_doc_is_complete():
     subpackages = {p.name for p in (ROOT / "framework").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    assert subpackages | {"testing"} == set(LAYERS), LAYERS
+    modules = {p.stem for p in (ROOT / "framework").glob("*.py") if p.stem != "__init__"}
+    assert subpackages | modules == set(LAYERS), LAYERS

@@ -9,6 +9,7 @@ per case, so the whole file takes well under a minute; ``benchmarks/fuzz.py`` ru
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -35,7 +36,7 @@ def harness(tmp_path_factory):
     h = Harness(tmp_path_factory.mktemp("fuzz"), timeout_s=30.0)
     for i, doc in enumerate(SEEDS):
         h.add_file("json", f"mapping-{i}.json", json.dumps(doc).encode())
-    h.make_results_db(["--arbiters", "random,subsumption", "--seeds", "2", "--motion", "kinematic"])
+    h.results = Path(h.make_results_db(["--arbiters", "random,subsumption", "--seeds", "2", "--motion", "kinematic"]))
     return h
 
 
@@ -58,8 +59,8 @@ def test_every_command_line_gives_a_result_or_one_line_exit_2(harness, command):
 
 
 @pytest.mark.parametrize("name", list(loaders(SEEDS)))
-def test_every_loader_loads_or_refuses_with_an_input_error(tmp_path, name):
-    loader = loaders(SEEDS)[name]
+def test_every_loader_loads_or_refuses_with_an_input_error(harness, tmp_path, name):
+    loader = loaders(SEEDS, [harness.results.read_bytes()])[name]
 
     @settings(FUZZ, max_examples=LOADER_EXAMPLES)
     @given(loader.strategy)

@@ -18,6 +18,7 @@ import json
 import platform
 import time
 import typing
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cache
 from importlib import metadata
@@ -52,6 +53,23 @@ def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
 
 
+_KEYS: OrderedDict[int, tuple[dict[str, Any], str, str]] = OrderedDict()
+
+
+def _json_and_key(config: dict[str, Any]) -> tuple[str, str]:
+    """The canonical JSON of a configuration and its key, computed once for the jobs that share one (a batch's
+    100,000 seeds of one combination share one dict; configurations are never changed in place)."""
+    hit = _KEYS.get(id(config))
+    if hit is not None and hit[0] is config:
+        return hit[1], hit[2]
+    text = _canonical(config)
+    key = hashlib.sha256(text.encode()).hexdigest()[:32]
+    _KEYS[id(config)] = (config, text, key)
+    if len(_KEYS) > 256:
+        _KEYS.popitem(last=False)
+    return text, key
+
+
 @dataclass(frozen=True)
 class Job:
     """One episode to run. ``config`` is the resolved configuration (JSON-able), ``seed`` the episode's seed."""
@@ -61,11 +79,11 @@ class Job:
 
     @property
     def config_json(self) -> str:
-        return _canonical(self.config)
+        return _json_and_key(self.config)[0]
 
     @property
     def config_key(self) -> str:
-        return hashlib.sha256(self.config_json.encode()).hexdigest()[:32]
+        return _json_and_key(self.config)[1]
 
     @property
     def label(self) -> tuple[str, str, str]:

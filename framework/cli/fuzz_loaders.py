@@ -27,7 +27,7 @@ from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig
-from .fuzzing import _JUNK, LOADER_ERRORS, _st, file_documents, json_documents
+from .fuzzing import _JUNK, LOADER_ERRORS, _st, file_documents, json_documents, mutated_bytes
 
 __all__ = ["Loader", "loaders", "check"]
 
@@ -176,10 +176,11 @@ def _store(content: bytes, folder: Path) -> Any:
         path.unlink(missing_ok=True)
 
 
-def loaders(seed_documents: list[Any] | None = None) -> dict[str, Loader]:
+def loaders(seed_documents: list[Any] | None = None, seed_stores: list[bytes] | None = None) -> dict[str, Loader]:
     """Every loader, by name: each registered arbiter's and scenario's options, as typed on a command line and
     as Python values; the files its string options may name (``seed_documents``: valid documents to mutate,
-    e.g. a mapping); recorded simulation settings (a results row's ``config_json``); results files."""
+    e.g. a mapping); recorded simulation settings (a results row's ``config_json``); results files
+    (``seed_stores``: the bytes of valid ones, to damage)."""
     st = _st()
     out: dict[str, Loader] = {}
     for kind, registry, use in (("arbiter", arbiters(), _use_arbiter), ("scenario", scenarios(), _use_scenario)):
@@ -202,7 +203,6 @@ def loaders(seed_documents: list[Any] | None = None) -> dict[str, Loader]:
                     )
     sim = sim_config_to_dict(SimConfig())
     out["recorded-sim-config"] = Loader("recorded-sim-config", json_documents([sim]), _recorded)
-    out["results-file"] = Loader(
-        "results-file", st.one_of(st.binary(max_size=512), file_documents()), _store, (*LOADER_ERRORS, StoreError)
-    )
+    stores = [st.binary(max_size=512), file_documents()] + ([mutated_bytes(seed_stores)] * 2 if seed_stores else [])
+    out["results-file"] = Loader("results-file", st.one_of(*stores), _store, (*LOADER_ERRORS, StoreError))
     return out

@@ -40,7 +40,15 @@ from ..runner.simulation import SimConfig, Simulation
 from ..validation import MAX_SEED, InputError
 from . import build_parser, commands, main
 
-__all__ = ["Harness", "Invocation", "argv_strategy", "json_documents", "file_documents", "LOADER_ERRORS"]
+__all__ = [
+    "Harness",
+    "Invocation",
+    "argv_strategy",
+    "json_documents",
+    "file_documents",
+    "mutated_bytes",
+    "LOADER_ERRORS",
+]
 
 LOADER_ERRORS = (InputError, PluginError, ScenarioError)  # what a loader may raise for bad input
 _ACCEPTED = {0: "ok", 2: "usage"}
@@ -151,6 +159,7 @@ class Harness:
         d = self.workdir / "files"
         d.mkdir(parents=True, exist_ok=True)
         (d / "folder.json").mkdir(exist_ok=True)
+        (self.workdir / "out").mkdir(exist_ok=True)
         docs = {
             "empty.json": b"",
             "not-utf8.json": b'{"format": "\xff\xfe"}',
@@ -430,10 +439,21 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
     elif dest == "ray_address":
         fitting = st.sampled_from(["auto", "127.0.0.1:1", "ray://127.0.0.1:1", "nohost", "h:x"])
     elif action.type is not None and getattr(action.type, "__name__", "") in ("Path", "PurePath"):
-        fitting = st.sampled_from(harness.files.get("any", []) + harness.files.get("json", []))
+        fitting = st.one_of(
+            st.sampled_from(harness.files.get("any", []) + harness.files.get("json", [])), _fresh_path(harness)
+        )
     else:
         fitting = _any_value(harness)
     return fitting if clean else st.one_of(fitting, _any_value(harness))
+
+
+def _fresh_path(harness: Harness) -> Any:
+    """A file name nothing has used yet, in the work folder, with one of the suffixes the commands write."""
+    st = _st()
+    suffixes = [".json", ".csv", ".jsonl", ".graphml", ".gexf", ".sqlite", ".png", ""]
+    return st.tuples(st.integers(0, 10**9), st.sampled_from(suffixes)).map(
+        lambda t: str(harness.workdir / "out" / f"f{t[0]}{t[1]}")
+    )
 
 
 def _tokens(action: Any, harness: Harness, clean: bool) -> Any:
@@ -550,6 +570,25 @@ def _at(doc: Any, path: list[Any]) -> Any:
     for k in path:
         doc = doc[k]
     return doc
+
+
+def mutated_bytes(seeds: list[bytes]) -> Any:
+    """``seeds`` (valid files) with a few bytes changed, cut short, or whole."""
+    st = _st()
+
+    def flip(t: tuple[bytes, Any, int]) -> bytes:
+        data, rnd, n = bytearray(t[0]), t[1], t[2]
+        for _ in range(n):
+            if data:
+                data[rnd.randrange(len(data))] = rnd.randrange(256)
+        return bytes(data)
+
+    seed = st.sampled_from(seeds)
+    return st.one_of(
+        seed,
+        st.tuples(seed, st.randoms(), st.integers(1, 8)).map(flip),
+        st.tuples(seed, st.floats(0, 1)).map(lambda t: t[0][: int(len(t[0]) * t[1])]),
+    )
 
 
 def file_documents(seeds: list[Any] | None = None) -> Any:
