@@ -17,9 +17,9 @@ import sys
 import time
 from pathlib import Path
 
+import faults
 import pytest
 
-import faults
 from immunav.framework.batch import ProcessExecutor
 from immunav.framework.batch.reaper import _stat, descendants
 from immunav.framework.cli import main
@@ -163,7 +163,7 @@ def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_pat
     proc, recorded = _start_bench(tmp_path, "process")
     try:
         os.kill(proc.pid, sig)
-        out, err = proc.communicate(timeout=20)  # returns only when nothing holds the pipes any more
+        _, err = proc.communicate(timeout=20)  # returns only when nothing holds the pipes any more
         assert _gone_within(recorded, 5.0), [Path(f"/proc/{p}/cmdline").read_text() for p in _alive(recorded)]
     finally:
         _cleanup(proc, recorded)

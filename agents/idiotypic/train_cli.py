@@ -35,7 +35,7 @@ from immunav.framework.cli.options import (
 )
 from immunav.framework.plugins.config import parse_options
 from immunav.framework.plugins.registry import scenarios
-from immunav.framework.validation import MAX_SEED, InputError, finite_float
+from immunav.framework.validation import MAX_SEED, InputError, atomic_write, finite_float
 
 from .training import (
     PARAMETER_SETS,
@@ -410,7 +410,7 @@ def _write_report(out: Path, rep: dict[str, Any]) -> None:
 
     try:
         out.mkdir(parents=True, exist_ok=True)
-        with open(out / "learning_curve.csv", "w", newline="") as fh:
+        with atomic_write(out / "learning_curve.csv", "w", what="CSV file", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["generation", "evaluations", "best", "mean", "best_so_far", "sigma"])
             for r in rep["history"]:
@@ -428,7 +428,7 @@ def _write_report(out: Path, rep: dict[str, Any]) -> None:
         fig.savefig(out / "learning_curve.png", dpi=130)
         plt.close(fig)
         if rep["holdout"]:
-            with open(out / "holdout.csv", "w", newline="") as fh:
+            with atomic_write(out / "holdout.csv", "w", what="CSV file", newline="") as fh:
                 w = csv.writer(fh)
                 w.writerow(
                     [
