@@ -31,6 +31,7 @@ from .failures import Stopped
 from .options import (
     MAX_SIM_S,
     add_world_arguments,
+    file_path,
     float_option,
     int_option,
     seed_number,
@@ -77,7 +78,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     add_world_arguments(what)
     how = ap.add_argument_group("how")
-    how.add_argument("--db", type=Path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
+    how.add_argument("--db", type=file_path, default=Path("results.sqlite"), help="results file (default: %(default)s)")
     how.add_argument(
         "--workers",
         type=int_option(1, MAX_WORKERS),
@@ -124,7 +125,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     out.add_argument(
         "--csv",
-        type=Path,
+        type=file_path,
         default=None,
         metavar="FILE",
         help="write the summary to FILE and the pairwise tests to FILE's stem + _pairwise.csv",

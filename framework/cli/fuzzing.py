@@ -438,7 +438,7 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
         fitting = st.sampled_from([*harness.files.get("sqlite", []), str(harness.workdir / "new.sqlite")])
     elif dest == "ray_address":
         fitting = st.sampled_from(["auto", "127.0.0.1:1", "ray://127.0.0.1:1", "nohost", "h:x"])
-    elif action.type is not None and getattr(action.type, "__name__", "") in ("Path", "PurePath"):
+    elif getattr(action.type, "path", False) or getattr(action.type, "__name__", "") in ("Path", "PurePath"):
         fitting = st.one_of(
             st.sampled_from(harness.files.get("any", []) + harness.files.get("json", [])), _fresh_path(harness)
         )

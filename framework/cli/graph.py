@@ -18,7 +18,7 @@ from ..plugins.arbiter import ArbiterContext
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
 from . import Command, UsageError
-from .options import int_option
+from .options import file_path, int_option
 
 __all__ = ["COMMAND"]
 
@@ -38,7 +38,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     ap.add_argument(
         "--out",
-        type=Path,
+        type=file_path,
         metavar="FILE",
         default=Path("network.graphml"),
         help="write the graph here, .graphml or .gexf (default: %(default)s)",

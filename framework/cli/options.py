@@ -8,8 +8,10 @@ that a typo cannot ask for years of work or all the memory; they are listed in `
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from ..nav.behaviours import BEHAVIOUR_SETS
@@ -29,6 +31,7 @@ __all__ = [
     "positive_float",
     "non_negative_float",
     "seed_number",
+    "file_path",
     "add_sim_arguments",
     "add_world_arguments",
     "sim_config_from_args",
@@ -85,6 +88,17 @@ def bounded(
     if convert is int:
         return int_option(int(minimum), None if maximum is None else int(maximum))
     return float_option(minimum, maximum)
+
+
+def file_path(text: str) -> Path:
+    """An argparse type: a path that names a file (not empty, not ``.``, not ending in a separator)."""
+    path = Path(text)
+    if not text.strip() or text.endswith(("/", os.sep)) or path.name in ("", ".", ".."):
+        raise argparse.ArgumentTypeError(f"must name a file, got {text!r}")
+    return path
+
+
+file_path.path = True  # type: ignore[attr-defined]  # for the fuzz tests (.fuzzing): a path option
 
 
 def seed_number(text: str) -> int:

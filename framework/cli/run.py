@@ -20,7 +20,15 @@ from ..plugins.registry import arbiters
 from ..validation import MAX_SEED
 from . import Command, UsageError
 from .failures import RunFailure
-from .options import add_sim_arguments, make_plugins, make_simulation, positive_int, seed_number, sim_config_from_args
+from .options import (
+    add_sim_arguments,
+    file_path,
+    make_plugins,
+    make_simulation,
+    positive_int,
+    seed_number,
+    sim_config_from_args,
+)
 
 __all__ = ["COMMAND"]
 
@@ -40,7 +48,7 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
     )
     ap.add_argument(
         "--trace",
-        type=Path,
+        type=file_path,
         metavar="FILE",
         help="write every decision (antigens, arbiter internals, choice) to FILE: .csv or .jsonl",
     )
