@@ -124,9 +124,10 @@ def _gone_within(recorded: dict[int, int], seconds: float) -> bool:
     return not _alive(recorded)
 
 
-def _start_bench(tmp_path: Path, backend: str) -> tuple[subprocess.Popen, dict[int, int]]:
+def _start_bench(tmp_path: Path, backend: str, start: str = "spawn") -> tuple[subprocess.Popen, dict[int, int]]:
     """A long batch on pipes; returns it once its workers run, with every descendant recorded so far."""
     args = ["bench", "--arbiters", "random", "--seeds", "200", "--workers", "2", "--backend", backend]
+    args += ["--start-method", start] if backend == "process" else []
     proc = subprocess.Popen(
         [sys.executable, "-m", "immunav.framework.cli", *args, "--db", str(tmp_path / "k.sqlite"), "--no-progress"],
         stdout=subprocess.PIPE,
@@ -135,7 +136,7 @@ def _start_bench(tmp_path: Path, backend: str) -> tuple[subprocess.Popen, dict[i
     )
     recorded: dict[int, int] = {}
     deadline = time.monotonic() + 120
-    workers = "ray::" if backend == "ray" else "spawn_main"
+    workers = "ray::" if backend == "ray" else ("spawn_main" if start == "spawn" else "forkserver")
     while time.monotonic() < deadline:
         recorded.update(descendants(proc.pid))
         running = sum(workers in Path(f"/proc/{p}/cmdline").read_text(errors="replace") for p in _alive(recorded))
@@ -156,11 +157,16 @@ def _cleanup(proc: subprocess.Popen, recorded: dict[int, int]) -> None:
             pass
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL], ids=lambda s: s.name)
-def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_path, sig):
+@pytest.mark.parametrize(
+    "sig, start",
+    [(s, "spawn") for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL)]
+    + [(signal.SIGKILL, "forkserver")],  # the fork server waits for its workers: they must go by themselves
+    ids=lambda v: v.name if isinstance(v, signal.Signals) else v,
+)
+def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_path, sig, start):
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
-    proc, recorded = _start_bench(tmp_path, "process")
+    proc, recorded = _start_bench(tmp_path, "process", start)
     try:
         os.kill(proc.pid, sig)
         _, err = proc.communicate(timeout=20)  # returns only when nothing holds the pipes any more

@@ -18,8 +18,9 @@ What a task cannot take down (``docs/batch.md``):
   parent ``grace_s`` (10) seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
 - **The parent's death**: a local worker sets ``PR_SET_PDEATHSIG`` (Linux, through ``ctypes``) in its
   initializer, so the kernel kills it with SIGKILL the moment the parent dies, even if it is stuck in C code
-  holding the GIL (where a watchdog thread could never run; elsewhere a thread polling ``os.getppid()`` is the
-  fallback). Ray's processes are the children of Ray's own daemons, out of reach of that; a small reaper
+  holding the GIL (where a watchdog thread could never run). Where ``prctl`` is missing, and with
+  ``forkserver`` (whose workers are the fork server's children, and the fork server waits for them), a thread
+  polling the parent every second does it instead. Ray's processes are the children of Ray's own daemons, out of reach of that; a small reaper
   process (:mod:`.reaper`) watches the parent and kills them. Workers ignore SIGINT: Ctrl-C is the parent's to
   handle, and a stopping parent kills its workers (:meth:`Executor.terminate`).
 """
@@ -118,24 +119,45 @@ def _call(fn: Callable[[Any], Any], limit: float | None, item: Any) -> Any:
 
 
 def _die_with_parent(parent: int) -> None:
-    """Make this process end when ``parent`` does: ``PR_SET_PDEATHSIG`` on Linux, else a polling thread."""
-    done = False
+    """Make this worker end when the batch's process ``parent`` does.
+
+    With ``spawn`` that process is our parent: ``PR_SET_PDEATHSIG`` (Linux) has the kernel SIGKILL us when it
+    dies. With ``forkserver`` our parent is the fork server, which waits for its children before it exits, so a
+    thread also polls ``parent`` every second (as it does wherever ``prctl`` is missing)."""
+    ppid = os.getppid()
+    armed = False
     if sys.platform.startswith("linux"):
         try:
             libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
-            done = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+            armed = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
         except (OSError, AttributeError):
-            done = False
-    if os.getppid() != parent:  # the parent died before prctl took effect
+            armed = False
+    if not _alive(parent) or os.getppid() != ppid:  # the batch died before prctl took effect
         os._exit(1)
-    if not done:
+    if not armed or ppid != parent:
 
         def watch() -> None:
-            while os.getppid() == parent:
+            while os.getppid() == ppid and _alive(parent):
                 time.sleep(1.0)
             os._exit(1)
 
         threading.Thread(target=watch, name="immunav-parent-watch", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs: a zombie (dead, not yet reaped by its own parent) does not."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            raw = fh.read().decode("ascii", "replace")
+    except FileNotFoundError:
+        return False
+    except OSError:  # no /proc: ask the kernel
+        try:
+            os.kill(pid, 0)
+        except (ProcessLookupError, PermissionError):
+            return False
+        return True
+    return raw[raw.rfind(")") + 2 :][:1] not in ("Z", "X")
 
 
 def _worker_init(parent: int) -> None:
