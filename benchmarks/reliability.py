@@ -5,10 +5,10 @@
 1. **Faults.** ``immunav bench --arbiters random subsumption fault:mode=die fault:mode=hang --seeds N
    --episode-timeout 3`` with the fault arbiter of ``tests/faults.py`` (installed as a fake distribution): the
    good runs stored of those expected, the failed ones recorded (``failures`` table), the exit code.
-2. **Kills.** A long batch (``--seeds 200``, 2 workers) is sent SIGTERM, SIGINT, SIGHUP or SIGKILL once its
-   workers run; every process it started is recorded while it runs; then: the exit code, how many of those
-   processes are still alive 1 s and 5 s after the signal, whether the caller's stdout/stderr pipes were closed
-   by then (no descendant holds them), and the runs kept.
+2. **Kills.** A long batch (``--seeds 2000``, 2 workers) is sent SIGTERM, SIGINT, SIGHUP or SIGKILL once
+   its workers run and a few runs are stored; every process it started is recorded while it runs; then: the
+   exit code, how many of those processes are still alive 1 s and 5 s after the signal, whether the caller's
+   stdout/stderr pipes were closed by then (no descendant holds them), the runs kept, and its last line.
 
 The numbers go to docs/batch.md ("Measured").
 """
@@ -79,13 +79,24 @@ def _alive(recorded: dict[int, int]) -> int:
     return sum(1 for pid, t in recorded.items() if (st := _stat(pid)) is not None and st[1] == t)
 
 
+def _stored(db: Path) -> int:
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1)
+        try:
+            return con.execute("SELECT count(*) FROM episodes").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
+
+
 def kill_run(backend: str, sig: signal.Signals, folder: Path) -> dict[str, Any]:
     from immunav.framework.batch.reaper import descendants
 
     db = folder / f"kill-{backend}-{sig.name}.sqlite"
     proc = subprocess.Popen(
-        _cli("bench", "--arbiters", "random", "--seeds", "200", "--workers", "2", "--backend", backend, "--db", str(db),
-             "--no-progress"),
+        _cli("bench", "--arbiters", "random", "--seeds", "2000", "--workers", "2", "--backend", backend, "--db", str(db),
+             *FAST),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
     )  # fmt: skip
     recorded: dict[int, int] = {}
@@ -99,15 +110,16 @@ def kill_run(backend: str, sig: signal.Signals, folder: Path) -> dict[str, Any]:
                 running += marker in Path(f"/proc/{pid}/cmdline").read_text(errors="replace")
             except OSError:
                 pass
-        if running >= 2 and db.exists():
+        if running >= 2 and _stored(db) >= 3:  # the workers run, and some runs are committed
             break
         time.sleep(0.25)
-    time.sleep(3.0)
     recorded.update(descendants(proc.pid))
     closed = threading.Event()
 
+    _err: dict[str, bytes] = {}
+
     def drain() -> None:  # the pipes reach their end only when no process holds them
-        proc.communicate()
+        _err["err"] = proc.communicate()[1]
         closed.set()
 
     os.kill(proc.pid, sig)
@@ -123,12 +135,12 @@ def kill_run(backend: str, sig: signal.Signals, folder: Path) -> dict[str, Any]:
     for pid, t in recorded.items():  # whatever is left, so the next measurement starts clean
         if (st := _stat(pid)) is not None and st[1] == t:
             os.kill(pid, signal.SIGKILL)
-    con = sqlite3.connect(db)
-    kept = con.execute("SELECT count(*) FROM episodes").fetchone()[0]
-    con.close()
+    kept = _stored(db)
+    said = (err.decode(errors="replace").strip().splitlines() or [""])[-1] if (err := _err.get("err")) else ""
     return {
         "backend": backend,
         "signal": sig.name,
+        "last_line": said[:200],
         "processes_started": len(recorded),
         "alive_after_1s": after_1,
         "alive_after_5s": after_5,
