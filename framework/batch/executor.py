@@ -44,7 +44,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 __all__ = [
@@ -191,7 +191,6 @@ class _Flight:
     limit: float | None
     alone: bool = False  # re-run alone after a broken pool: its worker's death is its own
     started: float | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class Executor(ABC):
