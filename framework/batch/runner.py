@@ -13,6 +13,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from ..plugins.config import ConfigError
 from .executor import Executor
 from .jobs import Job, run_job, scenario_time_limit
 from .store import ResultStore
@@ -180,6 +181,16 @@ def _bar(total: int, enabled: bool) -> Any:
     return tqdm(total=total, unit="ep", desc="bench", dynamic_ncols=True, smoothing=0.1)
 
 
+_CONFIG_FIELDS = {"arbiter": str, "arbiter_options": dict, "scenario": str, "scenario_options": dict, "sim": dict}
+
+
 def replay(row: Any) -> dict[str, Any]:
-    """Run a stored row's episode again in this process (a fresh PyBullet client) and return its metrics."""
+    """Run a stored row's episode again in this process (a fresh PyBullet client) and return its metrics.
+
+    A row whose ``config_json`` lacks a field or has one of the wrong type (edited by hand, written by another
+    program) is a :class:`~immunav.framework.plugins.config.ConfigError`."""
+    config = row.job.config
+    bad = [k for k, kind in _CONFIG_FIELDS.items() if not isinstance(config.get(k), kind)]
+    if bad:
+        raise ConfigError(f"its configuration lacks or garbles {', '.join(bad)}")
     return run_job(row.job.to_dict(), reuse=False)["metrics"]
