@@ -31,8 +31,10 @@ class TwoDoorConfig(RoomConfig):
         if not self.door_width < self.width / 2:
             raise ValueError(f"door_width must be in (0.05, width / 2), got {self.door_width}")
         self.check_doors({"left_door_offset": self.left_door_offset, "right_door_offset": self.right_door_offset})
-        if self.corridor_depth < 0.2:
-            raise ValueError(f"corridor_depth must be >= 0.2 m (room for the body), got {self.corridor_depth}")
+        if not 0.2 <= self.corridor_depth <= self.max_side:
+            raise ValueError(
+                f"corridor_depth must be >= 0.2 m (room for the body) and <= {self.max_side} m, got {self.corridor_depth}"
+            )
 
 
 class TwoDoor(Scenario):

@@ -10,6 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {
+    "validation": 1,
     "sim": 1,
     "nav": 2,
     "plugins": 3,
@@ -75,4 +76,5 @@ def test_plugin_packages_do_not_import_each_other(top, other):
 
 def test_the_layer_table_of_the_doc_is_complete():
     subpackages = {p.name for p in (ROOT / "framework").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
-    assert subpackages | {"testing"} == set(LAYERS), LAYERS
+    modules = {p.stem for p in (ROOT / "framework").glob("*.py") if p.stem != "__init__"}
+    assert subpackages | modules == set(LAYERS), LAYERS

@@ -18,14 +18,16 @@ import json
 import platform
 import time
 import typing
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cache
 from importlib import metadata
 from typing import Any
 
-from ..plugins.config import ConfigError, parse_options
+from ..plugins.config import ConfigError, coerce_field, parse_options
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig, Simulation
+from ..validation import describe
 
 __all__ = [
     "Job",
@@ -35,6 +37,7 @@ __all__ = [
     "sim_config_to_dict",
     "sim_config_from_dict",
     "package_versions",
+    "scenario_time_limit",
 ]
 
 
@@ -50,6 +53,23 @@ def _canonical(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
 
 
+_KEYS: OrderedDict[int, tuple[dict[str, Any], str, str]] = OrderedDict()
+
+
+def _json_and_key(config: dict[str, Any]) -> tuple[str, str]:
+    """The canonical JSON of a configuration and its key, computed once for the jobs that share one (a batch's
+    100,000 seeds of one combination share one dict; configurations are never changed in place)."""
+    hit = _KEYS.get(id(config))
+    if hit is not None and hit[0] is config:
+        return hit[1], hit[2]
+    text = _canonical(config)
+    key = hashlib.sha256(text.encode()).hexdigest()[:32]
+    _KEYS[id(config)] = (config, text, key)
+    if len(_KEYS) > 256:
+        _KEYS.popitem(last=False)
+    return text, key
+
+
 @dataclass(frozen=True)
 class Job:
     """One episode to run. ``config`` is the resolved configuration (JSON-able), ``seed`` the episode's seed."""
@@ -59,11 +79,11 @@ class Job:
 
     @property
     def config_json(self) -> str:
-        return _canonical(self.config)
+        return _json_and_key(self.config)[0]
 
     @property
     def config_key(self) -> str:
-        return hashlib.sha256(self.config_json.encode()).hexdigest()[:32]
+        return _json_and_key(self.config)[1]
 
     @property
     def label(self) -> tuple[str, str, str]:
@@ -132,13 +152,22 @@ def sim_config_from_dict(data: dict[str, Any], cls: type = SimConfig) -> Any:
     values: dict[str, Any] = {}
     for k, v in data.items():
         hint = hints.get(k)
-        if isinstance(hint, type) and dataclasses.is_dataclass(hint) and isinstance(v, dict):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            if not isinstance(v, dict):
+                raise ConfigError(f"{cls.__name__}.{k} must be an object of {hint.__name__} fields, got {describe(v)}")
             values[k] = sim_config_from_dict(v, hint)
-        elif isinstance(v, list) and typing.get_origin(hint) is tuple:
+        elif typing.get_origin(hint) is tuple:
+            if not isinstance(v, (list, tuple)) or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
+            ):
+                raise ConfigError(f"{cls.__name__}.{k} must be a list of numbers, got {describe(v)}")
             values[k] = tuple(v)
         else:
-            values[k] = v
-    return cls(**values)
+            values[k] = coerce_field(f"{cls.__name__}.{k}", v, hint)
+    try:
+        return cls(**values)
+    except (TypeError, ValueError, AttributeError, ArithmeticError) as exc:
+        raise ConfigError(f"a recorded {cls.__name__} that this immunav cannot run: {exc}") from None
 
 
 # ---------------------------------------------------------------------------------------------- planning
@@ -260,6 +289,21 @@ def _close_sims() -> None:
 atexit.register(_close_sims)
 
 
+def _drop_simulation(sim: Simulation) -> None:
+    for key, cached in list(_SIMS.items()):
+        if cached is sim:
+            del _SIMS[key]
+    try:
+        sim.close()
+    except Exception:  # a client already broken: nothing more to release
+        pass
+
+
+def scenario_time_limit(scenario: str, options: dict[str, Any] | None = None) -> float:
+    """One cycle's time limit of a scenario with these options."""
+    return float(scenarios().create(scenario, options or {}).time_limit)
+
+
 def cached_simulation(
     scenario: str, scenario_options: dict[str, Any], sim: dict[str, Any], robots: int = 1
 ) -> Simulation:
@@ -294,7 +338,11 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     t0 = time.perf_counter()
     if reuse:
         sim = cached_simulation(c["scenario"], c["scenario_options"], c["sim"], c.get("robots", 1))
-        res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
+        try:
+            res = run_cycles(sim.scenario, arb, seed, cfg, sim=sim)
+        except BaseException:  # stopped half-way (an error, a timeout): the next run gets a fresh client
+            _drop_simulation(sim)
+            raise
     else:
         res = run_cycles(scenarios().create(c["scenario"], c["scenario_options"]), arb, seed, cfg)
     metrics = res.metrics.as_dict()

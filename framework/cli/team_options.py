@@ -67,8 +67,9 @@ def run_team(a: argparse.Namespace) -> int:
     from ..plugins.registry import arbiters, scenarios
     from ..runner.episode import run_cycles
     from ..runner.teams import team_metrics
+    from .failures import RunFailure
     from .options import make_simulation, sim_config_from_args
-    from .run import _header, _TraceWriter
+    from .run import _header, _is_input_error, _TraceWriter
 
     cfg = sim_config_from_args(a)
     specs = _team_of(a)
@@ -85,7 +86,14 @@ def run_team(a: argparse.Namespace) -> int:
             def tagged(rec: dict[str, Any], seed: int = seed) -> None:
                 trace({"seed": seed, **rec})  # type: ignore[misc]
 
-            res = run_cycles(scen, arbs, seed, cfg, trace=tagged if trace else None, sim=sim)
+            try:
+                res = run_cycles(scen, arbs, seed, cfg, trace=tagged if trace else None, sim=sim)
+            except Exception as exc:
+                if _is_input_error(exc):
+                    raise
+                raise RunFailure(f"seed {seed}, team {','.join(specs)} in scenario {a.scenario}") from exc
+            if trace:
+                trace.flush()  # a full disk is reported before this run's result is
             m = team_metrics(res, ids, sim.time_limit)
             row = {"scenario": a.scenario, "team": m["team"]["label"], "seed": seed, **m}
             results.append(m)
@@ -93,10 +101,12 @@ def run_team(a: argparse.Namespace) -> int:
                 print(json.dumps(row), flush=True)
             else:
                 print(_format(row), flush=True)
+        if trace:
+            trace.commit()
     finally:
         sim.close()
         if trace:
-            trace.close()
+            trace.discard()
     if a.episodes > 1:
         s = _summary(results)
         print(json.dumps({"summary": s}) if a.json else _format_summary(s))
