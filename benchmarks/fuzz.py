@@ -43,6 +43,7 @@ def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share:
     for i, doc in enumerate(seeds):
         harness.add_file("json", f"mapping-{i}.json", json.dumps(doc).encode())
     results = harness.make_results_db(["--arbiters", "random,subsumption", "--seeds", "2", "--motion", "kinematic"])
+    harness.make_trace(["--arbiter", "idiotypic", "--motion", "kinematic", "--time-limit", "5"])
     (folder / "loaders").mkdir()
     cmds = list(commands())
     lds = loaders(seeds, [Path(results).read_bytes()])

@@ -37,6 +37,7 @@ def harness(tmp_path_factory):
     for i, doc in enumerate(SEEDS):
         h.add_file("json", f"mapping-{i}.json", json.dumps(doc).encode())
     h.results = Path(h.make_results_db(["--arbiters", "random,subsumption", "--seeds", "2", "--motion", "kinematic"]))
+    h.make_trace(["--arbiter", "idiotypic", "--motion", "kinematic", "--time-limit", "5"])
     return h
 
 

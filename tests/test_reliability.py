@@ -76,7 +76,9 @@ def test_a_dying_and_a_hung_run_fail_alone_are_recorded_and_the_batch_goes_on(tm
     env = faults.install(tmp_path / "plugins")
     db = tmp_path / "f.sqlite"
     batch = ["bench", "--arbiters", "random", "fault:mode=die", "fault:mode=hang", "--seeds", "1", "--workers", "2"]
-    args = [*batch, "--episode-timeout", "3", "--backend", backend, "--db", str(db), *FAST]
+    # 8 s: a good run takes well under 1 s, but a fresh worker (Ray's especially) first imports and loads the
+    # compiled kernels, which on a loaded 2-core machine took over 3 s
+    args = [*batch, "--episode-timeout", "8", "--backend", backend, "--db", str(db), *FAST]
     r = _immunav(*args, env=env)
     assert r.returncode == 1, r.stderr  # some runs failed
     assert "Traceback" not in r.stderr

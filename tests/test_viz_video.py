@@ -110,7 +110,8 @@ def test_immunav_run_records(tmp_path, capsys) -> None:
     "argv,message",
     [
         (["--fps", "5"], "--record, which was not given"),
-        (["--record", "x.gif", "--size", "10x10"], ">= 64 pixels"),
+        (["--record", "x.gif", "--size", "10x10"], "'10x10': must be"),
+        (["--record", "x.gif", "--size", "64x99999"], "4096"),
         (["--record", "x.gif", "--size", "big"], "WIDTHxHEIGHT"),
         (["--record", "x.webm"], ".gif or .mp4"),
         (["--speed", "2"], "--gui or --record"),

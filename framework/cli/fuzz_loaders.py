@@ -176,6 +176,25 @@ def _store(content: bytes, folder: Path) -> Any:
         path.unlink(missing_ok=True)
 
 
+def _scenario_file(content: bytes, folder: Path) -> Any:
+    """A scenario file (YAML), as ``--scenario room.yaml`` reads it: loaded, its arena built, one robot placed."""
+    path = folder / f"room-{time.monotonic_ns()}.yaml"
+    path.write_bytes(content)
+    try:
+        scen = scenarios().create(str(path))
+        arena = scen.make_arena(np.random.default_rng(0))
+        return scen.starts(arena, np.random.default_rng(1), 1, 0.06)
+    finally:
+        path.unlink(missing_ok=True)
+
+
+def _shipped_scenario_files() -> list[bytes]:
+    from importlib import resources
+
+    folder = resources.files("immunav.scenarios").joinpath("files")
+    return [f.read_bytes() for f in folder.iterdir() if f.name.endswith(".yaml")]
+
+
 def loaders(seed_documents: list[Any] | None = None, seed_stores: list[bytes] | None = None) -> dict[str, Loader]:
     """Every loader, by name: each registered arbiter's and scenario's options, as typed on a command line and
     as Python values; the files its string options may name (``seed_documents``: valid documents to mutate,
@@ -205,4 +224,7 @@ def loaders(seed_documents: list[Any] | None = None, seed_stores: list[bytes] | 
     out["recorded-sim-config"] = Loader("recorded-sim-config", json_documents([sim]), _recorded)
     stores = [st.binary(max_size=512), file_documents()] + ([mutated_bytes(seed_stores)] * 2 if seed_stores else [])
     out["results-file"] = Loader("results-file", st.one_of(*stores), _store, (*LOADER_ERRORS, StoreError))
+    yaml_seeds = _shipped_scenario_files()
+    rooms = [file_documents()] + ([mutated_bytes(yaml_seeds)] * 3 if yaml_seeds else [])
+    out["scenario-file"] = Loader("scenario-file", st.one_of(*rooms), _scenario_file)
     return out

@@ -208,6 +208,7 @@ class Harness:
             str(d / "out.graphml"),
             str(d / "out.gexf"),
             str(d / "out.json"),
+            str(d / "out.html"),
             str(d / "plots"),
             "relative.csv",
         ]
@@ -221,6 +222,17 @@ class Harness:
             if inv.code not in (0, None):
                 raise RuntimeError(f"could not make the results fixture: {inv.describe()}")
         self.files.setdefault("sqlite", []).append(str(path))
+        self.files.setdefault("results", []).append(str(path))
+        return str(path)
+
+    def make_trace(self, argv: list[str]) -> str:
+        """A trace written by ``immunav run --trace`` (under the harness's caps), offered as a fixture."""
+        path = self.workdir / "files" / "trace.jsonl"
+        if not path.exists():
+            inv = self.invoke(["run", *argv, "--trace", str(path)])
+            if inv.code not in (0, None):
+                raise RuntimeError(f"could not make the trace fixture: {inv.describe()}")
+        self.files.setdefault("trace", []).append(str(path))
         return str(path)
 
     # ------------------------------------------------------------------ running
@@ -436,6 +448,10 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
         fitting = _option_pair(scenarios(), harness)
     elif dest == "db":
         fitting = st.sampled_from([*harness.files.get("sqlite", []), str(harness.workdir / "new.sqlite")])
+        if harness.files.get("results"):  # a real results file half the time: the commands that read one run
+            fitting = st.one_of(st.sampled_from(harness.files["results"]), fitting)
+    elif dest == "trace" and not action.option_strings:  # immunav plot's trace
+        fitting = st.sampled_from([*harness.files.get("trace", []), *harness.files.get("json", [])])
     elif dest == "ray_address":
         fitting = st.sampled_from(["auto", "127.0.0.1:1", "ray://127.0.0.1:1", "nohost", "h:x"])
     elif getattr(action.type, "path", False) or getattr(action.type, "__name__", "") in ("Path", "PurePath"):
@@ -450,7 +466,7 @@ def _values_for(action: Any, harness: Harness, clean: bool) -> Any:
 def _fresh_path(harness: Harness) -> Any:
     """A file name nothing has used yet, in the work folder, with one of the suffixes the commands write."""
     st = _st()
-    suffixes = [".json", ".csv", ".jsonl", ".graphml", ".gexf", ".sqlite", ".png", ""]
+    suffixes = [".json", ".csv", ".jsonl", ".graphml", ".gexf", ".sqlite", ".png", ".html", ".gif", ""]
     return st.tuples(st.integers(0, 10**9), st.sampled_from(suffixes)).map(
         lambda t: str(harness.workdir / "out" / f"f{t[0]}{t[1]}")
     )
@@ -473,9 +489,10 @@ def argv_strategy(harness: Harness, command: str, max_options: int = 6) -> Any:
     st = _st()
     sub = _subparser(command)
     actions = [a for a in sub._actions if a.option_strings and a.dest not in ("help", "debug")]
+    positional = [a for a in sub._actions if not a.option_strings and a.dest != "help"]
     required = [a for a in actions if a.required]
     optional = [a for a in actions if not a.required]
-    if not optional and not required:
+    if not optional and not required and not positional:
         return st.just([command]) | st.lists(st.sampled_from([*_JUNK, "--help"]), max_size=2).map(
             lambda j: [command, *j]
         )
@@ -489,6 +506,9 @@ def argv_strategy(harness: Harness, command: str, max_options: int = 6) -> Any:
         clean = draw(st.booleans())  # half the command lines are well-formed: they run, deep into the code
         chosen = (draw(req) if clean or draw(st.integers(0, 9)) else []) + draw(opts)
         argv = [command]
+        for action in positional:  # a command's files (plot's trace, report's results): one value each
+            if clean or draw(st.integers(0, 9)):
+                argv.append(draw(_values_for(action, harness, clean)))
         for action in chosen:
             argv += draw(_tokens(action, harness, clean or draw(st.integers(0, 3)) > 0))
         if not clean and not draw(st.integers(0, 9)):

@@ -42,7 +42,7 @@ __all__ = ["COMMAND"]
 
 def _size(text: str) -> tuple[int, int]:
     w, sep, h = text.lower().partition("x")
-    side = bounded(int, 64, "each side must be >= 64 pixels, got {v}")
+    side = bounded(int, 64, maximum=4096)  # pixels
     if not sep:
         raise argparse.ArgumentTypeError(f"{text!r} is not WIDTHxHEIGHT (e.g. 480x480)")
     try:

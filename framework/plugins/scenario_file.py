@@ -48,6 +48,7 @@ import numpy as np
 
 from ..sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from ..sim.robot import RobotSpec
+from ..validation import json_depth
 from .config import ConfigError
 from .scenario import DOOR_MARGIN_M, Scenario, impassable, min_door_width
 
@@ -85,6 +86,10 @@ _TOP = {
     "goals",
     "bounds",
 }
+
+
+_MAX_TEXT = 1_000_000  # characters: the shipped files are ~1 kB
+_MAX_DEPTH = 64  # levels of [ ] and { } nesting
 
 
 class ScenarioFileError(ConfigError):
@@ -148,8 +153,16 @@ def scenario_from_text(
         raise ScenarioFileError(
             f"{label}: the text given for {expect_id} hashes to {sha[:12]}, not {expect_id.rsplit('@', 1)[1]}"
         )
+    if len(text) > _MAX_TEXT:
+        raise ScenarioFileError(f"{label}: {len(text):,} characters; a scenario file holds at most {_MAX_TEXT:,}")
+    if json_depth(text, _MAX_DEPTH) > _MAX_DEPTH:
+        raise ScenarioFileError(f"{label}: nested more than {_MAX_DEPTH} levels deep (a scenario file needs 4)")
     try:
         data = yaml.safe_load(text)
+    except RecursionError:  # block nesting (by indentation) deeper than the parser can follow
+        raise ScenarioFileError(f"{label}: nested too deeply (a scenario file needs 4 levels)") from None
+    except ValueError as exc:  # a number the parser cannot convert (e.g. an integer of over 4,300 digits)
+        raise ScenarioFileError(f"{label}: not a readable number: {str(exc).split(';')[0]}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
