@@ -6,6 +6,7 @@ third-party packages) found through entry points.
 
 from __future__ import annotations
 
+import logging as _logging
 from importlib import metadata as _metadata
 
 from .analysis.graph import analyse as analyse_graph
@@ -23,6 +24,8 @@ from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from .sim.robot import RobotSpec
 from .sim.sensors import LaserSpec, Readings, SonarSpec
 from .sim.world import Collision, World, WorldConfig
+
+_log = _logging.getLogger(__name__)
 
 try:
     __version__ = _metadata.version("immunav")
@@ -84,6 +87,8 @@ __all__ = [
     "env",
     "gym_env",
     "ArbiterPolicy",
+    "ObservationEncoder",
+    "env_ids",
 ]
 
 # The PettingZoo and Gymnasium front ends import those libraries; load them on first use only.
@@ -92,6 +97,8 @@ _LAZY = {
     "env": ".envs.pz_env",
     "gym_env": ".envs.gym_wrapper",
     "ArbiterPolicy": ".envs.policies",
+    "ObservationEncoder": ".envs.spaces",
+    "env_ids": ".envs.registration",
 }
 
 
@@ -101,3 +108,17 @@ def __getattr__(name: str):
 
         return getattr(importlib.import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _register_env_ids() -> None:
+    """One Gymnasium (and PettingZoo) id per installed scenario, ``immunav/OneDoor-v0`` …: reads entry-point
+    names only, imports no scenario (:mod:`.envs.registration`). A failure is logged, never raised on import."""
+    try:
+        from .envs.registration import register_ids
+
+        register_ids()
+    except Exception as exc:  # a broken third-party distribution must not make the framework unimportable
+        _log.warning("could not register the Gymnasium/PettingZoo ids: %s: %s", type(exc).__name__, exc)
+
+
+_register_env_ids()

@@ -65,7 +65,8 @@ def test_two_envs_one_seed_same_actions_identical_at_every_step(motion) -> None:
         while a.agents and steps < 500:
             assert a.agents == b.agents
             for agent in a.agents:
-                assert np.array_equal(oa[agent], ob[agent])
+                assert np.array_equal(oa[agent]["observation"], ob[agent]["observation"])
+                assert np.array_equal(oa[agent]["action_mask"], ob[agent]["action_mask"])
             acts = {ag: int(rng.integers(12)) for ag in a.agents}
             oa, ra, ta, tra, _ = a.step(acts)
             ob, rb, tb, trb, _ = b.step(acts)
@@ -79,7 +80,7 @@ def test_two_envs_one_seed_same_actions_identical_at_every_step(motion) -> None:
 
 
 def test_flat_observation_layout_matches_the_documented_slices() -> None:
-    env = parallel_env(n_robots=1, **KIN)
+    env = parallel_env(n_robots=1, action_mask=False, **KIN)
     obs, _ = env.reset(seed=0)
     o = obs["robot_0"]
     full = env.observation_of("robot_0")
@@ -154,9 +155,8 @@ def test_time_limit_truncates() -> None:
 def test_robot_robot_contact_is_a_collision_for_both() -> None:
     for motion in ("dynamic", "kinematic"):
         env = parallel_env(n_robots=2, motion=motion, action_type="wheels")
-        env.reset(seed=0)
+        env.reset(seed=0, options={"start_poses": [(-0.2, -0.25, 0.0), (0.05, -0.25, math.pi)]})
         w = env.sim.world
-        env.sim.place(np.array([(-0.2, -0.25, 0.0), (0.05, -0.25, math.pi)]))
         for _ in range(20):  # drive at each other
             env.step({a: np.array([6.0, 6.0], np.float32) for a in env.agents})
         hits = [[c.other for c in r.collisions] for r in w.robots]

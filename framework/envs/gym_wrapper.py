@@ -1,31 +1,40 @@
 """One robot through Gymnasium's single-agent API: a thin wrapper over the PettingZoo env.
 
-    from immunav.framework import gym_env
-    env = gym_env("one-door-v0")          # or gymnasium.make("immunav/OneDoor-v0") after register_envs()
+    import gymnasium, immunav.framework
+    env = gymnasium.make("immunav/OneDoor-v0")         # one id per scenario (:mod:`.registration`)
+    env = immunav.framework.gym_env("one-door-v0")      # the same env without Gymnasium's wrappers
 
-Spaces, rewards and infos are the PettingZoo env's for its one agent (see :mod:`.pz_env`): an episode ends
-(``terminated``) when the robot passes, and is truncated at the scenario's time limit.
+Spaces, rewards and infos are the PettingZoo env's for its one agent (see :mod:`.pz_env` and :mod:`.spaces`):
+an episode ends (``terminated``) when the robot passes, and is truncated at the scenario's time limit.
+``reset(options={"start_poses": (x, y, yaw)})`` places the robot.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
+from gymnasium.utils import EzPickle
 
 from .pz_env import ImmunavParallelEnv
 
-__all__ = ["SingleRobotEnv", "gym_env", "register_envs"]
+__all__ = ["SingleRobotEnv", "gym_env"]
 
 
-class SingleRobotEnv(gymnasium.Env):
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012 - gymnasium.Env declares it so
+class SingleRobotEnv(gymnasium.Env, EzPickle):
+    """One robot in ``scenario``; ``options`` are :class:`~.pz_env.ImmunavParallelEnv`'s keyword arguments."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
 
     def __init__(self, scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> None:
+        EzPickle.__init__(self, scenario, render_mode, **options)
+        if "n_robots" in options:
+            raise ValueError("the single-robot env has one robot: use parallel_env(...) for n_robots")
         self._env = ImmunavParallelEnv(scenario, 1, render_mode, **options)
         self._agent = self._env.possible_agents[0]
         self.observation_space = self._env.observation_space(self._agent)
         self.action_space = self._env.action_space(self._agent)
+        self.metadata = {**type(self).metadata, "render_fps": self._env.metadata["render_fps"]}
         self.render_mode = render_mode
 
     @property
@@ -53,15 +62,3 @@ class SingleRobotEnv(gymnasium.Env):
 def gym_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> SingleRobotEnv:
     """A single-robot ``gymnasium.Env`` for ``scenario``."""
     return SingleRobotEnv(scenario, render_mode, **options)
-
-
-def register_envs() -> None:
-    """Register ``immunav/OneDoor-v0`` (and ``immunav/Scenario-v0`` taking ``scenario=``) with Gymnasium."""
-    for env_id, kwargs in (("immunav/OneDoor-v0", {"scenario": "one-door-v0"}), ("immunav/Scenario-v0", {})):
-        if env_id not in gymnasium.registry:
-            gymnasium.register(
-                env_id,
-                entry_point="immunav.framework.envs.gym_wrapper:SingleRobotEnv",
-                kwargs=kwargs,
-                disable_env_checker=False,
-            )

@@ -1,36 +1,35 @@
-"""Several robots in one arena through PettingZoo's API (``ParallelEnv``, and the AEC form by conversion).
+"""Several robots in one arena through PettingZoo's API: a ``ParallelEnv``, and the AEC form by conversion.
 
-    from immunav.framework import parallel_env
-    env = parallel_env("one-door-v0", n_robots=4)
+    from immunav.framework.envs import pz_env
+    env = pz_env.parallel_env("one-door-v0", n_robots=4)   # or pettingzoo.make("parallel", "immunav/OneDoor-v0")
     obs, infos = env.reset(seed=0)
     while env.agents:
-        obs, rewards, terms, truncs, infos = env.step({a: env.action_space(a).sample() for a in env.agents})
+        actions = {a: env.action_space(a).sample(obs[a]["action_mask"]) for a in env.agents}
+        obs, rewards, terms, truncs, infos = env.step(actions)
 
-The env runs the same :class:`~.simulation.Simulation` as ``immunav run``.
+The env runs the same :class:`~.simulation.Simulation` as ``immunav run``. PettingZoo's conventional factories:
+``parallel_env(...)`` (:class:`ImmunavParallelEnv`), ``raw_env(...)`` (the bare AEC form) and ``env(...)``
+(``raw_env`` inside PettingZoo's ``AssertOutOfBoundsWrapper``, or ``ClipOutOfBoundsWrapper`` for wheel actions,
+and ``OrderEnforcingWrapper``). All three pickle by their constructor arguments (``EzPickle``), so a worker
+process rebuilds them.
 
-**Agents** ``robot_0 … robot_{n-1}``. A robot that passes the door is *terminated* and leaves ``agents`` (its
-body leaves the arena); the time limit (the scenario's, or ``max_cycles`` decisions) *truncates*.
+**Agents** ``robot_0 … robot_{n-1}``. The time limit (the scenario's, or ``max_cycles`` decisions) *truncates*.
+A robot that passes the door leaves the arena; what it becomes in the API is ``finished``:
+
+- ``"remove"`` (default, PettingZoo's convention): it is *terminated* at once and leaves ``agents``.
+- ``"keep"``: it stays in ``agents`` as an inactive placeholder (zero observation, reward 0, its action
+  ignored, ``infos["active"]`` False) until the whole episode ends; then every agent is terminated (passed)
+  or truncated (did not) at the same step. The number of agents never changes within an episode, which is what
+  SuperSuit's ``pettingzoo_env_to_vec_env_v1`` (and so Stable-Baselines3) needs.
 
 **Actions.** ``action_type="behaviour"`` (default): ``Discrete(12)``, the paper's behaviours
 (:class:`~.behaviours.Behaviour`) under the same pre-emption rule as any arbiter, so every arbiter is also a
 policy (:class:`~.policies.ArbiterPolicy`). ``action_type="wheels"``: ``Box(-8, 8, (2,))``, the left and
 right wheel speeds in rad/s.
 
-**Observations.** ``obs_type="flat"`` (default): a ``Box`` of float32, laid out as
-
-| slice | what | range |
-|---|---|---|
-| 0 … 180 | laser ranges, rightmost beam first | 0 … 2 m |
-| 181 … 188 | sonar ranges, transducer 0 straight ahead, then anticlockwise | 0 … 1.5 m |
-| 189 … 197 | the 9 antigen flags by priority (:class:`~.antigens.Antigen`) | 0 / 1 |
-| 198 | door recognised | 0 / 1 |
-| 199 | bearing of the door's centre / π (left > 0), 0 if none | −1 … 1 |
-| 200 | distance to the door's centre, 0 if none | 0 … 10 m |
-| 201 | touching something now | 0 / 1 |
-
-(sizes follow the sensor layout; ``FLAT_LAYOUT`` gives the slices). ``obs_type="dict"``: a ``Dict`` space
-with the same parts under the keys ``laser``, ``sonar``, ``antigens``, ``door`` (the 3 door values) and
-``contact``.
+**Observations** (:mod:`.spaces`): ``obs_type="flat"`` (default) or ``"dict"``; with ``action_mask=True`` (the
+default for behaviour actions) each is ``{"observation": ..., "action_mask": ...}``, the mask allowing only the
+running behaviour while it cannot be pre-empted.
 
 **Rewards** come from the paper's fitness L_f = 1/(L_t + L_c). Per step, every active robot gets
 −Δt/1000 (Δt = 0.1 s), −0.5 for each new collision (the paper's 500 s), and, when the episode is truncated
@@ -38,55 +37,53 @@ before it passed, −0.8 (the 800 s failure penalty). A robot's episode return i
 −(L_t + L_c)/1000 = −1/(1000·L_f), which ranks runs exactly as L_f does.
 
 **infos** per agent: ``collisions`` (so far), ``antigens`` (names present), ``behaviour`` (running, or -1),
-``passed``, ``time``.
+``passed``, ``active`` (still in the arena), ``action_applied`` (whether the action of the last step ran: False
+when none was given, when the running behaviour could not be pre-empted, or for a placeholder; None after
+``reset``), ``time``.
+
+**reset** ``options``: ``{"start_poses": poses}`` places the robots at ``poses`` (one ``(x, y, yaw)`` per
+robot, in ``possible_agents`` order, or a dict by agent) instead of the seeded starts; the seed still fixes the
+arena and the noise (any other option is ignored with a warning). ``metadata["render_fps"]`` is the control
+rate.
 """
 
 from __future__ import annotations
 
-import functools
 import math
+from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils import wrappers
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
-from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
 from ..runner.simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
+from .spaces import FLAT_LAYOUT, ObservationEncoder
 
-__all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT"]
+__all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT", "FINISHED", "RESET_OPTIONS"]
 
-_DOOR_MAX_M = 10.0
 REWARD_SCALE_S = 1000.0  # rewards are seconds of the paper's L_t + L_c divided by this
+FINISHED = ("remove", "keep")
+RESET_OPTIONS = ("start_poses",)
 
 
-def _flat_layout(n_laser: int, n_sonar: int) -> dict[str, slice]:
-    parts = [("laser", n_laser), ("sonar", n_sonar), ("antigens", N_ANTIGENS), ("door", 3), ("contact", 1)]
-    out, k = {}, 0
-    for name, size in parts:
-        out[name] = slice(k, k + size)
-        k += size
-    return out
-
-
-FLAT_LAYOUT = _flat_layout(181, 8)
-
-
-class ImmunavParallelEnv(ParallelEnv):
-    """N robots in one scenario; see the module docstring for spaces, rewards and infos."""
+class ImmunavParallelEnv(ParallelEnv, EzPickle):
+    """N robots in one scenario; see the module docstring for spaces, rewards, infos and ``finished``."""
 
     metadata: ClassVar[dict[str, Any]] = {
         "name": "immunav_v0",
         "render_modes": ["rgb_array", "human"],
         "is_parallelizable": True,
-        "render_fps": 10,
+        "render_fps": 10,  # per instance: the control rate
     }
 
     def __init__(
@@ -97,18 +94,39 @@ class ImmunavParallelEnv(ParallelEnv):
         *,
         action_type: str = "behaviour",
         obs_type: str = "flat",
+        action_mask: bool | None = None,
+        finished: str = "remove",
         max_cycles: int | None = None,
         scenario_options: dict[str, Any] | None = None,
         config: SimConfig | None = None,
         motion: str | None = None,
         render_size: tuple[int, int] = (320, 240),
     ) -> None:
+        EzPickle.__init__(
+            self,
+            scenario,
+            n_robots,
+            render_mode,
+            action_type=action_type,
+            obs_type=obs_type,
+            action_mask=action_mask,
+            finished=finished,
+            max_cycles=max_cycles,
+            scenario_options=scenario_options,
+            config=config,
+            motion=motion,
+            render_size=render_size,
+        )
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
         if action_type not in ("behaviour", "wheels"):
             raise ValueError(f"action_type must be 'behaviour' or 'wheels', got {action_type!r}")
-        if obs_type not in ("flat", "dict"):
-            raise ValueError(f"obs_type must be 'flat' or 'dict', got {obs_type!r}")
+        if finished not in FINISHED:
+            raise ValueError(f"finished must be 'remove' or 'keep', got {finished!r}")
+        if action_mask is None:
+            action_mask = action_type == "behaviour"
+        if action_mask and action_type != "behaviour":
+            raise ValueError("action_mask=True needs action_type='behaviour' (wheel speeds are never masked)")
         if max_cycles is not None and max_cycles < 1:
             raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
@@ -124,69 +142,52 @@ class ImmunavParallelEnv(ParallelEnv):
             cfg = replace(cfg, world=replace(cfg.world, motion=motion))  # type: ignore[arg-type]  # checked by WorldConfig
         if render_mode == "human":
             cfg = replace(cfg, world=replace(cfg.world, gui=True))
+        hz = cfg.world.control_hz
+        self.metadata = {**type(self).metadata, "render_fps": int(hz) if float(hz).is_integer() else hz}
         self.render_mode = render_mode
         self.render_size = render_size
         self.action_type, self.obs_type, self.max_cycles = action_type, obs_type, max_cycles
+        self.action_mask, self.finished = bool(action_mask), finished
         self.sim = Simulation(self.scenario, int(n_robots), cfg)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        lay = self.sim.world.layout
-        self._layout = _flat_layout(lay.laser.beams, lay.sonar.count)
-        self._obs_space = self._make_obs_space(lay)
+        self.encoder = ObservationEncoder.for_layout(self.sim.world.layout, obs_type=obs_type, action_mask=action_mask)
         vmax = cfg.world.robot.max_wheel_speed
-        self._act_space = (
+        act_space = (
             spaces.Discrete(N_BEHAVIOURS) if action_type == "behaviour" else spaces.Box(-vmax, vmax, (2,), np.float32)
         )
-        self._obs_spaces = {a: self._obs_space for a in self.possible_agents}
-        self._act_spaces = {a: self._act_space for a in self.possible_agents}
+        self._obs_spaces = dict.fromkeys(self.possible_agents, self.encoder.space)
+        self._act_spaces = dict.fromkeys(self.possible_agents, act_space)
         n = int(n_robots)
         self.state_space = spaces.Box(-np.inf, np.inf, (n * 4,), np.float64)
         self._seed_rng = np.random.default_rng()
         self._cycles = 0
         self._seen_collisions = [0] * n
+        self._applied: list[bool | None] = [None] * n
 
     # ------------------------------------------------------------------ spaces
-    def _make_obs_space(self, lay) -> spaces.Space:
-        laser_hi = np.full(lay.laser.beams, lay.laser.max_range, np.float32)
-        sonar_hi = np.full(lay.sonar.count, lay.sonar.max_range, np.float32)
-        door_lo = np.array([0, -1, 0], np.float32)
-        door_hi = np.array([1, 1, _DOOR_MAX_M], np.float32)
-        if self.obs_type == "dict":
-            return spaces.Dict(
-                {
-                    "laser": spaces.Box(0, laser_hi, dtype=np.float32),
-                    "sonar": spaces.Box(0, sonar_hi, dtype=np.float32),
-                    "antigens": spaces.MultiBinary(N_ANTIGENS),
-                    "door": spaces.Box(door_lo, door_hi, dtype=np.float32),
-                    "contact": spaces.MultiBinary(1),
-                }
-            )
-        lo = np.concatenate(
-            [np.zeros(lay.laser.beams + lay.sonar.count + N_ANTIGENS, np.float32), door_lo, np.zeros(1, np.float32)]
-        )
-        hi = np.concatenate([laser_hi, sonar_hi, np.ones(N_ANTIGENS, np.float32), door_hi, np.ones(1, np.float32)])
-        return spaces.Box(lo, hi, dtype=np.float32)
-
-    @functools.cache  # noqa: B019 - PettingZoo's recommended pattern; one env, few agents
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[agent]
 
-    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Space:
         return self._act_spaces[agent]
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int | None = None, options: dict | None = None):
+        poses = self._reset_options(options)
         if seed is not None:
             self._seed_rng = np.random.default_rng(seed)
             episode_seed = int(seed)
         else:
             episode_seed = int(self._seed_rng.integers(2**31))
         self.sim.reset(episode_seed)
+        if poses is not None:
+            self.sim.place(self._checked_poses(poses))
         self.agents = list(self.possible_agents)
         self._cycles = 0
         self._seen_collisions = [0] * self.sim.n_robots
+        self._applied = [None] * self.sim.n_robots
         obs = {a: self._observe(self._index[a]) for a in self.agents}
         infos = {a: self._info(self._index[a]) for a in self.agents}
         return obs, infos
@@ -198,31 +199,34 @@ class ImmunavParallelEnv(ParallelEnv):
         if unknown:
             raise ValueError(f"actions for agents that are not active: {sorted(unknown)}; active: {self.agents}")
         idx = {a: self._index[a] for a in self.agents}
+        moving = set(self.sim.active())  # placeholders (finished="keep") are not
+        given = {idx[a]: act for a, act in actions.items() if act is not None and idx[a] in moving}
         if self.action_type == "behaviour":
-            beh = {idx[a]: int(np.asarray(act).item()) for a, act in actions.items() if act is not None}
+            beh = {i: int(np.asarray(act).item()) for i, act in given.items()}
             bad = [b for b in beh.values() if not 0 <= b < N_BEHAVIOURS]
             if bad:
                 raise ValueError(f"behaviour actions must be in 0..{N_BEHAVIOURS - 1}, got {bad}")
             self.sim.step(behaviours=beh)
+            self._applied = [i in beh and self.sim.running(i) == beh[i] for i in range(self.sim.n_robots)]
         else:
-            self.sim.step(
-                wheels={idx[a]: np.asarray(act, dtype=float) for a, act in actions.items() if act is not None}
-            )
+            self.sim.step(wheels={i: np.asarray(act, dtype=float) for i, act in given.items()})
+            self._applied = [i in given for i in range(self.sim.n_robots)]
         self._cycles += 1
         dt = self.sim.config.world.control_dt
         truncate = self.sim.truncated or (self.max_cycles is not None and self._cycles >= self.max_cycles)
+        over = truncate or not self.sim.active()  # the whole episode
         obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in self.agents:
             i = idx[a]
-            st = self.sim.world.robots[i]
-            new = len(st.collisions) - self._seen_collisions[i]
-            self._seen_collisions[i] = len(st.collisions)
-            passed = st.passed_time is not None
-            r = dt + COLLISION_PENALTY_S * new
-            if truncate and not passed:
-                r += FAIL_PENALTY_S
-            rewards[a] = -r / REWARD_SCALE_S
-            terms[a] = passed
+            passed = self.sim.passed(i)
+            r = 0.0
+            if i in moving:
+                st = self.sim.world.robots[i]
+                new = len(st.collisions) - self._seen_collisions[i]
+                self._seen_collisions[i] = len(st.collisions)
+                r = dt + COLLISION_PENALTY_S * new + (FAIL_PENALTY_S if truncate and not passed else 0.0)
+            rewards[a] = -r / REWARD_SCALE_S if r else 0.0
+            terms[a] = passed and (over or self.finished == "remove")
             truncs[a] = truncate and not passed
             obs[a] = self._observe(i)
             infos[a] = self._info(i)
@@ -235,32 +239,53 @@ class ImmunavParallelEnv(ParallelEnv):
         """Release the physics client; safe to call twice."""
         self.sim.close()
 
+    def _reset_options(self, options: dict | None) -> Any:
+        if options is None:
+            return None
+        if not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(map(str, set(options) - set(RESET_OPTIONS)))
+        if unknown:  # a warning, not an error: PettingZoo's own API test passes options of its own
+            gymnasium.logger.warn(f"reset ignores the unknown option(s) {unknown}; valid: {', '.join(RESET_OPTIONS)}")
+        return options.get("start_poses")
+
+    def _checked_poses(self, poses: Any) -> np.ndarray:
+        """``start_poses`` as an (N, 3) array, each robot inside the arena, clear of walls and of each other."""
+        n = self.sim.n_robots
+        if isinstance(poses, Mapping):
+            extra = sorted(set(poses) - set(self.possible_agents))
+            missing = [a for a in self.possible_agents if a not in poses]
+            if extra or missing:
+                raise ValueError(f"start_poses needs one pose per agent of {self.possible_agents}; got {sorted(poses)}")
+            poses = [poses[a] for a in self.possible_agents]
+        try:
+            arr = np.asarray(poses, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"start_poses must be {n} poses (x, y, yaw), got {poses!r}") from None
+        if n == 1 and arr.shape == (3,):
+            arr = arr[None]
+        if arr.shape != (n, 3) or not np.isfinite(arr).all():
+            raise ValueError(f"start_poses must be {n} finite poses (x, y, yaw), got {arr.tolist()!r}")
+        arena, radius = self.sim.arena, self.sim.config.world.robot.radius
+        assert arena is not None
+        b = arena.bounds
+        for k, (x, y, _yaw) in enumerate(arr):
+            if not (b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax):
+                raise ValueError(f"start_poses[{k}] = ({x}, {y}) is outside the arena's bounds {b}")
+            if arena.clearance(x, y) < radius:
+                raise ValueError(f"start_poses[{k}] = ({x}, {y}) overlaps a wall (the robot's radius is {radius} m)")
+            for j in range(k):
+                if math.hypot(x - arr[j, 0], y - arr[j, 1]) < 2 * radius:
+                    raise ValueError(f"start_poses[{k}] and start_poses[{j}] overlap (robots are {2 * radius} m wide)")
+        return arr
+
     # ------------------------------------------------------------------ observations
     def observation_of(self, agent: str) -> Observation | None:
-        """The framework's full :class:`Observation` of an agent (what arbiters decide on)."""
+        """The framework's full :class:`Observation` of an agent (what arbiters decide on); None once it passed."""
         return self.sim.observations[self._index[agent]]
 
     def _observe(self, i: int):
-        o = self.sim.observations[i]
-        if o is None:  # passed: its last observation is all that is left; a zero one is as good
-            if self.obs_type == "flat":
-                return np.zeros(self._obs_space.shape, np.float32)
-            return _zeros(self._obs_space)  # type: ignore[arg-type]  # a Dict space when obs_type is "dict"
-        door = np.zeros(3, np.float32)
-        if o.door is not None:
-            bearing, dist = o.door.bearing_distance(o.odom)
-            door[:] = (1.0, bearing / math.pi, min(dist, _DOOR_MAX_M))
-        if self.obs_type == "dict":
-            return {
-                "laser": o.readings.laser.astype(np.float32),
-                "sonar": o.readings.sonar.astype(np.float32),
-                "antigens": o.antigens.astype(np.int8),
-                "door": door,
-                "contact": np.array([o.in_contact], np.int8),
-            }
-        return np.concatenate([o.readings.laser, o.readings.sonar, o.antigens, door, (float(o.in_contact),)]).astype(
-            np.float32
-        )
+        return self.encoder.encode(self.sim.observations[i])
 
     def _info(self, i: int) -> dict[str, Any]:
         st = self.sim.world.robots[i]
@@ -271,6 +296,8 @@ class ImmunavParallelEnv(ParallelEnv):
             "antigens": antigen_names(o.antigens) if o is not None else [],
             "behaviour": int(running) if running is not None else -1,
             "passed": st.passed_time is not None,
+            "active": st.active,
+            "action_applied": self._applied[i],
             "time": self.sim.time,
         }
 
@@ -294,20 +321,35 @@ class ImmunavParallelEnv(ParallelEnv):
         return top_down(self.sim.world, *self.render_size)
 
 
-def _zeros(space: spaces.Dict) -> dict:
-    return {k: np.zeros(s.shape, s.dtype) for k, s in space.spaces.items()}
-
-
 def parallel_env(
-    scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options
+    scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options: Any
 ) -> ImmunavParallelEnv:
     """The multi-robot ``ParallelEnv``; ``options`` are :class:`ImmunavParallelEnv`'s keyword arguments."""
     return ImmunavParallelEnv(scenario, n_robots, render_mode, **options)
 
 
-def raw_env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options):
-    """The AEC form, converted from the parallel env by PettingZoo."""
-    return parallel_to_aec(parallel_env(scenario, n_robots, render_mode, **options))
+class raw_env(parallel_to_aec_wrapper, EzPickle):  # noqa: N801 - PettingZoo's conventional name
+    """The bare AEC form: :class:`ImmunavParallelEnv` turned turn-based by PettingZoo's conversion, no wrappers."""
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "one-door-v0",
+        n_robots: int = 4,
+        render_mode: str | None = None,
+        **options: Any,
+    ) -> None:
+        EzPickle.__init__(self, scenario, n_robots, render_mode, **options)
+        super().__init__(ImmunavParallelEnv(scenario, n_robots, render_mode, **options))
 
 
-env = raw_env
+def env(
+    scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options: Any
+):
+    """The AEC env as PettingZoo wraps its own: :class:`raw_env` in ``AssertOutOfBoundsWrapper`` (behaviour
+    actions) or ``ClipOutOfBoundsWrapper`` (wheel speeds), then ``OrderEnforcingWrapper``."""
+    aec: Any = raw_env(scenario, n_robots, render_mode, **options)
+    if isinstance(aec.action_space(aec.possible_agents[0]), spaces.Discrete):
+        aec = wrappers.AssertOutOfBoundsWrapper(aec)
+    else:
+        aec = wrappers.ClipOutOfBoundsWrapper(aec)
+    return wrappers.OrderEnforcingWrapper(aec)

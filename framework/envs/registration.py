@@ -1,0 +1,123 @@
+"""Gymnasium and PettingZoo ids for every installed scenario, registered when ``immunav.framework`` is imported.
+
+Each scenario id of the entry-point group ``immunav.scenarios`` (built-in or third-party) gets the id
+``immunav/<CamelName>-v<N>``: ``one-door-v0`` is ``immunav/OneDoor-v0``, ``one-door-anywhere-v0`` is
+``immunav/OneDoorAnywhere-v0``. In Gymnasium's registry it is the single-robot env
+(:class:`~.gym_wrapper.SingleRobotEnv`); in PettingZoo's (``pettingzoo.make("parallel" | "aec", id)``, where the
+installed PettingZoo has a registry) the multi-robot :func:`~.pz_env.parallel_env` and :func:`~.pz_env.env`.
+Keyword arguments of ``make`` pass through to the env.
+
+Gymnasium ≥ 1.0 loads no plugins, so the ids exist once ``immunav.framework`` has been imported: by any
+``import immunav.…`` (the agents and scenarios import the framework), or by Gymnasium itself with the module
+prefix, ``gymnasium.make("immunav.framework:immunav/OneDoor-v0")``, in a fresh interpreter.
+
+Registering reads only the entry points' names: no scenario module is imported until an env is made (the entry
+point is a string) or a spec's ``max_episode_steps`` is first read (the scenario's time limit over the default
+control period; a ``config`` with another time limit or rate needs ``max_episode_steps=`` in ``make`` too).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+from typing import Any
+
+from gymnasium.envs.registration import EnvSpec
+
+from ..plugins.registry import PluginError, Registry, split_id
+from ..plugins.registry import scenarios as _scenarios
+
+__all__ = ["NAMESPACE", "env_id", "env_ids", "register_ids", "ScenarioEnvSpec"]
+
+log = logging.getLogger(__name__)
+
+NAMESPACE = "immunav"
+GYM_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:SingleRobotEnv"
+PZ_ENTRY_POINTS = {"parallel": "immunav.framework.envs.pz_env:parallel_env", "aec": "immunav.framework.envs.pz_env:env"}
+
+
+def env_id(scenario_id: str) -> str:
+    """The Gymnasium/PettingZoo id of a scenario id: ``"one-door-v0"`` -> ``"immunav/OneDoor-v0"``."""
+    name, version = split_id(scenario_id)
+    camel = "".join(part[:1].upper() + part[1:] for part in re.split(r"[-_]+", name) if part)
+    return f"{NAMESPACE}/{camel}-v{version}"
+
+
+def env_ids(registry: Registry | None = None) -> dict[str, str]:
+    """``{env id: scenario id}`` for every scenario of ``registry`` (default: the installed ones), sorted by
+    env id. Two scenario ids that would share an env id keep the first (a warning names both)."""
+    out: dict[str, str] = {}
+    for sid in (registry or _scenarios()).ids():
+        gid = env_id(sid)
+        if gid in out:
+            log.warning("scenarios %r and %r share the env id %r: keeping %r", out[gid], sid, gid, out[gid])
+            continue
+        out[gid] = sid
+    return dict(sorted(out.items()))
+
+
+def _default_steps(scenario_id: str) -> int | None:
+    """The scenario's time limit in decisions at the default control rate (imports the scenario)."""
+    from ..runner.simulation import SimConfig
+
+    try:
+        scen = _scenarios().create(scenario_id)
+    except (PluginError, ValueError) as exc:
+        log.warning("cannot read the time limit of scenario %r: %s", scenario_id, exc)
+        return None
+    return math.ceil(scen.time_limit / SimConfig().world.control_dt - 1e-9)
+
+
+class ScenarioEnvSpec(EnvSpec):
+    """A Gymnasium ``EnvSpec`` whose ``max_episode_steps`` is read from its scenario when first asked for, so
+    that registering imports no scenario plugin. Otherwise Gymnasium's own spec."""
+
+    def __init__(self, *args: Any, scenario_id: str = "", **kwargs: Any) -> None:
+        self._scenario_id = scenario_id or kwargs.get("kwargs", {}).get("scenario", "")
+        self._steps: int | None = None
+        self._resolved = False
+        super().__init__(*args, **kwargs)
+
+    @property  # type: ignore[override]
+    def max_episode_steps(self) -> int | None:
+        if not self._resolved:
+            self._steps, self._resolved = _default_steps(self._scenario_id), True
+        return self._steps
+
+    @max_episode_steps.setter
+    def max_episode_steps(self, value: int | None) -> None:
+        if value is not None:  # None (the dataclass default) leaves it to the scenario
+            self._steps, self._resolved = value, True
+
+
+def register_ids(registry: Registry | None = None) -> dict[str, str]:
+    """Register every scenario's env id with Gymnasium and, where it has a registry, PettingZoo; returns
+    :func:`env_ids`. Safe to call again (what is already registered for the same scenario is kept)."""
+    import gymnasium
+
+    ids = env_ids(registry)
+    for gid, sid in ids.items():
+        old = gymnasium.registry.get(gid)
+        if old is not None and old.entry_point == GYM_ENTRY_POINT and old.kwargs.get("scenario") == sid:
+            continue
+        gymnasium.registry[gid] = ScenarioEnvSpec(
+            id=gid, entry_point=GYM_ENTRY_POINT, kwargs={"scenario": sid}, scenario_id=sid
+        )
+    _register_pettingzoo(ids)
+    return ids
+
+
+def _register_pettingzoo(ids: dict[str, str]) -> None:
+    import pettingzoo
+
+    register = getattr(pettingzoo, "register", None)
+    if register is None:  # an older PettingZoo without a registry: its module factories are the documented way
+        return
+    registries = {"parallel": pettingzoo.parallel_registry, "aec": pettingzoo.aec_registry}
+    for kind, entry in PZ_ENTRY_POINTS.items():
+        for gid, sid in ids.items():
+            old = registries[kind].get(gid)
+            if old is not None and old.entry_point == entry and old.kwargs.get("scenario") == sid:
+                continue
+            register(kind, gid, entry_point=entry, kwargs={"scenario": sid})

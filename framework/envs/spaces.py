@@ -1,0 +1,167 @@
+"""What a learner sees: the observation spaces of the envs and how an :class:`~.arbiter.Observation` becomes one.
+
+One :class:`ObservationEncoder` serves the PettingZoo/Gymnasium envs and a trained policy playing as an arbiter
+(``policy-v0``), so a policy sees in ``immunav run`` exactly what it saw in training.
+
+``obs_type="flat"``: a ``Box`` of float32, laid out as
+
+| slice | what | range |
+|---|---|---|
+| 0 … 180 | laser ranges, rightmost beam first | 0 … 2 m |
+| 181 … 188 | sonar ranges, transducer 0 straight ahead, then anticlockwise | 0 … 1.5 m |
+| 189 … 197 | the 9 antigen flags by priority (:class:`~.antigens.Antigen`) | 0 / 1 |
+| 198 | door recognised | 0 / 1 |
+| 199 | bearing of the door's centre / π (left > 0), 0 if none | −1 … 1 |
+| 200 | distance to the door's centre, 0 if none | 0 … 10 m |
+| 201 | touching something now | 0 / 1 |
+
+(sizes follow the sensor layout; :func:`flat_layout` gives the slices, ``FLAT_LAYOUT`` the default's).
+``obs_type="dict"``: a ``Dict`` with the same parts under ``laser``, ``sonar``, ``antigens``, ``door`` (the 3 door
+values) and ``contact``.
+
+**Action masks** (``action_mask=True``): the observation is ``Dict(observation=<the above>, action_mask=Box(0, 1,
+(12,), int8))``, PettingZoo's convention. A behaviour is allowed when choosing it will run it: every behaviour
+while the running one may be pre-empted (or has ended, or the robot has just collided), only the running one
+while it may not (the turns and reverse run to their end, :mod:`.behaviours`). A robot that has finished has a
+zero observation and every action allowed (its action is ignored).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from ..nav.antigens import N_ANTIGENS
+from ..nav.behaviours import N_BEHAVIOURS
+from ..plugins.arbiter import Observation
+
+__all__ = ["ObservationEncoder", "flat_layout", "allowed_behaviours", "FLAT_LAYOUT", "OBS_TYPES", "DOOR_MAX_M"]
+
+DOOR_MAX_M = 10.0  # the door distance is clipped here
+OBS_TYPES = ("flat", "dict")
+
+
+def flat_layout(n_laser: int, n_sonar: int) -> dict[str, slice]:
+    """The slices of the flat observation for ``n_laser`` beams and ``n_sonar`` transducers."""
+    parts = [("laser", n_laser), ("sonar", n_sonar), ("antigens", N_ANTIGENS), ("door", 3), ("contact", 1)]
+    out, k = {}, 0
+    for name, size in parts:
+        out[name] = slice(k, k + size)
+        k += size
+    return out
+
+
+FLAT_LAYOUT = flat_layout(181, 8)
+
+
+def allowed_behaviours(o: Observation | None) -> np.ndarray:
+    """The action mask (int8, one per behaviour) of an observation: 1 where choosing it will run it."""
+    if o is None or o.preemptible or o.new_collision or o.running is None:
+        return np.ones(N_BEHAVIOURS, np.int8)
+    mask = np.zeros(N_BEHAVIOURS, np.int8)
+    mask[int(o.running)] = 1
+    return mask
+
+
+class ObservationEncoder:
+    """The observation space for a sensor layout, and the encoding of framework observations into it.
+
+    ``n_laser``/``n_sonar``: beams and transducers; ``laser_max``/``sonar_max``: their ranges (metres), which
+    bound the space only.
+    """
+
+    def __init__(
+        self,
+        n_laser: int = 181,
+        n_sonar: int = 8,
+        *,
+        obs_type: str = "flat",
+        action_mask: bool = False,
+        laser_max: float = 2.0,
+        sonar_max: float = 1.5,
+    ) -> None:
+        if obs_type not in OBS_TYPES:
+            raise ValueError(f"obs_type must be 'flat' or 'dict', got {obs_type!r}")
+        self.n_laser, self.n_sonar = int(n_laser), int(n_sonar)
+        self.obs_type, self.action_mask = obs_type, bool(action_mask)
+        self.layout = flat_layout(self.n_laser, self.n_sonar)
+        self.size = self.layout["contact"].stop
+        self.inner_space = self._inner_space(float(laser_max), float(sonar_max))
+        self.space: spaces.Space = (
+            spaces.Dict(
+                {
+                    "observation": self.inner_space,
+                    "action_mask": spaces.Box(0, 1, (N_BEHAVIOURS,), np.int8),
+                }
+            )
+            if self.action_mask
+            else self.inner_space
+        )
+
+    @classmethod
+    def for_layout(cls, layout: Any, *, obs_type: str = "flat", action_mask: bool = False) -> ObservationEncoder:
+        """The encoder of a world's :class:`~.sensors.SensorLayout`."""
+        return cls(
+            layout.laser.beams,
+            layout.sonar.count,
+            obs_type=obs_type,
+            action_mask=action_mask,
+            laser_max=layout.laser.max_range,
+            sonar_max=layout.sonar.max_range,
+        )
+
+    def _inner_space(self, laser_max: float, sonar_max: float) -> spaces.Space:
+        laser_hi = np.full(self.n_laser, laser_max, np.float32)
+        sonar_hi = np.full(self.n_sonar, sonar_max, np.float32)
+        door_lo = np.array([0, -1, 0], np.float32)
+        door_hi = np.array([1, 1, DOOR_MAX_M], np.float32)
+        if self.obs_type == "dict":
+            return spaces.Dict(
+                {
+                    "laser": spaces.Box(0, laser_hi, dtype=np.float32),
+                    "sonar": spaces.Box(0, sonar_hi, dtype=np.float32),
+                    "antigens": spaces.MultiBinary(N_ANTIGENS),
+                    "door": spaces.Box(door_lo, door_hi, dtype=np.float32),
+                    "contact": spaces.MultiBinary(1),
+                }
+            )
+        lo = np.concatenate([np.zeros(self.n_laser + self.n_sonar + N_ANTIGENS, np.float32), door_lo, [0]])
+        hi = np.concatenate([laser_hi, sonar_hi, np.ones(N_ANTIGENS, np.float32), door_hi, [1]])
+        return spaces.Box(lo.astype(np.float32), hi.astype(np.float32), dtype=np.float32)
+
+    def encode(self, o: Observation | None) -> Any:
+        """The observation of one robot; ``None`` (a robot that has finished) gives the zero observation."""
+        inner = self._zeros() if o is None else self._encode(o)
+        if not self.action_mask:
+            return inner
+        return {"observation": inner, "action_mask": allowed_behaviours(o)}
+
+    def _encode(self, o: Observation) -> Any:
+        laser, sonar = o.readings.laser, o.readings.sonar
+        if len(laser) != self.n_laser or len(sonar) != self.n_sonar:
+            raise ValueError(
+                f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
+                f"observation has {len(laser)} and {len(sonar)}"
+            )
+        door = np.zeros(3, np.float32)
+        if o.door is not None:
+            bearing, dist = o.door.bearing_distance(o.odom)
+            door[:] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M))
+        if self.obs_type == "dict":
+            return {
+                "laser": laser.astype(np.float32),
+                "sonar": sonar.astype(np.float32),
+                "antigens": o.antigens.astype(np.int8),
+                "door": door,
+                "contact": np.array([o.in_contact], np.int8),
+            }
+        return np.concatenate([laser, sonar, o.antigens, door, (float(o.in_contact),)]).astype(np.float32)
+
+    def _zeros(self) -> Any:
+        space = self.inner_space
+        if isinstance(space, spaces.Dict):
+            return {k: np.zeros(s.shape, s.dtype) for k, s in space.spaces.items()}
+        return np.zeros(space.shape, np.float32)
