@@ -18,5 +18,5 @@ for top in TOPS:
 setup(
     packages=packages,
     package_dir=package_dir,
-    package_data={name: ["*.json", "*.toml", "*.graphml", "py.typed"] for name in packages},
+    package_data={name: ["*.json", "*.toml", "*.graphml", "*.npz", "py.typed"] for name in packages},
 )

@@ -2,4 +2,6 @@
 
 from __future__ import annotations
 
+import immunav.framework  # noqa: F401 - every plugin needs it; importing it registers the Gymnasium/PettingZoo ids
+
 __all__: list[str] = []

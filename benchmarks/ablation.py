@@ -72,12 +72,12 @@ def run(
             "idiotope": cell[0],
             "learning": cell[1],
             "cycles": g.cycles,
-            "passes": g.passed,
+            "passes": g.passes,
             "pass_rate": g.success_rate,
-            "mean_pass_time_s": g.mean_time_s,
+            "mean_pass_time_s": g.mean_pass_time_s,
             "collisions_per_run": g.collisions_per_run,
             "mean_fitness": g.mean_fitness,
-            "stuck_s_per_run": statistics.fmean(r.metrics["stuck_s"] for r in rows),
+            "stuck_s_per_run": g.stuck_s_per_run,
             "idiotope_changed_share": _weighted(stats, "changed_share", "decisions") if cell[0] == "on" else None,
             "idiotope_changed_share_stuck": (
                 _weighted(stats, "changed_stuck_share", "stuck_decisions") if cell[0] == "on" else None

@@ -4,8 +4,11 @@ Rows are arbiter specs ``id[:key=value,...]``; the defaults are the baselines ``
 behaviours) and ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), the
 ``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``
 and, when the example plugin is installed (``pip install ./examples/wall_follower``), ``wall-follower``. Every
-row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. ``time to pass`` is the
-mean over the episodes that passed; ``mean time`` counts a failed episode at the time limit (1000 s). ``vs rs``
+row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. The figures are those
+of ``immunav run`` and ``immunav bench`` (``summarise_runs``, docs/batch.md): ``time to pass`` is the mean over
+the episodes that passed (``mean_pass_time_s``); ``mean time`` (``mean_time_s``) and ``median`` count a failed
+episode at the time limit (1000 s). A trained policy is a row like any other: ``policy`` is the shipped PPO
+(``policy:model=FILE`` another, docs/idiotypic.md). ``vs rs``
 compares with ``random-stimulated`` on the same seeds and noise: the row's mean time to pass over its (and, in
 the JSON, the same with failures at the limit), and the row's mean L_f over its. For the idiotypic network, ``changed`` is the share of decisions in which the
 antibody–antibody terms changed the winner (``eff.``: of those whose choice took effect).
@@ -23,13 +26,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 from dataclasses import replace
 from typing import Any
 
 from immunav.framework import BEHAVIOUR_SETS, SimConfig, WorldConfig, arbiters, scenarios
-from immunav.framework.batch import parse_spec, plan_jobs, run_jobs, summarise
+from immunav.framework.batch import parse_spec, plan_jobs, run_jobs
+from immunav.framework.batch.summary import summarise_runs
+from immunav.framework.cli.options import non_negative_float, positive_int
 from immunav.framework.batch.summary import markdown_table
 
 DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
@@ -102,7 +106,7 @@ def run(
         for k, spec in enumerate(cond_rows):
             mine = stored[k * seeds : (k + 1) * seeds]
             ms = [r.metrics for r in mine]
-            g = summarise(mine)[0]
+            g = summarise_runs(ms, spec, scenario)
             row: dict[str, Any] = {
                 "arbiter": spec,
                 "scenario": scenario,
@@ -113,12 +117,12 @@ def run(
                 "episodes": g.runs,
                 "success_rate": g.success_rate,
                 "success_ci": [g.success_low, g.success_high],
-                "mean_time_s": g.mean_run_time_s,
-                "median_time_s": statistics.median(m["time_s"] for m in ms),
-                "mean_pass_time_s": g.mean_time_s,
+                "mean_time_s": g.mean_time_s,
+                "median_time_s": g.median_time_s,
+                "mean_pass_time_s": g.mean_pass_time_s,
                 "collisions_per_episode": g.collisions_per_run,
                 "mean_fitness": g.mean_fitness,
-                "stuck_s_per_episode": statistics.fmean(m["stuck_s"] for m in ms),
+                "stuck_s_per_episode": g.stuck_s_per_run,
                 "failed_seeds": [r.seed for r in mine if not r.metrics["passed"]],
                 "collision_seeds": [r.seed for r in mine if r.metrics["collisions"]],
             }
@@ -193,7 +197,7 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=100, help="seeds 0..N-1 (default: 100)")
+    ap.add_argument("--seeds", type=positive_int, default=100, help="seeds 0..N-1, N >= 1 (default: 100)")
     ap.add_argument(
         "--rows",
         nargs="+",
@@ -212,14 +216,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--behaviours", choices=BEHAVIOUR_SETS, default="primitive", help="behaviour set (default: %(default)s)"
     )
-    ap.add_argument("--laser-noise", type=float, default=None, help="laser noise std, m (default: framework's)")
-    ap.add_argument("--wheel-noise", type=float, default=None, help="wheel-speed noise fraction (default: framework's)")
+    ap.add_argument(
+        "--laser-noise", type=non_negative_float, default=None, help="laser noise std >= 0, m (default: framework's)"
+    )
+    ap.add_argument(
+        "--wheel-noise", type=non_negative_float, default=None, help="wheel-speed noise fraction >= 0 (default: framework's)"
+    )
     ap.add_argument("--heavy", action="store_true", help="also run the non-random rows at laser 0.02 m, wheels 20 %%")
-    ap.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
+    ap.add_argument("--workers", type=positive_int, default=None, help="worker processes >= 1 (default: one per core)")
     ap.add_argument("--json", action="store_true", help="print the rows as a JSON list")
     a = ap.parse_args(argv)
-    if a.seeds < 1:
-        ap.error(f"--seeds must be >= 1, got {a.seeds}")
     specs = a.rows
     if specs is None:
         specs = list(default_rows())

@@ -177,8 +177,11 @@ def test_summary_and_pairwise_tests():
     rows = [_row("fast", 5 + i * 0.1) for i in range(10)]
     rows += [_row("slow", 200 + i, coll=i % 3) for i in range(9)] + [_row("slow", 1000, passed=False, coll=4)]
     fast, slow = summarise(rows)
-    assert (fast.arbiter, fast.passed, fast.runs, fast.cycles, fast.total_collisions) == ("fast", 10, 10, 10, 0)
-    assert slow.passed == 9 and slow.mean_time_s == pytest.approx(204.0) and slow.median_time_s == 204
+    assert (fast.arbiter, fast.passes, fast.runs, fast.cycles, fast.total_collisions) == ("fast", 10, 10, 10, 0)
+    assert slow.passes == 9 and slow.mean_pass_time_s == pytest.approx(204.0) and slow.median_pass_time_s == 204
+    # mean_time_s counts the failure at its time (the limit): the same figure as immunav run's and compare.py's
+    assert slow.mean_time_s == pytest.approx((sum(200 + i for i in range(9)) + 1000) / 10)
+    assert slow.median_time_s == pytest.approx(204.5)
     assert slow.collisions_per_run == pytest.approx((3 * (0 + 1 + 2) + 4) / 10)
     tests = pairwise(rows)
     assert [t.measure for t in tests] == ["time", "fitness"]

@@ -23,7 +23,7 @@ def _expected_files() -> set[str]:
         for f in (ROOT / top).rglob("*"):
             if "__pycache__" in f.parts or not f.is_file():
                 continue
-            if f.suffix in (".py", ".json", ".toml", ".graphml") or f.name == "py.typed":
+            if f.suffix in (".py", ".json", ".toml", ".graphml", ".npz") or f.name == "py.typed":
                 out.add("immunav/" + f.relative_to(ROOT).as_posix())
     return out
 

@@ -67,7 +67,7 @@ def write_plots(
     def times_panel(ax: Any, scen: str, settings: str, gs: list[GroupSummary]) -> None:
         """Box plot with every passed cycle as a dot; log scale when times span decades."""
         data = [times.get((g.arbiter, scen, settings), []) for g in gs]
-        labels = [f"{g.arbiter}\n{g.passed}/{g.cycles} passed" for g in gs]
+        labels = [f"{g.arbiter}\n{g.passes}/{g.cycles} passed" for g in gs]
         pos = range(1, len(gs) + 1)
         ax.boxplot([d if d else [float("nan")] for d in data], positions=list(pos), widths=0.5, showfliers=False)
         for x, d in zip(pos, data):
@@ -89,7 +89,7 @@ def write_plots(
         ]
         ax.bar(list(x), rates, yerr=err, capsize=4, color="tab:green", alpha=0.8)
         for xi, g in zip(x, gs):
-            ax.text(xi, 2, f"{g.passed}/{g.cycles}", ha="center", fontsize=8, color="white")
+            ax.text(xi, 2, f"{g.passes}/{g.cycles}", ha="center", fontsize=8, color="white")
         ax.set_xticks(list(x), [g.arbiter for g in gs], fontsize=8)
         ax.set_ylim(0, 105)
         ax.set_ylabel("cycles passed (%), 95 % Wilson interval")

@@ -1,12 +1,20 @@
-"""Statistics of stored runs: per arbiter × scenario, and pairwise tests between arbiters.
+"""Statistics of runs: one summary for ``immunav run``, ``immunav bench`` and ``benchmarks/compare.py``, and
+pairwise tests between arbiters.
 
-A row is one *run* of the paper's protocol (a single pass is a run of one cycle). Per group (arbiter, scenario,
-settings): the share of cycles passed with its 95 % Wilson score interval (over cycles; the cycles of one run
-are not independent, so read it as descriptive when runs have many), the mean and median time to pass *of the
-cycles that passed*, collisions per run, the mean run time and the mean of the paper's fitness L_f (eq. 1) of
-a run. Pairwise, within one scenario and settings: two-sided Mann–Whitney U on the simulated time of every run
-(a failed cycle counts at the time limit) and on L_f, with Holm-adjusted p-values over all the pairs and both
-measures.
+A row is one *run* of the paper's protocol (a single pass is a run of one cycle). :func:`summarise_runs` gives,
+for any set of runs (their metrics dicts), the fields of :class:`GroupSummary`; every front end prints those
+same fields, so a name means one thing everywhere (docs/batch.md, "Summary"):
+
+- ``mean_time_s``, ``median_time_s``: of the runs' simulated time ``time_s``: the sum of its cycles' times, a
+  passed cycle its time to pass, a failed one the time limit, a last cycle cut by a run's budget the time it
+  lasted. For single passes, the mean episode time with a failure counted at the time limit.
+- ``mean_pass_time_s``, ``median_pass_time_s``: of the time to pass of the cycles that passed (None if none).
+- ``success_rate`` (with its 95 % Wilson score interval ``success_low``…``success_high``): cycles passed over
+  cycles ended (the cycles of one run are not independent, so with many per run read it as descriptive).
+- ``collisions_per_run``, ``total_collisions``, ``mean_fitness`` (the runs' L_f, paper eq. 1), ``stuck_s_per_run``.
+
+Pairwise, within one scenario and settings: two-sided Mann–Whitney U on the simulated time of every run and on
+L_f, with Holm-adjusted p-values over all the pairs and both measures.
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ __all__ = [
     "cycles_of",
     "paired_wilcoxon",
     "summarise",
+    "summarise_runs",
     "pairwise",
     "wilson_interval",
     "format_table",
@@ -51,21 +60,28 @@ def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tup
 
 @dataclass(frozen=True)
 class GroupSummary:
+    """The summary of a set of runs (see the module docstring for what each figure is)."""
+
     arbiter: str
     scenario: str
     settings: str
     runs: int
-    cycles: int
-    passed: int  # cycles passed
-    success_rate: float  # of the cycles
+    cycles: int  # cycles that ended (passed or failed at the limit)
+    passes: int  # cycles passed
+    success_rate: float  # passes / cycles
     success_low: float
     success_high: float
-    mean_time_s: float | None  # time to pass, of the cycles that passed
-    median_time_s: float | None
+    mean_time_s: float  # of the runs' simulated time (a failed cycle counts its time limit)
+    median_time_s: float
+    mean_pass_time_s: float | None  # of the cycles that passed
+    median_pass_time_s: float | None
     collisions_per_run: float
     total_collisions: int
-    mean_fitness: float  # of the runs
-    mean_run_time_s: float
+    mean_fitness: float  # of the runs' L_f
+    stuck_s_per_run: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -94,33 +110,43 @@ def cycles_of(m: dict[str, Any]) -> list[dict[str, Any]]:
     return [c for c in m.get("per_cycle", [m]) if not c.get("cut")]
 
 
+def summarise_runs(
+    metrics: Iterable[dict[str, Any]], arbiter: str = "", scenario: str = "", settings: str = ""
+) -> GroupSummary:
+    """The :class:`GroupSummary` of runs given by their metrics dicts (``RunMetrics.as_dict()``, a stored row's
+    ``metrics``); at least one run."""
+    ms = list(metrics)
+    if not ms:
+        raise ValueError("no runs to summarise")
+    cycles = [c for m in ms for c in cycles_of(m)]
+    n, k = len(cycles), sum(bool(c["passed"]) for c in cycles)
+    passes = [c["time_s"] for c in cycles if c["passed"]]
+    times = [m["time_s"] for m in ms]
+    lo, hi = wilson_interval(k, n)
+    return GroupSummary(
+        arbiter,
+        scenario,
+        settings,
+        len(ms),
+        n,
+        k,
+        k / n if n else 0.0,
+        lo,
+        hi,
+        statistics.fmean(times),
+        statistics.median(times),
+        statistics.fmean(passes) if passes else None,
+        statistics.median(passes) if passes else None,
+        statistics.fmean(m["collisions"] for m in ms),
+        sum(m["collisions"] for m in ms),
+        statistics.fmean(m["fitness"] for m in ms),
+        statistics.fmean(m.get("stuck_s", 0.0) for m in ms),
+    )
+
+
 def summarise(rows: Iterable[Any]) -> list[GroupSummary]:
     """One :class:`GroupSummary` per (arbiter, scenario, settings) of the stored rows, sorted by scenario."""
-    out = []
-    for (arb, scen, settings), ms in _groups(rows).items():
-        cycles = [c for m in ms for c in cycles_of(m)]
-        n, k = len(cycles), sum(bool(c["passed"]) for c in cycles)
-        times = [c["time_s"] for c in cycles if c["passed"]]
-        lo, hi = wilson_interval(k, n)
-        out.append(
-            GroupSummary(
-                arb,
-                scen,
-                settings,
-                len(ms),
-                n,
-                k,
-                k / n if n else 0.0,
-                lo,
-                hi,
-                statistics.fmean(times) if times else None,
-                statistics.median(times) if times else None,
-                statistics.fmean(m["collisions"] for m in ms),
-                sum(m["collisions"] for m in ms),
-                statistics.fmean(m["fitness"] for m in ms),
-                statistics.fmean(m["time_s"] for m in ms),
-            )
-        )
+    out = [summarise_runs(ms, arb, scen, settings) for (arb, scen, settings), ms in _groups(rows).items()]
     return sorted(out, key=lambda g: (g.scenario, g.settings, g.arbiter))
 
 
@@ -183,8 +209,8 @@ def format_table(groups: Sequence[GroupSummary]) -> str:
         "95 % CI",
         "time to pass",
         "median",
+        "mean time",
         "collisions/run",
-        "run time",
         "mean L_f",
     ]
     body = [
@@ -196,10 +222,10 @@ def format_table(groups: Sequence[GroupSummary]) -> str:
             str(g.cycles),
             f"{100 * g.success_rate:.1f} %",
             f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %",
+            _fmt_time(g.mean_pass_time_s),
+            _fmt_time(g.median_pass_time_s),
             _fmt_time(g.mean_time_s),
-            _fmt_time(g.median_time_s),
             f"{g.collisions_per_run:.2f}",
-            _fmt_time(g.mean_run_time_s),
             f"{g.mean_fitness:.3e}",
         ]
         for g in groups

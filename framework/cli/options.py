@@ -143,10 +143,10 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
     )
     ap.add_argument(
         "--time-limit",
-        type=non_negative_float,
+        type=bounded(float, 1e-300, "must be a finite number of seconds > 0 (omit it for the scenario's), got {v}"),
         default=None,
         metavar="S",
-        help="one cycle's time limit, simulated seconds (default: the scenario's)",
+        help="one cycle's time limit, simulated seconds > 0 (default: the scenario's; there is no unlimited)",
     )
 
 
@@ -170,7 +170,7 @@ def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
         )
         return SimConfig(
             world=world,
-            time_limit=a.time_limit or None,
+            time_limit=a.time_limit,
             behaviour_set=a.behaviours,
             cycles=a.cycles,
             budget_s=a.budget_s,

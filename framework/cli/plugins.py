@@ -1,4 +1,5 @@
-"""``immunav plugins``: every arbiter, scenario and command that is installed, with where it comes from."""
+"""``immunav plugins``: every arbiter, scenario and command that is installed, with where it comes from, and the
+Gymnasium/PettingZoo id of each scenario (:mod:`..envs.registration`)."""
 
 from __future__ import annotations
 
@@ -11,13 +12,19 @@ __all__ = ["COMMAND"]
 
 
 def _plugins(a: argparse.Namespace) -> int:
-    """Every arbiter and scenario: id, version, origin, description; a plugin that failed, with its error."""
+    """Every arbiter and scenario: id, version, origin, description (a plugin that failed, with its error); each
+scenario's Gymnasium/PettingZoo id; every command."""
     for title, reg in (("arbiters", arbiters()), ("scenarios", scenarios())):
         print(f"{title}:")
         for info in reg.infos():
             version = "?" if info.version is None else f"v{info.version}"
             text = f"FAILED TO LOAD: {info.error}" if info.error else info.description
             print(f"  {info.id:<20} {version:<4} {info.origin:<28} {text}")
+    from ..envs.registration import env_ids
+
+    print("env ids (gymnasium.make: one robot; pettingzoo.make('parallel' | 'aec', ...): many):")
+    for gid, sid in env_ids(scenarios()).items():
+        print(f"  {gid:<28} {sid}")
     print("commands:")
     for cmd in (getattr(a, "commands", None) or commands()).values():
         print(f"  {cmd.name:<20} {'':<4} {cmd.origin:<28} {cmd.help}")

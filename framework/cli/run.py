@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import statistics
 from pathlib import Path
 from typing import Any
 
@@ -105,7 +104,7 @@ def _run(a: argparse.Namespace) -> int:
         if a.json:
             print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
         return 0
-    summary = _summary(results)
+    summary = _summary(results, a)
     print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, single))
     return 0
 
@@ -126,21 +125,11 @@ def _format_run(r: dict[str, Any]) -> str:
     )
 
 
-def _summary(results: list[dict[str, Any]]) -> dict[str, Any]:
-    times = [r["time_s"] for r in results]
-    pass_times = [c["time_s"] for r in results for c in r["per_cycle"] if c["passed"]]
-    cycles = sum(r["cycles"] for r in results)
-    return {
-        "runs": len(results),
-        "cycles": cycles,
-        "passes": sum(r["passes"] for r in results),
-        "success_rate": sum(r["passes"] for r in results) / cycles if cycles else 0.0,
-        "mean_time_s": statistics.fmean(times),
-        "median_time_s": statistics.median(times),
-        "mean_pass_time_s": statistics.fmean(pass_times) if pass_times else None,
-        "collisions_per_run": statistics.fmean(r["collisions"] for r in results),
-        "mean_fitness": statistics.fmean(r["fitness"] for r in results),
-    }
+def _summary(results: list[dict[str, Any]], a: argparse.Namespace) -> dict[str, Any]:
+    """The same summary as ``immunav bench`` and ``benchmarks/compare.py`` (:func:`~.summary.summarise_runs`)."""
+    from ..batch.summary import summarise_runs
+
+    return summarise_runs(results, a.arbiter, a.scenario).as_dict()
 
 
 def _format_summary(s: dict[str, Any], single: bool = True) -> str:

@@ -37,6 +37,14 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         self.metadata = {**type(self).metadata, "render_fps": self._env.metadata["render_fps"]}
         self.render_mode = render_mode
 
+    def __getstate__(self) -> dict[str, Any]:
+        """The constructor's arguments (``EzPickle``) and the spec ``gymnasium.make`` gave it."""
+        return {**EzPickle.__getstate__(self), "spec": self.spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        EzPickle.__setstate__(self, state)
+        self.spec = state.get("spec")
+
     @property
     def parallel(self) -> ImmunavParallelEnv:
         """The underlying one-robot PettingZoo env."""
