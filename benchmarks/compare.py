@@ -32,9 +32,8 @@ from typing import Any
 
 from immunav.framework import BEHAVIOUR_SETS, SimConfig, WorldConfig, arbiters, scenarios
 from immunav.framework.batch import parse_spec, plan_jobs, run_jobs
-from immunav.framework.batch.summary import summarise_runs
+from immunav.framework.batch.summary import markdown_table, summarise_runs
 from immunav.framework.cli.options import non_negative_float, positive_int
-from immunav.framework.batch.summary import markdown_table
 
 DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
 OPTIONAL_ROWS = {"wall-follower": "pip install ./examples/wall_follower"}  # third-party: skipped if missing
@@ -220,7 +219,10 @@ def main(argv: list[str] | None = None) -> int:
         "--laser-noise", type=non_negative_float, default=None, help="laser noise std >= 0, m (default: framework's)"
     )
     ap.add_argument(
-        "--wheel-noise", type=non_negative_float, default=None, help="wheel-speed noise fraction >= 0 (default: framework's)"
+        "--wheel-noise",
+        type=non_negative_float,
+        default=None,
+        help="wheel-speed noise fraction >= 0 (default: framework's)",
     )
     ap.add_argument("--heavy", action="store_true", help="also run the non-random rows at laser 0.02 m, wheels 20 %%")
     ap.add_argument("--workers", type=positive_int, default=None, help="worker processes >= 1 (default: one per core)")

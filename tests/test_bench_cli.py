@@ -74,9 +74,9 @@ def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):
     )
     out = json.loads(capsys.readouterr().out)
     by_arb = {g["arbiter"]: g for g in out["summary"]}
-    assert by_arb["idiotypic-v0"]["runs"] == 3 and by_arb["idiotypic-v0"]["passed"] == 3
+    assert by_arb["idiotypic-v0"]["runs"] == 3 and by_arb["idiotypic-v0"]["passes"] == 3
     assert [t["measure"] for t in out["pairwise"]] == ["time", "fitness"]
-    assert (tmp_path / "s.csv").read_text().startswith("arbiter,scenario,settings,runs,cycles,passed")
+    assert (tmp_path / "s.csv").read_text().startswith("arbiter,scenario,settings,runs,cycles,passes")
     assert (tmp_path / "s_pairwise.csv").exists()
     for stem in ("times", "success", "collisions"):
         for ext in ("png", "svg"):
@@ -84,6 +84,21 @@ def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):
     assert _bench("--summary-only", "--db", str(db)) == 0
     text = capsys.readouterr().out
     assert "| one-door-v0 " in text and "95 % CI" in text and "Mann–Whitney" in text
+
+
+def test_immunav_run_summarises_as_bench_does(db, capsys):
+    """One summary function: the same seeds give the same figures, mean_time_s counting failures at the limit."""
+    capsys.readouterr()
+    assert _bench("--summary-only", "--db", str(db), "--json") == 0
+    bench = next(g for g in json.loads(capsys.readouterr().out)["summary"] if g["arbiter"] == "random-v0")
+    fast = [a for a in FAST if a != "--no-progress"]
+    assert main(["run", "--arbiter", "random", "--episodes", "3", "--json", *fast]) == 0
+    run = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["summary"]
+    assert bench["passes"] < bench["cycles"]  # some failed at the 40 s limit: the two means differ
+    assert bench["mean_time_s"] > (bench["mean_pass_time_s"] or 0)
+    same = ["runs", "cycles", "passes", "success_rate", "mean_time_s", "median_time_s", "mean_pass_time_s"]
+    same.append("mean_fitness")
+    assert {k: run[k] for k in same} == pytest.approx({k: bench[k] for k in same})
 
 
 def test_replay_gives_the_stored_metrics(db, capsys):

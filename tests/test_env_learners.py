@@ -118,7 +118,7 @@ def test_supersuit_vector_chain_runs_over_episode_ends_by_passing_and_by_truncat
     ends = {"passed": 0, "truncated": 0}
     for _ in range(700):
         acts = np.array([_door_policy(obs["observation"][k]) for k in range(vec.num_envs)])
-        obs, rew, term, trunc, infos = vec.step(acts)
+        obs, _rew, term, trunc, infos = vec.step(acts)
         assert obs["observation"].shape == (4, 202)
         for k in np.flatnonzero(term | trunc):
             assert "terminal_observation" in infos[k]
@@ -130,7 +130,7 @@ def test_supersuit_vector_chain_runs_over_episode_ends_by_passing_and_by_truncat
 def test_supersuit_without_black_death_refuses_removed_robots():
     vec = _supersuit_chain("remove", max_cycles=300)
     obs, _ = vec.reset(seed=0)
-    with pytest.raises(AssertionError, match="black_death|agent death|varying numbers"):
+    with pytest.raises(AssertionError, match=r"black_death|agent death|varying numbers"):
         for _ in range(300):
             obs, *_ = vec.step(np.array([_door_policy(obs["observation"][k]) for k in range(vec.num_envs)]))
     vec.close()
@@ -215,7 +215,7 @@ def test_reset_places_robots_exactly(motion):
     again, _ = env.reset(seed=7, options={"start_poses": {f"robot_{i}": p for i, p in enumerate(poses)}})
     for a in env.agents:
         assert np.array_equal(obs[a]["observation"], again[a]["observation"])
-    seeded, _ = env.reset(seed=7)
+    env.reset(seed=7)
     assert not np.array_equal(env.state().reshape(3, 4)[:, :3], poses)
     env.close()
     one = gym_env(**KIN)

@@ -50,7 +50,7 @@ def fresh() -> dict:
         out["scenario_modules"] = sorted(m for m in sys.modules if m.startswith("immunav.scenarios."))
         out["ids"] = sorted(k for k in gymnasium.registry if k.startswith("immunav/"))
         first.close()
-        for gid in %r:
+        for gid in IDS:
             env = gymnasium.make("immunav.framework:" + gid, motion="kinematic")
             obs, info = env.reset(seed=0)
             ok = env.observation_space.contains(obs)
@@ -61,8 +61,7 @@ def fresh() -> dict:
                         "time": info["time"], "wrappers": str(env)}
             env.close()
         print(json.dumps(out))
-        """
-        % list(IDS)
+        """.replace("IDS", repr(list(IDS)))
     )
 
 

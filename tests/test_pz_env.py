@@ -48,10 +48,19 @@ def test_pettingzoo_max_cycles_test() -> None:
     max_cycles_test(pz)
 
 
-def test_gymnasium_env_checker() -> None:
-    env = gym_env(**KIN)
-    check_env(env, skip_render_check=False)
+def test_gymnasium_env_checker(monkeypatch) -> None:
+    import gymnasium
+
+    from immunav.framework.envs.gym_wrapper import SingleRobotEnv
+
+    # made through its registered id, so the checker also makes it anew in each render mode; headless: rgb_array
+    monkeypatch.setattr(SingleRobotEnv, "metadata", {**SingleRobotEnv.metadata, "render_modes": ["rgb_array"]})
+    env = gymnasium.make("immunav/OneDoor-v0", **KIN)
+    check_env(env.unwrapped, skip_render_check=False)
     env.close()
+    plain = gym_env(action_mask=False, **KIN)
+    check_env(plain, skip_render_check=True)
+    plain.close()
 
 
 @pytest.mark.parametrize("motion", ["dynamic", "kinematic"])

@@ -51,7 +51,9 @@ class PolicyConfig:
 
     def __post_init__(self) -> None:
         if self.model and self.policy:
-            raise ValueError(f"give a model or a policy callable, not both (model={self.model!r}, policy={self.policy!r})")
+            raise ValueError(
+                f"give a model or a policy callable, not both (model={self.model!r}, policy={self.policy!r})"
+            )
         if self.policy and ":" not in self.policy:
             raise ValueError(f"policy must be 'module:attr', got {self.policy!r}")
 
@@ -105,7 +107,9 @@ class PolicyArbiter(Arbiter):
             raise ConfigError(f"policy-v0: {exc}") from None
         if isinstance(policy, MlpPolicy):
             if policy.n_actions != N_BEHAVIOURS:
-                raise ConfigError(f"policy-v0: the policy has {policy.n_actions} actions, not the {N_BEHAVIOURS} behaviours")
+                raise ConfigError(
+                    f"policy-v0: the policy has {policy.n_actions} actions, not the {N_BEHAVIOURS} behaviours"
+                )
             self.net = policy
             obs_type, mask = policy.meta.get("obs_type", "flat"), bool(policy.meta.get("action_mask", False))
         elif callable(policy):

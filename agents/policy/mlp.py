@@ -15,6 +15,7 @@ provenance).
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,7 @@ class MlpPolicy:
         act = meta.get("activation", "tanh")
         if act not in _ACTIVATIONS:
             raise PolicyFileError(f"unknown activation {act!r}; known: {', '.join(_ACTIVATIONS)}")
-        for k, ((w, b), (w2, _b2)) in enumerate(zip(weights, weights[1:])):
+        for k, ((w, b), (w2, _b2)) in enumerate(itertools.pairwise(weights)):
             if w.shape[0] != b.shape[0] or w2.shape[1] != w.shape[0]:
                 raise PolicyFileError(f"layer {k} of shape {w.shape} does not feed layer {k + 1} of shape {w2.shape}")
         self.weights = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in weights]
@@ -97,7 +98,10 @@ class MlpPolicy:
         from gymnasium import spaces
 
         policy = getattr(model, "policy", model)
-        net, head = getattr(getattr(policy, "mlp_extractor", None), "policy_net", None), getattr(policy, "action_net", None)
+        net, head = (
+            getattr(getattr(policy, "mlp_extractor", None), "policy_net", None),
+            getattr(policy, "action_net", None),
+        )
         if net is None or not isinstance(head, nn.Linear):
             raise PolicyFileError(f"{type(policy).__name__} is not an actor-critic policy with a linear action head")
         weights, activation = [], None

@@ -13,7 +13,7 @@ __all__ = ["COMMAND"]
 
 def _plugins(a: argparse.Namespace) -> int:
     """Every arbiter and scenario: id, version, origin, description (a plugin that failed, with its error); each
-scenario's Gymnasium/PettingZoo id; every command."""
+    scenario's Gymnasium/PettingZoo id; every command."""
     for title, reg in (("arbiters", arbiters()), ("scenarios", scenarios())):
         print(f"{title}:")
         for info in reg.infos():

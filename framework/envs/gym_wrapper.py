@@ -11,7 +11,7 @@ an episode ends (``terminated``) when the robot passes, and is truncated at the 
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium
 from gymnasium.utils import EzPickle
@@ -24,7 +24,7 @@ __all__ = ["SingleRobotEnv", "gym_env"]
 class SingleRobotEnv(gymnasium.Env, EzPickle):
     """One robot in ``scenario``; ``options`` are :class:`~.pz_env.ImmunavParallelEnv`'s keyword arguments."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012 - as gymnasium.Env
 
     def __init__(self, scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> None:
         EzPickle.__init__(self, scenario, render_mode, **options)

@@ -52,7 +52,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import replace
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -79,7 +79,7 @@ RESET_OPTIONS = ("start_poses",)
 class ImmunavParallelEnv(ParallelEnv, EzPickle):
     """N robots in one scenario; see the module docstring for spaces, rewards, infos and ``finished``."""
 
-    metadata: ClassVar[dict[str, Any]] = {
+    metadata: dict[str, Any] = {  # noqa: RUF012 - ParallelEnv declares it so; each instance sets its own copy
         "name": "immunav_v0",
         "render_modes": ["rgb_array", "human"],
         "is_parallelizable": True,
@@ -328,7 +328,7 @@ def parallel_env(
     return ImmunavParallelEnv(scenario, n_robots, render_mode, **options)
 
 
-class raw_env(parallel_to_aec_wrapper, EzPickle):  # noqa: N801 - PettingZoo's conventional name
+class raw_env(parallel_to_aec_wrapper, EzPickle):  # PettingZoo's conventional (lower-case) name
     """The bare AEC form: :class:`ImmunavParallelEnv` turned turn-based by PettingZoo's conversion, no wrappers."""
 
     def __init__(
@@ -342,9 +342,7 @@ class raw_env(parallel_to_aec_wrapper, EzPickle):  # noqa: N801 - PettingZoo's c
         super().__init__(ImmunavParallelEnv(scenario, n_robots, render_mode, **options))
 
 
-def env(
-    scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options: Any
-):
+def env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode: str | None = None, **options: Any):
     """The AEC env as PettingZoo wraps its own: :class:`raw_env` in ``AssertOutOfBoundsWrapper`` (behaviour
     actions) or ``ClipOutOfBoundsWrapper`` (wheel speeds), then ``OrderEnforcingWrapper``."""
     aec: Any = raw_env(scenario, n_robots, render_mode, **options)

@@ -79,7 +79,7 @@ class ScenarioEnvSpec(EnvSpec):
         self._resolved = False
         super().__init__(*args, **kwargs)
 
-    @property  # type: ignore[override]
+    @property
     def max_episode_steps(self) -> int | None:
         if not self._resolved:
             self._steps, self._resolved = _default_steps(self._scenario_id), True

@@ -1,0 +1,74 @@
+"""``examples/train_ppo.py``: Stable-Baselines3 PPO trains through both ways in over episodes that end, and what
+it saves plays as ``policy-v0`` with SB3's own decisions. Skipped where the ``rl`` extra is not installed."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed (pip install 'immunav[rl]')")
+pytest.importorskip("supersuit", reason="SuperSuit is not installed (pip install 'immunav[rl]')")
+
+from immunav.agents.policy import MlpPolicy, PolicyArbiter, PolicyConfig
+from immunav.framework import SimConfig, WorldConfig, parallel_env, run_episode, scenarios
+
+PATH = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+SHORT = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}  # a few seconds of training, not a useful policy
+
+
+@pytest.fixture(scope="module")
+def train_ppo():
+    spec = importlib.util.spec_from_file_location("train_ppo", PATH)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("via", ["gym", "supersuit"])
+def test_ppo_trains_over_episodes_that_end(train_ppo, via, tmp_path):
+    res = train_ppo.run(
+        512,
+        via,
+        envs=2,
+        robots=2,
+        max_cycles=40,
+        motion="kinematic",
+        ppo=SHORT,
+        out=str(tmp_path / "m.zip"),
+        export=str(tmp_path / "m.npz"),
+    )
+    assert res["steps"] == 512 and res["episodes_truncated"] >= 4
+    assert res["simulated_robot_s"] == pytest.approx(51.2) and res["wall_s"] > 0
+    assert (tmp_path / "m.zip").is_file() and (tmp_path / "m.npz").is_file()
+    net = MlpPolicy.load(tmp_path / "m.npz")
+    assert net.meta["training"]["via"] == via and net.meta["action_mask"] is True
+
+
+def test_a_trained_model_plays_as_an_arbiter_with_sb3s_own_decisions(train_ppo, tmp_path):
+    from stable_baselines3 import PPO
+
+    train_ppo.run(256, "gym", max_cycles=30, motion="kinematic", ppo=SHORT, out=str(tmp_path / "m.zip"))
+    model = PPO.load(str(tmp_path / "m.zip"), device="cpu")
+    arb = PolicyArbiter(PolicyConfig(model=str(tmp_path / "m.zip")))
+    env = parallel_env(n_robots=1, motion="kinematic")
+    obs, _ = env.reset(seed=0)
+    for _ in range(200):
+        o = obs["robot_0"]
+        sb3 = int(model.predict(o, deterministic=True)[0])
+        assert int(np.argmax(arb.net.logits(o))) == sb3
+        obs, *_ = env.step({"robot_0": sb3})
+        if not env.agents:
+            obs, _ = env.reset()
+    env.close()
+    cfg = SimConfig(world=WorldConfig(motion="kinematic"), time_limit=10.0)
+    res = run_episode(scenarios().create("one-door-v0"), arb, 0, cfg)
+    assert res.metrics.time_s <= 10.0
+
+
+def test_the_script_reports_its_figures(train_ppo, capsys):
+    assert train_ppo.main(["--steps", "128", "--n-steps", "64", "--max-cycles", "20", "--motion", "kinematic"]) == 0
+    out = capsys.readouterr().out
+    assert "PPO via gym on immunav/OneDoor-v0: 128 steps" in out and "truncated" in out
