@@ -25,6 +25,7 @@ import argparse
 import json
 import sys
 import time
+from importlib import metadata as md
 from typing import Any
 
 import gymnasium
@@ -39,6 +40,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from immunav.agents.policy import MlpPolicy
 from immunav.framework import SimConfig, env_ids
+from immunav.framework.batch import git_commit
 from immunav.framework.envs.pz_env import parallel_env
 
 __all__ = ["run", "GymVecEnv"]
@@ -190,6 +192,8 @@ def run(
         "simulated_robot_s": round(model.num_timesteps * dt, 1),
         "wall_s": round(wall, 1),
         "ppo": {k: v for k, v in params.items() if k not in ("verbose", "device")},
+        "code": git_commit(),
+        "versions": {name: md.version(name) for name in ("immunav", "stable_baselines3", "torch", "gymnasium")},
     }
     if out:
         model.save(out)
@@ -223,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-cycles", type=int, default=None, help="end episodes after N decisions")
     ap.add_argument("--motion", choices=["dynamic", "kinematic"], default=None)
     ap.add_argument("--n-steps", type=int, default=None, help="PPO n_steps per env (default: SB3's 2048)")
+    ap.add_argument("--gamma", type=float, default=None, help="PPO discount (default: SB3's 0.99)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     ap.add_argument("--out", default=None, help="save the SB3 model (.zip)")
     ap.add_argument("--export", default=None, help="export the policy for policy-v0 (.npz)")
@@ -231,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("steps", "envs", "robots", "threads"):
         if getattr(a, name) < 1:
             ap.error(f"--{name} must be >= 1, got {getattr(a, name)}")
-    ppo = {"n_steps": a.n_steps} if a.n_steps else None
+    ppo = {k: v for k, v in (("n_steps", a.n_steps), ("gamma", a.gamma)) if v is not None} or None
     res = run(
         a.steps,
         a.via,
