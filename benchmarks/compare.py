@@ -2,13 +2,14 @@
 
 Rows are arbiter specs ``id[:key=value,...]``; the defaults are the baselines ``random`` (uniform over all 12
 behaviours) and ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), the
-``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``
-and, when the example plugin is installed (``pip install ./examples/wall_follower``), ``wall-follower``. Every
+``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``,
+when the example plugin is installed (``pip install ./examples/wall_follower``) ``wall-follower``, and ``policy``,
+the shipped PPO policy (a policy that never passes costs 1000 simulated seconds a seed: the slowest row). Every
 row runs seeds ``0 .. N-1`` of each scenario, one single pass each, on worker processes. The figures are those
 of ``immunav run`` and ``immunav bench`` (``summarise_runs``, docs/batch.md): ``time to pass`` is the mean over
 the episodes that passed (``mean_pass_time_s``); ``mean time`` (``mean_time_s``) and ``median`` count a failed
-episode at the time limit (1000 s). A trained policy is a row like any other: ``policy`` is the shipped PPO
-(``policy:model=FILE`` another, docs/idiotypic.md). ``vs rs``
+episode at the time limit (1000 s). A trained policy is a row like any other: ``policy:model=FILE`` plays
+another (docs/envs.md). ``vs rs``
 compares with ``random-stimulated`` on the same seeds and noise: the row's mean time to pass over its (and, in
 the JSON, the same with failures at the limit), and the row's mean L_f over its. For the idiotypic network, ``changed`` is the share of decisions in which the
 antibody–antibody terms changed the winner (``eff.``: of those whose choice took effect).
@@ -35,7 +36,15 @@ from immunav.framework.batch import parse_spec, plan_jobs, run_jobs
 from immunav.framework.batch.summary import markdown_table, summarise_runs
 from immunav.framework.cli.options import non_negative_float, positive_int
 
-DEFAULT_ROWS = ("random", "random-stimulated", "idiotypic", "idiotypic:idiotope=false", "subsumption", "wall-follower")
+DEFAULT_ROWS = (
+    "random",
+    "random-stimulated",
+    "idiotypic",
+    "idiotypic:idiotope=false",
+    "subsumption",
+    "wall-follower",
+    "policy",
+)
 OPTIONAL_ROWS = {"wall-follower": "pip install ./examples/wall_follower"}  # third-party: skipped if missing
 HEAVY = {"laser_noise": 0.02, "wheel_noise": 0.2}
 BASELINE = "random-stimulated"

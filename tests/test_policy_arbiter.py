@@ -130,3 +130,13 @@ def test_immunav_run_plays_a_policy_file(tmp_path, capsys):
     assert code == 0
     row = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert row["arbiter"] == "policy" and row["time_s"] == pytest.approx(5.0)
+
+
+def test_immunav_bench_runs_the_shipped_policy_on_workers(tmp_path, capsys):
+    db = str(tmp_path / "r.sqlite")
+    args = ["--seeds", "2", "--workers", "1", "--db", db, "--motion", "kinematic", "--time-limit", "5", "--no-progress"]
+    assert cli.main(["bench", "--arbiters", "policy,subsumption", *args]) == 0
+    capsys.readouterr()
+    assert cli.main(["bench", "--summary-only", "--db", db, "--json"]) == 0
+    summary = {g["arbiter"]: g for g in json.loads(capsys.readouterr().out)["summary"]}
+    assert summary["policy-v0"]["runs"] == 2 and summary["subsumption-v0"]["runs"] == 2
