@@ -149,6 +149,11 @@ def test_plugins_lists_the_ids(capsys):
         assert any(line.split() == [gid, sid] for line in out.splitlines()), gid
 
 
+def test_the_readme_lists_every_id():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert [gid for gid in IDS if f"`{gid}`" not in readme] == []
+
+
 def test_a_third_party_scenario_gets_its_id_lazily(tmp_path):
     """A distribution declaring a scenario entry point (a fake one on sys.path, as pluggy's tests fake them)."""
     (tmp_path / "tiny_room.py").write_text(
