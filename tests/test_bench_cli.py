@@ -290,5 +290,5 @@ def test_a_row_is_a_run_of_cycles_and_the_protocol_is_in_its_key(tmp_path, capsy
     assert "cycles=3" in runs[0].settings and "behaviour_set" not in runs[0].settings  # primitive: the default
     assert _bench("--summary-only", "--db", str(path), "--json") == 0
     groups = {g["settings"]: g for g in json.loads(capsys.readouterr().out)["summary"]}
-    assert sorted((g["runs"], g["cycles"], g["passed"]) for g in groups.values()) == [(2, 2, 2), (2, 6, 6)]
+    assert sorted((g["runs"], g["cycles"], g["passes"]) for g in groups.values()) == [(2, 2, 2), (2, 6, 6)]
     assert _bench("--replay", str(runs[0].id), "--db", str(path)) == 0  # a run replays identically
