@@ -175,6 +175,7 @@ def run(
     model = PPO("MultiInputPolicy" if keys else "MlpPolicy", venv, **params)
     params["seed"] = seed
     counter = EpisodeCounter()
+    code = git_commit()  # the tree trained from, read before a long run lets it change
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=counter)
     wall = time.perf_counter() - t0
@@ -192,7 +193,7 @@ def run(
         "simulated_robot_s": round(model.num_timesteps * dt, 1),
         "wall_s": round(wall, 1),
         "ppo": {k: v for k, v in params.items() if k not in ("verbose", "device")},
-        "code": git_commit(),
+        "code": code,
         "versions": {name: md.version(name) for name in ("immunav", "stable_baselines3", "torch", "gymnasium")},
     }
     if out:
