@@ -1,7 +1,8 @@
 """immunav's engine: world, robot, sensors, behaviours, door detection, registries and runners.
 
 It imports no concrete arbiter or scenario; those are plugins (``immunav.agents``, ``immunav.scenarios`` and
-third-party packages) found through entry points.
+third-party packages) found through entry points. Importing it registers one Gymnasium and PettingZoo id per
+installed scenario (``immunav/OneDoor-v0`` …, :mod:`.envs.registration`), reading entry-point names only.
 """
 
 from __future__ import annotations
