@@ -211,7 +211,7 @@ def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -
         type=positive_float,
         default=None,
         metavar="S",
-        help=f"one cycle's time limit, simulated seconds, > 0 and <= {MAX_SIM_S:g} (default: the scenario's)",
+        help=f"one cycle's time limit, simulated seconds, > 0 and <= {MAX_SIM_S:g} (default: the scenario's; there is no unlimited)",
     )
 
 

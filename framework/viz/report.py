@@ -156,12 +156,12 @@ def _summary_rows(groups: Sequence[GroupSummary]) -> list[list[str]]:
             f"<b>{e(g.arbiter)}</b>",
             str(g.runs),
             str(g.cycles),
-            f"{g.passed} ({100 * g.success_rate:.1f} %)",
+            f"{g.passes} ({100 * g.success_rate:.1f} %)",
             f"{100 * g.success_low:.1f}–{100 * g.success_high:.1f} %",
-            _time(g.mean_time_s),
-            _time(g.median_time_s),
+            _time(g.mean_pass_time_s),
+            _time(g.median_pass_time_s),
             f"{g.collisions_per_run:.2f}",
-            _time(g.mean_run_time_s),
+            _time(g.mean_time_s),
             f"{g.mean_fitness:.3e}",
         ]
         for g in groups
