@@ -61,8 +61,14 @@ class PolicyConfig:
 def load_policy(path: str | Path, algo: str = "PPO") -> MlpPolicy:
     """An :class:`MlpPolicy` from a ``.npz`` file or a Stable-Baselines3 ``.zip``."""
     path = Path(path)
-    if not path.is_file():
-        raise PolicyFileError(f"no policy file {str(path)!r}")
+    try:
+        is_file = path.is_file()
+    except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL byte
+        raise PolicyFileError(
+            f"cannot read policy file {str(path)[:200]!r}: {getattr(exc, 'strerror', None) or exc}"
+        ) from None
+    if not is_file:
+        raise PolicyFileError(f"no policy file {str(path)[:200]!r}")
     if path.suffix == ".npz":
         return MlpPolicy.load(path)
     if path.suffix != ".zip":

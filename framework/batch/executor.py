@@ -370,9 +370,10 @@ class ProcessExecutor(Executor):
         return handle.result(), None, False
 
     def _recover(self) -> str:
-        for p in self._seen.values():  # reap them, so their exit codes are known
+        deadline = time.monotonic() + 5.0  # reap them, so their exit codes are known (slow on a loaded machine)
+        for p in self._seen.values():
             with contextlib.suppress(Exception):
-                p.join(timeout=1.0)
+                p.join(timeout=max(0.1, deadline - time.monotonic()))
         dead = [p.exitcode for p in self._seen.values() if p.exitcode not in (None, -signal.SIGTERM)]
         dead = dead or [p.exitcode for p in self._seen.values() if p.exitcode is not None]
         self._seen.clear()
