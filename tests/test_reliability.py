@@ -171,7 +171,9 @@ def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_pat
     proc, recorded = _start_bench(tmp_path, "process", start)
     try:
         os.kill(proc.pid, sig)
-        _, err = proc.communicate(timeout=20)  # returns only when nothing holds the pipes any more
+        # returns only when nothing holds the pipes any more (within ~1 s here; once in ~40 runs a SIGHUP under
+        # spawn took over 20 s on the CI machine, cause not found: the bound leaves room for a slow stop)
+        _, err = proc.communicate(timeout=60)
         assert _gone_within(recorded, 5.0), [Path(f"/proc/{p}/cmdline").read_text() for p in _alive(recorded)]
     finally:
         _cleanup(proc, recorded)
