@@ -168,12 +168,13 @@ def _cleanup(proc: subprocess.Popen, recorded: dict[int, int]) -> None:
 def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_path, sig, start):
     if not Path("/proc").is_dir():
         pytest.skip("needs /proc")
+    if sig != signal.SIGKILL and signal.getsignal(sig) == signal.SIG_IGN:
+        # under nohup (SIGHUP ignored) the batch inherits the ignore and, as documented, keeps it
+        pytest.skip(f"{sig.name} is ignored by this test process (nohup?), so the batch ignores it too")
     proc, recorded = _start_bench(tmp_path, "process", start)
     try:
         os.kill(proc.pid, sig)
-        # returns only when nothing holds the pipes any more (within ~1 s here; once in ~40 runs a SIGHUP under
-        # spawn took over 20 s on the CI machine, cause not found: the bound leaves room for a slow stop)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=20)  # returns only when nothing holds the pipes any more
         assert _gone_within(recorded, 5.0), [Path(f"/proc/{p}/cmdline").read_text() for p in _alive(recorded)]
     finally:
         _cleanup(proc, recorded)
