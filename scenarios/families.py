@@ -80,7 +80,30 @@ class RandomRoomConfig:
             raise ValueError(f"door_clear_m must be in [0, 5] m, got {self.door_clear_m}")
 
 
-class RandomRoom(Scenario):
+class _Family(Scenario):
+    """A seeded layout (:meth:`_draw`), redrawn from the same generator until a robot can do the task in it."""
+
+    plugin_id: str = ""
+
+    def __init__(self, config: object = None) -> None:
+        super().__init__(config)
+        self.door_width = self.config.door_width
+
+    def make_arena(self, rng: np.random.Generator) -> Arena:
+        tries = self.config.max_tries
+        last: list[str] = []
+        for _ in range(tries):
+            arena = self._draw(rng)
+            last = impassable(arena, RobotSpec().radius, start_clearance=self.start_clearance)
+            if not last:
+                return arena
+        raise ScenarioError(f"{self.plugin_id}: no solvable layout in {tries} draws ({last[0]}); widen the options")
+
+    def _draw(self, rng: np.random.Generator) -> Arena:
+        raise NotImplementedError
+
+
+class RandomRoom(_Family):
     """A room of random size with one door in a random wall and random obstacles, always solvable."""
 
     Config = RandomRoomConfig
@@ -88,20 +111,7 @@ class RandomRoom(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 4
-
-    def __init__(self, config: RandomRoomConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
-
-    def make_arena(self, rng: np.random.Generator) -> Arena:
-        c = self.config
-        last: list[str] = []
-        for _ in range(c.max_tries):
-            arena = self._draw(rng)
-            last = impassable(arena, RobotSpec().radius, start_clearance=self.start_clearance)
-            if not last:
-                return arena
-        raise ScenarioError(f"random-room-v0: no solvable layout in {c.max_tries} draws ({last[0]}); widen the ranges")
+    plugin_id = "random-room-v0"
 
     def _draw(self, rng: np.random.Generator) -> Arena:
         c = self.config
@@ -191,7 +201,7 @@ class MazeConfig:
             raise ValueError(f"cell_m must be in [door_width + 0.1, 3] m, got {self.cell_m}")
 
 
-class Maze(Scenario):
+class Maze(_Family):
     """A seeded grid maze (3 × 3 cells of 0.5 m): start in the south-west cell, the exit in the north wall."""
 
     Config = MazeConfig
@@ -199,20 +209,7 @@ class Maze(Scenario):
     version = 0
     time_limit = 1000.0
     max_robots = 2
-
-    def __init__(self, config: MazeConfig | None = None) -> None:
-        super().__init__(config)
-        self.door_width = self.config.door_width
-
-    def make_arena(self, rng: np.random.Generator) -> Arena:
-        c = self.config
-        last: list[str] = []
-        for _ in range(c.max_tries):
-            arena = self._draw(rng)
-            last = impassable(arena, RobotSpec().radius, start_clearance=self.start_clearance)
-            if not last:
-                return arena
-        raise ScenarioError(f"maze-v0: no solvable layout in {c.max_tries} draws ({last[0]})")
+    plugin_id = "maze-v0"
 
     def passages(self, rng: np.random.Generator) -> set[frozenset[tuple[int, int]]]:
         """The open passages between neighbouring cells (row, col): a spanning tree by randomised depth-first
