@@ -25,6 +25,7 @@ import numpy as np
 
 from immunav.framework import Arena, Box, Cylinder, Rect, RobotSpec, Scenario, ScenarioError, enclosure_walls
 from immunav.framework.plugins.scenario import impassable, min_door_width
+from immunav.framework.validation import bounded_int
 
 __all__ = ["RandomRoom", "RandomRoomConfig", "Maze", "MazeConfig"]
 
@@ -41,8 +42,7 @@ def _check_common(door_width: float, wall_height: float, wall_thickness: float, 
         raise ValueError(
             f"need 0 < wall_height <= 5 m and 0 < wall_thickness <= 0.5 m, got {wall_height}, {wall_thickness}"
         )
-    if isinstance(max_tries, bool) or not isinstance(max_tries, int) or not 1 <= max_tries <= 10_000:
-        raise ValueError(f"max_tries must be a whole number in 1..10000, got {max_tries!r}")
+    bounded_int(max_tries, "max_tries", minimum=1, maximum=10_000)
 
 
 @dataclass(frozen=True)
@@ -69,9 +69,7 @@ class RandomRoomConfig:
                 f"max_side={self.max_side} (door_width {self.door_width})"
             )
         for name in ("min_obstacles", "max_obstacles"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 50:
-                raise ValueError(f"{name} must be a whole number in 0..50, got {v!r}")
+            bounded_int(getattr(self, name), name, minimum=0, maximum=50)
         if self.min_obstacles > self.max_obstacles:
             raise ValueError(f"need min_obstacles <= max_obstacles, got {self.min_obstacles} > {self.max_obstacles}")
         if not 0 < self.min_size <= self.max_size <= 0.5:
@@ -192,9 +190,7 @@ class MazeConfig:
     def __post_init__(self) -> None:
         _check_common(self.door_width, self.wall_height, self.wall_thickness, self.max_tries)
         for name in ("rows", "cols"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 12:
-                raise ValueError(f"{name} must be a whole number in 1..12, got {v!r}")
+            bounded_int(getattr(self, name), name, minimum=1, maximum=12)
         if self.rows * self.cols < 2:
             raise ValueError(f"a maze needs at least 2 cells, got {self.rows} x {self.cols}")
         if not self.door_width + 0.1 <= self.cell_m <= 3.0:

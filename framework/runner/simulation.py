@@ -181,7 +181,7 @@ class Simulation:
         """An arena no robot can pass (a door narrower than the body plus a margin, a start region cut off from
         a goal) is a :class:`ScenarioError` now rather than a struggle until the time limit; a seeded family
         redraws such layouts itself (``docs/plugins.md``). Checked once per distinct arena."""
-        problems = _passability(arena, self.config.world.robot.radius, self.scenario.start_clearance)
+        problems = impassable(arena, self.config.world.robot.radius, start_clearance=self.scenario.start_clearance)
         if problems:
             raise ScenarioError(
                 f"{type(self.scenario).__name__} (seed {self.seed}) is impassable for a robot "
@@ -366,10 +366,6 @@ class Simulation:
 
     def done(self) -> bool:
         return not self.active() or self.truncated
-
-
-def _passability(arena: Arena, radius: float, start_clearance: float) -> list[str]:
-    return impassable(arena, radius, start_clearance=start_clearance)  # remembered there
 
 
 def antigen_names(flags: np.ndarray) -> list[str]:
