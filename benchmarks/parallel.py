@@ -76,7 +76,8 @@ def run(
     for w in workers:
         rows.append(_measure(jobs, w))
         bar.update(1)
-    speedup = rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"]
+    # the verdict is taken on the figure as reported, so the table and its verdict never disagree
+    speedup = round(rows[-1]["episodes_per_s"] / rows[0]["episodes_per_s"], 2)
     yard = []
     for w in (workers[0], workers[-1]):
         yard.append(yardstick(w))
@@ -85,7 +86,7 @@ def run(
     machine = yard[1] / yard[0]
     return {
         "rows": rows,
-        "speedup": round(speedup, 2),
+        "speedup": speedup,
         "target": TARGET,
         "meets_target": speedup >= TARGET,
         "machine_speedup": round(machine, 2),
