@@ -95,6 +95,7 @@ _ARCS = {
     Behaviour.FORWARD_LEFT_45: 45,
 }
 _NOT_PREEMPTIBLE = {Behaviour.REVERSE, *_TURNS}
+_BY_INDEX = tuple(Behaviour)  # behaviour by index, a tuple lookup (calling the enum costs ~30 times more)
 
 
 @dataclass(frozen=True)
@@ -189,7 +190,8 @@ class BehaviourRunner:
         """Apply the arbiter's choice under the pre-emption rule; returns the behaviour that will run."""
         if ctx.new_collision:
             self.done = True
-        b = Behaviour(int(choice))
+        k = int(choice)
+        b = _BY_INDEX[k] if 0 <= k < len(_BY_INDEX) else Behaviour(k)  # the enum's call raises for a bad index
         if self.done or (b != self.current and self.preemptible):
             self._start(b, ctx)
         return self.current  # type: ignore[return-value]

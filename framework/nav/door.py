@@ -28,11 +28,11 @@ sightings of it from the far side are ignored (so a robot in the second of two r
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from ..sim.kernels import door_candidates
+from ..sim.kernels import door_sightings
 
 __all__ = [
     "DOOR_TOL",
@@ -78,9 +78,9 @@ def _clip(c: float) -> float:
     return min(1.0, max(-1.0, c))
 
 
-@dataclass(frozen=True)
-class DoorSighting:
-    """One door seen in one scan, in the robot's frame (x ahead, y to the left)."""
+class DoorSighting(NamedTuple):
+    """One door seen in one scan, in the robot's frame (x ahead, y to the left). Immutable; a named tuple because
+    one is made at nearly every control step (a frozen dataclass costs three times as much to build)."""
 
     d: float  # estimated width (eq. 3)
     h: float  # distance to the centre (eq. 6)
@@ -94,6 +94,8 @@ class DoorSighting:
 
 DOOR_TOL = 0.02  # m, half-width of the acceptance band (see the module docstring)
 DOOR_BIAS_K = 0.6  # expected overshoot of eq. 3, in beam arcs at the door's distance
+DOOR_JUMP = 0.12  # m, the least change between adjacent beams that marks a post
+DOOR_MARGIN = 0.05  # m, how far beyond both posts the beams between them must reach
 
 
 def detect_doors(
@@ -101,8 +103,8 @@ def detect_doors(
     angles: np.ndarray,
     width: float = 0.22,
     tol: float = DOOR_TOL,
-    jump: float = 0.12,
-    margin: float = 0.05,
+    jump: float = DOOR_JUMP,
+    margin: float = DOOR_MARGIN,
     bias_k: float = DOOR_BIAS_K,
 ) -> list[DoorSighting]:
     """All gaps in one laser scan whose width (eq. 3) is within ``tol`` of ``width`` plus the expected
@@ -111,31 +113,33 @@ def detect_doors(
     ``ranges`` and ``angles`` run right to left; ``jump`` is the least change between adjacent beams that marks
     a post; ``margin`` how far beyond both posts the beams between them must reach.
     """
-    r = np.asarray(ranges, dtype=float)
-    step = abs(float(angles[1] - angles[0])) if len(angles) > 1 else 0.0
-    out: list[DoorSighting] = []
-    # Each rising jump paired with the first falling jump after it, beams between reaching beyond both posts.
-    for i, j in door_candidates(r, jump, margin).tolist():
-        y, x = float(r[i]), float(r[j])
-        theta = float(angles[j] - angles[i])
-        if x <= 0 or y <= 0:
-            continue
-        d = door_width(x, y, theta)
-        h = door_distance(x, y, d)
-        if h <= 1e-6 or abs(d - width - bias_k * h * step) > tol:
-            continue
-        om = angle_omega(x, h, d)
-        aj, ai = float(angles[j]), float(angles[i])
-        left = (x * math.cos(aj), x * math.sin(aj))
-        right = (y * math.cos(ai), y * math.sin(ai))
-        out.append(DoorSighting(d, h, om, heading_deviation(aj, om), left, right, j, i))
-    out.sort(key=lambda s: s.h)
-    return out
+    rows = door_sightings(
+        np.asarray(ranges, dtype=float),
+        np.asarray(angles, dtype=float),
+        width,
+        tol,
+        jump,
+        margin,
+        bias_k,
+        0.0,
+        0.0,
+        0.0,
+    )
+    return [_sighting(row) for row in rows.tolist()]
 
 
-@dataclass(frozen=True)
-class TrackedDoor:
-    """A recognised door in the odometry frame: its centre, the unit normal pointing through it, its width."""
+def _sighting(row: list[float]) -> DoorSighting:
+    """A :class:`DoorSighting` from one row of :func:`~immunav.framework.sim.kernels.door_sightings`."""
+    d, h = row[0], row[1]
+    om = angle_omega(row[2], h, d)
+    return DoorSighting(
+        d, h, om, heading_deviation(row[3], om), (row[4], row[5]), (row[6], row[7]), int(row[8]), int(row[9])
+    )
+
+
+class TrackedDoor(NamedTuple):
+    """A recognised door in the odometry frame: its centre, the unit normal pointing through it, its width.
+    Immutable (a named tuple, as :class:`DoorSighting`)."""
 
     cx: float
     cy: float
@@ -156,6 +160,10 @@ class TrackedDoor:
         """(along, lateral) of a pose relative to the door: along < 0 before the door, lateral to its left."""
         rx, ry = pose[0] - self.cx, pose[1] - self.cy
         return rx * self.nx + ry * self.ny, -rx * self.ny + ry * self.nx
+
+    def distance(self, pose) -> float:
+        """Distance from a pose to the door's centre (the second half of :meth:`bearing_distance`)."""
+        return math.hypot(self.cx - pose[0], self.cy - pose[1])
 
     def bearing_distance(self, pose) -> tuple[float, float]:
         """Bearing (rad, relative to the heading) and distance from a pose to the door's centre."""
@@ -204,20 +212,27 @@ class DoorTracker:
         """Feed one scan taken at odometry ``pose``; returns the recognised door, if any."""
         if new_collision:
             self.forget()
-        sightings = detect_doors(ranges, angles, self.width, self.tol, bias_k=self.bias_k)
-        self.last_sighting = sightings[0] if sightings else None
-        ref = self.door or self._candidate
-        match = None
-        seen = [self._to_odom(s, pose, t) for s in sightings]
+        # One compiled call: the sightings (nearest first) and their posts in the odometry frame.
+        rows = door_sightings(
+            ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, pose[0], pose[1], pose[2]
+        )
+        seen = rows.tolist()
+        self.last_sighting = _sighting(seen[0]) if seen else None
         if self.passed:
-            seen = [d for d in seen if all(math.hypot(d.cx - p.cx, d.cy - p.cy) > self.agree_m for p in self.passed)]
+            seen = [
+                row
+                for row in seen
+                if all(math.hypot(row[10] - p.cx, row[11] - p.cy) > self.agree_m for p in self.passed)
+            ]
         if seen:
+            ref = self.door or self._candidate
+            match = None
             if ref is not None:
-                dist = [math.hypot(d.cx - ref.cx, d.cy - ref.cy) for d in seen]
+                dist = [math.hypot(row[10] - ref.cx, row[11] - ref.cy) for row in seen]
                 k = min(range(len(dist)), key=dist.__getitem__)
-                match = seen[k] if dist[k] <= self.agree_m else None
+                match = self._to_odom(seen[k], pose, t) if dist[k] <= self.agree_m else None
             if match is None and self.door is None:
-                self._candidate, self._streak = seen[0], 1
+                self._candidate, self._streak = self._to_odom(seen[0], pose, t), 1
             elif match is not None:
                 if self.door is not None:
                     self.door = _blend(self.door, match)
@@ -238,17 +253,15 @@ class DoorTracker:
         return self.door
 
     @staticmethod
-    def _to_odom(s: DoorSighting, pose, t: float) -> TrackedDoor:
-        c, sn = math.cos(pose[2]), math.sin(pose[2])
-        lx, ly = pose[0] + c * s.left[0] - sn * s.left[1], pose[1] + sn * s.left[0] + c * s.left[1]
-        rx, ry = pose[0] + c * s.right[0] - sn * s.right[1], pose[1] + sn * s.right[0] + c * s.right[1]
-        cx, cy = (lx + rx) / 2, (ly + ry) / 2
-        tx, ty = lx - rx, ly - ry
+    def _to_odom(row: list[float], pose, t: float) -> TrackedDoor:
+        """A sighting's row (posts already in the odometry frame) as a door: centre, unit normal away from
+        ``pose``, width."""
+        cx, cy, tx, ty = row[10], row[11], row[12], row[13]
         norm = max(math.hypot(tx, ty), 1e-9)
         nx, ny = ty / norm, -tx / norm
         if nx * (cx - pose[0]) + ny * (cy - pose[1]) < 0:
             nx, ny = -nx, -ny
-        return TrackedDoor(cx, cy, nx, ny, s.d, t)
+        return TrackedDoor(cx, cy, nx, ny, row[0], t)
 
 
 def _blend(old: TrackedDoor, new: TrackedDoor, alpha: float = 0.5) -> TrackedDoor:

@@ -310,7 +310,7 @@ class Simulation:
             stuck = self._stuck(brain, rd, st.in_contact, t)
             if stuck and t > 0:
                 brain.stuck_s += cfg.world.control_dt
-            dist = door.bearing_distance(st.odom)[1] if door is not None else None
+            dist = door.distance(st.odom) if door is not None else None
             antigens = compute_antigens(
                 rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck, self._sectors
             )

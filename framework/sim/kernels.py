@@ -17,7 +17,10 @@ __all__ = [
     "robots_block_rays",
     "clearances",
     "postprocess",
+    "sense_planar",
     "door_candidates",
+    "door_sightings",
+    "wheel_commands",
     "static_clearance",
     "antigen_flags",
     "mean_abs_diff",
@@ -192,6 +195,38 @@ def postprocess(ranges, n_laser, n_sonar, rays_per_cone, z, noise_std, reading_m
 
 
 @njit(cache=True, nogil=True)
+def sense_planar(
+    poses,
+    cos_off,
+    sin_off,
+    ray_max,
+    boxes,
+    circles,
+    robot_radius,
+    sorted_off,
+    order,
+    cast_range,
+    n_laser,
+    n_sonar,
+    rays_per_cone,
+    z,
+    noise_std,
+    reading_max,
+    clear_out,
+):
+    """One robot group's planar sensing in one call: :func:`clearances` into ``clear_out`` (n,), the rays
+    (:func:`cast_rays`, then :func:`robots_block_rays` when there are several robots) and :func:`postprocess`.
+    Returns the readings (n, n_laser + n_sonar), freshly allocated (readings outlive the step)."""
+    n = poses.shape[0]
+    active = np.ones(n, dtype=np.bool_)
+    clear_out[:] = clearances(poses, boxes, circles, robot_radius, active)
+    ranges = cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, False)
+    if n > 1:
+        robots_block_rays(ranges, poses, cos_off, sin_off, sorted_off, order, robot_radius, cast_range)
+    return postprocess(ranges, n_laser, n_sonar, rays_per_cone, z, noise_std, reading_max)
+
+
+@njit(cache=True, nogil=True)
 def door_candidates(r, jump, margin):
     """(right, left) beam index pairs of near → far → near patterns: beam ``right`` near and ``right + 1``
     far, beam ``left - 1`` far and ``left`` near (the first such after ``right``), every beam strictly between
@@ -220,6 +255,76 @@ def door_candidates(r, jump, margin):
                 m += 1
         i += 1
     return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def door_sightings(r, angles, width, tol, jump, margin, bias_k, ox, oy, oyaw):
+    """Every door in one scan (paper eqs. 3, 6, 7, 8; :func:`~immunav.framework.detect_doors` documents the rules),
+    nearest first (a stable sort on h), one row each:
+
+    ``d, h, x, left_bearing, left_x, left_y, right_x, right_y`` (robot frame; ``x`` the left post's range),
+    ``left_index, right_index``, then the posts in the odometry frame of pose ``(ox, oy, oyaw)``:
+    ``centre_x, centre_y, left - right (x, y)``.
+
+    The same floating-point operations in the same order as the pure-Python formulas of ``nav/door.py``, so
+    results are bit-identical to them (tested). Eq. 8's angle is left to the caller: its ``(d / 2) ** 2`` is
+    libm's ``pow`` in Python, which LLVM would turn into a product that differs in the last bit.
+    """
+    pairs = door_candidates(r, jump, margin)
+    n = angles.shape[0]
+    step = abs(angles[1] - angles[0]) if n > 1 else 0.0
+    out = np.empty((pairs.shape[0], 14))
+    m = 0
+    c, sn = math.cos(oyaw), math.sin(oyaw)
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        y, x = r[i], r[j]
+        theta = angles[j] - angles[i]
+        if x <= 0 or y <= 0:
+            continue
+        v = x * x + y * y - 2.0 * x * y * math.cos(theta)  # eq. 3
+        d = math.sqrt(v if not v < 0.0 else 0.0)
+        v = x * x / 2.0 + y * y / 2.0 - d * d / 4.0  # eq. 6
+        h = math.sqrt(v if not v < 0.0 else 0.0)
+        if h <= 1e-6 or abs(d - width - bias_k * h * step) > tol:
+            continue
+        aj, ai = angles[j], angles[i]
+        l0, l1 = x * math.cos(aj), x * math.sin(aj)
+        r0, r1 = y * math.cos(ai), y * math.sin(ai)
+        lx, ly = ox + c * l0 - sn * l1, oy + sn * l0 + c * l1
+        rx, ry = ox + c * r0 - sn * r1, oy + sn * r0 + c * r1
+        row = out[m]
+        row[0], row[1], row[2], row[3] = d, h, x, aj
+        row[4], row[5], row[6], row[7] = l0, l1, r0, r1
+        row[8], row[9] = j, i
+        row[10], row[11], row[12], row[13] = (lx + rx) / 2, (ly + ry) / 2, lx - rx, ly - ry
+        # insertion into place by h: stable, and m is rarely above 2
+        q = m
+        while q > 0 and out[q - 1, 1] > h:
+            q -= 1
+        if q < m:
+            tmp = out[m].copy()
+            for z in range(m, q, -1):
+                out[z] = out[z - 1]
+            out[q] = tmp
+        m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def wheel_commands(cmd, vmax, noise, z):
+    """In place: every command clipped to ±vmax (NaN stays NaN, as with ``np.minimum``/``np.maximum``), then
+    scaled by ``1 + noise · z`` (z standard normal, same shape) when ``noise`` > 0."""
+    for i in range(cmd.shape[0]):
+        for k in range(cmd.shape[1]):
+            c = cmd[i, k]
+            if c > vmax:
+                c = vmax
+            elif c < -vmax:
+                c = -vmax
+            if noise > 0:
+                c = c * (1.0 + noise * z[i, k])
+            cmd[i, k] = c
 
 
 @njit(cache=True, nogil=True)

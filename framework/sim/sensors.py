@@ -122,15 +122,53 @@ class SensorLayout:
         ``clearance`` (N,) is each body's exact distance to the nearest obstacle, kept with the readings.
         """
         n = len(ranges)
-        if rng is not None and self._noisy:
-            z = rng.standard_normal((n, self._noise_std.size))
-        else:
-            z = np.zeros((n, self._noise_std.size))
         out = _k.postprocess(
-            ranges, self.laser.beams, self.sonar.count, self.sonar.rays_per_cone, z, self._noise_std, self._reading_max
+            ranges,
+            self.laser.beams,
+            self.sonar.count,
+            self.sonar.rays_per_cone,
+            self.noise(rng, n),
+            self._noise_std,
+            self._reading_max,
         )
+        return self.readings(out, clearance)
+
+    def noise(self, rng: np.random.Generator | None, n: int) -> np.ndarray:
+        """Standard normal draws (n, laser beams + sonars) for one sensing of n robots (zeros without noise)."""
+        if rng is not None and self._noisy:
+            return rng.standard_normal((n, self._noise_std.size))
+        return np.zeros((n, self._noise_std.size))
+
+    def sense_planar(
+        self, poses: np.ndarray, boxes: np.ndarray, circles: np.ndarray, radius: float, rng, clear_out: np.ndarray
+    ) -> list[Readings]:
+        """The planar cast, robots blocking each other's rays, noise and all, in one compiled call
+        (:func:`~immunav.framework.sim.kernels.sense_planar`); each body's clearance goes into ``clear_out``."""
+        out = _k.sense_planar(
+            poses,
+            self.cos_off,
+            self.sin_off,
+            self.max_ranges,
+            boxes,
+            circles,
+            radius,
+            self.sorted_off,
+            self.order,
+            self.cast_range,
+            self.laser.beams,
+            self.sonar.count,
+            self.sonar.rays_per_cone,
+            self.noise(rng, len(poses)),
+            self._noise_std,
+            self._reading_max,
+            clear_out,
+        )
+        return self.readings(out, clear_out)
+
+    def readings(self, out: np.ndarray, clearance: np.ndarray) -> list[Readings]:
+        """Per-robot :class:`Readings` (views of the rows of ``out``: laser first, then sonar)."""
         nl = self.laser.beams
-        return [Readings(out[i, :nl], out[i, nl:], self.laser_angles, float(clearance[i])) for i in range(n)]
+        return [Readings(row[:nl], row[nl:], self.laser_angles, c) for row, c in zip(out, clearance.tolist())]
 
     def cast_pybullet(self, client: int, poses: np.ndarray, height: float, start_radius: float) -> np.ndarray:
         """The same rays with PyBullet's ``rayTestBatch``; rays start just outside the body (``start_radius``)."""

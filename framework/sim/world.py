@@ -149,6 +149,8 @@ class World:
         self._boxes = np.zeros((0, 4))
         self._circles = np.zeros((0, 3))
         self._steps = 0
+        self._force = [self.config.robot.motor_force] * 2  # both wheels' motors, for every command
+        self._reach_m = self._reach()
 
     # ----------------------------------------------------------------- lifecycle
     @property
@@ -209,24 +211,22 @@ class World:
         everyone = len(idx) == self.n_robots
         poses = self._poses if everyone else self._poses[idx]
         rs = self.config.robot.radius
-        clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[: len(idx)])
-        if everyone:
-            self._clear[:] = clear
-        else:
-            self._clear[idx] = clear
         lay = self.layout
         if self.config.sensing == "planar":
-            ranges = _k.cast_rays(
-                poses, lay.cos_off, lay.sin_off, lay.max_ranges, self._boxes, self._circles, rs, False
-            )
-            if len(idx) > 1:  # the other robots' discs, culled by distance and angle (not n² × rays)
-                _k.robots_block_rays(
-                    ranges, poses, lay.cos_off, lay.sin_off, lay.sorted_off, lay.order, rs, lay.cast_range
-                )
+            clear = self._clear if everyone else np.empty(len(idx))
+            readings = lay.sense_planar(poses, self._boxes, self._circles, rs, self.rng, clear)
+            if not everyone:
+                self._clear[idx] = clear
         else:
+            clear = _k.clearances(poses, self._boxes, self._circles, rs, self._all_true[: len(idx)])
+            if everyone:
+                self._clear[:] = clear
+            else:
+                self._clear[idx] = clear
             self.sync_bodies()
             ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
-        for i, r in zip(idx, lay.split(ranges, self.rng, clear)):
+            readings = lay.split(ranges, self.rng, clear)
+        for i, r in zip(idx, readings):
             out[i] = r
         return out
 
@@ -246,12 +246,11 @@ class World:
     def step(self, wheel_speeds: np.ndarray) -> None:
         """Advance one control period with target wheel speeds (N, 2) in rad/s, (left, right)."""
         cfg = self.config
-        vmax = cfg.robot.max_wheel_speed
         cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
-        np.minimum(cmd, vmax, out=cmd)  # np.clip, at a fifth of its cost on (N, 2)
-        np.maximum(cmd, -vmax, out=cmd)
-        if cfg.wheel_noise > 0:
-            cmd *= 1.0 + cfg.wheel_noise * self.rng.standard_normal(cmd.shape)
+        # clipped to the top speed, then the wheel noise: one compiled call (an np.clip and two products cost
+        # more in call overhead than the arithmetic on (N, 2))
+        z = self.rng.standard_normal(cmd.shape) if cfg.wheel_noise > 0 else cmd
+        _k.wheel_commands(cmd, cfg.robot.max_wheel_speed, cfg.wheel_noise, z)
         idx = self._active
         for i in idx:
             self.robots[i].wheel_cmd = cmd[i]
@@ -278,7 +277,7 @@ class World:
 
     def _step_dynamic(self, idx: list[int], cmd: np.ndarray) -> None:
         cfg, cid = self.config, self.client
-        force = [cfg.robot.motor_force] * 2
+        force = self._force
         for i in idx:
             p.setJointMotorControlArray(
                 self._bodies[i],
@@ -288,8 +287,9 @@ class World:
                 forces=force,
                 physicsClientId=cid,
             )
-        reach = self._reach()
-        near = [i for i in idx if self._clear[i] < reach]
+        reach = self._reach_m
+        clear = self._clear
+        near = [i for i in idx if clear[i] < reach]
         # Robots that may touch another robot this step; the others touch only static elements, which the
         # exact planar clearance rules out cheaply before asking PyBullet for contact points.
         crowd = set(near) if len(idx) > 1 else set()
@@ -324,7 +324,7 @@ class World:
         sensing says a contact is possible; then the largest free fraction of it (1, 1/2, 1/4) is taken."""
         cfg = self.config
         r, track, T = cfg.robot.wheel_radius, cfg.robot.track, cfg.control_dt
-        reach = self._reach()
+        reach = self._reach_m
         t_end = self.time + T
         for i in idx:
             st = self.robots[i]
@@ -362,12 +362,13 @@ class World:
         """Record the new true pose and integrate odometry (encoder speed along the gyro heading)."""
         T = self.config.control_dt
         pose, odom = st.pose, st.odom
-        st.path_m += math.hypot(x - pose[0], y - pose[1])
+        px, py, _ = pose.tolist()  # Python floats: the same arithmetic, without numpy's per-scalar overhead
+        ox, oy, oyaw = odom.tolist()
+        st.path_m += math.hypot(x - px, y - py)
         yaw = math.atan2(math.sin(yaw), math.cos(yaw))
-        oyaw = odom[2]
         mid = (oyaw + yaw) / 2 if abs(yaw - oyaw) < math.pi else yaw
-        odom[0] += v_enc * T * math.cos(mid)
-        odom[1] += v_enc * T * math.sin(mid)
+        odom[0] = ox + v_enc * T * math.cos(mid)
+        odom[1] = oy + v_enc * T * math.sin(mid)
         odom[2] = yaw
         pose[0], pose[1], pose[2] = x, y, yaw
 
