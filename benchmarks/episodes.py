@@ -21,7 +21,9 @@ Measured in one process, one worker, side by side:
 - **memory**: RSS growth over ``--memory-episodes`` episodes in this process (half dynamic, half kinematic,
   alternating), after a warm-up of 200.
 
-Each rate is the median over ``--repeats`` passes over the same seeds. Targets (2-core machine):
+Each rate is the median over ``--repeats`` passes over the same seeds. Within a pass the workload and its replay
+alternate in blocks of 10 seeds, and each ratio is the median of the passes' own ratios, so that a machine whose
+speed drifts (a shared VM) slows both sides of a ratio alike. Targets (2-core machine):
 ``ratio_to_bare_dynamic >= 0.65``, kinematic episodes/s >= 3× dynamic, ``world_setup_ms <= 2``,
 ``decision_us <= 10``, memory growth <= 20 MB.
 
@@ -43,6 +45,8 @@ from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scen
 from immunav.framework.batch import progress_bar
 from immunav.framework.runner.episode import run_cycles, run_episode
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
+
+BLOCK = 10  # seeds per block of workload followed by its bare replay
 
 TARGETS = {
     "ratio_to_bare_dynamic": (">=", 0.65),
@@ -189,20 +193,28 @@ def run(
     dyn_c = Simulation(scenario, 1, _config("dynamic", cycles))
     kin_c = Simulation(scenario, 1, _config("kinematic", cycles))
     rates: dict[str, list[float]] = {
-        k: [] for k in ("dyn", "kin", "bare", "stepping", "dyn_rtf", "runs_dyn", "runs_kin")
+        k: []
+        for k in ("dyn", "kin", "bare", "stepping", "dyn_rtf", "runs_dyn", "runs_kin", "ratio_bare", "ratio_stepping")
     }
     observations: list = []
     try:
         _episodes(kin, ids[:2])  # warm-up: numba kernels compiled (or loaded from the disk cache)
         _episodes(dyn, ids[:2])
         for rep in range(repeats):
-            recorded: list = []
-            s, w = _episodes(dyn, ids, recorded, observations if rep == 0 else None)
+            # The workload and its bare replay alternate in blocks of BLOCK seeds, so that a machine whose speed
+            # drifts (a shared VM) slows both alike; the ratios are taken per pass, then their median.
+            s = w = bs = bw = step_w = 0.0
+            for k in range(0, seeds, BLOCK):
+                recorded: list = []
+                s_k, w_k = _episodes(dyn, ids[k : k + BLOCK], recorded, observations if rep == 0 else None)
+                b_k, bw_k, st_k = _bare(dyn, recorded)
+                s, w, bs, bw, step_w = s + s_k, w + w_k, bs + b_k, bw + bw_k, step_w + st_k
             rates["dyn"].append(seeds / w)
             rates["dyn_rtf"].append(s / w)
-            bs, bw, step_w = _bare(dyn, recorded)
             rates["bare"].append(bs / bw)
             rates["stepping"].append(bs / step_w)
+            rates["ratio_bare"].append((s / w) / (bs / bw))
+            rates["ratio_stepping"].append((s / w) / (bs / step_w))
             _, w = _episodes(kin, ids)
             rates["kin"].append(seeds / w)
             n_runs = max(1, seeds // cycles)
@@ -226,9 +238,9 @@ def run(
         "kinematic_over_dynamic": round(med["kin"] / med["dyn"], 2),
         "rtf_dynamic": round(med["dyn_rtf"], 1),
         "rtf_bare_dynamic": round(med["bare"], 1),
-        "ratio_to_bare_dynamic": round(med["dyn_rtf"] / med["bare"], 3),
+        "ratio_to_bare_dynamic": round(med["ratio_bare"], 3),
         "rtf_stepping_only": round(med["stepping"], 1),
-        "ratio_to_stepping_only": round(med["dyn_rtf"] / med["stepping"], 3),
+        "ratio_to_stepping_only": round(med["ratio_stepping"], 3),
         "world_setup_ms": round(world_ms, 3),
         "setup_ms": round(setup_ms, 3),
         "decision_us": round(decision, 2),

@@ -273,7 +273,8 @@ class Simulation:
         """
         behaviours, wheels = behaviours or {}, wheels or {}
         cmds = np.zeros((self.n_robots, 2))
-        for i in self.active():
+        world = self.world
+        for i in world.active_indices():
             obs = self.observations[i]
             assert obs is not None
             brain = self._brains[i]
@@ -284,15 +285,16 @@ class Simulation:
                 ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
                 brain.runner.select(behaviours[i], ctx)
                 cmds[i] = brain.runner.command(ctx)
-            v = abs(cmds[i, 0] + cmds[i, 1]) * 0.5 * self.config.world.robot.wheel_radius
+            left, right = cmds[i].tolist()
+            v = abs(left + right) * 0.5 * self.config.world.robot.wheel_radius
             if len(brain.speeds) == brain.speeds.maxlen:
                 brain.speed_sum -= brain.speeds[0]
             brain.speeds.append(v)
             brain.speed_sum += v
-        self.world.step(cmds)
-        for i in self.active():
-            if self.passed(i):
-                self.world.deactivate(i)
+        world.step(cmds)
+        for i in world.active_indices():
+            if world.robots[i].passed_time is not None:
+                world.deactivate(i)
         self._observe()
 
     def _observe(self) -> None:
