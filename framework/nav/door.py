@@ -229,7 +229,7 @@ class DoorTracker:
             match = None
             if ref is not None:
                 dist = [math.hypot(row[10] - ref.cx, row[11] - ref.cy) for row in seen]
-                k = min(range(len(dist)), key=dist.__getitem__)
+                k = dist.index(min(dist))  # the first of the nearest
                 match = self._to_odom(seen[k], pose, t) if dist[k] <= self.agree_m else None
             if match is None and self.door is None:
                 self._candidate, self._streak = self._to_odom(seen[0], pose, t), 1

@@ -308,11 +308,12 @@ class Simulation:
             st, brain = self.world.robots[i], self._brains[i]
             new_collision = len(st.collisions) > brain.seen_collisions
             brain.seen_collisions = len(st.collisions)
-            door = brain.tracker.update(st.odom, rd.laser, rd.laser_angles, t, new_collision)
+            odom = st.odom.tolist()  # Python floats: the same arithmetic as on the array, at a fraction of its cost
+            door = brain.tracker.update(odom, rd.laser, rd.laser_angles, t, new_collision)
             stuck = self._stuck(brain, rd, st.in_contact, t)
             if stuck and t > 0:
                 brain.stuck_s += cfg.world.control_dt
-            dist = door.distance(st.odom) if door is not None else None
+            dist = door.distance(odom) if door is not None else None
             antigens = compute_antigens(
                 rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck, self._sectors
             )
