@@ -80,8 +80,21 @@ class Arbiter(ABC):
         self.config = config if config is not None else self.Config()
         if not isinstance(self.config, self.Config):
             raise TypeError(f"{type(self).__name__} takes a {self.Config.__name__}, got {type(config).__name__}")
-        self.rng = np.random.default_rng(0)
+        # default_rng(0) until reset() hands one over, made lazily: a batch makes an arbiter per job, and a
+        # generator costs more to make than the rest of a plain arbiter
+        self._rng: np.random.Generator | None = None
         self.context = ArbiterContext()
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """This episode's generator (from :meth:`reset`); ``default_rng(0)`` before the first reset."""
+        if self._rng is None:
+            self._rng = np.random.default_rng(0)
+        return self._rng
+
+    @rng.setter
+    def rng(self, value: np.random.Generator) -> None:
+        self._rng = value
 
     def setup(self, context: ArbiterContext) -> None:
         """Before the first episode, and again whenever the simulation changes (optional hook).

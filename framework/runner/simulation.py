@@ -165,6 +165,7 @@ class Simulation:
         self._brains: list[_RobotBrain] = []
         self.seed: int | None = None
         self.cycle = 0
+        self._door_width = scenario.door_width
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
@@ -173,6 +174,7 @@ class Simulation:
         ss = np.random.SeedSequence(seed)
         arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)
         self.arena = self.scenario.make_arena(np.random.default_rng(arena_ss))
+        self._door_width = self.scenario.door_width  # what the robots are told, read once per arena
         self._check_passable(self.arena)
         self.cycle = 0
         return self._place(start_ss, world_ss, arb_ss)
@@ -291,7 +293,7 @@ class Simulation:
                 brain.speed_sum -= brain.speeds[0]
             brain.speeds.append(v)
             brain.speed_sum += v
-        world.step(cmds)
+        world.step(cmds, copy=False)  # cmds is this step's own
         for i in world.active_indices():
             if world.robots[i].passed_time is not None:
                 world.deactivate(i)
@@ -333,7 +335,7 @@ class Simulation:
                 new_collision=new_collision,
                 collisions=len(st.collisions),
                 stuck=stuck,
-                door_width=self.scenario.door_width,
+                door_width=self._door_width,
             )
         self.observations = out
 

@@ -243,10 +243,16 @@ class World:
         self._stale.clear()
 
     # ----------------------------------------------------------------- stepping
-    def step(self, wheel_speeds: np.ndarray) -> None:
-        """Advance one control period with target wheel speeds (N, 2) in rad/s, (left, right)."""
+    def step(self, wheel_speeds: np.ndarray, copy: bool = True) -> None:
+        """Advance one control period with target wheel speeds (N, 2) in rad/s, (left, right).
+
+        ``copy=False`` lets the world clip and perturb a float (N, 2) array of the caller's in place (the
+        simulation's own, made for the step) instead of a copy."""
         cfg = self.config
-        cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
+        if copy or not isinstance(wheel_speeds, np.ndarray) or wheel_speeds.dtype != np.float64:
+            cmd = np.array(wheel_speeds, dtype=float).reshape(self.n_robots, 2)
+        else:
+            cmd = wheel_speeds.reshape(self.n_robots, 2)
         # clipped to the top speed, then the wheel noise: one compiled call (an np.clip and two products cost
         # more in call overhead than the arithmetic on (N, 2))
         z = self.rng.standard_normal(cmd.shape) if cfg.wheel_noise > 0 else cmd
