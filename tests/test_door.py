@@ -153,3 +153,54 @@ def _acceptance(gap: float, scans: int = 300) -> float:
 def test_the_band_accepts_the_door_and_rejects_gaps_4_cm_off(gap, accept):
     rate = _acceptance(gap)
     assert rate >= 0.99 if accept else rate <= 0.01, rate
+
+
+def _detect_reference(ranges, angles, width=0.22, tol=DOOR_TOL, bias_k=DOOR_BIAS_K):
+    """detect_doors written with the module's pure-Python formulas (eqs. 3, 6, 7, 8), the compiled kernel's spec."""
+    from immunav.framework.nav.door import DOOR_JUMP, DOOR_MARGIN
+    from immunav.framework.sim.kernels import door_candidates
+
+    step = abs(float(angles[1] - angles[0]))
+    out = []
+    for i, j in door_candidates(ranges, DOOR_JUMP, DOOR_MARGIN).tolist():
+        y, x = float(ranges[i]), float(ranges[j])
+        d = door_width(x, y, float(angles[j] - angles[i]))
+        h = door_distance(x, y, d)
+        if x <= 0 or y <= 0 or h <= 1e-6 or abs(d - width - bias_k * h * step) > tol:
+            continue
+        om = angle_omega(x, h, d)
+        aj, ai = float(angles[j]), float(angles[i])
+        left, right = (x * math.cos(aj), x * math.sin(aj)), (y * math.cos(ai), y * math.sin(ai))
+        out.append((d, h, om, heading_deviation(aj, om), left, right, j, i))
+    return sorted(out, key=lambda s: s[1])
+
+
+def _to_odom_reference(s, pose):
+    """A sighting's posts and centre in the odometry frame, as the tracker computed them in Python."""
+    c, sn = math.cos(pose[2]), math.sin(pose[2])
+    lx, ly = pose[0] + c * s.left[0] - sn * s.left[1], pose[1] + sn * s.left[0] + c * s.left[1]
+    rx, ry = pose[0] + c * s.right[0] - sn * s.right[1], pose[1] + sn * s.right[0] + c * s.right[1]
+    return (lx + rx) / 2, (ly + ry) / 2, lx - rx, ly - ry
+
+
+def test_compiled_sightings_are_bit_identical_to_the_formulas():
+    """The compiled kernel (kernels.door_sightings) gives exactly the floats of the pure-Python formulas, over
+    2,000 noisy scans of gaps around the door's width from random poses, two doors in some (sorted by h)."""
+    from immunav.framework.sim.kernels import door_sightings
+
+    rng = np.random.default_rng(11)
+    found = 0
+    for _ in range(2000):
+        pose = (rng.uniform(-0.3, 0.3), rng.uniform(-0.4, 0.3), rng.uniform(0.6, 2.5))
+        r = _scan(pose, rng.uniform(0.18, 0.26), half_len=rng.uniform(0.3, 0.6))
+        if rng.random() < 0.3:  # a second gap: the far wall's
+            r = np.minimum(r, _scan(pose, 0.22, wall_y=0.9, half_len=0.8))
+        r = np.clip(r + rng.normal(0.0, 0.005, r.size), 0.0, 2.0)
+        odom = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-math.pi, math.pi))
+        ref = _detect_reference(r, ANGLES)
+        got = detect_doors(r, ANGLES, 0.22)
+        assert [tuple(s) for s in got] == ref  # exact equality, not approx
+        rows = door_sightings(r, ANGLES, 0.22, DOOR_TOL, 0.12, 0.05, DOOR_BIAS_K, *odom).tolist()
+        assert [tuple(row[10:14]) for row in rows] == [_to_odom_reference(s, odom) for s in got]
+        found += len(got)
+    assert found > 1000  # the scans do contain doors

@@ -120,3 +120,60 @@ def test_culled_robot_rays_equal_the_full_cast_bit_for_bit():
         np.testing.assert_array_equal(culled, full)
         blocked += int((culled < static).sum())
     assert blocked > 10_000  # the robots did block many rays
+
+
+def _cast_reference(poses, cos_off, sin_off, ray_max, boxes, circles, radius, robots_block):
+    """The planar cast ray by ray in plain Python (the compiled kernel loops elements outside, rays inside)."""
+    import math
+
+    out = np.empty((len(poses), len(cos_off)))
+    for i, (ox, oy, yaw) in enumerate(poses.tolist()):
+        ch, sh = math.cos(yaw), math.sin(yaw)
+        for k, (co, so) in enumerate(zip(cos_off.tolist(), sin_off.tolist())):
+            dx, dy = ch * co - sh * so, sh * co + ch * so
+            best = float(ray_max[k])
+            ix = 1.0 / dx if dx != 0.0 else 1e300
+            iy = 1.0 / dy if dy != 0.0 else 1e300
+            for x0, y0, x1, y1 in boxes.tolist():
+                t1, t2, t3, t4 = (x0 - ox) * ix, (x1 - ox) * ix, (y0 - oy) * iy, (y1 - oy) * iy
+                tnear, tfar = max(min(t1, t2), min(t3, t4)), min(max(t1, t2), max(t3, t4))
+                if tnear <= tfar and 0.0 < tnear < best:
+                    best = tnear
+            discs = [tuple(c) for c in circles.tolist()]
+            if robots_block:
+                discs += [(px, py, radius) for j, (px, py, _) in enumerate(poses.tolist()) if j != i]
+            for cx, cy, r in discs:
+                fx, fy = ox - cx, oy - cy
+                bb = dx * fx + dy * fy
+                disc = bb * bb - (fx * fx + fy * fy - r * r)
+                if disc >= 0.0:
+                    t = -bb - math.sqrt(disc)
+                    if 0.0 < t < best:
+                        best = t
+            out[i, k] = best
+    return out
+
+
+def test_compiled_cast_equals_the_ray_by_ray_reference_bit_for_bit():
+    """The vectorised cast reads exactly what the ray-by-ray loop reads: random boxes, circles, robots (axis-
+    aligned headings included, where a ray's direction has an exact zero)."""
+    from immunav.framework.sim import kernels
+    from immunav.framework.sim.sensors import LaserSpec, SensorLayout, SonarSpec
+
+    lay = SensorLayout(LaserSpec(), SonarSpec())
+    rng = np.random.default_rng(8)
+    hits = 0
+    for trial in range(60):
+        n = int(rng.integers(1, 4))
+        poses = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-4, 4, n)])
+        if trial % 5 == 0:
+            poses[0, 2] = 0.0
+        lo = rng.uniform(-1.5, 1.5, (int(rng.integers(0, 8)), 2))
+        boxes = np.column_stack([lo, lo + rng.uniform(0.01, 1.0, lo.shape)])
+        circles = np.column_stack([rng.uniform(-1, 1, (3, 2)), rng.uniform(0.02, 0.3, 3)])[: int(rng.integers(0, 4))]
+        for block in (False, True):
+            args = (poses, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.1, block)
+            got = kernels.cast_rays(*args)
+            np.testing.assert_array_equal(got, _cast_reference(*args))
+            hits += int((got < lay.max_ranges).sum())
+    assert hits > 5_000  # most rays hit something

@@ -30,48 +30,61 @@ __all__ = [
 @njit(cache=True, nogil=True)
 def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, robots_block):
     """Ranges (n, K): rays from each robot's centre against boxes (B, 4: xmin, ymin, xmax, ymax), circles
-    (C, 3: cx, cy, r) and, when ``robots_block``, the other robots' discs. No hit reads ``ray_max[k]``."""
+    (C, 3: cx, cy, r) and, when ``robots_block``, the other robots' discs. No hit reads ``ray_max[k]``.
+
+    Elements in the outer loop and rays in the inner one, so the compiler vectorises over rays; every ray still
+    meets the elements in the same order, with the same operations, as ray-by-ray (tested bit-identical)."""
     n, K, B, C = poses.shape[0], cos_off.shape[0], boxes.shape[0], circles.shape[0]
     out = np.empty((n, K))
     r2 = robot_radius * robot_radius
+    dxs, dys, ixs, iys = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     for i in range(n):
         ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
         ch, sh = math.cos(yaw), math.sin(yaw)
+        best = out[i]
         for k in range(K):
             dx = ch * cos_off[k] - sh * sin_off[k]
             dy = sh * cos_off[k] + ch * sin_off[k]
-            best = ray_max[k]
-            ix = 1.0 / dx if dx != 0.0 else 1e300
-            iy = 1.0 / dy if dy != 0.0 else 1e300
-            for b in range(B):
-                t1 = (boxes[b, 0] - ox) * ix
-                t2 = (boxes[b, 2] - ox) * ix
-                t3 = (boxes[b, 1] - oy) * iy
-                t4 = (boxes[b, 3] - oy) * iy
+            dxs[k], dys[k] = dx, dy
+            ixs[k] = 1.0 / dx if dx != 0.0 else 1e300
+            iys[k] = 1.0 / dy if dy != 0.0 else 1e300
+            best[k] = ray_max[k]
+        for b in range(B):  # slab test
+            x0, x1, y0, y1 = boxes[b, 0] - ox, boxes[b, 2] - ox, boxes[b, 1] - oy, boxes[b, 3] - oy
+            for k in range(K):
+                t1 = x0 * ixs[k]
+                t2 = x1 * ixs[k]
+                t3 = y0 * iys[k]
+                t4 = y1 * iys[k]
                 tnear = max(min(t1, t2), min(t3, t4))
                 tfar = min(max(t1, t2), max(t3, t4))
-                if tnear <= tfar and 0.0 < tnear < best:
-                    best = tnear
-            for c in range(C):
-                fx, fy = ox - circles[c, 0], oy - circles[c, 1]
-                bb = dx * fx + dy * fy
-                disc = bb * bb - (fx * fx + fy * fy - circles[c, 2] * circles[c, 2])
+                bk = best[k]
+                if tnear <= tfar and 0.0 < tnear < bk:
+                    bk = tnear
+                best[k] = bk
+        for c in range(C):
+            fx, fy = ox - circles[c, 0], oy - circles[c, 1]
+            q = fx * fx + fy * fy - circles[c, 2] * circles[c, 2]
+            for k in range(K):
+                bb = dxs[k] * fx + dys[k] * fy
+                disc = bb * bb - q
                 if disc >= 0.0:
                     t = -bb - math.sqrt(disc)
-                    if 0.0 < t < best:
-                        best = t
-            if robots_block:
-                for j in range(n):
-                    if j == i:
-                        continue
-                    fx, fy = ox - poses[j, 0], oy - poses[j, 1]
-                    bb = dx * fx + dy * fy
-                    disc = bb * bb - (fx * fx + fy * fy - r2)
+                    if 0.0 < t < best[k]:
+                        best[k] = t
+        if robots_block:
+            for j in range(n):
+                if j == i:
+                    continue
+                fx, fy = ox - poses[j, 0], oy - poses[j, 1]
+                q = fx * fx + fy * fy - r2
+                for k in range(K):
+                    bb = dxs[k] * fx + dys[k] * fy
+                    disc = bb * bb - q
                     if disc >= 0.0:
                         t = -bb - math.sqrt(disc)
-                        if 0.0 < t < best:
-                            best = t
-            out[i, k] = best
+                        if 0.0 < t < best[k]:
+                            best[k] = t
     return out
 
 
