@@ -177,3 +177,18 @@ def test_compiled_cast_equals_the_ray_by_ray_reference_bit_for_bit():
             np.testing.assert_array_equal(got, _cast_reference(*args))
             hits += int((got < lay.max_ranges).sum())
     assert hits > 5_000  # most rays hit something
+
+
+def test_start_region_draw_is_generator_choice_bit_for_bit():
+    """Scenario.sample_starts picks a region with choice's own algorithm: the same index and the same generator
+    state afterwards as ``Generator.choice(k, p=areas / areas.sum())``, for 1 to 5 regions of random areas."""
+    meta = np.random.default_rng(3)
+    for _ in range(2000):
+        k = int(meta.integers(1, 6))
+        areas = meta.uniform(0.01, 2.0, k)
+        cdf = (areas / areas.sum()).cumsum()
+        cdf /= cdf[-1]
+        seed = int(meta.integers(1 << 30))
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        assert int(cdf.searchsorted(b.random(), side="right")) == int(a.choice(k, p=areas / areas.sum()))
+        assert a.bit_generator.state == b.bit_generator.state

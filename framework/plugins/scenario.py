@@ -186,11 +186,17 @@ class Scenario(ABC):
         """(n, 3) start poses: uniform in the start regions (by area), clear of everything, any heading."""
         regions = arena.start_regions
         areas = np.array([(r.xmax - r.xmin) * (r.ymax - r.ymin) for r in regions])
+        if not areas.sum() > 0:
+            raise ScenarioError(f"{type(self).__name__}: its start regions have no area")
+        # A region by area: Generator.choice(len, p=areas/sum)'s own algorithm (one uniform draw against the
+        # cumulative distribution), without its per-call argument checks; the same draws, bit for bit.
+        cdf = (areas / areas.sum()).cumsum()
+        cdf /= cdf[-1]
         poses: list[tuple[float, float, float]] = []
         gap = radius + self.start_clearance
         for _ in range(n):
             for _attempt in range(10_000):
-                reg = regions[int(rng.choice(len(regions), p=areas / areas.sum()))]
+                reg = regions[int(cdf.searchsorted(rng.random(), side="right"))]
                 x, y = rng.uniform(reg.xmin, reg.xmax), rng.uniform(reg.ymin, reg.ymax)
                 if arena.clearance(x, y) < gap:
                     continue
