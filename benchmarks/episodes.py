@@ -21,8 +21,8 @@ Measured in one process, one worker, side by side:
 - **memory**: RSS growth over ``--memory-episodes`` episodes in this process (half dynamic, half kinematic,
   alternating), after a warm-up of 200.
 
-Each rate is the median over ``--repeats`` passes over the same seeds. Within a pass the workload and its replay
-alternate in blocks of 10 seeds, and each ratio is the median of the passes' own ratios, so that a machine whose
+Each rate is the median over ``--repeats`` passes over the same seeds. Within a pass each workload episode is
+followed at once by its replay, and each ratio is the median of the passes' own ratios, so that a machine whose
 speed drifts (a shared VM) slows both sides of a ratio alike. Targets (2-core machine):
 ``ratio_to_bare_dynamic >= 0.65``, kinematic episodes/s >= 3× dynamic, ``world_setup_ms <= 2``,
 ``decision_us <= 10``, memory growth <= 20 MB.
@@ -46,7 +46,7 @@ from immunav.framework.batch import progress_bar
 from immunav.framework.runner.episode import run_cycles, run_episode
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
-BLOCK = 10  # seeds per block of workload followed by its bare replay
+BLOCK = 1  # seeds per block of workload followed by its bare replay: each episode, then its replay
 
 TARGETS = {
     "ratio_to_bare_dynamic": (">=", 0.65),
@@ -241,6 +241,7 @@ def run(
         "ratio_to_bare_dynamic": round(med["ratio_bare"], 3),
         "rtf_stepping_only": round(med["stepping"], 1),
         "ratio_to_stepping_only": round(med["ratio_stepping"], 3),
+        "ratio_to_bare_dynamic_passes": [round(r, 3) for r in rates["ratio_bare"]],
         "world_setup_ms": round(world_ms, 3),
         "setup_ms": round(setup_ms, 3),
         "decision_us": round(decision, 2),
