@@ -29,10 +29,17 @@ def _poses(sim: Simulation, arbiter: str, seed: int, n: int) -> tuple[np.ndarray
         ("cluttered", "dynamic", "random", 1),  # a new layout per seed: the client is cleared and rebuilt
         ("arena-v0", "dynamic", "random", 3),
         ("arena-v0", "kinematic", "random", 3),
+        ("one-door", "dynamic", "random-clear-7", 1),  # the client cleared every 7 wheeled rebuilds
     ],
     ids=lambda v: str(v),
 )
-def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion, arbiter, robots):
+def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion, arbiter, robots, monkeypatch):
+    clearing = arbiter.endswith("-clear-7")
+    if clearing:
+        from immunav.framework.sim.physics import PhysicsClient
+
+        monkeypatch.setattr(PhysicsClient, "clear_every", 7)
+        arbiter = "random"
     cfg = SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=6.0)
     sc = scenarios().create(scenario)
     seeds = (3, 7)
@@ -45,6 +52,8 @@ def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion
         for s in range(100, 150):
             _poses(sim, arbiter, s, robots)
         again = {s: _poses(sim, arbiter, s, robots) for s in seeds}
+        if clearing:  # 53 resets: cleared 7 times on the way
+            assert sim.world.physics._respawns < 7
     np.testing.assert_array_equal(first[0], fresh[seeds[0]][0])
     for s in seeds:
         np.testing.assert_array_equal(again[s][0], fresh[s][0])  # every pose of every robot at every step

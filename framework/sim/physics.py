@@ -49,6 +49,12 @@ class Bodies:
 class PhysicsClient:
     """A PyBullet client of its own, configured by a :class:`~.world.WorldConfig`; connects on first use."""
 
+    #: Wheeled rebuilds after which the client is cleared and built anew all the same. PyBullet keeps ~3.4 kB
+    #: per removed multibody until ``resetSimulation`` (measured: +17 MB over 5,000 respawns, +0.1 MB over
+    #: 5,000 full builds, which also hand the memory back); clearing every 256 bounds that at ~1 MB for ~4 ms
+    #: per 256 episodes. Replays are bit-identical either way.
+    clear_every = 256
+
     def __init__(self, config: WorldConfig, reuse_bodies: bool = True) -> None:
         self.config = config
         self.reuse_bodies = reuse_bodies
@@ -58,6 +64,7 @@ class PhysicsClient:
         self._present: set[int] = set()  # indices of the robots whose bodies exist
         self._shapes: dict[str, int] = {}  # the robots' shape ids, shared by every robot body of this client
         self._parked: set[int] = set()  # kinematic robots moved out of the arena
+        self._respawns = 0  # wheeled rebuilds since the client was last cleared
 
     @property
     def id(self) -> int:
@@ -109,8 +116,11 @@ class PhysicsClient:
         """
         poses = np.asarray(poses, dtype=float)
         key = (arena.boxes, arena.cylinders, len(poses))
-        if self.reuse_bodies and self._bodies is not None and key == self._static:
+        fresh_due = self.config.motion == "dynamic" and self._respawns >= self.clear_every
+        if self.reuse_bodies and self._bodies is not None and key == self._static and not fresh_due:
+            self._respawns += self.config.motion == "dynamic"
             return self._respawn(self._bodies, poses)
+        self._respawns = 0
         self._bodies = self._full(arena, poses)
         self._static = key
         self._present = set(range(len(poses)))
