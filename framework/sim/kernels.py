@@ -63,29 +63,26 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
                     bk = tnear
                 best[k] = bk
         for c in range(C):
-            fx, fy = ox - circles[c, 0], oy - circles[c, 1]
-            q = fx * fx + fy * fy - circles[c, 2] * circles[c, 2]
-            for k in range(K):
-                bb = dxs[k] * fx + dys[k] * fy
-                disc = bb * bb - q
-                if disc >= 0.0:
-                    t = -bb - math.sqrt(disc)
-                    if 0.0 < t < best[k]:
-                        best[k] = t
+            _disc_hits(best, dxs, dys, ox - circles[c, 0], oy - circles[c, 1], circles[c, 2] * circles[c, 2])
         if robots_block:
             for j in range(n):
-                if j == i:
-                    continue
-                fx, fy = ox - poses[j, 0], oy - poses[j, 1]
-                q = fx * fx + fy * fy - r2
-                for k in range(K):
-                    bb = dxs[k] * fx + dys[k] * fy
-                    disc = bb * bb - q
-                    if disc >= 0.0:
-                        t = -bb - math.sqrt(disc)
-                        if 0.0 < t < best[k]:
-                            best[k] = t
+                if j != i:
+                    _disc_hits(best, dxs, dys, ox - poses[j, 0], oy - poses[j, 1], r2)
     return out
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _disc_hits(best, dxs, dys, fx, fy, r2):
+    """Shorten each ray (direction ``dxs, dys``; origin offset ``fx, fy`` from a disc's centre) to where it first
+    enters the disc of squared radius ``r2``."""
+    q = fx * fx + fy * fy - r2
+    for k in range(best.shape[0]):
+        bb = dxs[k] * fx + dys[k] * fy
+        disc = bb * bb - q
+        if disc >= 0.0:
+            t = -bb - math.sqrt(disc)
+            if 0.0 < t < best[k]:
+                best[k] = t
 
 
 @njit(cache=True, nogil=True)
