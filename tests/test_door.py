@@ -204,3 +204,15 @@ def test_compiled_sightings_are_bit_identical_to_the_formulas():
         assert [tuple(row[10:14]) for row in rows] == [_to_odom_reference(s, odom) for s in got]
         found += len(got)
     assert found > 1000  # the scans do contain doors
+
+
+def test_detection_takes_any_sequences_and_refuses_mismatched_lengths():
+    """Lists (and float32) give the float64 answer; ranges and angles of different lengths are an error."""
+    r = _scan((0.0, -0.2, math.pi / 2), 0.22)
+    want = detect_doors(r, ANGLES, 0.22)
+    assert want and detect_doors(r.tolist(), ANGLES.tolist(), 0.22) == want
+    tracker = DoorTracker()
+    tracker.update([0.0, 0.0, 0.0], r.tolist(), ANGLES.tolist(), 0.0)
+    assert tracker.last_sighting == want[0]
+    with pytest.raises(ValueError, match="one length"):
+        detect_doors(r[:-1], ANGLES, 0.22)

@@ -113,19 +113,16 @@ def detect_doors(
     ``ranges`` and ``angles`` run right to left; ``jump`` is the least change between adjacent beams that marks
     a post; ``margin`` how far beyond both posts the beams between them must reach.
     """
-    rows = door_sightings(
-        np.asarray(ranges, dtype=float),
-        np.asarray(angles, dtype=float),
-        width,
-        tol,
-        jump,
-        margin,
-        bias_k,
-        0.0,
-        0.0,
-        0.0,
-    )
+    rows = _sightings(ranges, angles, width, tol, jump, margin, bias_k, (0.0, 0.0, 0.0))
     return [_sighting(row) for row in rows.tolist()]
+
+
+def _sightings(ranges, angles, width, tol, jump, margin, bias_k, pose) -> np.ndarray:
+    """:func:`~immunav.framework.sim.kernels.door_sightings` on float64 arrays of one length (any sequences in)."""
+    r, a = np.asarray(ranges, dtype=float), np.asarray(angles, dtype=float)
+    if r.shape != a.shape or r.ndim != 1:
+        raise ValueError(f"ranges and angles must be 1-D and of one length, got shapes {r.shape} and {a.shape}")
+    return door_sightings(r, a, width, tol, jump, margin, bias_k, float(pose[0]), float(pose[1]), float(pose[2]))
 
 
 def _sighting(row: list[float]) -> DoorSighting:
@@ -213,9 +210,7 @@ class DoorTracker:
         if new_collision:
             self.forget()
         # One compiled call: the sightings (nearest first) and their posts in the odometry frame.
-        rows = door_sightings(
-            ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, pose[0], pose[1], pose[2]
-        )
+        rows = _sightings(ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, pose)
         seen = rows.tolist()
         self.last_sighting = _sighting(seen[0]) if seen else None
         if self.passed:

@@ -88,9 +88,10 @@ class Arbiter(ABC):
     @property
     def rng(self) -> np.random.Generator:
         """This episode's generator (from :meth:`reset`); ``default_rng(0)`` before the first reset."""
-        if self._rng is None:
-            self._rng = np.random.default_rng(0)
-        return self._rng
+        rng = getattr(self, "_rng", None)  # absent in an arbiter pickled before the generator was made lazily
+        if rng is None:
+            rng = self._rng = np.random.default_rng(0)
+        return rng
 
     @rng.setter
     def rng(self, value: np.random.Generator) -> None:

@@ -174,7 +174,6 @@ class Simulation:
         ss = np.random.SeedSequence(seed)
         arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)
         self.arena = self.scenario.make_arena(np.random.default_rng(arena_ss))
-        self._door_width = self.scenario.door_width  # what the robots are told, read once per arena
         self._check_passable(self.arena)
         self.cycle = 0
         return self._place(start_ss, world_ss, arb_ss)
@@ -206,6 +205,7 @@ class Simulation:
         if self.arena is None:
             raise RuntimeError("place() before reset(seed)")
         self.world.reset(self.arena, np.asarray(poses, dtype=float), self.world.rng)
+        self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
         self._observe()
         return self.observations
@@ -217,6 +217,7 @@ class Simulation:
         )
         self.world.reset(self.arena, poses, np.random.default_rng(world_ss))
         self._arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
+        self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
         self._observe()
         return self.observations
@@ -276,7 +277,7 @@ class Simulation:
         behaviours, wheels = behaviours or {}, wheels or {}
         cmds = np.zeros((self.n_robots, 2))
         world = self.world
-        for i in world.active_indices():
+        for i in self.active():
             obs = self.observations[i]
             assert obs is not None
             brain = self._brains[i]
@@ -294,8 +295,8 @@ class Simulation:
             brain.speeds.append(v)
             brain.speed_sum += v
         world.step(cmds, copy=False)  # cmds is this step's own
-        for i in world.active_indices():
-            if world.robots[i].passed_time is not None:
+        for i in self.active():
+            if self.passed(i):
                 world.deactivate(i)
         self._observe()
 

@@ -49,10 +49,11 @@ class Bodies:
 class PhysicsClient:
     """A PyBullet client of its own, configured by a :class:`~.world.WorldConfig`; connects on first use."""
 
-    #: Wheeled rebuilds after which the client is cleared and built anew all the same. PyBullet keeps ~3.4 kB
-    #: per removed multibody until ``resetSimulation`` (measured: +17 MB over 5,000 respawns, +0.1 MB over
-    #: 5,000 full builds, which also hand the memory back); clearing every 256 bounds that at ~1 MB for ~4 ms
-    #: per 256 episodes. Replays are bit-identical either way.
+    #: Wheeled bodies removed (and built again) after which the client is cleared and built anew all the same.
+    #: PyBullet keeps ~3.4 kB per removed multibody until ``resetSimulation`` (measured: +17 MB over 5,000
+    #: respawns of one robot, +0.1 MB over 5,000 full builds, which also hand the memory back); clearing every
+    #: 256 removed bodies bounds that at ~1 MB, for ~4 ms per 256 one-robot episodes. Replays are bit-identical
+    #: either way.
     clear_every = 256
 
     def __init__(self, config: WorldConfig, reuse_bodies: bool = True) -> None:
@@ -64,7 +65,7 @@ class PhysicsClient:
         self._present: set[int] = set()  # indices of the robots whose bodies exist
         self._shapes: dict[str, int] = {}  # the robots' shape ids, shared by every robot body of this client
         self._parked: set[int] = set()  # kinematic robots moved out of the arena
-        self._respawns = 0  # wheeled rebuilds since the client was last cleared
+        self._respawns = 0  # wheeled bodies removed and built again since the client was last cleared
 
     @property
     def id(self) -> int:
@@ -118,7 +119,8 @@ class PhysicsClient:
         key = (arena.boxes, arena.cylinders, len(poses))
         fresh_due = self.config.motion == "dynamic" and self._respawns >= self.clear_every
         if self.reuse_bodies and self._bodies is not None and key == self._static and not fresh_due:
-            self._respawns += self.config.motion == "dynamic"
+            if self.config.motion == "dynamic":
+                self._respawns += len(self._present)
             return self._respawn(self._bodies, poses)
         self._respawns = 0
         self._bodies = self._full(arena, poses)
