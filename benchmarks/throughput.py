@@ -1,4 +1,4 @@
-"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion; and swarms of up to 64.
+"""Real-time factor of the simulation loop: full loop, bare physics, kinematic motion; and swarms of up to 256.
 
 - **full**: one robot in ``one-door-v0`` with wheel dynamics, laser + sonar, antigens, door tracking and the
   ``random`` arbiter deciding at 10 Hz: everything ``immunav run`` does. The same three figures (full, bare,
@@ -16,15 +16,18 @@ RTF = simulated seconds per wall-clock second. Each figure is the median of ``--
 episodes, measured side by side in one process. Targets (2-core CI machine): full >= 250x, ratio >= 0.6,
 kinematic >= 1000x.
 
-``--robots 1,16,64`` adds the multi-robot table: N robots with full sensing (each sees the others) and
-``random`` arbiters in ``swarm-v0`` (3 m × 3 m, three doors, holds 64), for both motion modes,
-``--multi-seconds`` simulated seconds each; it prints the real-time factor and robot-seconds per wall second
-(N × RTF). Targets: at 16 robots >= 10x with wheel dynamics and >= 100x kinematic; at 64 robots >= 3x with
-wheel dynamics and >= 20x kinematic; robot-seconds per wall second at the largest count >= 0.5 of that at 1
-robot. (Robot-robot sensing is culled by distance and angle, :func:`~immunav.framework.sim.kernels.
+``--robots 1,16,64,256`` adds the multi-robot table: N robots with full sensing (each sees the others) and
+``random`` arbiters in ``swarm-v0``, for both motion modes, ``--multi-seconds`` simulated seconds each; it
+prints the real-time factor, robot-seconds per wall second (N × RTF) and the memory each robot adds (resident
+set size after building the N-robot world, less that of an empty process's world, over N). Every count runs
+in the same enclosure, the smallest that holds the largest count: 3 m × 3 m with three doors (holds 64) or
+6 m × 6 m with eight doors (holds 256). Targets: at 16 robots >= 10x with wheel dynamics and >= 100x
+kinematic; at 64 robots >= 3x with wheel dynamics and >= 20x kinematic; at 256 robots >= 10x kinematic
+(dynamic reported); robot-seconds per wall second at the largest count >= 0.5 of that at 1 robot.
+``--multi-only`` skips the single-robot figures. (Robot-robot sensing is culled by distance and angle, :func:`~immunav.framework.sim.kernels.
 robots_block_rays`, so it does not cost n² × rays; contacts come from PyBullet's broadphase.)
 
-    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--robots 1,16,64] [--json]
+    python benchmarks/throughput.py [--episodes 6] [--repeats 3] [--robots 1,16,64,256] [--multi-only] [--json]
 """
 
 from __future__ import annotations
@@ -40,9 +43,27 @@ from immunav.framework.batch import progress_bar
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
 TARGETS = {"rtf_full": 250.0, "ratio": 0.6, "rtf_kinematic": 1000.0}
-MULTI_TARGETS = {16: {"dynamic": 10.0, "kinematic": 100.0}, 64: {"dynamic": 3.0, "kinematic": 20.0}}
+MULTI_TARGETS = {
+    16: {"dynamic": 10.0, "kinematic": 100.0},
+    64: {"dynamic": 3.0, "kinematic": 20.0},
+    256: {"kinematic": 10.0},
+}
 SCALING_TARGET = 0.5
-MAX_ROBOTS = 64
+MAX_ROBOTS = 256
+SMALL = {}  # swarm-v0 as shipped: 3 m x 3 m, three doors, holds 64
+LARGE = {"width": 6.0, "depth": 6.0, "doors": 8}  # holds 256
+
+
+def _rss_mb() -> float:
+    """This process's resident set size in MB (Linux /proc; NaN elsewhere)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
 
 
 def _full(sim: Simulation, arbiter, seeds: list[int], record: list | None) -> tuple[float, float]:
@@ -146,21 +167,27 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
 def run_multi(
     robots: list[int], seconds: float = 30.0, repeats: int = 3, seed: int = 0, progress: bool = False
 ) -> dict:
-    """RTF and robot-seconds per wall second for N robots in swarm-v0, per motion mode (medians)."""
-    scenario = scenarios().create("swarm-v0")
-    out: dict = {}
+    """RTF, robot-seconds per wall second (medians) and MB per robot for N robots in swarm-v0, per motion mode."""
+    options = LARGE if max(robots) > 64 else SMALL
+    scenario = scenarios().create("swarm-v0", options)
+    out: dict = {
+        "arena": {"width": scenario.config.width, "depth": scenario.config.depth, "doors": scenario.config.doors}
+    }
     bar = progress_bar(2 * len(robots) * repeats, "robots", enabled=progress, unit="run")
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
+            rss0 = _rss_mb()
             sim = Simulation(scenario, n, SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=seconds))
             arbs = [arbiters().create("random") for _ in range(n)]
             for a in arbs:
                 a.setup(sim.arbiter_context)
-            rtfs, robot_s = [], []
+            rtfs, robot_s, mb = [], [], float("nan")
             try:
                 for _ in range(repeats):
                     sim.reset(seed)
+                    if mb != mb:  # the first reset has built the bodies
+                        mb = (_rss_mb() - rss0) / n
                     for k, a in enumerate(arbs):
                         a.reset(sim.arbiter_rng(k))
                     active_s = 0.0
@@ -175,7 +202,14 @@ def run_multi(
                     bar.update(1)
             finally:
                 sim.close()
-            rows.append({"robots": n, "rtf": statistics.median(rtfs), "robot_s_per_s": statistics.median(robot_s)})
+            rows.append(
+                {
+                    "robots": n,
+                    "rtf": statistics.median(rtfs),
+                    "robot_s_per_s": statistics.median(robot_s),
+                    "mb_per_robot": mb,
+                }
+            )
         base = rows[0]["robot_s_per_s"]
         for r in rows:
             r["scaling"] = r["robot_s_per_s"] / base
@@ -190,17 +224,23 @@ def run_multi(
 
 
 def _multi_table(multi: dict) -> str:
-    lines = [f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}{'met':>6}", "-" * 57]
-    for motion, rows in multi.items():
+    arena = multi["arena"]
+    lines = [
+        f"swarm-v0, {arena['width']:g} m x {arena['depth']:g} m, {arena['doors']} doors",
+        f"{'motion':<10}{'robots':>7}{'RTF':>10}{'robot-s/s':>12}{'vs 1 robot':>12}{'MB/robot':>10}{'met':>6}",
+        "-" * 67,
+    ]
+    for motion, rows in ((m, r) for m, r in multi.items() if m != "arena"):
         for r in rows:
             flags = [r[k] for k in ("meets_rtf_target", "meets_scaling_target") if k in r]
             met = ("yes" if all(flags) else "NO") if flags else ""
             lines.append(
                 f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}{r['scaling']:>11.2f}x"
-                f"{met:>6}"
+                f"{r['mb_per_robot']:>10.2f}{met:>6}"
             )
     lines.append(
         "targets: RTF at 16 robots >= 10x dynamic, >= 100x kinematic; at 64 >= 3x dynamic, >= 20x kinematic; "
+        "at 256 >= 10x kinematic; "
         f"robot-s/s at the most robots >= {SCALING_TARGET:g} of 1 robot's"
     )
     return "\n".join(lines)
@@ -238,7 +278,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=120.0, help="cap per episode, simulated seconds")
-    ap.add_argument("--robots", default=None, metavar="N,N,...", help="also measure N robots in swarm-v0, e.g. 1,16,64")
+    ap.add_argument(
+        "--robots", default=None, metavar="N,N,...", help="also measure N robots in swarm-v0, e.g. 1,16,64,256"
+    )
+    ap.add_argument("--multi-only", action="store_true", help="only the multi-robot table (needs --robots)")
     ap.add_argument("--multi-seconds", type=float, default=30.0, help="simulated seconds per multi-robot run")
     ap.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     a = ap.parse_args(argv)
@@ -250,13 +293,16 @@ def main(argv: list[str] | None = None) -> None:
             ap.error(f"--robots takes whole numbers separated by commas, got {a.robots!r}")
         if not robots or min(robots) < 1 or max(robots) > MAX_ROBOTS:
             ap.error(f"--robots: each count must be in 1..{MAX_ROBOTS} (swarm-v0 holds {MAX_ROBOTS}), got {a.robots!r}")
-    res = run(a.episodes, a.repeats, a.seed, a.time_limit, progress=not a.json)  # bars on a terminal only
+    if a.multi_only and not robots:
+        ap.error("--multi-only needs --robots")
+    res = {} if a.multi_only else run(a.episodes, a.repeats, a.seed, a.time_limit, progress=not a.json)
     if robots:
         res["multi"] = run_multi(robots, a.multi_seconds, a.repeats, a.seed, progress=not a.json)
     if a.json:
         print(json.dumps(res))
     else:
-        print(_table(res))
+        if not a.multi_only:
+            print(_table(res))
         if robots:
             print()
             print(_multi_table(res["multi"]))

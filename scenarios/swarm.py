@@ -1,11 +1,15 @@
-"""``swarm-v0``: a 3 m × 3 m enclosure for up to 64 robots, with several doors in its north wall.
+"""``swarm-v0``: a 3 m × 3 m enclosure for up to 64 robots (larger ones hold up to 256), doors in its north wall.
 
 Inside 3 m × 3 m by default, walls 0.5 m high and 0.02 m thick; ``doors`` openings of 0.22 m spread evenly along
 the north wall (three by default, at x = −1, 0, +1 m) and an outer wall 0.5 m beyond it, so beams through a
 door hit something. Robots start anywhere in the southern two thirds (at least 0.03 m apart and from the walls);
 each has passed when its whole body is beyond the wall's outer face, through any door. It is the scenario of the
-swarm figures of ``benchmarks/throughput.py --robots 1,16,64``: with many doors the robots spread out instead
-of queueing at one.
+swarm figures of ``benchmarks/throughput.py --robots 1,16,64,256``: with many doors the robots spread out
+instead of queueing at one.
+
+How many robots it holds follows from the start region's area: 64 in the default 6 m² (3 m × its southern
+2 m), the same density (64 per 6 m², one robot per ~0.09 m², about eight body areas, so starts are drawn
+quickly) in a larger enclosure, at most :data:`MAX_ROBOTS` (256, e.g. ``width=6, depth=6``).
 """
 
 from __future__ import annotations
@@ -17,7 +21,10 @@ import numpy as np
 
 from immunav.framework import Arena, Box, Rect, RoomConfig, Scenario
 
-__all__ = ["Swarm", "SwarmConfig"]
+__all__ = ["Swarm", "SwarmConfig", "MAX_ROBOTS"]
+
+MAX_ROBOTS = 256
+_PER_M2 = 64 / 6.0  # the default enclosure: 64 robots in its 3 m x 2 m start region
 
 
 @dataclass(frozen=True)
@@ -47,10 +54,15 @@ class Swarm(Scenario):
     """A 3 m × 3 m enclosure for up to 64 robots, several doors in the north wall, an outer wall beyond."""
 
     Config = SwarmConfig
-    description = "A 3 m x 3 m enclosure for up to 64 robots, three doors north, an outer wall beyond them."
+    description = "A 3 m x 3 m enclosure for up to 64 robots (up to 256 when larger), doors north, a wall beyond."
     version = 0
     time_limit = 1000.0
-    max_robots = 64
+
+    @property
+    def max_robots(self) -> int:  # type: ignore[override]
+        """64 in the default enclosure; the same density in another (start region's area), at most 256."""
+        c = self.config
+        return max(1, min(MAX_ROBOTS, int(round(c.width * (c.depth * 2 / 3) * _PER_M2 + 1e-9))))
 
     def door_offsets(self) -> list[float]:
         """The doors' centres along the north wall (x, metres): evenly spread, the wall cut in ``doors + 1``."""

@@ -191,6 +191,24 @@ def test_swarm_holds_64_robots_that_see_each_other_and_pass_through_any_door():
             assert sim.passed(0), x
 
 
+def test_a_larger_swarm_enclosure_holds_256_robots_started_clear_of_each_other_and_refuses_257():
+    from immunav.framework import ScenarioError, SimConfig, Simulation, WorldConfig
+
+    sc = scenarios().create("swarm-v0", {"width": 6, "depth": 6, "doors": 8})
+    assert sc.max_robots == 256 and scenarios().create("swarm-v0", {"width": 2, "depth": 2}).max_robots == 28
+    cfg = SimConfig(world=WorldConfig(motion="kinematic"), time_limit=1.0)
+    with Simulation(sc, 256, cfg) as sim:
+        sim.reset(3)
+        poses = np.array([r.pose for r in sim.world.robots])
+        gaps = np.hypot(*(poses[:, None, :2] - poses[None, :, :2]).transpose(2, 0, 1)) + np.eye(256)
+        assert gaps.min() >= 2 * 0.06 + sc.start_clearance - 1e-9
+        while not sim.done():
+            sim.step(behaviours={i: 0 for i in sim.active()})
+        assert sim.time == pytest.approx(1.0)
+    with pytest.raises(ScenarioError, match="at most 256"):
+        Simulation(sc, 257, cfg)
+
+
 @pytest.mark.parametrize("name", ["random-room-v0", "maze-v0"])
 def test_procedural_families_are_deterministic_per_seed_and_always_solvable(name):
     from immunav.framework import RobotSpec
