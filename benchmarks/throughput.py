@@ -18,8 +18,8 @@ kinematic >= 1000x.
 
 ``--robots 1,16,64,256`` adds the multi-robot table: N robots with full sensing (each sees the others) and
 ``random`` arbiters in ``swarm-v0``, for both motion modes, ``--multi-seconds`` simulated seconds each; it
-prints the real-time factor, robot-seconds per wall second (N × RTF) and the memory each robot adds (resident
-set size after building the N-robot world, less that of an empty process's world, over N). Every count runs
+prints the real-time factor, robot-seconds per wall second (N × RTF) and the memory each robot adds
+(:func:`memory_per_robot`: fresh processes, N robots against one). Every count runs
 in the same enclosure, the smallest that holds the largest count: 3 m × 3 m with three doors (holds 64) or
 6 m × 6 m with eight doors (holds 256). Targets: at 16 robots >= 10x with wheel dynamics and >= 100x
 kinematic; at 64 robots >= 3x with wheel dynamics and >= 20x kinematic; at 256 robots >= 10x kinematic
@@ -35,8 +35,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import subprocess
+import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
 from immunav.framework.batch import progress_bar
@@ -54,16 +57,31 @@ SMALL = {}  # swarm-v0 as shipped: 3 m x 3 m, three doors, holds 64
 LARGE = {"width": 6.0, "depth": 6.0, "doors": 8}  # holds 256
 
 
-def _rss_mb() -> float:
-    """This process's resident set size in MB (Linux /proc; NaN elsewhere)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-    except OSError:
-        pass
-    return float("nan")
+_MEMORY_PROBE = """
+import json, sys
+from immunav.framework import SimConfig, Simulation, WorldConfig, scenarios
+n, options = int(sys.argv[1]), json.loads(sys.argv[2])
+sim = Simulation(scenarios().create("swarm-v0", options), n, SimConfig(world=WorldConfig(motion="kinematic")))
+sim.reset(0)
+with open("/proc/self/status") as f:
+    print(next(int(line.split()[1]) for line in f if line.startswith("VmRSS:")) / 1024)
+"""
+
+
+def memory_per_robot(robots: list[int], options: dict) -> dict[int, float | None]:
+    """MB each robot adds: the resident set size of a fresh process that has built and reset an N-robot world,
+    less that of one with a 1-robot world, over N - 1 (Linux /proc; None elsewhere or for N = 1)."""
+    if not Path("/proc/self/status").exists():
+        return {n: None for n in robots}
+
+    def rss(n: int) -> float:
+        out = subprocess.run(
+            [sys.executable, "-c", _MEMORY_PROBE, str(n), json.dumps(options)], capture_output=True, text=True
+        )
+        return float(out.stdout.strip()) if out.returncode == 0 else float("nan")
+
+    one = rss(1)
+    return {n: (rss(n) - one) / (n - 1) if n > 1 else None for n in robots}
 
 
 def _full(sim: Simulation, arbiter, seeds: list[int], record: list | None) -> tuple[float, float]:
@@ -173,21 +191,19 @@ def run_multi(
     out: dict = {
         "arena": {"width": scenario.config.width, "depth": scenario.config.depth, "doors": scenario.config.doors}
     }
+    memory = memory_per_robot(robots, options)
     bar = progress_bar(2 * len(robots) * repeats, "robots", enabled=progress, unit="run")
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
-            rss0 = _rss_mb()
             sim = Simulation(scenario, n, SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=seconds))
             arbs = [arbiters().create("random") for _ in range(n)]
             for a in arbs:
                 a.setup(sim.arbiter_context)
-            rtfs, robot_s, mb = [], [], float("nan")
+            rtfs, robot_s = [], []
             try:
                 for _ in range(repeats):
                     sim.reset(seed)
-                    if mb != mb:  # the first reset has built the bodies
-                        mb = (_rss_mb() - rss0) / n
                     for k, a in enumerate(arbs):
                         a.reset(sim.arbiter_rng(k))
                     active_s = 0.0
@@ -207,7 +223,7 @@ def run_multi(
                     "robots": n,
                     "rtf": statistics.median(rtfs),
                     "robot_s_per_s": statistics.median(robot_s),
-                    "mb_per_robot": mb,
+                    "mb_per_robot": memory[n],
                 }
             )
         base = rows[0]["robot_s_per_s"]
@@ -236,7 +252,7 @@ def _multi_table(multi: dict) -> str:
             met = ("yes" if all(flags) else "NO") if flags else ""
             lines.append(
                 f"{motion:<10}{r['robots']:>7}{r['rtf']:>9.1f}x{r['robot_s_per_s']:>12.1f}{r['scaling']:>11.2f}x"
-                f"{r['mb_per_robot']:>10.2f}{met:>6}"
+                f"{'-' if r['mb_per_robot'] is None else format(r['mb_per_robot'], '.3f'):>10}{met:>6}"
             )
     lines.append(
         "targets: RTF at 16 robots >= 10x dynamic, >= 100x kinematic; at 64 >= 3x dynamic, >= 20x kinematic; "
