@@ -106,6 +106,16 @@ def test_immunav_report_writes_the_page_and_refuses_what_it_cannot_use(bench_db,
         assert message in err and len(err.splitlines()) == 1
 
 
+def test_the_report_is_not_written_through_a_symlink_planted_beside_it(bench_db, tmp_path) -> None:
+    db, _rows = bench_db
+    victim, out = tmp_path / "victim.txt", tmp_path / "r.html"
+    victim.write_text("untouched")
+    (tmp_path / "r.html.tmp").symlink_to(victim)  # where a fixed temporary name would be
+    assert main(["report", str(db), "-o", str(out)]) == 0
+    assert victim.read_text() == "untouched" and out.read_text().endswith("</html>\n") and not out.is_symlink()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.html", "r.html.tmp", "victim.txt"]  # no temporary left
+
+
 _CHROMIUM, _DRIVER = Path("/usr/bin/chromium"), Path("/usr/bin/chromedriver")
 
 

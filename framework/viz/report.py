@@ -25,6 +25,7 @@ from typing import Any
 from ..batch.jobs import package_versions, sim_config_to_dict
 from ..batch.summary import GroupSummary, PairTest, cycles_of, pairwise, summarise
 from ..runner.simulation import SimConfig
+from ..validation import atomic_write
 from .bench_figures import has_cycles, history_figure, learning_figure, per_seed_figure
 
 __all__ = ["write_report", "render_report", "replay_argv", "training_histories", "MAX_LISTED"]
@@ -305,10 +306,10 @@ def write_report(
     histories: Sequence[str | Path] = (),
     title: str | None = None,
 ) -> Path:
-    """Write :func:`render_report` to ``path`` (through a temporary file, renamed into place)."""
+    """Write :func:`render_report` to ``path`` through :func:`~immunav.framework.validation.atomic_write` (a fresh
+    temporary file beside it, never a fixed name a symlink could have been planted at, renamed into place)."""
     path = Path(path)
     text = render_report(rows, db=db, histories=histories, title=title)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    with atomic_write(path, encoding="utf-8", what="report") as fh:
+        fh.write(text)
     return path
