@@ -72,11 +72,11 @@ def test_doors_checked_along_their_wall_name_the_option():
     c.check_doors({"a": -0.25, "b": 0.25})
     with pytest.raises(ValueError, match=r"a must be within ±0\.370 m .*got 0\.4"):
         c.check_doors({"a": 0.4})
-    with pytest.raises(ValueError, match=r"the doors overlap or touch: a=0\.0 and b=0\.1"):
+    with pytest.raises(ValueError, match=r"b overlaps or touches a: a=0 and b=0\.1"):
         c.check_doors({"a": 0.0, "b": 0.1})
     with pytest.raises(ConfigError, match="door_offset must be within"):
         scenarios().create("one-door-v0", {"door_offset": "0.45"})
-    with pytest.raises(ConfigError, match="overlap or touch"):
+    with pytest.raises(ConfigError, match="overlaps or touches"):
         scenarios().create("two-door-v0", {"left_door_offset": "0.0", "right_door_offset": "0.1"})
 
 

@@ -207,3 +207,49 @@ def test_immunav_run_takes_a_file_where_it_takes_a_name(capsys):
     assert from_file["passed"] and {k: v for k, v in from_file.items() if k != "scenario"} == {
         k: v for k, v in plugin.items() if k != "scenario"
     }
+
+
+# One door-placement rule: the same doors in the same wall, given to a built-in room (RoomConfig.check_doors) and
+# to a scenario file, get the same verdict, and a refused file names the door's key path.
+_LAYOUTS = [
+    ((1.0, 1.0), "north", [0.0], None),
+    ((1.0, 1.0), "north", [0.37], None),  # 0.02 m of wall left at the end: the least allowed
+    ((1.0, 1.0), "north", [-0.25, 0.25], None),
+    ((1.0, 1.0), "north", [0.0, 0.27], None),  # 0.05 m of wall between the doors: the least allowed
+    ((1.0, 1.0), "north", [0.39], 0),  # flush with the wall's end
+    ((1.0, 1.0), "north", [-0.38], 0),  # 0.01 m of wall at the end
+    ((1.0, 1.0), "north", [0.0, 0.22], 1),  # touching
+    ((1.0, 1.0), "north", [0.26, 0.0], 1),  # 0.04 m between them, the later one in the file named
+    ((1.0, 1.0), "north", [0.0, 0.1], 1),  # overlapping
+    ((1.4, 0.8), "east", [0.27], None),
+    ((1.4, 0.8), "east", [0.3], 0),  # would fit the 1.4 m north wall, not the 0.8 m east wall
+]
+
+
+def _room_file(size: tuple[float, float], side: str, offsets: list[float]) -> str:
+    w, d = size
+    goal = {"north": f"[-10, {d / 2 + 0.02}, 10, 10]", "east": f"[{w / 2 + 0.02}, -10, 10, 10]"}[side]
+    doors = "".join(f"  - {{wall: {side}, offset: {o}, width: 0.22}}\n" for o in offsets)
+    return (
+        f"rooms:\n  - {{size: [{w}, {d}]}}\ndoors:\n{doors}"
+        f"start_regions: [[{-w / 2}, {-d / 2}, {w / 2}, {d / 2}]]\ngoals: [{goal}]\n"
+    )
+
+
+@pytest.mark.parametrize("size, side, offsets, refused", _LAYOUTS, ids=lambda v: str(v))
+def test_built_in_rooms_and_scenario_files_follow_one_door_rule(size, side, offsets, refused):
+    from immunav.framework.plugins.scenario import RoomConfig
+
+    room = RoomConfig(width=size[0], depth=size[1])
+    try:
+        room.check_doors({f"door{k}": o for k, o in enumerate(offsets)}, side)
+        built_in = None
+    except ValueError as exc:
+        built_in = int(str(exc).split()[0].removeprefix("door"))
+    try:
+        scenario_from_text(_room_file(size, side, offsets), label="room.yaml")
+        from_file = None
+    except ScenarioFileError as exc:
+        assert str(exc).startswith(f"room.yaml: doors[{refused}]"), exc
+        from_file = refused
+    assert built_in == from_file == refused

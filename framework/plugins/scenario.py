@@ -31,9 +31,23 @@ from ..sim.geometry import Arena, Box, enclosure_walls, unreachable_stages
 from ..sim.robot import RobotSpec
 from .arbiter import NoConfig
 
-__all__ = ["Scenario", "ScenarioError", "RoomConfig", "DOOR_MARGIN_M", "min_door_width", "impassable", "Side"]
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "RoomConfig",
+    "DOOR_MARGIN_M",
+    "DOOR_END_M",
+    "DOOR_GAP_M",
+    "min_door_width",
+    "door_problems",
+    "door_record",
+    "impassable",
+    "Side",
+]
 
 DOOR_MARGIN_M = 0.02  # a door must be at least the robot's diameter plus this wide to count as passable
+DOOR_END_M = 0.02  # wall left between a door's edge and the end of its wall (the inside corner)
+DOOR_GAP_M = 0.05  # wall left between two doors in one wall
 Side = Literal["north", "south", "east", "west"]
 _THROUGH = {"north": np.pi / 2, "south": -np.pi / 2, "east": 0.0, "west": np.pi}  # a door's through-yaw
 
@@ -42,6 +56,80 @@ def min_door_width(radius: float | None = None) -> float:
     """The narrowest door a robot of ``radius`` (default: the built-in robot's) can pass: its diameter plus
     :data:`DOOR_MARGIN_M`."""
     return 2 * (RobotSpec().radius if radius is None else radius) + DOOR_MARGIN_M
+
+
+def door_problems(
+    length: float, doors: dict[str, tuple[float, float]], *, wall: str = ""
+) -> list[tuple[str, str, str]]:
+    """What is wrong with the ``doors`` (name -> (offset of its centre from the wall's middle, width)) of one wall
+    whose inside is ``length`` long, as (door name, field: ``"width"``, ``"offset"`` or ``""``, why) triples; empty:
+    they are all allowed. The one door-placement rule, followed by the built-in rooms
+    (:meth:`RoomConfig.check_doors`) and scenario files alike: a door is at least :func:`min_door_width` wide,
+    leaves :data:`DOOR_END_M` of wall at both ends of its wall, and :data:`DOOR_GAP_M` of wall between it and the
+    next door. ``wall`` names the wall in the messages (default: "a <length> m wall")."""
+    wall = wall or f"a {length:g} m wall"
+    out: list[tuple[str, str, str]] = []
+    for name, (off, width) in doors.items():
+        room = (length - width) / 2 - DOOR_END_M
+        if width < min_door_width() - 1e-12:
+            out.append(
+                (
+                    name,
+                    "width",
+                    f"{width:g} m is narrower than the robot's diameter ({2 * RobotSpec().radius:g} m) plus "
+                    f"{DOOR_MARGIN_M} m: no robot can pass; allowed: >= {min_door_width():g} m",
+                )
+            )
+        elif room < -1e-12:
+            out.append(
+                (
+                    name,
+                    "width",
+                    f"a {width:g} m door at offset {off:g} does not fit in {wall} (allowed: at most "
+                    f"{length - 2 * DOOR_END_M:g} m, leaving {DOOR_END_M} m of wall at both ends)",
+                )
+            )
+        elif abs(off) > room + 1e-12:
+            out.append(
+                (
+                    name,
+                    "offset",
+                    f"must be within ±{room:.3f} m for a {width:g} m door in {wall} (leaving {DOOR_END_M} m of "
+                    f"wall at both ends), got {off:g}",
+                )
+            )
+    order = list(doors)
+    ranked = sorted(doors.items(), key=lambda kv: kv[1][0])
+    for (a, (x, wa)), (b, (y, wb)) in itertools.pairwise(ranked):
+        if (y - x) - (wa + wb) / 2 < DOOR_GAP_M - 1e-12:
+            first, second = sorted((a, b), key=order.index)
+            out.append(
+                (
+                    second,
+                    "",
+                    f"overlaps or touches {first}: {first}={doors[first][0]:g} and {second}={doors[second][0]:g} "
+                    f"({wa:g} m and {wb:g} m wide) need at least {DOOR_GAP_M} m of wall between them "
+                    f"(centres at least {(wa + wb) / 2 + DOOR_GAP_M:g} m apart)",
+                )
+            )
+    return out
+
+
+def door_record(
+    side: Side,
+    offset: float,
+    width: float,
+    *,
+    inside: tuple[float, float],
+    thickness: float,
+    centre: tuple[float, float] = (0.0, 0.0),
+) -> tuple[float, float, float, float]:
+    """The record (:attr:`~.geometry.Arena.doors`) of a door at ``offset`` in the ``side`` wall of a room whose
+    inside is ``inside`` (width, depth), centred at ``centre``: its centre in the middle of the wall's thickness,
+    its width, its through-yaw."""
+    mid = (inside[1] if side in ("north", "south") else inside[0]) / 2 + thickness / 2
+    x, y = {"north": (offset, mid), "south": (offset, -mid), "east": (mid, offset), "west": (-mid, offset)}[side]
+    return (centre[0] + x, centre[1] + y, width, _THROUGH[side])
 
 
 def impassable(arena: Arena, radius: float, *, start_clearance: float = 0.0) -> list[str]:
@@ -102,23 +190,13 @@ class RoomConfig:
             )
 
     def check_doors(self, offsets: dict[str, float], side: Side = "north") -> None:
-        """Each named door offset (from the middle of the ``side`` wall) leaves 0.02 m of wall at both ends, and
-        no two doors overlap or come within 0.05 m of each other; a ``ValueError`` names the offending option."""
+        """Each named door offset (from the middle of the ``side`` wall) follows :func:`door_problems` (0.02 m of
+        wall at both ends, 0.05 m between two doors); a ``ValueError`` names the offending option."""
         length = self.width if side in ("north", "south") else self.depth
-        room = (length - self.door_width) / 2 - 0.02
-        for name, off in offsets.items():
-            if abs(off) > room + 1e-12:
-                raise ValueError(
-                    f"{name} must be within ±{room:.3f} m for a {self.door_width} m door in a {length} m wall, "
-                    f"got {off}"
-                )
-        ordered = sorted(offsets.items(), key=lambda kv: kv[1])
-        for (a, x), (b, y) in itertools.pairwise(ordered):
-            if y - x < self.door_width + 0.05:
-                raise ValueError(
-                    f"the doors overlap or touch: {a}={x} and {b}={y} with door_width {self.door_width} "
-                    f"(centres at least {self.door_width + 0.05:g} m apart)"
-                )
+        problems = door_problems(length, {k: (v, self.door_width) for k, v in offsets.items()})
+        if problems:
+            name, _field, why = problems[0]
+            raise ValueError(f"{name} {why}")
 
     def walls(
         self,
@@ -143,11 +221,16 @@ class RoomConfig:
         )
 
     def door(self, offset: float, side: Side = "north", cy: float = 0.0) -> tuple[float, float, float, float]:
-        """The record (:attr:`~.geometry.Arena.doors`) of a door at ``offset`` in the ``side`` wall of the room
-        centred at (0, ``cy``): its centre in the middle of the wall's thickness, its width, its through-yaw."""
-        mid = (self.depth if side in ("north", "south") else self.width) / 2 + self.wall_thickness / 2
-        x, y = {"north": (offset, mid), "south": (offset, -mid), "east": (mid, offset), "west": (-mid, offset)}[side]
-        return (x, cy + y, self.door_width, _THROUGH[side])
+        """The record (:func:`door_record`) of a door at ``offset`` in the ``side`` wall of the room centred at
+        (0, ``cy``)."""
+        return door_record(
+            side,
+            offset,
+            self.door_width,
+            inside=(self.width, self.depth),
+            thickness=self.wall_thickness,
+            centre=(0.0, cy),
+        )
 
 
 class Scenario(ABC):

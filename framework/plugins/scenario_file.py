@@ -26,8 +26,10 @@ world files made familiar. A file describes one arena (``docs/plugins.md`` has t
 
 The file is checked on load, and every mistake is one :class:`ScenarioFileError` naming the file, the key path
 (``doors[1].width``) and what is allowed: a missing or unknown key, a wrong type, a negative size, a door wider
-than its wall or narrower than the robot plus :data:`~.scenario.DOOR_MARGIN_M`, element names that repeat, and
-an arena in which some start cannot reach a goal (:func:`~.scenario.impassable`).
+than its wall or narrower than the robot plus :data:`~.scenario.DOOR_MARGIN_M`, a door placed against the rule the
+built-in rooms follow (:func:`~.scenario.door_problems`: 0.02 m of wall at both ends of its wall, 0.05 m between two
+doors), element names that repeat, and an arena in which some start cannot reach a goal
+(:func:`~.scenario.impassable`).
 
 A file-backed scenario's id is ``<id>@<first 12 hex digits of the file's SHA-256>``, and its one option is the
 file's text, so a bench row carries both (a changed file is a different configuration) and a worker process or
@@ -50,7 +52,7 @@ from ..sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from ..sim.robot import RobotSpec
 from ..validation import json_depth
 from .config import ConfigError
-from .scenario import DOOR_MARGIN_M, Scenario, impassable, min_door_width
+from .scenario import Scenario, door_problems, door_record, impassable
 
 __all__ = [
     "ScenarioFileError",
@@ -69,7 +71,6 @@ SUFFIXES = (".yaml", ".yml")
 _FILE_ID = re.compile(r"^(?P<name>[A-Za-z0-9][A-Za-z0-9_.-]*)@(?P<sha>[0-9a-f]{12})$")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _SIDES = ("north", "south", "east", "west")
-_THROUGH = {"north": math.pi / 2, "south": -math.pi / 2, "east": 0.0, "west": math.pi}
 _KINDS = ("wall", "door_frame", "obstacle")
 _TOP = {
     "id",
@@ -268,60 +269,14 @@ class _Reader:
     # ------------------------------------------------------------------ the whole file
     def scenario(self, data: Any, default_id: str) -> tuple[Arena, dict[str, Any]]:
         top = self.mapping(data, "", _TOP, {"rooms", "start_regions", "goals"})
-        info: dict[str, Any] = {
-            "id": self.name(top.get("id", default_id), "id"),
-            "description": top.get("description", f"scenario file {self.label}"),
-        }
-        if not isinstance(info["description"], str):
-            raise self.fail("description", f"must be text, got {_show(info['description'])}")
-        info["time_limit"] = self.number(top.get("time_limit", 1000.0), "time_limit", positive=True)
-        robots = top.get("max_robots", 4)
-        if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
-            raise self.fail("max_robots", f"must be a whole number >= 1, got {_show(robots)}")
-        info["max_robots"] = robots
+        info = self.header(top, default_id)
         wall = self.mapping(top.get("wall", {}), "wall", {"height", "thickness"})
         height = self.number(wall.get("height", 0.5), "wall.height", positive=True)
         t = self.number(wall.get("thickness", 0.02), "wall.thickness", positive=True)
-
         rooms = [
             self.room(r, f"rooms[{i}]") for i, r in enumerate(self.items(top.get("rooms"), "rooms", required=True))
         ]
-        cuts: list[dict[str, list[tuple[float, float]]]] = [{} for _ in rooms]
-        records = []
-        for k, d in enumerate(self.items(top.get("doors"), "doors")):
-            w = f"doors[{k}]"
-            d = self.mapping(d, w, {"room", "wall", "offset", "width"}, {"wall", "offset", "width"})
-            ri = d.get("room", 0)
-            if isinstance(ri, bool) or not isinstance(ri, int) or not 0 <= ri < len(rooms):
-                raise self.fail(f"{w}.room", f"must be a room's index, 0..{len(rooms) - 1}, got {_show(ri)}")
-            side = d["wall"]
-            if side not in _SIDES:
-                raise self.fail(f"{w}.wall", f"must be one of {', '.join(_SIDES)}, got {_show(side)}")
-            if side in rooms[ri]["omit"]:
-                raise self.fail(f"{w}.wall", f"room {ri} has no {side} wall (it is in its omit list)")
-            off = self.number(d["offset"], f"{w}.offset")
-            width = self.number(d["width"], f"{w}.width", positive=True)
-            room = rooms[ri]
-            length = room["width"] if side in ("north", "south") else room["depth"]
-            if width < min_door_width() - 1e-12:
-                raise self.fail(
-                    f"{w}.width",
-                    f"{width:g} m is narrower than the robot's diameter ({2 * RobotSpec().radius:g} m) plus "
-                    f"{DOOR_MARGIN_M} m: no robot can pass; allowed: >= {min_door_width():g} m",
-                )
-            if abs(off) + width / 2 > length / 2 - 1e-12:
-                raise self.fail(
-                    f"{w}.width" if width >= length else f"{w}.offset",
-                    f"a {width:g} m door at offset {off:g} does not fit in the {length:g} m {side} wall of room {ri}",
-                )
-            for lo, hi in ((o - dw / 2, o + dw / 2) for o, dw in cuts[ri].get(side, [])):
-                if off - width / 2 < hi and lo < off + width / 2:
-                    raise self.fail(w, f"overlaps another door in the {side} wall of room {ri}")
-            cuts[ri].setdefault(side, []).append((off, width))
-            cx, cy = room["centre"]
-            mid = (room["depth"] if side in ("north", "south") else room["width"]) / 2 + t / 2
-            x, y = {"north": (off, mid), "south": (off, -mid), "east": (mid, off), "west": (-mid, off)}[side]
-            records.append((cx + x, cy + y, width, _THROUGH[side]))
+        cuts, records = self.doors(top.get("doors"), rooms, t)
         boxes: list[Box] = []
         for room, doors in zip(rooms, cuts):
             boxes += enclosure_walls(
@@ -344,19 +299,10 @@ class _Reader:
                         cylinders.append(solid)
                     else:
                         boxes.append(solid)
-        starts = tuple(
-            self.rect(r, f"start_regions[{i}]")
-            for i, r in enumerate(self.items(top.get("start_regions"), "start_regions", required=True))
+        starts, goals = (
+            tuple(self.rect(r, f"{key}[{i}]") for i, r in enumerate(self.items(top.get(key), key, required=True)))
+            for key in ("start_regions", "goals")
         )
-        goals = tuple(
-            self.rect(r, f"goals[{i}]") for i, r in enumerate(self.items(top.get("goals"), "goals", required=True))
-        )
-        if "bounds" in top:
-            bounds = self.rect(top["bounds"], "bounds")
-        else:
-            xs = [b.bounds[0] for b in boxes] + [b.bounds[2] for b in boxes]
-            ys = [b.bounds[1] for b in boxes] + [b.bounds[3] for b in boxes]
-            bounds = Rect(min(xs) - 0.5, min(ys) - 0.5, max(xs) + 0.5, max(ys) + 0.5)
         if "told_door_width" in top:
             info["told_door_width"] = self.number(top["told_door_width"], "told_door_width", positive=True)
         elif records:
@@ -369,13 +315,67 @@ class _Reader:
             start_regions=starts,
             goals=goals,
             doors=tuple(records),
-            bounds=bounds,
+            bounds=self.rect(top["bounds"], "bounds") if "bounds" in top else _bounds_of(boxes),
         )
+        self.passable(arena)
+        return arena, info
+
+    def header(self, top: dict[str, Any], default_id: str) -> dict[str, Any]:
+        """The scenario's id, description, time limit and robot count."""
+        info: dict[str, Any] = {
+            "id": self.name(top.get("id", default_id), "id"),
+            "description": top.get("description", f"scenario file {self.label}"),
+        }
+        if not isinstance(info["description"], str):
+            raise self.fail("description", f"must be text, got {_show(info['description'])}")
+        info["time_limit"] = self.number(top.get("time_limit", 1000.0), "time_limit", positive=True)
+        robots = top.get("max_robots", 4)
+        if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
+            raise self.fail("max_robots", f"must be a whole number >= 1, got {_show(robots)}")
+        info["max_robots"] = robots
+        return info
+
+    def doors(
+        self, obj: Any, rooms: list[dict[str, Any]], t: float
+    ) -> tuple[list[dict[str, list[tuple[float, float]]]], list[tuple[float, float, float, float]]]:
+        """The openings to cut in each room's walls and the doors' records, placed by the built-ins' rule
+        (:func:`~.scenario.door_problems`): a problem names the door's key path (``doors[1]``)."""
+        cuts: list[dict[str, list[tuple[float, float]]]] = [{} for _ in rooms]
+        keys: dict[tuple[int, str], dict[str, tuple[float, float]]] = {}
+        records = []
+        for k, d in enumerate(self.items(obj, "doors")):
+            w = f"doors[{k}]"
+            d = self.mapping(d, w, {"room", "wall", "offset", "width"}, {"wall", "offset", "width"})
+            ri = d.get("room", 0)
+            if isinstance(ri, bool) or not isinstance(ri, int) or not 0 <= ri < len(rooms):
+                raise self.fail(f"{w}.room", f"must be a room's index, 0..{len(rooms) - 1}, got {_show(ri)}")
+            side = d["wall"]
+            if side not in _SIDES:
+                raise self.fail(f"{w}.wall", f"must be one of {', '.join(_SIDES)}, got {_show(side)}")
+            if side in rooms[ri]["omit"]:
+                raise self.fail(f"{w}.wall", f"room {ri} has no {side} wall (it is in its omit list)")
+            off = self.number(d["offset"], f"{w}.offset")
+            width = self.number(d["width"], f"{w}.width", positive=True)
+            keys.setdefault((ri, side), {})[w] = (off, width)
+            room = rooms[ri]
+            length = room["width"] if side in ("north", "south") else room["depth"]
+            problems = door_problems(length, keys[(ri, side)], wall=f"the {length:g} m {side} wall of room {ri}")
+            if problems:
+                name, field, why = problems[0]
+                raise self.fail(f"{name}.{field}" if field else name, why)
+            cuts[ri].setdefault(side, []).append((off, width))
+            records.append(
+                door_record(side, off, width, inside=(room["width"], room["depth"]), thickness=t, centre=room["centre"])
+            )
+        return cuts, records
+
+    def passable(self, arena: Arena) -> None:
+        """Refuses an arena in which some start cannot reach a goal (:func:`~.scenario.impassable`)."""
         problems = impassable(arena, RobotSpec().radius, start_clearance=Scenario.start_clearance)
         if problems:
-            where = next((f"goals[{k}]" for k in range(len(goals)) if f"goal {k}" in problems[0]), "start_regions")
+            n = len(arena.goals)
+            where = next((f"goals[{k}]" for k in range(n) if f"goal {k}" in problems[0]), "start_regions")
             raise self.fail(where, f"impassable for the robot ({2 * RobotSpec().radius:g} m across): {problems[0]}")
-        return arena, info
 
     def room(self, obj: Any, where: str) -> dict[str, Any]:
         r = self.mapping(obj, where, {"size", "centre", "name", "omit"}, {"size"})
@@ -442,6 +442,13 @@ class _Reader:
                 raise self.fail(f"{where}.name", f"{s.name!r} is already the name of an element of {seen[s.name]}")
             seen[s.name] = where
         return out
+
+
+def _bounds_of(boxes: list[Box]) -> Rect:
+    """The default bounds: the walls' outer faces, 0.5 m beyond."""
+    xs = [b.bounds[0] for b in boxes] + [b.bounds[2] for b in boxes]
+    ys = [b.bounds[1] for b in boxes] + [b.bounds[3] for b in boxes]
+    return Rect(min(xs) - 0.5, min(ys) - 0.5, max(xs) + 0.5, max(ys) + 0.5)
 
 
 def _show(obj: Any) -> str:
