@@ -38,6 +38,7 @@ __all__ = [
     "sim_config_from_dict",
     "package_versions",
     "scenario_time_limit",
+    "cached_simulation",
 ]
 
 
