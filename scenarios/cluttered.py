@@ -108,7 +108,7 @@ class Cluttered(Scenario):
                         "obstacle",
                     )
                 )
-        return Arena(boxes=walls + tuple(boxes), cylinders=tuple(cylinders), **arena)  # type: ignore[arg-type]
+        return Arena(boxes=walls + tuple(boxes), cylinders=tuple(cylinders), **arena)
 
     def make_arena(self, rng: np.random.Generator) -> Arena:
         c = self.config

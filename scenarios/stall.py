@@ -16,6 +16,7 @@ Every other dimension is the paper's (``one-door-v0``); every option of ``one-do
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from .one_door import OneDoor, OneDoorConfig
 
@@ -39,7 +40,7 @@ class DeadEndConfig(OneDoorConfig):
 
 @dataclass(frozen=True)
 class AnywhereConfig(OneDoorConfig):
-    start_region: str = "anywhere"
+    start_region: Literal["b", "anywhere"] = "anywhere"
 
 
 class CornerDoor(OneDoor):

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,7 @@ import numpy as np
 __all__ = ["MlpPolicy", "PolicyFileError", "FORMAT"]
 
 FORMAT = "immunav-mlp-policy/1"
-_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
+_ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 
 
 class PolicyFileError(ValueError):
@@ -75,7 +76,7 @@ class MlpPolicy:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> None:
-        arrays = {f"{kind}{k}": a for k, (w, b) in enumerate(self.weights) for kind, a in (("w", w), ("b", b))}
+        arrays: dict[str, Any] = {f"{kind}{k}": a for k, (w, b) in enumerate(self.weights) for kind, a in (("w", w), ("b", b))}
         np.savez_compressed(path, meta=np.array(json.dumps({**self.meta, "format": FORMAT})), **arrays)
 
     @classmethod
