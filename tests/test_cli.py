@@ -38,8 +38,20 @@ def test_run_json_has_the_metrics(capsys) -> None:
         == 0
     )
     out = json.loads(capsys.readouterr().out)
-    assert {"passed", "time_s", "collisions", "path_m", "fitness", "seed"} <= set(out)
-    assert out["seed"] == 0 and out["arbiter"] == "random"
+    assert out["seed"] == 0 and out["arbiter"] == "random" and out["scenario"] == "one-door-v0"
+    # the figures are those of that run: the same seed, arbiter and motion run through the library
+    from immunav.framework import SimConfig, WorldConfig, arbiters, run_cycles, scenarios
+
+    ref = run_cycles(
+        scenarios().create("one-door-v0"),
+        arbiters().create("random"),
+        0,
+        SimConfig(world=WorldConfig(motion="kinematic")),
+    ).metrics
+    assert out["cycles"] == ref.cycles == 1 and out["passed"] == (ref.passes == 1)
+    assert (out["time_s"], out["collisions"]) == (ref.time_s, ref.collisions)
+    assert (out["path_m"], out["stuck_s"]) == pytest.approx((ref.path_m, ref.stuck_s), abs=1e-4)
+    assert out["fitness"] == pytest.approx(ref.fitness)
 
 
 def test_run_episodes_prints_each_and_a_summary(capsys) -> None:

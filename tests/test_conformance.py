@@ -8,20 +8,51 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from immunav.framework import Arbiter, Arena, Rect, Scenario, arbiters, enclosure_walls, scenarios
+from immunav.framework import (
+    Arbiter,
+    Arena,
+    Rect,
+    Scenario,
+    SimConfig,
+    Simulation,
+    WorldConfig,
+    arbiters,
+    enclosure_walls,
+    scenarios,
+)
 from immunav.framework.testing import ConformanceError, check_arbiter, check_scenario
 
 
 @pytest.mark.parametrize("plugin_id", arbiters().ids())
 def test_registered_arbiter_conforms(plugin_id):
-    report = check_arbiter(arbiters().get(plugin_id), plugin_id=plugin_id)
-    assert report["decisions"] > 0
+    room = scenarios().create("one-door-v0")
+    report = check_arbiter(arbiters().get(plugin_id), plugin_id=plugin_id, scenario=room, seconds=8.0)
+    # the check went through the whole episode: as many decisions as the episode has, the same choices
+    sim = Simulation(room, 1, SimConfig(world=WorldConfig(motion="kinematic"), time_limit=8.0))
+    try:
+        arb = arbiters().create(plugin_id)
+        arb.setup(sim.arbiter_context)
+        sim.reset(0)
+        arb.reset(sim.arbiter_rng(0))
+        choices = []
+        while not sim.done():
+            choices.append(int(arb.decide(sim.observation(0))))
+            sim.step(behaviours={0: choices[-1]})
+    finally:
+        sim.close()
+    assert report == {"decisions": len(choices), "behaviours_used": sorted(set(choices))}
 
 
 @pytest.mark.parametrize("plugin_id", scenarios().ids())
 def test_registered_scenario_conforms(plugin_id):
     report = check_scenario(scenarios().get(plugin_id), plugin_id=plugin_id)
-    assert report["bodies"] > 0
+    scen = scenarios().create(plugin_id)
+    last = scen.make_arena(np.random.default_rng(2))  # the check's seeds are 0, 1, 2: it went through all three
+    assert report == {
+        "seeds": [0, 1, 2],
+        "max_robots": scen.max_robots,
+        "bodies": len(last.boxes) + len(last.cylinders),
+    }
 
 
 def test_no_registered_plugin_failed_to_load():

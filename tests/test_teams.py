@@ -25,8 +25,18 @@ def test_a_four_robot_run_gives_each_robot_and_the_team(capsys):
     assert team["collisions"] == row["collisions"] == sum(r["collisions"] for r in robots)
     assert team["robot_collisions"] == sum(r["robot_collisions"] for r in robots)
     assert team["all_passed"] == all(r["passed"] for r in robots) == row["passed"]
-    if team["all_passed"]:
-        assert team["last_pass_s"] == row["time_s"] == max(r["time_s"] for r in robots)
+    assert team["all_passed"] and team["robots_passed"] == 4  # four subsumption robots all pass, seed 0
+    assert team["last_pass_s"] == row["time_s"] == max(r["time_s"] for r in robots) < 120
+
+
+def test_a_team_cut_by_the_time_limit_has_no_last_pass_time(capsys):
+    argv = ["run", "--robots", "4", "--arbiter", "subsumption", "--seed", "0", "--json", "--motion", "kinematic"]
+    assert main([*argv, "--time-limit", "9"]) == 0  # seed 0: two robots pass by 9 s (8.0 s, 5.8 s), two do not
+    row = json.loads(capsys.readouterr().out)
+    robots, team = row["robots"], row["team"]
+    assert [r["passed"] for r in robots] == [True, False, True, False] and team["robots_passed"] == 2
+    assert not team["all_passed"] and not row["passed"] and team["last_pass_s"] is None
+    assert row["time_s"] == 9.0 and [r["time_s"] for r in robots if not r["passed"]] == [9.0, 9.0]
 
 
 def test_a_mixed_team_from_the_command_line_and_its_mistakes(capsys):
