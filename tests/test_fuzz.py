@@ -52,11 +52,12 @@ def test_every_command_line_gives_a_result_or_one_line_exit_2(harness, command):
         seen.append(inv.outcome)
         assert inv.acceptable, inv.describe()
         if inv.outcome == "usage":  # one line that says what is wrong, never a usage dump
-            lines = [ln for ln in inv.err.splitlines() if "error" in ln]
-            assert (lines and lines[-1].startswith(("immunav", "usage"))) or "error:" in lines[-1], inv.describe()
+            lines = [ln for ln in inv.err.splitlines() if ln.strip() and not ln.startswith(("WARNING", "INFO"))]
+            assert len(lines) == 1 and lines[0].startswith("immunav") and "error: " in lines[0], inv.describe()
 
     one()
-    assert "ok" in seen or "capped" in seen or command == "plugins" or not seen  # some command lines ran
+    assert seen, "hypothesis ran no example"
+    assert "ok" in seen or "capped" in seen or command == "plugins", seen  # some command lines ran
 
 
 @pytest.mark.parametrize("name", list(loaders(SEEDS)))
