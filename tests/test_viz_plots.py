@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from PIL import Image
 
 from immunav.framework import SimConfig, Simulation, WorldConfig, scenarios
 from immunav.framework.cli import main
-from immunav.framework.viz.plots import arena_for, read_trace, timeline_figure, trajectory_figure
+from immunav.framework.viz.plots import arena_for, read_trace, timeline_figure, trajectory_figure, write_trace_plots
 
 FAST = ["--motion", "kinematic"]
 
@@ -36,6 +37,15 @@ def test_immunav_plot_draws_trajectory_timeline_and_network_of_a_trace(idiotypic
     assert [p.rsplit("/", 1)[1] for p in files] == ["trajectory.png", "timeline.png", "network.png"]
     for f in files:
         _image_ok(out / f.rsplit("/", 1)[1])
+    # the command drew that trace, all of it, in its own room: the same pixels as its records drawn directly
+    tr = read_trace(idiotypic_trace)
+    scen = scenarios().create(tr.header["scenario"])
+    ref = write_trace_plots(
+        tr.records, tmp_path / "ref", lambda seed: arena_for(scen, seed), label="idiotypic in one-door-v0"
+    )
+    for path in ref:
+        with Image.open(path) as want, Image.open(out / path.name) as got:
+            assert np.array_equal(np.asarray(want.convert("RGB")), np.asarray(got.convert("RGB"))), path.name
 
 
 def test_the_figures_hold_what_the_trace_holds(idiotypic_trace) -> None:
