@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -156,3 +157,27 @@ def test_teams_benchmark_reports_each_team_with_its_figures():
         assert (r["mean_last_pass_s"] is None) == (r["all_passed"] == 0)
     assert rows["1x subsumption-v0"]["robot_collisions_per_robot"] == 0  # alone, there is no one to hit
     assert "all passed (95 % CI)" in _load("teams").format_table(res)
+
+
+def test_throughput_bare_loop_replays_the_very_episodes_it_is_compared_with():
+    """The ratio full/bare means something only if the bare loop redoes the same physics: the recorded wheel
+    commands replayed with PyBullet alone bring the robot to the very pose the full loop did, in the same
+    simulated time."""
+    from immunav.framework import SimConfig, Simulation, arbiters, scenarios
+    from immunav.framework.sim.quiet import pybullet as p
+
+    mod = _load("throughput")
+    sim = Simulation(scenarios().create("one-door-v0"), 1, SimConfig(time_limit=5.0))
+    try:
+        recorded: list = []
+        ends = []
+        for seed in (0, 1):
+            full_s, _ = mod._full(sim, arbiters().create("random"), [seed], recorded)
+            ends.append(p.getBasePositionAndOrientation(sim.world.body(0), physicsClientId=sim.world.client))
+        for seed, cmds, end in zip((0, 1), recorded, ends):
+            bare_s, _ = mod._bare(sim, [seed], [cmds])
+            assert bare_s == pytest.approx(full_s) == pytest.approx(5.0)  # nobody passes in 5 s: the whole limit
+            pose = p.getBasePositionAndOrientation(sim.world.body(0), physicsClientId=sim.world.client)
+            assert np.allclose(np.concatenate(pose), np.concatenate(end), atol=1e-9), (seed, pose, end)
+    finally:
+        sim.close()
