@@ -70,3 +70,17 @@ def test_the_parse_resolves_relative_imports_and_sees_private_names():
     found = _framework_imports(ROOT / "scenarios" / "probe.py", text)
     assert found == [(1, "immunav.framework.plugins.scenario", "_impassable"), (2, "immunav.framework.sim", "geometry")]
     assert "_impassable" not in importlib.import_module("immunav.framework.plugins.scenario").__all__
+
+
+def test_the_old_bench_figures_module_is_a_deprecated_alias():
+    import sys
+    import warnings
+
+    from immunav.framework.batch import plots
+
+    sys.modules.pop("immunav.framework.viz.bench_figures", None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        old = importlib.import_module("immunav.framework.viz.bench_figures")
+    assert [w.category for w in caught] == [DeprecationWarning] and "batch.plots" in str(caught[0].message)
+    assert all(getattr(old, n) is getattr(plots, n) for n in old.__all__) and set(old.__all__) <= set(plots.__all__)

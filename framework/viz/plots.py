@@ -258,7 +258,36 @@ def timeline_figure(records: Sequence[dict[str, Any]], robot: int = 0, title: st
     recs = [r for r in records if int(r.get("robot", 0)) == robot][:MAX_DECISIONS]
     if not recs:
         raise TraceError(f"the trace has no decisions of robot {robot}")
-    # one time axis over the cycles: each cycle starts where the previous one ended
+    t_arr, starts = _run_times(recs)
+    conc = sorted({k for r in recs for k in r if k.startswith("c_")}, key=lambda k: _order(k[2:]))
+    n = 3 if conc else 2
+    fig, axes = plt.subplots(
+        n,
+        1,
+        figsize=(10, 1.9 + 1.6 * n),
+        sharex=True,
+        gridspec_kw={"height_ratios": [1.1, 2.2, 0.5] if conc else [1.1, 0.5]},
+    )
+    dt = float(np.median(np.diff(t_arr))) if len(t_arr) > 1 else 0.1
+    _antigens_panel(axes[0], recs, t_arr, dt)
+    if conc:
+        _concentrations_panel(axes[1], recs, t_arr, conc, colours)
+    _chosen_panel(axes[-1], recs, t_arr, dt, colours, legend=not conc)
+    axes[-1].set_xlabel(
+        "simulated time over the run (s)" + ("; cycles begin at the dotted lines" if len(starts) > 1 else "")
+    )
+    for a in axes:
+        for s in starts[1:]:
+            a.axvline(s, color="black", ls=":", lw=0.8)
+    cut = len([r for r in records if int(r.get("robot", 0)) == robot]) > len(recs)
+    fig.suptitle((title + (f" (first {MAX_DECISIONS} decisions)" if cut else "")).strip(), fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _run_times(recs: Sequence[dict[str, Any]]) -> tuple[np.ndarray, list[float]]:
+    """One time axis over the cycles (each cycle starts where the previous one ended): each decision's time on
+    it and the cycles' starts."""
     offsets: dict[int, float] = {}
     t_run, starts = [], []
     end = 0.0
@@ -270,19 +299,11 @@ def timeline_figure(records: Sequence[dict[str, Any]], robot: int = 0, title: st
         t = offsets[c] + float(r["t"])
         t_run.append(t)
         end = t + 0.1
-    t_arr = np.array(t_run)
-    conc = sorted({k for r in recs for k in r if k.startswith("c_")}, key=lambda k: _order(k[2:]))
-    n = 3 if conc else 2
-    fig, axes = plt.subplots(
-        n,
-        1,
-        figsize=(10, 1.9 + 1.6 * n),
-        sharex=True,
-        gridspec_kw={"height_ratios": [1.1, 2.2, 0.5] if conc else [1.1, 0.5]},
-    )
-    ax = axes[0]
+    return np.array(t_run), starts
+
+
+def _antigens_panel(ax: Any, recs: Sequence[dict[str, Any]], t_arr: np.ndarray, dt: float) -> None:
     present = {a: np.array([a in r.get("antigens", ()) for r in recs]) for a in _ANTIGENS}
-    dt = float(np.median(np.diff(t_arr))) if len(t_arr) > 1 else 0.1
     for row, a in enumerate(_ANTIGENS):
         on = np.flatnonzero(present[a])
         if len(on):
@@ -291,34 +312,42 @@ def timeline_figure(records: Sequence[dict[str, Any]], robot: int = 0, title: st
     ax.set_ylim(-0.6, len(_ANTIGENS) - 0.4)
     ax.invert_yaxis()
     ax.set_title("antigens present", fontsize=9, loc="left")
-    if conc:
-        ax = axes[1]
-        names = [k[2:] for k in conc]
-        for k, name in zip(conc, names):
-            idx = _order(name)
-            ax.plot(t_arr, [float(r.get(k, np.nan)) for r in recs], lw=1.1, color=colours.get(idx, "grey"), label=name)
-        win = [(t, r) for t, r in zip(t_arr, recs) if "winner" in r and f"c_{r['winner']}" in r]
-        if win:
-            ax.scatter(
-                [t for t, _ in win],
-                [float(r[f"c_{r['winner']}"]) for _, r in win],
-                s=7,
-                c=[colours.get(_order(r["winner"]), "grey") for _, r in win],
-                edgecolors="black",
-                linewidths=0.3,
-                zorder=3,
-                label="winner",
-            )
-        ax.set_ylabel("concentration", fontsize=8)
-        ax.set_title("antibody concentrations (dots: the winner of each decision)", fontsize=9, loc="left")
-        ax.legend(fontsize=6, ncol=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
-        ax.tick_params(labelsize=7)
-    ax = axes[-1]
+
+
+def _concentrations_panel(
+    ax: Any, recs: Sequence[dict[str, Any]], t_arr: np.ndarray, conc: list[str], colours: dict[int, Any]
+) -> None:
+    for k in conc:
+        name = k[2:]
+        ax.plot(
+            t_arr, [float(r.get(k, np.nan)) for r in recs], lw=1.1, color=colours.get(_order(name), "grey"), label=name
+        )
+    win = [(t, r) for t, r in zip(t_arr, recs) if "winner" in r and f"c_{r['winner']}" in r]
+    if win:
+        ax.scatter(
+            [t for t, _ in win],
+            [float(r[f"c_{r['winner']}"]) for _, r in win],
+            s=7,
+            c=[colours.get(_order(r["winner"]), "grey") for _, r in win],
+            edgecolors="black",
+            linewidths=0.3,
+            zorder=3,
+            label="winner",
+        )
+    ax.set_ylabel("concentration", fontsize=8)
+    ax.set_title("antibody concentrations (dots: the winner of each decision)", fontsize=9, loc="left")
+    ax.legend(fontsize=6, ncol=7, loc="upper center", bbox_to_anchor=(0.5, -0.08), frameon=False)
+    ax.tick_params(labelsize=7)
+
+
+def _chosen_panel(
+    ax: Any, recs: Sequence[dict[str, Any]], t_arr: np.ndarray, dt: float, colours: dict[int, Any], *, legend: bool
+) -> None:
     chosen = [int(r["chosen"]) for r in recs]
     ax.bar(t_arr, np.ones(len(t_arr)), width=dt, align="edge", color=[colours[c] for c in chosen])
     ax.set_yticks([])
-    ax.set_title("behaviour chosen (colours as above)" if conc else "behaviour chosen", fontsize=9, loc="left")
-    if not conc:
+    ax.set_title("behaviour chosen" if legend else "behaviour chosen (colours as above)", fontsize=9, loc="left")
+    if legend:  # no concentration panel above to show the colours
         from matplotlib.lines import Line2D
 
         used = sorted(set(chosen))
@@ -330,14 +359,6 @@ def timeline_figure(records: Sequence[dict[str, Any]], robot: int = 0, title: st
             bbox_to_anchor=(0.5, -0.5),
             frameon=False,
         )
-    ax.set_xlabel("simulated time over the run (s)" + ("; cycles begin at the dotted lines" if len(starts) > 1 else ""))
-    for a in axes:
-        for s in starts[1:]:
-            a.axvline(s, color="black", ls=":", lw=0.8)
-    cut = len([r for r in records if int(r.get("robot", 0)) == robot]) > len(recs)
-    fig.suptitle((title + (f" (first {MAX_DECISIONS} decisions)" if cut else "")).strip(), fontsize=10)
-    fig.tight_layout()
-    return fig
 
 
 def _order(name: str) -> int:

@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from ..batch.jobs import package_versions, sim_config_to_dict
+from ..batch.plots import has_cycles, history_figure, learning_figure, per_seed_figure
 from ..batch.summary import GroupSummary, PairTest, cycles_of, pairwise, summarise
 from ..runner.simulation import SimConfig
-from .bench_figures import has_cycles, history_figure, learning_figure, per_seed_figure
 
 __all__ = ["write_report", "render_report", "replay_argv", "training_histories", "MAX_LISTED"]
 
@@ -255,6 +255,22 @@ def render_report(
     head = ["scenario", "settings", "arbiter", "runs", "cycles", "passed", "95 % CI", "time to pass", "median"]
     head += ["collisions/run", "run time", "mean L_f"]
     parts.append(_table(head, _summary_rows(groups), "summary"))
+    parts += _sections(rows, groups, tests, db, histories)
+    body = "\n".join(parts)
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f'<link rel="icon" href="data:,"><title>{e(title)}</title><style>{_CSS}</style></head>'
+        f"<body>\n{body}\n</body></html>\n"
+    )
+
+
+def _sections(
+    rows: Sequence[Any], groups: list[GroupSummary], tests: list[PairTest], db: str, histories: Sequence[str | Path]
+) -> list[str]:
+    """The report after its summary: pairwise tests, figures, failed and collided runs."""
+    e = html.escape
+    parts: list[str] = []
     if tests:
         parts.append('<h2 id="tests">Pairwise tests</h2>')
         parts.append(
@@ -288,13 +304,7 @@ def render_report(
         parts.append(_table(head, trouble, "trouble"))
     else:
         parts.append('<p class="note">None: every cycle of every run passed without a collision.</p>')
-    body = "\n".join(parts)
-    return (
-        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-        '<meta name="viewport" content="width=device-width, initial-scale=1">'
-        f'<link rel="icon" href="data:,"><title>{e(title)}</title><style>{_CSS}</style></head>'
-        f"<body>\n{body}\n</body></html>\n"
-    )
+    return parts
 
 
 def write_report(
