@@ -1,4 +1,4 @@
-"""Map the card's top-level folders to the ``immunav`` namespace: framework/ is ``immunav.framework``, etc.
+"""Map the repository's top-level folders to the ``immunav`` namespace: framework/ is ``immunav.framework``, etc.
 
 Generated rather than listed by hand so that no subpackage can be left out of the wheel (a hand-kept list
 fails silently). Everything else is in pyproject.toml.

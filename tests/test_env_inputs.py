@@ -1,4 +1,4 @@
-"""Env inputs that are not what the spaces say are refused, never absorbed into the state (issue 16, item 6)."""
+"""Env inputs that are not what the spaces say are refused, never absorbed into the state."""
 
 from __future__ import annotations
 

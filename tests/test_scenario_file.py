@@ -56,7 +56,7 @@ def test_every_example_loads_and_every_start_reaches_the_goal(path):
     assert scen.id.startswith(f"{path.stem}@") and scen.door_width == 0.22
 
 
-def test_the_examples_are_the_five_rooms_of_the_issue():
+def test_the_examples_are_the_five_example_rooms():
     assert {p.stem for p in EXAMPLES} >= {"paper-room", "l-room", "corridor-two-doors", "u-dead-end", "corner-jambs"}
 
 

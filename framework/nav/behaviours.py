@@ -22,7 +22,7 @@ Reach target (6) and search (7) differ (``SimConfig.behaviour_set``):
 | ``assisted`` | 6 | reach target: go to a point 0.15 m before the door on its axis, face through it, drive along the axis steering against the sideways offset, back out to the approach point if the offset grows past 0.035 m near the frame; with no door, as search | never | yes |
 | ``assisted`` | 7 | search: spin up to 180°, then head for the most open direction (the widest clear window, at least the body's width) for 1.5 s | after the drive | yes |
 
-``assisted`` is the set of the first version: its two composite behaviours are planners that pass the door on
+``assisted`` is the planner set: its two composite behaviours are planners that pass the door on
 their own ("search, then reach target" passes every seed of ``one-door-v0``), so with them every arbiter
 looks alike. ``primitive`` leaves obstacle avoidance and the door-frame negotiation to the antigens (d_mro
 shrinks from 0.15 m to 0.02 m as the door nears) and to the arbiter: it is the set the framework measures
