@@ -76,7 +76,9 @@ class MlpPolicy:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> None:
-        arrays: dict[str, Any] = {f"{kind}{k}": a for k, (w, b) in enumerate(self.weights) for kind, a in (("w", w), ("b", b))}
+        arrays: dict[str, Any] = {
+            f"{kind}{k}": a for k, (w, b) in enumerate(self.weights) for kind, a in (("w", w), ("b", b))
+        }
         np.savez_compressed(path, meta=np.array(json.dumps({**self.meta, "format": FORMAT})), **arrays)
 
     @classmethod
