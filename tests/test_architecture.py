@@ -15,12 +15,12 @@ LAYERS = {
     "nav": 2,
     "plugins": 3,
     "runner": 4,
-    "envs": 5,
     "batch": 5,
     "analysis": 5,
-    "viz": 5,
     "testing": 5,
-    "cli": 6,
+    "viz": 6,
+    "envs": 7,
+    "cli": 8,
 }
 
 
@@ -78,3 +78,14 @@ def test_the_layer_table_of_the_doc_is_complete():
     subpackages = {p.name for p in (ROOT / "framework").iterdir() if p.is_dir() and (p / "__init__.py").exists()}
     modules = {p.stem for p in (ROOT / "framework").glob("*.py") if p.stem != "__init__"}
     assert subpackages | modules == set(LAYERS), LAYERS
+
+
+def test_the_layer_table_of_the_doc_is_the_one_checked():
+    doc = (ROOT / "docs" / "architecture.md").read_text()
+    drawn = {}
+    for line in doc.split("## The framework's layers", 1)[1].split("\n## ", 1)[0].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) > 2 and cells[0].isdigit():
+            for name in cells[1].split(","):
+                drawn[name.strip().strip("`").rstrip("/")] = int(cells[0])
+    assert drawn == LAYERS

@@ -1,4 +1,4 @@
-"""Pictures of results (layer 5): top-down frames and videos of runs, figures of traces, an HTML report of a
+"""Pictures of results (layer 6, above batch): top-down frames and videos of runs, figures of traces, an HTML report of a
 bench, and a live view in PyBullet's GUI.
 
 - :mod:`.frames`: a top-down frame of a running simulation (Pillow), :mod:`.video`: GIF/MP4 recordings;
