@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 from pathlib import Path
 
@@ -178,6 +179,28 @@ def test_throughput_bare_loop_replays_the_very_episodes_it_is_compared_with():
             bare_s, _ = mod._bare(sim, [seed], [cmds])
             assert bare_s == pytest.approx(full_s) == pytest.approx(5.0)  # nobody passes in 5 s: the whole limit
             pose = p.getBasePositionAndOrientation(sim.world.body(0), physicsClientId=sim.world.client)
+            assert np.allclose(np.concatenate(pose), np.concatenate(end), atol=1e-9), (seed, pose, end)
+    finally:
+        sim.close()
+
+
+def test_episodes_bare_replay_redoes_the_workloads_physics():
+    """The same for ``episodes.py``: its bare replay (the world rebuilt at the recorded start, the recorded
+    commands stepped) ends each episode at the pose the idiotypic workload did, in the same simulated time."""
+    from immunav.framework import Simulation, scenarios
+    from immunav.framework.sim.quiet import pybullet as p
+
+    mod = _load("episodes")
+    cfg = dataclasses.replace(mod._config("dynamic"), time_limit=3.0)  # stopped before the door: the body stays
+    sim = Simulation(scenarios().create("one-door-v0"), 1, cfg)
+    try:
+        for seed in (0, 1):
+            recorded: list = []
+            work_s, _ = mod._episodes(sim, [seed], recorded)
+            end = p.getBasePositionAndOrientation(sim.world.body(0), physicsClientId=sim.world.client)
+            bare_s, _wall, _stepping = mod._bare(sim, recorded)
+            pose = p.getBasePositionAndOrientation(sim.world.body(0), physicsClientId=sim.world.client)
+            assert bare_s == pytest.approx(work_s) == pytest.approx(3.0)
             assert np.allclose(np.concatenate(pose), np.concatenate(end), atol=1e-9), (seed, pose, end)
     finally:
         sim.close()

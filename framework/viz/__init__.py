@@ -1,5 +1,5 @@
-"""Pictures of results (layer 6, above batch): top-down frames and videos of runs, figures of traces, an HTML report of a
-bench, and a live view in PyBullet's GUI.
+"""Pictures of results (layer 6, above batch): top-down frames and videos of runs, figures of traces, an HTML
+report of a bench, and a live view in PyBullet's GUI.
 
 - :mod:`.frames`: a top-down frame of a running simulation (Pillow), :mod:`.video`: GIF/MP4 recordings;
 - :mod:`.plots`: trajectory, antigen/concentration timeline and network figures of a decision trace;
