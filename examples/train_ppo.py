@@ -1,132 +1,129 @@
-"""Train Stable-Baselines3 PPO on immunav's envs with the libraries unchanged, then play it as ``policy-v0``.
+"""Train Stable-Baselines3 PPO on immunav's envs with the libraries unchanged, evaluate it, and export it for
+``policy-v0``.
 
     pip install -e '.[rl]'
-    python examples/train_ppo.py --via gym --steps 200000 --out ppo.zip --export ppo.npz
+    python examples/train_ppo.py --reward progress --steps 500000 --seed 0 --out ppo.zip --export ppo.npz \\
+        --eval-seeds 100
     python examples/train_ppo.py --via supersuit --robots 4 --steps 20000
     immunav run --arbiter policy --arbiter-opt model=ppo.npz --seed 0
 
-Two ways in, both ending episodes inside the run (by passing, and by truncation at the time limit):
+Training (``--via gym``, the default) runs ``gymnasium.make_vec("immunav/OneDoorRL-v0", n)`` (the learner's
+defaults: 100 s episodes, normalised flat observations; ``--reward`` picks the reward option) through the
+package's Stable-Baselines3 adapter (:func:`immunav.framework.envs.make_sb3_vec`), with ``MlpPolicy`` and SB3's
+default PPO hyperparameters: the script sets only the seed, the device (CPU) and torch's threads. ``--via
+supersuit`` trains several robots of one arena through SuperSuit (``finished="keep"``) instead.
 
-- ``--via gym``: ``gymnasium.make_vec("immunav/OneDoor-v0", n)`` on the single-robot env (autoreset in the same
-  step, as SB3 expects; :class:`GymVecEnv` hands it to SB3).
-- ``--via supersuit``: the parallel env with ``finished="keep"`` (robots that pass stay as placeholders until
-  the episode ends) through SuperSuit's ``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1``; every robot
-  is one of SB3's environments, one shared policy. No ``black_death`` wrapper is needed (or wanted: see
-  docs/plugins.md).
-
-The default observation carries the action mask (``MultiInputPolicy`` sees it); PPO's hyperparameters are SB3's
-defaults unless given. The result (``run`` returns it, ``--json`` prints it) gives the steps, the episodes that
-ended by passing and by truncation, the simulated robot-seconds and the wall time of ``learn``.
+Seeds: training arenas come from seeds ``1000 + 1000·seed`` onwards (one stream per sub-env), never from the
+evaluation seeds. ``--eval-seeds N`` plays the exported policy as the ``policy`` arbiter (``immunav run``'s
+code path) on seeds ``0 … N−1`` of the plain scenario (its own 1000 s limit, the default noise and dynamics) and
+prints, last, one JSON line: ``success_rate`` (with its 95 % Wilson interval), ``mean_time_s`` (of the passes),
+``collisions_per_episode``. ``--curve FILE`` writes the passes per rollout against frames (JSON), ``--figure
+FILE`` draws them.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
+import math
 import sys
 import time
 from importlib import metadata as md
 from typing import Any
 
-import gymnasium
 import numpy as np
-import supersuit as ss
 import torch
-from gymnasium.vector import AutoresetMode
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecEnv
 
-from immunav.agents.policy import MlpPolicy
-from immunav.framework import SimConfig, env_ids
+from immunav.agents.policy import MlpPolicy, PolicyArbiter, PolicyConfig
+from immunav.framework import SimConfig, run_episode, scenarios
 from immunav.framework.batch import git_commit
-from immunav.framework.envs.pz_env import parallel_env
+from immunav.framework.envs import RL_DEFAULTS, env_id, make_sb3_vec, parallel_env
+from immunav.framework.envs.sb3 import SB3VecEnv as GymVecEnv
 
-__all__ = ["run", "GymVecEnv"]
+__all__ = ["run", "evaluate", "wilson", "GymVecEnv", "EpisodeCounter"]
 
-
-def _unbatch(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
-    """Gymnasium's vector infos (a dict of arrays with ``_key`` masks) as one dict per environment."""
-    out: list[dict[str, Any]] = [{} for _ in range(n)]
-    for key, value in infos.items():
-        if key.startswith("_"):
-            continue
-        mask = infos.get(f"_{key}", np.ones(n, bool))
-        items = _unbatch(value, n) if isinstance(value, dict) else value
-        for i in range(n):
-            if mask[i]:
-                out[i][key] = items[i]
-    return out
-
-
-class GymVecEnv(VecEnv):
-    """A Gymnasium vector env with autoreset in the same step (what SB3 expects) as an SB3 ``VecEnv``: the
-    final observation goes to ``infos[i]["terminal_observation"]``, truncation to ``"TimeLimit.truncated"``."""
-
-    def __init__(self, venv: gymnasium.vector.VectorEnv) -> None:
-        if venv.metadata.get("autoreset_mode") != AutoresetMode.SAME_STEP:
-            raise ValueError("make the vector env with vector_kwargs={'autoreset_mode': AutoresetMode.SAME_STEP}")
-        self.venv = venv
-        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
-
-    def reset(self):
-        seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
-        obs, infos = self.venv.reset(seed=seeds)
-        self.reset_infos = _unbatch(infos, self.num_envs)
-        self._reset_seeds()
-        return obs
-
-    def step_async(self, actions) -> None:
-        self._actions = actions
-
-    def step_wait(self):
-        obs, rew, term, trunc, infos = self.venv.step(self._actions)
-        dones = np.logical_or(term, trunc)
-        out = []
-        for i, info in enumerate(_unbatch(infos, self.num_envs)):
-            if dones[i]:  # this step's info is under final_info; the top level is the new episode's
-                info = {
-                    **info.get("final_info", {}),
-                    "terminal_observation": info["final_obs"],
-                    "TimeLimit.truncated": bool(trunc[i] and not term[i]),
-                }
-            out.append(info)
-        return obs, rew.astype(np.float32), dones, out
-
-    def close(self) -> None:
-        self.venv.close()
-
-    def get_attr(self, attr_name, indices=None):
-        if attr_name == "render_mode":
-            return [self.venv.render_mode] * self.num_envs
-        return list(self.venv.get_attr(attr_name))
-
-    def set_attr(self, attr_name, value, indices=None) -> None:
-        self.venv.set_attr(attr_name, value)
-
-    def env_method(self, method_name, *args, indices=None, **kwargs):
-        return list(self.venv.call(method_name, *args, **kwargs))
-
-    def env_is_wrapped(self, wrapper_class, indices=None):
-        return [False] * self.num_envs
+log = logging.getLogger("train_ppo")
+TRAIN_SEED_BASE = 1000  # training arenas: seeds >= 1000; evaluation: 0 .. N-1
 
 
 class EpisodeCounter(BaseCallback):
-    """Counts the episodes that end, by passing or by truncation (what every sub-environment reports)."""
+    """Counts the episodes that end, by passing or by truncation, and keeps the passes per rollout (the curve)."""
 
     def __init__(self) -> None:
         super().__init__()
         self.passed = self.truncated = 0
+        self._roll_passed = self._roll_ended = 0
+        self.curve: list[dict[str, int]] = []
 
     def _on_step(self) -> bool:
         for done, info in zip(self.locals["dones"], self.locals["infos"]):
             if done:
+                self._roll_ended += 1
                 if info.get("passed"):
                     self.passed += 1
+                    self._roll_passed += 1
                 else:
                     self.truncated += 1
         return True
+
+    def _on_rollout_end(self) -> None:
+        point = {"frames": int(self.num_timesteps), "passed": self._roll_passed, "ended": self._roll_ended}
+        self.curve.append(point)
+        log.info("frames %d: %d of %d episodes passed", point["frames"], point["passed"], point["ended"])
+        self._roll_passed = self._roll_ended = 0
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of k successes in n trials (95 % for z = 1.96)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def evaluate(model_path: str, scenario: str = "one-door-v0", seeds: int = 100, motion: str | None = None) -> dict:
+    """The exported policy as the ``policy`` arbiter on seeds 0 … seeds−1 of ``scenario`` as shipped."""
+    cfg = SimConfig() if motion is None else SimConfig(world=SimConfig().world.__class__(motion=motion))  # type: ignore[arg-type]
+    scen = scenarios().create(scenario)
+    arb = PolicyArbiter(PolicyConfig(model=model_path))
+    passed, times, collisions = 0, [], []
+    for seed in range(seeds):
+        m = run_episode(scen, arb, seed, cfg).metrics
+        passed += bool(m.passed)
+        collisions.append(m.collisions)
+        if m.passed:
+            times.append(m.time_s)
+    lo, hi = wilson(passed, seeds)
+    return {
+        "eval_seeds": f"0-{seeds - 1}",
+        "success_rate": passed / seeds,
+        "success_ci95": [round(lo, 3), round(hi, 3)],
+        "mean_time_s": round(float(np.mean(times)), 2) if times else None,
+        "collisions_per_episode": round(float(np.mean(collisions)), 3),
+    }
+
+
+def _venv(via: str, scenario: str, envs: int, robots: int, seed: int, kwargs: dict[str, Any]) -> VecEnv:
+    first = TRAIN_SEED_BASE + 1000 * seed
+    if via == "gym":
+        return make_sb3_vec(env_id(scenario, "RL"), envs, seed=first, **kwargs)
+    if via == "supersuit":
+        import supersuit as ss
+
+        penv = parallel_env(scenario, n_robots=robots, finished="keep", **{**RL_DEFAULTS, **kwargs})
+        vec = ss.pettingzoo_env_to_vec_env_v1(penv)
+        venv = ss.concat_vec_envs_v1(vec, envs, num_cpus=0, base_class="stable_baselines3")
+        venv.venv.reset(seed=first)  # seeds every arena; SB3's own resets continue each one's seeded stream
+        penv.close()
+        return venv
+    raise ValueError(f"via must be 'gym' or 'supersuit', got {via!r}")
 
 
 def run(
@@ -134,6 +131,7 @@ def run(
     via: str = "gym",
     scenario: str = "one-door-v0",
     *,
+    reward: str = "progress",
     envs: int = 2,
     robots: int = 2,
     seed: int = 0,
@@ -143,31 +141,17 @@ def run(
     out: str | None = None,
     export: str | None = None,
     threads: int = 1,
+    env_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Train PPO for ``steps`` agent steps via ``"gym"`` or ``"supersuit"``; save to ``out`` (SB3 ``.zip``)
-    and ``export`` (``.npz`` for ``policy-v0``). ``max_cycles`` ends episodes after that many decisions."""
+    """Train PPO for ``steps`` agent steps on ``scenario``'s RL id; save to ``out`` (SB3 ``.zip``) and
+    ``export`` (``.npz`` for ``policy-v0``). ``env_options`` override the RL id's defaults."""
     torch.set_num_threads(threads)
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {"reward": reward, **(env_options or {})}
     if max_cycles is not None:
         kwargs["max_cycles"] = max_cycles
     if motion is not None:
         kwargs["motion"] = motion
-    gid = {v: k for k, v in env_ids().items()}[scenario]
-    if via == "gym":
-        venv: VecEnv = GymVecEnv(
-            gymnasium.make_vec(gid, num_envs=envs, vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **kwargs)
-        )
-        venv.seed(seed)
-        robots_per_arena = 1
-    elif via == "supersuit":
-        penv = parallel_env(scenario, n_robots=robots, finished="keep", **kwargs)
-        vec = ss.pettingzoo_env_to_vec_env_v1(penv)
-        venv = ss.concat_vec_envs_v1(vec, envs, num_cpus=0, base_class="stable_baselines3")
-        venv.venv.reset(seed=seed)  # seeds every arena; SB3's own resets continue each one's seeded stream
-        penv.close()
-        robots_per_arena = robots
-    else:
-        raise ValueError(f"via must be 'gym' or 'supersuit', got {via!r}")
+    venv = _venv(via, scenario, envs, robots, seed, kwargs)
     keys = list(getattr(venv.observation_space, "spaces", {}))
     params = {"verbose": 0, "seed": seed, "device": "cpu", **(ppo or {})}
     if via == "supersuit":  # SuperSuit's ConcatVecEnv has no seed(), which PPO(seed=...) calls: seed torch here
@@ -179,20 +163,25 @@ def run(
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=counter)
     wall = time.perf_counter() - t0
-    dt = SimConfig().world.control_dt
+    probe = parallel_env(scenario, n_robots=1, **{**RL_DEFAULTS, **kwargs})  # what the policy sees
+    enc, cfg, repeat = probe.encoder, probe.sim.config, probe.action_repeat
+    probe.close()
     result = {
         "via": via,
         "scenario": scenario,
-        "env_id": gid,
+        "env_id": env_id(scenario, "RL"),
+        "env_options": {k: v for k, v in {**RL_DEFAULTS, **kwargs}.items() if k != "motion"},
         "steps": int(model.num_timesteps),
         "envs": envs,
-        "robots_per_arena": robots_per_arena,
+        "robots_per_arena": robots if via == "supersuit" else 1,
         "seed": seed,
+        "train_seeds_from": TRAIN_SEED_BASE + 1000 * seed,
         "episodes_passed": counter.passed,
         "episodes_truncated": counter.truncated,
-        "simulated_robot_s": round(model.num_timesteps * dt, 1),
+        "simulated_robot_s": round(model.num_timesteps * cfg.world.control_dt * repeat, 1),
         "wall_s": round(wall, 1),
         "ppo": {k: v for k, v in params.items() if k not in ("verbose", "device")},
+        "curve": counter.curve,
         "code": code,
         "versions": {name: md.version(name) for name in ("immunav", "stable_baselines3", "torch", "gymnasium")},
     }
@@ -200,48 +189,78 @@ def run(
         model.save(out)
         result["out"] = out
     if export:
-        probe = parallel_env(scenario, n_robots=1, **kwargs)  # what the policy sees (no physics is started)
-        enc, cfg = probe.encoder, probe.sim.config
-        probe.close()
         MlpPolicy.from_sb3(
             model,
             obs_type=enc.obs_type,
             action_mask=enc.action_mask,
+            normalize_obs=enc.normalize,
+            action_repeat=repeat,
             n_laser=enc.n_laser,
             n_sonar=enc.n_sonar,
             behaviour_set=cfg.behaviour_set,
-            training={k: v for k, v in result.items() if k != "out"},
+            training={k: v for k, v in result.items() if k not in ("out", "curve")},
         ).save(export)
         result["export"] = export
     venv.close()
     return result
 
 
+def plot_curve(curve: list[dict[str, int]], path: str, title: str) -> None:
+    """Passes per rollout (as a share of the episodes that ended in it) against frames."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    frames = [p["frames"] for p in curve]
+    share = [p["passed"] / p["ended"] if p["ended"] else 0.0 for p in curve]
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.plot(frames, share, marker=".", lw=1)
+    ax.set_xlabel("frames (decisions)")
+    ax.set_ylabel("episodes passed / ended\nper rollout")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=4096, help="agent steps to train (default: %(default)s)")
+    ap.add_argument("--reward", choices=["fitness", "progress", "success"], default="progress")
     ap.add_argument("--via", choices=["gym", "supersuit"], default="gym")
     ap.add_argument("--scenario", default="one-door-v0")
     ap.add_argument("--envs", type=int, default=2, help="arenas side by side (default: %(default)s)")
     ap.add_argument("--robots", type=int, default=2, help="robots per arena with --via supersuit (default: 2)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--max-cycles", type=int, default=None, help="end episodes after N decisions")
+    ap.add_argument("--max-cycles", type=int, default=None, help="end training episodes after N decisions")
     ap.add_argument("--motion", choices=["dynamic", "kinematic"], default=None)
     ap.add_argument("--n-steps", type=int, default=None, help="PPO n_steps per env (default: SB3's 2048)")
-    ap.add_argument("--gamma", type=float, default=None, help="PPO discount (default: SB3's 0.99)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     ap.add_argument("--out", default=None, help="save the SB3 model (.zip)")
     ap.add_argument("--export", default=None, help="export the policy for policy-v0 (.npz)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--eval-seeds", type=int, default=0, help="evaluate the export on seeds 0..N-1; JSON last")
+    ap.add_argument("--curve", default=None, help="write the training curve (JSON)")
+    ap.add_argument("--figure", default=None, help="draw the training curve (PNG)")
+    ap.add_argument("--json", action="store_true", help="print the training result as JSON")
     a = ap.parse_args(argv)
     for name in ("steps", "envs", "robots", "threads"):
         if getattr(a, name) < 1:
             ap.error(f"--{name} must be >= 1, got {getattr(a, name)}")
-    ppo = {k: v for k, v in (("n_steps", a.n_steps), ("gamma", a.gamma)) if v is not None} or None
+    if a.eval_seeds < 0 or a.eval_seeds > 10_000:
+        ap.error(f"--eval-seeds must be 0..10000, got {a.eval_seeds}")
+    if a.eval_seeds and not a.export:
+        ap.error("--eval-seeds plays the exported policy: give --export FILE.npz")
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(message)s", stream=sys.stderr)
+    log.setLevel(logging.INFO)  # the curve as it is drawn; the library's own INFO lines stay quiet
+    ppo = {"n_steps": a.n_steps} if a.n_steps is not None else None
     res = run(
         a.steps,
         a.via,
         a.scenario,
+        reward=a.reward,
         envs=a.envs,
         robots=a.robots,
         seed=a.seed,
@@ -252,14 +271,24 @@ def main(argv: list[str] | None = None) -> int:
         export=a.export,
         threads=a.threads,
     )
+    if a.curve:
+        with open(a.curve, "w") as f:
+            json.dump({k: v for k, v in res.items()}, f, indent=1)
+    if a.figure:
+        plot_curve(res["curve"], a.figure, f"PPO on {res['env_id']} (reward={a.reward}, seed {a.seed})")
     if a.json:
-        print(json.dumps(res))
+        print(json.dumps({k: v for k, v in res.items() if k != "curve"}))
     else:
         print(
             f"PPO via {res['via']} on {res['env_id']}: {res['steps']} steps ({res['simulated_robot_s']:.0f} simulated "
             f"robot-seconds) in {res['wall_s']:.1f} s wall; episodes ended: {res['episodes_passed']} passed, "
             f"{res['episodes_truncated']} truncated"
         )
+    if a.eval_seeds:
+        t0 = time.perf_counter()
+        ev = evaluate(a.export, a.scenario, a.eval_seeds, a.motion)
+        ev["eval_wall_s"] = round(time.perf_counter() - t0, 1)
+        print(json.dumps({**ev, "steps": res["steps"], "train_wall_s": res["wall_s"]}))
     return 0
 
 

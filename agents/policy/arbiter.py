@@ -124,6 +124,12 @@ class PolicyArbiter(Arbiter):
         else:
             raise ConfigError(f"policy-v0: {policy!r} is neither a policy network nor a callable")
         self.obs_type, self.mask = str(obs_type), mask
+        meta = self.net.meta if self.net is not None else {}
+        self.normalize = bool(meta.get("normalize_obs", False))  # the env's normalize_obs in training
+        self.repeat = int(meta.get("action_repeat", 1))  # control periods per decision in training
+        if not 1 <= self.repeat <= 1000:
+            raise ConfigError(f"policy-v0: the policy's action_repeat must be 1..1000, got {self.repeat}")
+        self._held: tuple[int, int] = (0, -1)  # (periods since the last decision, that decision)
         self._encoder: ObservationEncoder | None = None
         self._last: dict[str, Any] = {}
 
@@ -147,10 +153,27 @@ class PolicyArbiter(Arbiter):
                     f"policy-v0: the policy was trained with {want[0]} laser beams and {want[1]} sonar "
                     f"transducers; this simulation has {n_laser} and {n_sonar}"
                 )
-            enc = self._encoder = ObservationEncoder(n_laser, n_sonar, obs_type=self.obs_type, action_mask=self.mask)
+            enc = self._encoder = ObservationEncoder(
+                n_laser, n_sonar, obs_type=self.obs_type, action_mask=self.mask, normalize=self.normalize
+            )
         return enc.encode(obs)
 
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self._held = (0, -1)
+
     def decide(self, obs: Observation) -> int:
+        """The policy's choice; a policy trained with ``action_repeat`` k decides every k control periods and
+        holds its choice in between, as the env repeated it."""
+        since, held = self._held
+        if held >= 0 and since < self.repeat:
+            self._held = (since + 1, held)
+            return held
+        choice = self._choose(obs)
+        self._held = (1, choice)
+        return choice
+
+    def _choose(self, obs: Observation) -> int:
         x = self._encode(obs)
         if self.fn is not None:
             choice = int(self.fn(x))

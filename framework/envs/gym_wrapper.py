@@ -6,7 +6,20 @@
 
 Spaces, rewards and infos are the PettingZoo env's for its one agent (see :mod:`.pz_env` and :mod:`.spaces`):
 an episode ends (``terminated``) when the robot passes, and is truncated at the scenario's time limit.
-``reset(options={"start_poses": (x, y, yaw)})`` places the robot.
+``reset(options={"start_poses": (x, y, yaw)})`` places the robot, ``reset(options={"start": ...})`` draws its
+start (:mod:`.starts`).
+
+**Limits.** However the episode's limit is set (the scenario's, ``max_cycles``, ``max_episode_s``, or
+``gymnasium.make(..., max_episode_steps=N)``), the env itself truncates at it and applies the reward's
+truncation part in that step: the spec's ``max_episode_steps`` is read at each ``reset`` and acts as
+``max_cycles`` (Gymnasium's ``TimeLimit`` then truncates at the same step, adding nothing).
+
+**Masks.** :meth:`SingleRobotEnv.action_masks` is the current action mask as booleans (what sb3-contrib's
+``MaskablePPO`` asks for), the same as the observation's ``action_mask``.
+
+**Rendering.** ``metadata["render_modes"]`` lists ``"human"`` only where a display exists (on Linux,
+``DISPLAY`` set), so Gymnasium's ``check_env`` with its defaults, which renders in every listed mode, passes
+headless.
 """
 
 from __future__ import annotations
@@ -14,9 +27,10 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
+import numpy as np
 from gymnasium.utils import EzPickle
 
-from .pz_env import ImmunavParallelEnv
+from .pz_env import ImmunavParallelEnv, render_modes
 
 __all__ = ["SingleRobotEnv", "gym_env"]
 
@@ -34,8 +48,13 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         self._agent = self._env.possible_agents[0]
         self.observation_space = self._env.observation_space(self._agent)
         self.action_space = self._env.action_space(self._agent)
-        self.metadata = {**type(self).metadata, "render_fps": self._env.metadata["render_fps"]}
+        self.metadata = {
+            **type(self).metadata,
+            "render_modes": render_modes(),
+            "render_fps": self._env.metadata["render_fps"],
+        }
         self.render_mode = render_mode
+        self._own_max_cycles = self._env.max_cycles
 
     def __getstate__(self) -> dict[str, Any]:
         """The constructor's arguments (``EzPickle``) and the spec ``gymnasium.make`` gave it."""
@@ -50,8 +69,15 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         """The underlying one-robot PettingZoo env."""
         return self._env
 
+    def action_masks(self) -> np.ndarray:
+        """The behaviours the robot may choose now, as booleans (sb3-contrib's ``MaskablePPO`` interface)."""
+        if self._env.action_type != "behaviour":
+            raise ValueError("action masks are for behaviour actions; this env has action_type='wheels'")
+        return self._env.action_mask_of(self._agent).astype(bool)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self._apply_spec_limit()
         obs, infos = self._env.reset(seed=seed, options=options)
         return obs[self._agent], infos[self._agent]
 
@@ -59,6 +85,12 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         obs, rew, term, trunc, info = self._env.step({self._agent: action})
         a = self._agent
         return obs[a], float(rew[a]), bool(term[a]), bool(trunc[a]), info[a]
+
+    def _apply_spec_limit(self) -> None:
+        """``make(..., max_episode_steps=N)``: the env truncates at N decisions itself, with the penalty."""
+        steps = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
+        own = self._own_max_cycles
+        self._env.max_cycles = own if not steps or steps < 0 else (steps if own is None else min(own, steps))
 
     def render(self):
         return self._env.render()

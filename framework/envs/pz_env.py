@@ -53,8 +53,9 @@ rate.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from collections.abc import Mapping
-from dataclasses import replace
 from typing import Any
 
 import gymnasium
@@ -69,15 +70,26 @@ from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
-from ..runner.simulation import COLLISION_PENALTY_S, FAIL_PENALTY_S, SimConfig, Simulation, antigen_names
+from ..runner.simulation import SimConfig, Simulation, antigen_names
 from ..sim.render import check_render_size, top_down
-from .spaces import FLAT_LAYOUT, ObservationEncoder
+from .options import FINISHED, EnvOptions, action_repeat_for, sim_config
+from .rewards import RewardFunction
+from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours
+from .starts import check_start, door_distance, draw_starts
 
-__all__ = ["ImmunavParallelEnv", "parallel_env", "env", "raw_env", "FLAT_LAYOUT", "FINISHED", "RESET_OPTIONS"]
+__all__ = [
+    "ImmunavParallelEnv",
+    "parallel_env",
+    "env",
+    "raw_env",
+    "render_modes",
+    "FLAT_LAYOUT",
+    "FINISHED",
+    "RESET_OPTIONS",
+]
 
-REWARD_SCALE_S = 1000.0  # rewards are seconds of the paper's L_t + L_c divided by this
-FINISHED = ("remove", "keep")
-RESET_OPTIONS = ("start_poses",)
+REWARD_SCALE_S = 1000.0  # the fitness reward: seconds of the paper's L_t + L_c divided by this
+RESET_OPTIONS = ("start_poses", "start")
 
 
 class ImmunavParallelEnv(ParallelEnv, EzPickle):
@@ -87,7 +99,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         "name": "immunav_v0",
         "render_modes": ["rgb_array", "human"],
         "is_parallelizable": True,
-        "render_fps": 10,  # per instance: the control rate
+        "render_fps": 10,  # per instance: the decision rate
     }
 
     def __init__(
@@ -96,79 +108,64 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         n_robots: int = 4,
         render_mode: str | None = None,
         *,
-        action_type: str = "behaviour",
-        obs_type: str = "flat",
-        action_mask: bool | None = None,
-        finished: str = "remove",
-        max_cycles: int | None = None,
         scenario_options: dict[str, Any] | None = None,
         config: SimConfig | None = None,
         motion: str | None = None,
         render_size: tuple[int, int] = (320, 240),
+        **options: Any,
     ) -> None:
         EzPickle.__init__(
             self,
             scenario,
             n_robots,
             render_mode,
-            action_type=action_type,
-            obs_type=obs_type,
-            action_mask=action_mask,
-            finished=finished,
-            max_cycles=max_cycles,
             scenario_options=scenario_options,
             config=config,
             motion=motion,
             render_size=render_size,
+            **options,
         )
         if render_mode not in (None, "rgb_array", "human"):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
-        if action_type not in ("behaviour", "wheels"):
-            raise ValueError(f"action_type must be 'behaviour' or 'wheels', got {action_type!r}")
-        if finished not in FINISHED:
-            raise ValueError(f"finished must be 'remove' or 'keep', got {finished!r}")
-        if action_mask is None:
-            action_mask = action_type == "behaviour"
-        if action_mask and action_type != "behaviour":
-            raise ValueError("action_mask=True needs action_type='behaviour' (wheel speeds are never masked)")
-        if max_cycles is not None and max_cycles < 1:
-            raise ValueError(f"max_cycles must be >= 1, got {max_cycles}")
         if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
-        self.scenario = scenario if isinstance(scenario, Scenario) else _scenarios().create(scenario, scenario_options)
-        if n_robots > self.scenario.max_robots:
-            raise ScenarioError(
-                f"{type(self.scenario).__name__} holds at most {self.scenario.max_robots} "
-                f"robot(s), asked for {n_robots}"
-            )
-        cfg = config or SimConfig()
-        if motion is not None:
-            cfg = replace(cfg, world=replace(cfg.world, motion=motion))  # type: ignore[arg-type]  # checked by WorldConfig
-        if render_mode == "human":
-            cfg = replace(cfg, world=replace(cfg.world, gui=True))
-        hz = cfg.world.control_hz
-        self.metadata = {**type(self).metadata, "render_fps": int(hz) if float(hz).is_integer() else hz}
+        self.options = _env_options(options)
+        self.scenario = _make_scenario(scenario, scenario_options, int(n_robots))
+        cfg = sim_config(config, motion, gui=render_mode == "human")
+        self.action_repeat = action_repeat_for(self.options, cfg.world.control_hz)
+        hz = cfg.world.control_hz / self.action_repeat
+        self.metadata = {
+            **type(self).metadata,
+            "render_modes": render_modes(),
+            "render_fps": int(hz) if float(hz).is_integer() else hz,
+        }
         self.render_mode = render_mode
         self.render_size = check_render_size(render_size)
-        self.action_type, self.obs_type, self.max_cycles = action_type, obs_type, max_cycles
-        self.action_mask, self.finished = bool(action_mask), finished
+        o = self.options
+        self.action_type, self.obs_type, self.max_cycles = o.action_type, o.obs_type, o.max_cycles
+        self.action_mask, self.finished = bool(o.action_mask), o.finished
+        self.reward_fn = RewardFunction(o.reward, o.weights)
         self.sim = Simulation(self.scenario, int(n_robots), cfg)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self.encoder = ObservationEncoder.for_layout(self.sim.world.layout, obs_type=obs_type, action_mask=action_mask)
-        vmax = cfg.world.robot.max_wheel_speed
+        self._build_spaces()
+        self._seed_rng = np.random.default_rng()
+        self._cycles = 0
+        self._episode: _Episode = _Episode(int(n_robots))
+
+    def _build_spaces(self) -> None:
+        o, cfg = self.options, self.sim.config
+        self.encoder = ObservationEncoder.for_layout(
+            self.sim.world.layout, obs_type=o.obs_type, action_mask=self.action_mask, normalize=o.normalize_obs
+        )
+        vmax = 1.0 if o.normalize_actions else cfg.world.robot.max_wheel_speed
         act_space = (
-            spaces.Discrete(N_BEHAVIOURS) if action_type == "behaviour" else spaces.Box(-vmax, vmax, (2,), np.float32)
+            spaces.Discrete(N_BEHAVIOURS) if o.action_type == "behaviour" else spaces.Box(-vmax, vmax, (2,), np.float32)
         )
         self._obs_spaces = dict.fromkeys(self.possible_agents, self.encoder.space)
         self._act_spaces = dict.fromkeys(self.possible_agents, act_space)
-        n = int(n_robots)
-        self.state_space = spaces.Box(-np.inf, np.inf, (n * 4,), np.float64)
-        self._seed_rng = np.random.default_rng()
-        self._cycles = 0
-        self._seen_collisions = [0] * n
-        self._applied: list[bool | None] = [None] * n
+        self.state_space = spaces.Box(-np.inf, np.inf, (len(self.possible_agents) * 4,), np.float64)
 
     # ------------------------------------------------------------------ spaces
     def observation_space(self, agent: str) -> spaces.Space:
@@ -177,9 +174,22 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def action_space(self, agent: str) -> spaces.Space:
         return self._act_spaces[agent]
 
+    def action_mask_of(self, agent: str) -> np.ndarray:
+        """The behaviours ``agent`` may choose now (int8, 1 = allowed; all ones for a robot that has finished):
+        the same mask as in its observation, whether or not observations carry it."""
+        return allowed_behaviours(self.sim.observations[self._index[agent]])
+
+    @property
+    def time_limit_s(self) -> float:
+        """The episode's limit in simulated seconds: the scenario's (or the config's), ``max_episode_s`` and
+        ``max_cycles`` decisions, whichever is least."""
+        dt = self.sim.config.world.control_dt * self.action_repeat
+        limits = [self.sim.time_limit, self.options.max_episode_s, self.max_cycles and self.max_cycles * dt]
+        return min(x for x in limits if x)
+
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int | None = None, options: dict | None = None):
-        poses = self._reset_options(options)
+        poses, start = self._reset_options(options)
         if seed is not None:
             self._seed_rng = np.random.default_rng(seed)
             episode_seed = int(seed)
@@ -188,10 +198,13 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self.sim.reset(episode_seed)
         if poses is not None:
             self.sim.place(self._checked_poses(poses))
+        elif start is not None:
+            self.sim.place(self._drawn_starts(start, episode_seed))
         self.agents = list(self.possible_agents)
         self._cycles = 0
-        self._seen_collisions = [0] * self.sim.n_robots
-        self._applied = [None] * self.sim.n_robots
+        self._episode = _Episode(self.sim.n_robots)
+        if self.reward_fn.needs_distance:
+            self._episode.distance = [self._door_distance(i) for i in range(self.sim.n_robots)]
         obs = {a: self._observe(self._index[a]) for a in self.agents}
         infos = {a: self._info(self._index[a]) for a in self.agents}
         return obs, infos
@@ -204,55 +217,113 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             raise ValueError(f"actions for agents that are not active: {sorted(unknown)}; active: {self.agents}")
         idx = {a: self._index[a] for a in self.agents}
         moving = set(self.sim.active())  # placeholders (finished="keep") are not
-        given = {idx[a]: act for a, act in actions.items() if act is not None and idx[a] in moving}
-        if self.action_type == "behaviour":
-            beh = {idx[a]: _behaviour(a, act) for a, act in actions.items() if act is not None and idx[a] in moving}
-            self.sim.step(behaviours=beh)
-            self._applied = [i in beh and self.sim.running(i) == beh[i] for i in range(self.sim.n_robots)]
-        else:
-            vmax = self.sim.config.world.robot.max_wheel_speed
-            wheels = {
-                idx[a]: _wheels(a, act, vmax) for a, act in actions.items() if act is not None and idx[a] in moving
-            }
-            self.sim.step(wheels=wheels)
-            self._applied = [i in given for i in range(self.sim.n_robots)]
+        chosen = {idx[a]: act for a, act in actions.items() if act is not None and idx[a] in moving}
+        active_s = self._advance(chosen)
         self._cycles += 1
-        dt = self.sim.config.world.control_dt
-        truncate = self.sim.truncated or (self.max_cycles is not None and self._cycles >= self.max_cycles)
+        truncate = self._truncate_now()
         over = truncate or not self.sim.active()  # the whole episode
         obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in self.agents:
             i = idx[a]
             passed = self.sim.passed(i)
-            r = 0.0
-            if i in moving:
-                st = self.sim.world.robots[i]
-                new = len(st.collisions) - self._seen_collisions[i]
-                self._seen_collisions[i] = len(st.collisions)
-                r = dt + COLLISION_PENALTY_S * new + (FAIL_PENALTY_S if truncate and not passed else 0.0)
-            rewards[a] = -r / REWARD_SCALE_S if r else 0.0
+            parts = self._reward_parts(i, active_s[i], truncate and not passed) if i in moving else {}
+            rewards[a] = RewardFunction.total(parts)
             terms[a] = passed and (over or self.finished == "remove")
             truncs[a] = truncate and not passed
             obs[a] = self._observe(i)
-            infos[a] = self._info(i)
+            infos[a] = {**self._info(i), "reward_parts": parts}
         self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
 
+    def _advance(self, chosen: dict[int, Any]) -> list[float]:
+        """Run one decision: ``action_repeat`` control periods with the chosen actions (fewer if the episode
+        ends first); returns each robot's simulated seconds in the arena during it."""
+        n, dt = self.sim.n_robots, self.sim.config.world.control_dt
+        active_s = [0.0] * n
+        if self.action_type == "behaviour":
+            beh = {i: _behaviour(self.possible_agents[i], act) for i, act in chosen.items()}
+            cmd: dict[str, Any] = {"behaviours": beh}
+        else:
+            vmax = self.sim.config.world.robot.max_wheel_speed
+            scale = vmax if self.options.normalize_actions else 1.0
+            wheels = {i: _wheels(self.possible_agents[i], act, vmax / scale) * scale for i, act in chosen.items()}
+            cmd = {"wheels": wheels}
+        for k in range(self.action_repeat):
+            live = self.sim.active()
+            if not live or (k > 0 and self._truncate_now()):
+                break
+            step_cmd = {key: {i: v for i, v in d.items() if i in live} for key, d in cmd.items()}
+            self.sim.step(**step_cmd)
+            for i in live:
+                active_s[i] += dt
+            if k == 0:
+                self._episode.applied = self._applied_now(chosen, cmd)
+        return active_s
+
+    def _applied_now(self, chosen: dict[int, Any], cmd: dict[str, Any]) -> list[bool | None]:
+        if self.action_type == "behaviour":
+            beh = cmd["behaviours"]
+            return [i in beh and self.sim.running(i) == beh[i] for i in range(self.sim.n_robots)]
+        return [i in chosen for i in range(self.sim.n_robots)]
+
+    def _truncate_now(self) -> bool:
+        o = self.options
+        return (
+            self.sim.truncated
+            or (self.max_cycles is not None and self._cycles >= self.max_cycles)
+            or (o.max_episode_s is not None and self.sim.time >= o.max_episode_s - 1e-9)
+        )
+
+    def _reward_parts(self, i: int, active_s: float, truncated: bool) -> dict[str, float]:
+        st, ep = self.sim.world.robots[i], self._episode
+        new = len(st.collisions) - ep.collisions[i]
+        ep.collisions[i] = len(st.collisions)
+        progress = 0.0
+        if self.reward_fn.needs_distance:
+            d = 0.0 if st.passed_time is not None else self._door_distance(i)
+            progress, ep.distance[i] = ep.distance[i] - d, d
+        return self.reward_fn.parts(
+            time_s=active_s,
+            collisions=new,
+            truncated=truncated,
+            progress_m=progress,
+            passed=st.passed_time is not None,
+            pass_time_s=st.passed_time,
+            time_limit_s=self.time_limit_s,
+        )
+
+    def _door_distance(self, i: int) -> float:
+        """Privileged: the true distance from robot i to the nearest door's centre (the progress reward's)."""
+        assert self.sim.arena is not None
+        x, y, _ = self.sim.world.robots[i].pose
+        return door_distance(self.sim.arena, float(x), float(y))
+
     def close(self) -> None:
         """Release the physics client; safe to call twice."""
         self.sim.close()
 
-    def _reset_options(self, options: dict | None) -> Any:
+    def _reset_options(self, options: dict | None) -> tuple[Any, Any]:
+        """``(start_poses, start)`` of reset's options; ``start`` falls back to the constructor's."""
         if options is None:
-            return None
+            return None, self.options.start
         if not isinstance(options, Mapping):
             raise TypeError(f"reset options must be a dict, got {type(options).__name__}")
         unknown = sorted(map(str, set(options) - set(RESET_OPTIONS)))
         if unknown:  # a warning, not an error: PettingZoo's own API test passes options of its own
             gymnasium.logger.warn(f"reset ignores the unknown option(s) {unknown}; valid: {', '.join(RESET_OPTIONS)}")
-        return options.get("start_poses")
+        if options.get("start_poses") is not None and options.get("start") is not None:
+            raise ValueError("give reset start_poses or start, not both")
+        start = check_start(options["start"]) if "start" in options else self.options.start
+        return options.get("start_poses"), start
+
+    def _drawn_starts(self, start: Any, episode_seed: int) -> np.ndarray:
+        """Start poses for a ``start`` option (:mod:`.starts`), from a stream of the episode's seed of its own."""
+        assert self.sim.arena is not None
+        rng = np.random.default_rng(np.random.SeedSequence(episode_seed, spawn_key=(2**20,)))
+        radius = self.sim.config.world.robot.radius
+        return draw_starts(self.sim.arena, start, rng, self.sim.n_robots, radius, self.scenario.start_clearance)
 
     def _checked_poses(self, poses: Any) -> np.ndarray:
         """``start_poses`` as an (N, 3) array, each robot inside the arena, clear of walls and of each other."""
@@ -302,7 +373,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             "behaviour": int(running) if running is not None else -1,
             "passed": st.passed_time is not None,
             "active": st.active,
-            "action_applied": self._applied[i],
+            "action_applied": self._episode.applied[i],
             "time": self.sim.time,
         }
 
@@ -325,6 +396,41 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             return render_human(self)
 
         return top_down(self.sim.world, *self.render_size)
+
+
+def render_modes() -> list[str]:
+    """The render modes this machine can show: ``rgb_array`` always, ``human`` where there is a display (on
+    Linux, ``DISPLAY`` set), so a checker that renders in every listed mode passes headless."""
+    headless = sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
+    return ["rgb_array"] if headless else ["rgb_array", "human"]
+
+
+class _Episode:
+    """What the env tracks per robot within an episode: collisions already rewarded, the true door distance
+    (progress reward only), whether the last action ran."""
+
+    def __init__(self, n: int) -> None:
+        self.collisions = [0] * n
+        self.distance = [0.0] * n
+        self.applied: list[bool | None] = [None] * n
+
+
+def _env_options(options: dict[str, Any]) -> EnvOptions:
+    """The learner's keyword options as :class:`~.options.EnvOptions`; an unknown one is an error listing all."""
+    valid = [f for f in EnvOptions.__dataclass_fields__ if f != "weights"]
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise TypeError(
+            f"unknown env option(s) {unknown}; valid: scenario_options, config, motion, render_size, {', '.join(valid)}"
+        )
+    return EnvOptions(**options)
+
+
+def _make_scenario(scenario: str | Scenario, scenario_options: dict[str, Any] | None, n: int) -> Scenario:
+    scen = scenario if isinstance(scenario, Scenario) else _scenarios().create(scenario, scenario_options)
+    if n > scen.max_robots:
+        raise ScenarioError(f"{type(scen).__name__} holds at most {scen.max_robots} robot(s), asked for {n}")
+    return scen
 
 
 def _behaviour(agent: str, act: Any) -> int:

@@ -11,6 +11,16 @@ Gymnasium ≥ 1.0 loads no plugins, so the ids exist once ``immunav.framework`` 
 ``import immunav.…`` (the agents and scenarios import the framework), or by Gymnasium itself with the module
 prefix, ``gymnasium.make("immunav.framework:immunav/OneDoor-v0")``, in a fresh interpreter.
 
+**Variants.** Each scenario also gets two ids with other defaults (the paper's ids are unchanged):
+
+- ``immunav/<CamelName>Flat-v<N>``: ``action_mask=False``, so the observation is the flat ``Box`` (array
+  clients and SB3's ``MlpPolicy``; masks through ``env.unwrapped.action_masks()``);
+- ``immunav/<CamelName>RL-v<N>``: the learner's defaults of :data:`RL_DEFAULTS` (the progress reward, episodes
+  of 100 s, normalised flat observations). Every keyword of ``make`` still overrides them.
+
+``immunav/Scenario-v0`` (a scenario given as ``scenario=``) is a deprecated alias of the per-scenario ids: it
+warns once and makes the same env.
+
 Registering reads only the entry points' names: no scenario module is imported until an env is made (the entry
 point is a string) or a spec's ``max_episode_steps`` is first read (the scenario's time limit over the default
 control period; a ``config`` with another time limit or rate needs ``max_episode_steps=`` in ``make`` too).
@@ -28,20 +38,32 @@ from gymnasium.envs.registration import EnvSpec
 from ..plugins.registry import PluginError, Registry, split_id
 from ..plugins.registry import scenarios as _scenarios
 
-__all__ = ["NAMESPACE", "env_id", "env_ids", "register_ids", "ScenarioEnvSpec"]
+__all__ = ["NAMESPACE", "VARIANTS", "RL_DEFAULTS", "env_id", "env_ids", "register_ids", "ScenarioEnvSpec"]
 
 log = logging.getLogger(__name__)
 
 NAMESPACE = "immunav"
 GYM_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:SingleRobotEnv"
+DEPRECATED_ENTRY_POINT = "immunav.framework.envs.registration:deprecated_scenario_env"
+DEPRECATED_ID = f"{NAMESPACE}/Scenario-v0"
+RL_DEFAULTS: dict[str, Any] = {
+    "reward": "progress",
+    "max_episode_s": 100.0,
+    "action_mask": False,
+    "normalize_obs": True,
+}
+VARIANTS: dict[str, dict[str, Any]] = {"": {}, "Flat": {"action_mask": False}, "RL": RL_DEFAULTS}
 PZ_ENTRY_POINTS = {"parallel": "immunav.framework.envs.pz_env:parallel_env", "aec": "immunav.framework.envs.pz_env:env"}
 
 
-def env_id(scenario_id: str) -> str:
-    """The Gymnasium/PettingZoo id of a scenario id: ``"one-door-v0"`` -> ``"immunav/OneDoor-v0"``."""
+def env_id(scenario_id: str, variant: str = "") -> str:
+    """The Gymnasium/PettingZoo id of a scenario id: ``"one-door-v0"`` -> ``"immunav/OneDoor-v0"`` (with
+    ``variant="RL"``: ``"immunav/OneDoorRL-v0"``)."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant must be one of {sorted(VARIANTS)}, got {variant!r}")
     name, version = split_id(scenario_id)
     camel = "".join(part[:1].upper() + part[1:] for part in re.split(r"[-_]+", name) if part)
-    return f"{NAMESPACE}/{camel}-v{version}"
+    return f"{NAMESPACE}/{camel}{variant}-v{version}"
 
 
 def env_ids(registry: Registry | None = None) -> dict[str, str]:
@@ -57,16 +79,23 @@ def env_ids(registry: Registry | None = None) -> dict[str, str]:
     return dict(sorted(out.items()))
 
 
-def _default_steps(scenario_id: str) -> int | None:
-    """The scenario's time limit in decisions at the default control rate (imports the scenario)."""
+def _default_steps(scenario_id: str, kwargs: dict[str, Any] | None = None) -> int | None:
+    """The episode's limit in decisions at the default control rate (imports the scenario): the scenario's
+    time limit, or the spec's ``max_episode_s``, over the decision period (``decision_hz``/``action_repeat``)."""
     from ..runner.simulation import SimConfig
 
+    kwargs = kwargs or {}
     try:
         scen = _scenarios().create(scenario_id)
     except (PluginError, ValueError) as exc:
         log.warning("cannot read the time limit of scenario %r: %s", scenario_id, exc)
         return None
-    return math.ceil(scen.time_limit / SimConfig().world.control_dt - 1e-9)
+    limit = min(scen.time_limit, kwargs.get("max_episode_s") or math.inf)
+    control_dt = SimConfig().world.control_dt
+    period = (
+        1.0 / kwargs["decision_hz"] if kwargs.get("decision_hz") else control_dt * (kwargs.get("action_repeat") or 1)
+    )
+    return math.ceil(limit / period - 1e-9)
 
 
 class ScenarioEnvSpec(EnvSpec):
@@ -82,7 +111,7 @@ class ScenarioEnvSpec(EnvSpec):
     @property
     def max_episode_steps(self) -> int | None:
         if not self._resolved:
-            self._steps, self._resolved = _default_steps(self._scenario_id), True
+            self._steps, self._resolved = _default_steps(self._scenario_id, self.kwargs), True
         return self._steps
 
     @max_episode_steps.setter
@@ -97,15 +126,37 @@ def register_ids(registry: Registry | None = None) -> dict[str, str]:
     import gymnasium
 
     ids = env_ids(registry)
-    for gid, sid in ids.items():
+    for gid, sid in _all_ids(ids).items():
+        kwargs = {"scenario": sid, **VARIANTS[_variant(gid, sid)]}
         old = gymnasium.registry.get(gid)
-        if old is not None and old.entry_point == GYM_ENTRY_POINT and old.kwargs.get("scenario") == sid:
+        if old is not None and old.entry_point == GYM_ENTRY_POINT and old.kwargs == kwargs:
             continue
-        gymnasium.registry[gid] = ScenarioEnvSpec(
-            id=gid, entry_point=GYM_ENTRY_POINT, kwargs={"scenario": sid}, scenario_id=sid
-        )
+        gymnasium.registry[gid] = ScenarioEnvSpec(id=gid, entry_point=GYM_ENTRY_POINT, kwargs=kwargs, scenario_id=sid)
+    if DEPRECATED_ID not in gymnasium.registry:
+        gymnasium.register(DEPRECATED_ID, entry_point=DEPRECATED_ENTRY_POINT, max_episode_steps=None)
     _register_pettingzoo(ids)
     return ids
+
+
+def _all_ids(ids: dict[str, str]) -> dict[str, str]:
+    """``{env id: scenario id}`` of every variant of every scenario."""
+    return {env_id(sid, v): sid for sid in ids.values() for v in VARIANTS}
+
+
+def _variant(gid: str, sid: str) -> str:
+    return next(v for v in VARIANTS if env_id(sid, v) == gid)
+
+
+def deprecated_scenario_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any):
+    """``immunav/Scenario-v0``: deprecated; the per-scenario ids (``immunav/OneDoor-v0`` …) replace it."""
+    from .._deprecation import warn_once
+    from .gym_wrapper import SingleRobotEnv
+
+    warn_once(
+        "immunav/Scenario-v0",
+        f"the Gymnasium id 'immunav/Scenario-v0' is deprecated: use {env_id(scenario)!r} (one id per scenario)",
+    )
+    return SingleRobotEnv(scenario, render_mode, **options)
 
 
 def _register_pettingzoo(ids: dict[str, str]) -> None:
@@ -116,8 +167,9 @@ def _register_pettingzoo(ids: dict[str, str]) -> None:
         return
     registries = {"parallel": pettingzoo.parallel_registry, "aec": pettingzoo.aec_registry}
     for kind, entry in PZ_ENTRY_POINTS.items():
-        for gid, sid in ids.items():
+        for gid, sid in _all_ids(ids).items():
+            kwargs = {"scenario": sid, **VARIANTS[_variant(gid, sid)]}
             old = registries[kind].get(gid)
-            if old is not None and old.entry_point == entry and old.kwargs.get("scenario") == sid:
+            if old is not None and old.entry_point == entry and old.kwargs == kwargs:
                 continue
-            register(kind, gid, entry_point=entry, kwargs={"scenario": sid})
+            register(kind, gid, entry_point=entry, kwargs=kwargs)

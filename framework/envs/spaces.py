@@ -16,6 +16,11 @@ One :class:`ObservationEncoder` serves the PettingZoo/Gymnasium envs and a train
 | 201 | touching something now | 0 / 1 |
 
 (sizes follow the sensor layout; :func:`flat_layout` gives the slices, ``FLAT_LAYOUT`` the default's).
+
+**Normalised observations** (``normalize_obs=True``): every range is divided by a fixed scale, so each value lies
+in [0, 1] (the bearing in [−1, 1]): laser ranges by the laser's maximum range (2 m), sonar ranges by the sonar's
+(1.5 m), the door distance by ``DOOR_MAX_M`` (10 m); flags and the bearing are unchanged. The scales are
+constants of the sensor layout, not running statistics, so one policy sees the same values in every process.
 ``obs_type="dict"``: a ``Dict`` with the same parts under ``laser``, ``sonar``, ``antigens``, ``door`` (the 3 door
 values) and ``contact``.
 
@@ -70,7 +75,7 @@ class ObservationEncoder:
     """The observation space for a sensor layout, and the encoding of framework observations into it.
 
     ``n_laser``/``n_sonar``: beams and transducers; ``laser_max``/``sonar_max``: their ranges (metres), which
-    bound the space only.
+    bound the space, and with ``normalize`` scale the readings to [0, 1].
     """
 
     def __init__(
@@ -82,11 +87,13 @@ class ObservationEncoder:
         action_mask: bool = False,
         laser_max: float = 2.0,
         sonar_max: float = 1.5,
+        normalize: bool = False,
     ) -> None:
         if obs_type not in OBS_TYPES:
             raise ValueError(f"obs_type must be 'flat' or 'dict', got {obs_type!r}")
         self.n_laser, self.n_sonar = int(n_laser), int(n_sonar)
-        self.obs_type, self.action_mask = obs_type, bool(action_mask)
+        self.obs_type, self.action_mask, self.normalize = obs_type, bool(action_mask), bool(normalize)
+        self.scales = {"laser": float(laser_max), "sonar": float(sonar_max), "door": DOOR_MAX_M}
         self.layout = flat_layout(self.n_laser, self.n_sonar)
         self.size = self.layout["contact"].stop
         self.inner_space = self._inner_space(float(laser_max), float(sonar_max))
@@ -102,7 +109,9 @@ class ObservationEncoder:
         )
 
     @classmethod
-    def for_layout(cls, layout: Any, *, obs_type: str = "flat", action_mask: bool = False) -> ObservationEncoder:
+    def for_layout(
+        cls, layout: Any, *, obs_type: str = "flat", action_mask: bool = False, normalize: bool = False
+    ) -> ObservationEncoder:
         """The encoder of a world's :class:`~.sensors.SensorLayout`."""
         return cls(
             layout.laser.beams,
@@ -111,13 +120,16 @@ class ObservationEncoder:
             action_mask=action_mask,
             laser_max=layout.laser.max_range,
             sonar_max=layout.sonar.max_range,
+            normalize=normalize,
         )
 
     def _inner_space(self, laser_max: float, sonar_max: float) -> spaces.Space:
+        if self.normalize:
+            laser_max = sonar_max = 1.0
         laser_hi = np.full(self.n_laser, laser_max, np.float32)
         sonar_hi = np.full(self.n_sonar, sonar_max, np.float32)
         door_lo = np.array([0, -1, 0], np.float32)
-        door_hi = np.array([1, 1, DOOR_MAX_M], np.float32)
+        door_hi = np.array([1, 1, 1.0 if self.normalize else DOOR_MAX_M], np.float32)
         if self.obs_type == "dict":
             return spaces.Dict(
                 {
@@ -141,6 +153,7 @@ class ObservationEncoder:
 
     def _encode(self, o: Observation) -> Any:
         laser, sonar = o.readings.laser, o.readings.sonar
+        sc = self.scales
         if len(laser) != self.n_laser or len(sonar) != self.n_sonar:
             raise ValueError(
                 f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
@@ -149,7 +162,9 @@ class ObservationEncoder:
         door = np.zeros(3, np.float32)
         if o.door is not None:
             bearing, dist = o.door.bearing_distance(o.odom)
-            door[:] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M))
+            door[:] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / (sc["door"] if self.normalize else 1.0))
+        if self.normalize:
+            laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
         if self.obs_type == "dict":
             return {
                 "laser": laser.astype(np.float32),
