@@ -1,30 +1,44 @@
 """immunav's engine: world, robot, sensors, behaviours, door detection, registries and runners.
 
 It imports no concrete arbiter or scenario; those are plugins (``immunav.agents``, ``immunav.scenarios`` and
-third-party packages) found through entry points. Importing it registers one Gymnasium and PettingZoo id per
-installed scenario (``immunav/OneDoor-v0`` …, :mod:`.envs.registration`), reading entry-point names only.
+third-party packages) found through entry points. Every name of ``__all__`` loads on first use (PEP 562), so
+``import immunav.framework`` imports neither the compiled kernels (numba), networkx, Gymnasium nor PettingZoo.
+
+The Gymnasium and PettingZoo ids of every installed scenario (``immunav/OneDoor-v0`` …,
+:mod:`.envs.registration`) are registered as soon as the library is there: at once if Gymnasium (PettingZoo)
+is already imported, otherwise right after it is first imported (a post-import hook on ``sys.meta_path``,
+removed once it has fired), reading entry-point names only.
 """
 
 from __future__ import annotations
 
 import logging as _logging
 from importlib import metadata as _metadata
+from typing import TYPE_CHECKING, Any
 
-from .analysis.graph import analyse as analyse_graph
-from .analysis.graph import build_graph, export_graph
-from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
-from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
-from .nav.door import DoorTracker, TrackedDoor, detect_doors
-from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
-from .plugins.config import ConfigError, make_config
-from .plugins.registry import PluginError, Registry, arbiters, scenarios
-from .plugins.scenario import RoomConfig, Scenario, ScenarioError
-from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
-from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
-from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
-from .sim.robot import RobotSpec
-from .sim.sensors import LaserSpec, Readings, SonarSpec
-from .sim.world import Collision, World, WorldConfig
+from ._hooks import register_ids_when_imported as _register_ids_when_imported
+
+if TYPE_CHECKING:  # the names as mypy and editors see them; at run time they load on first use
+    from .analysis.graph import analyse as analyse_graph
+    from .analysis.graph import build_graph, export_graph
+    from .envs.gym_wrapper import gym_env
+    from .envs.policies import ArbiterPolicy
+    from .envs.pz_env import env, parallel_env
+    from .envs.registration import env_ids
+    from .envs.spaces import ObservationEncoder
+    from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
+    from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
+    from .nav.door import DoorTracker, TrackedDoor, detect_doors
+    from .plugins.arbiter import Arbiter, ArbiterContext, NoConfig, Observation
+    from .plugins.config import ConfigError, make_config
+    from .plugins.registry import PluginError, Registry, arbiters, scenarios
+    from .plugins.scenario import RoomConfig, Scenario, ScenarioError
+    from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
+    from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
+    from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
+    from .sim.robot import RobotSpec
+    from .sim.sensors import LaserSpec, Readings, SonarSpec
+    from .sim.world import Collision, World, WorldConfig
 
 _log = _logging.getLogger(__name__)
 
@@ -92,34 +106,78 @@ __all__ = [
     "env_ids",
 ]
 
-# The PettingZoo and Gymnasium front ends import those libraries; load them on first use only.
-_LAZY = {
-    "parallel_env": ".envs.pz_env",
-    "env": ".envs.pz_env",
-    "gym_env": ".envs.gym_wrapper",
-    "ArbiterPolicy": ".envs.policies",
-    "ObservationEncoder": ".envs.spaces",
-    "env_ids": ".envs.registration",
+_LAZY: dict[str, tuple[str, str]] = {
+    "analyse_graph": (".analysis.graph", "analyse"),
+    "build_graph": (".analysis.graph", "build_graph"),
+    "export_graph": (".analysis.graph", "export_graph"),
+    "N_ANTIGENS": (".nav.antigens", "N_ANTIGENS"),
+    "Antigen": (".nav.antigens", "Antigen"),
+    "AntigenParams": (".nav.antigens", "AntigenParams"),
+    "compute_antigens": (".nav.antigens", "compute_antigens"),
+    "BEHAVIOUR_SETS": (".nav.behaviours", "BEHAVIOUR_SETS"),
+    "N_BEHAVIOURS": (".nav.behaviours", "N_BEHAVIOURS"),
+    "Behaviour": (".nav.behaviours", "Behaviour"),
+    "BehaviourParams": (".nav.behaviours", "BehaviourParams"),
+    "BehaviourRunner": (".nav.behaviours", "BehaviourRunner"),
+    "DoorTracker": (".nav.door", "DoorTracker"),
+    "TrackedDoor": (".nav.door", "TrackedDoor"),
+    "detect_doors": (".nav.door", "detect_doors"),
+    "Arbiter": (".plugins.arbiter", "Arbiter"),
+    "ArbiterContext": (".plugins.arbiter", "ArbiterContext"),
+    "NoConfig": (".plugins.arbiter", "NoConfig"),
+    "Observation": (".plugins.arbiter", "Observation"),
+    "ConfigError": (".plugins.config", "ConfigError"),
+    "make_config": (".plugins.config", "make_config"),
+    "PluginError": (".plugins.registry", "PluginError"),
+    "Registry": (".plugins.registry", "Registry"),
+    "arbiters": (".plugins.registry", "arbiters"),
+    "scenarios": (".plugins.registry", "scenarios"),
+    "RoomConfig": (".plugins.scenario", "RoomConfig"),
+    "Scenario": (".plugins.scenario", "Scenario"),
+    "ScenarioError": (".plugins.scenario", "ScenarioError"),
+    "EpisodeResult": (".runner.episode", "EpisodeResult"),
+    "RunMetrics": (".runner.episode", "RunMetrics"),
+    "RunResult": (".runner.episode", "RunResult"),
+    "run_cycles": (".runner.episode", "run_cycles"),
+    "run_episode": (".runner.episode", "run_episode"),
+    "RobotMetrics": (".runner.simulation", "RobotMetrics"),
+    "SimConfig": (".runner.simulation", "SimConfig"),
+    "Simulation": (".runner.simulation", "Simulation"),
+    "fitness": (".runner.simulation", "fitness"),
+    "Arena": (".sim.geometry", "Arena"),
+    "Box": (".sim.geometry", "Box"),
+    "Cylinder": (".sim.geometry", "Cylinder"),
+    "Rect": (".sim.geometry", "Rect"),
+    "enclosure_walls": (".sim.geometry", "enclosure_walls"),
+    "RobotSpec": (".sim.robot", "RobotSpec"),
+    "LaserSpec": (".sim.sensors", "LaserSpec"),
+    "Readings": (".sim.sensors", "Readings"),
+    "SonarSpec": (".sim.sensors", "SonarSpec"),
+    "Collision": (".sim.world", "Collision"),
+    "World": (".sim.world", "World"),
+    "WorldConfig": (".sim.world", "WorldConfig"),
+    "parallel_env": (".envs.pz_env", "parallel_env"),
+    "env": (".envs.pz_env", "env"),
+    "gym_env": (".envs.gym_wrapper", "gym_env"),
+    "ArbiterPolicy": (".envs.policies", "ArbiterPolicy"),
+    "ObservationEncoder": (".envs.spaces", "ObservationEncoder"),
+    "env_ids": (".envs.registration", "env_ids"),
 }
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     if name in _LAZY:
         import importlib
 
-        return getattr(importlib.import_module(_LAZY[name], __name__), name)
+        module, attr = _LAZY[name]
+        value = getattr(importlib.import_module(module, __name__), attr)
+        globals()[name] = value  # later lookups are plain attribute reads
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _register_env_ids() -> None:
-    """One Gymnasium (and PettingZoo) id per installed scenario, ``immunav/OneDoor-v0`` …: reads entry-point
-    names only, imports no scenario (:mod:`.envs.registration`). A failure is logged, never raised on import."""
-    try:
-        from .envs.registration import register_ids
-
-        register_ids()
-    except Exception as exc:  # a broken third-party distribution must not make the framework unimportable
-        _log.warning("could not register the Gymnasium/PettingZoo ids: %s: %s", type(exc).__name__, exc)
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
 
 
-_register_env_ids()
+_register_ids_when_imported()

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from ..validation import atomic_write
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 __all__ = [
     "build_graph",
@@ -38,6 +40,8 @@ def build_graph(
     paratope: np.ndarray, idiotope: np.ndarray, antibodies: Sequence[str], antigens: Sequence[str], k1: float = 1.0
 ) -> nx.DiGraph:
     """The network of paratope (N × L) and idiotope (N × N) affinities, ``k1`` weighing suppression."""
+    import networkx as nx
+
     P, M = np.asarray(paratope, dtype=float), np.asarray(idiotope, dtype=float)
     n, L = len(antibodies), len(antigens)
     if P.shape != (n, L) or M.shape != (n, n):
@@ -104,18 +108,24 @@ def strengths(G: nx.DiGraph) -> dict[str, dict[str, float]]:
 
 def cycles(G: nx.DiGraph, max_length: int = 4) -> list[list[str]]:
     """Simple cycles among antibodies (antigens have no in-edges), up to ``max_length`` nodes."""
+    import networkx as nx
+
     H = G.subgraph([n for n, k in G.nodes(data="kind") if k == "antibody"])
     return sorted((c for c in nx.simple_cycles(H, length_bound=max_length)), key=lambda c: (len(c), c))
 
 
 def components(G: nx.DiGraph) -> list[list[str]]:
     """Strongly connected components with more than one node, largest first."""
+    import networkx as nx
+
     comps = [sorted(c) for c in nx.strongly_connected_components(G) if len(c) > 1]
     return sorted(comps, key=lambda c: (-len(c), c))
 
 
 def centrality(G: nx.DiGraph) -> dict[str, dict[str, float]]:
     """In/out degree centrality, and betweenness with edge length 1/|weight| (strong links are short)."""
+    import networkx as nx
+
     H = nx.DiGraph()
     H.add_nodes_from(G.nodes)
     H.add_edges_from((u, v, {"length": 1.0 / abs(d["weight"])}) for u, v, d in G.edges(data=True) if d["weight"])
@@ -142,6 +152,8 @@ def analyse(G: nx.DiGraph, top: int = 5) -> dict[str, Any]:
 
 def export_graph(G: nx.DiGraph, path: str | Path) -> Path:
     """Write ``G`` as GraphML (``.graphml``) or GEXF (``.gexf``), chosen by the suffix."""
+    import networkx as nx
+
     path = Path(path)
     if path.suffix not in (".graphml", ".gexf"):
         raise ValueError(f"graph file must end in .graphml or .gexf, got {path.name!r}")

@@ -7,9 +7,12 @@ Each scenario id of the entry-point group ``immunav.scenarios`` (built-in or thi
 installed PettingZoo has a registry) the multi-robot :func:`~.pz_env.parallel_env` and :func:`~.pz_env.env`.
 Keyword arguments of ``make`` pass through to the env.
 
-Gymnasium ≥ 1.0 loads no plugins, so the ids exist once ``immunav.framework`` has been imported: by any
-``import immunav.…`` (the agents and scenarios import the framework), or by Gymnasium itself with the module
-prefix, ``gymnasium.make("immunav.framework:immunav/OneDoor-v0")``, in a fresh interpreter.
+Gymnasium ≥ 1.0 and PettingZoo load no plugins, so the ids exist once ``immunav.framework`` has been imported
+(by any ``import immunav.…``; it registers when Gymnasium/PettingZoo is imported, before or after, without
+importing them itself), or, for Gymnasium, with the module prefix,
+``gymnasium.make("immunav.framework:immunav/OneDoor-v0")``, in a fresh interpreter. PettingZoo has no such
+prefix: ``pettingzoo.make`` finds the ids only after an ``import immunav.framework`` (or any ``immunav``
+module), and PettingZoo offers no way for a package to register itself.
 
 **Variants.** Each scenario also gets two ids with other defaults (the paper's ids are unchanged):
 
@@ -38,7 +41,17 @@ from gymnasium.envs.registration import EnvSpec
 from ..plugins.registry import PluginError, Registry, split_id
 from ..plugins.registry import scenarios as _scenarios
 
-__all__ = ["NAMESPACE", "VARIANTS", "RL_DEFAULTS", "env_id", "env_ids", "register_ids", "ScenarioEnvSpec"]
+__all__ = [
+    "NAMESPACE",
+    "VARIANTS",
+    "RL_DEFAULTS",
+    "env_id",
+    "env_ids",
+    "register_ids",
+    "register_gymnasium",
+    "register_pettingzoo",
+    "ScenarioEnvSpec",
+]
 
 log = logging.getLogger(__name__)
 
@@ -123,9 +136,16 @@ class ScenarioEnvSpec(EnvSpec):
 def register_ids(registry: Registry | None = None) -> dict[str, str]:
     """Register every scenario's env id with Gymnasium and, where it has a registry, PettingZoo; returns
     :func:`env_ids`. Safe to call again (what is already registered for the same scenario is kept)."""
+    ids = env_ids(registry)
+    register_gymnasium(ids)
+    register_pettingzoo(ids)
+    return ids
+
+
+def register_gymnasium(ids: dict[str, str]) -> None:
+    """Put every variant of the scenarios ``ids`` (:func:`env_ids`) in Gymnasium's registry."""
     import gymnasium
 
-    ids = env_ids(registry)
     for gid, sid in _all_ids(ids).items():
         kwargs = {"scenario": sid, **VARIANTS[_variant(gid, sid)]}
         old = gymnasium.registry.get(gid)
@@ -134,8 +154,6 @@ def register_ids(registry: Registry | None = None) -> dict[str, str]:
         gymnasium.registry[gid] = ScenarioEnvSpec(id=gid, entry_point=GYM_ENTRY_POINT, kwargs=kwargs, scenario_id=sid)
     if DEPRECATED_ID not in gymnasium.registry:
         gymnasium.register(DEPRECATED_ID, entry_point=DEPRECATED_ENTRY_POINT, max_episode_steps=None)
-    _register_pettingzoo(ids)
-    return ids
 
 
 def _all_ids(ids: dict[str, str]) -> dict[str, str]:
@@ -159,7 +177,8 @@ def deprecated_scenario_env(scenario: str = "one-door-v0", render_mode: str | No
     return SingleRobotEnv(scenario, render_mode, **options)
 
 
-def _register_pettingzoo(ids: dict[str, str]) -> None:
+def register_pettingzoo(ids: dict[str, str]) -> None:
+    """Put every variant of the scenarios ``ids`` in PettingZoo's registries, where it has them."""
     import pettingzoo
 
     register = getattr(pettingzoo, "register", None)

@@ -31,7 +31,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from ..sim.kernels import antigen_flags
+from ..sim.lazy_kernels import kernels as _k
 from ..sim.sensors import Readings, rear_transducers
 
 __all__ = ["Antigen", "AntigenParams", "N_ANTIGENS", "compute_antigens", "d_mro", "dominant", "make_sectors"]
@@ -98,7 +98,7 @@ def compute_antigens(
     left, centre, right, rear = sectors or make_sectors(readings.laser_angles, readings.sonar.size, params.side_deg)
     lim = d_mro(params, door_distance) + radius
     # One compiled call (framework/kernels.py) for the rules in the table above.
-    return antigen_flags(
+    return _k.antigen_flags(
         readings.laser,
         readings.sonar,
         left.start,

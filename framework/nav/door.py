@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..sim.kernels import door_sightings
+from ..sim.lazy_kernels import kernels as _k
 
 __all__ = [
     "DOOR_TOL",
@@ -122,7 +122,7 @@ def _sightings(ranges, angles, width, tol, jump, margin, bias_k, pose) -> np.nda
     r, a = np.asarray(ranges, dtype=float), np.asarray(angles, dtype=float)
     if r.shape != a.shape or r.ndim != 1:
         raise ValueError(f"ranges and angles must be 1-D and of one length, got shapes {r.shape} and {a.shape}")
-    return door_sightings(r, a, width, tol, jump, margin, bias_k, float(pose[0]), float(pose[1]), float(pose[2]))
+    return _k.door_sightings(r, a, width, tol, jump, margin, bias_k, float(pose[0]), float(pose[1]), float(pose[2]))
 
 
 def _sighting(row: list[float]) -> DoorSighting:

@@ -22,7 +22,7 @@ from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
-from ..sim.kernels import mean_abs_diff
+from ..sim.lazy_kernels import kernels as _k
 from ..sim.world import World, WorldConfig
 
 __all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
@@ -352,7 +352,7 @@ class Simulation:
         full = len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen
         if not full or brain.speed_sum / len(brain.speeds) <= 0.05:  # not driven for the whole window
             return False
-        return mean_abs_diff(brain.scans[-1], brain.scans[0]) < P.stuck_scan_m
+        return _k.mean_abs_diff(brain.scans[-1], brain.scans[0]) < P.stuck_scan_m
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:

@@ -14,8 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from .kernels import clearance_grid as _clearance_grid
-from .kernels import static_clearance
+from .lazy_kernels import kernels as _k
 
 __all__ = [
     "Box",
@@ -142,7 +141,7 @@ class Arena:
 
     def clearance(self, x: float, y: float) -> float:
         """Distance from a point to the nearest solid element (negative inside one)."""
-        return float(static_clearance(float(x), float(y), self._box_array, self._circle_array, 0.0))
+        return float(_k.static_clearance(float(x), float(y), self._box_array, self._circle_array, 0.0))
 
 
 def enclosure_walls(
@@ -214,7 +213,7 @@ def enclosure_walls(
 # ------------------------------------------------------------------------------------------ free space
 def clearance_grid(arena: Arena, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """:meth:`Arena.clearance` at every point of the grid ``xs`` × ``ys``, shape (len(ys), len(xs))."""
-    return _clearance_grid(np.asarray(xs, float), np.asarray(ys, float), arena.box_arrays(), arena.circle_arrays())
+    return _k.clearance_grid(np.asarray(xs, float), np.asarray(ys, float), arena.box_arrays(), arena.circle_arrays())
 
 
 def free_grid(arena: Arena, radius: float, resolution: float = 0.01) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

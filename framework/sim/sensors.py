@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from . import kernels as _k
+from .lazy_kernels import kernels as _k
 
 __all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings", "rear_transducers"]
 

@@ -20,8 +20,8 @@ from typing import Literal
 import numpy as np
 import pybullet as p
 
-from . import kernels as _k
 from .geometry import Arena
+from .lazy_kernels import kernels as _k
 from .physics import Bodies, DisplayError, PhysicsClient
 from .robot import RobotSpec
 from .sensors import LaserSpec, Readings, SensorLayout, SonarSpec
