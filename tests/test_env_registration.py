@@ -73,7 +73,8 @@ def test_ids_follow_the_scenario_ids():
 
 
 def test_a_fresh_interpreter_registers_every_id_and_imports_no_scenario(fresh):
-    assert fresh["ids"] == sorted(IDS)
+    variants = {reg.env_id(sid, v) for sid in IDS.values() for v in reg.VARIANTS}
+    assert fresh["ids"] == sorted(variants | {"immunav/Scenario-v0"})  # the last a deprecated alias
     assert fresh["scenario_modules"] == ["immunav.scenarios.one_door"]
 
 

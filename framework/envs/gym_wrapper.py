@@ -10,9 +10,9 @@ an episode ends (``terminated``) when the robot passes, and is truncated at the 
 start (:mod:`.starts`).
 
 **Limits.** However the episode's limit is set (the scenario's, ``max_cycles``, ``max_episode_s``, or
-``gymnasium.make(..., max_episode_steps=N)``), the env itself truncates at it and applies the reward's
-truncation part in that step: the spec's ``max_episode_steps`` is read at each ``reset`` and acts as
-``max_cycles`` (Gymnasium's ``TimeLimit`` then truncates at the same step, adding nothing).
+``gymnasium.make(..., max_episode_steps=N)``), the step that truncates carries the reward's truncation part:
+the env applies it at its own limits, and the ids' specs add :class:`TruncationPenalty` outside Gymnasium's
+``TimeLimit``, which applies it (once) when ``TimeLimit`` is the one that truncated.
 
 **Masks.** :meth:`SingleRobotEnv.action_masks` is the current action mask as booleans (what sb3-contrib's
 ``MaskablePPO`` asks for), the same as the observation's ``action_mask``.
@@ -32,7 +32,7 @@ from gymnasium.utils import EzPickle
 
 from .pz_env import ImmunavParallelEnv, render_modes
 
-__all__ = ["SingleRobotEnv", "gym_env"]
+__all__ = ["SingleRobotEnv", "TruncationPenalty", "gym_env"]
 
 
 class SingleRobotEnv(gymnasium.Env, EzPickle):
@@ -54,7 +54,6 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
             "render_fps": self._env.metadata["render_fps"],
         }
         self.render_mode = render_mode
-        self._own_max_cycles = self._env.max_cycles
 
     def __getstate__(self) -> dict[str, Any]:
         """The constructor's arguments (``EzPickle``) and the spec ``gymnasium.make`` gave it."""
@@ -77,7 +76,6 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        self._apply_spec_limit()
         obs, infos = self._env.reset(seed=seed, options=options)
         return obs[self._agent], infos[self._agent]
 
@@ -86,17 +84,31 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         a = self._agent
         return obs[a], float(rew[a]), bool(term[a]), bool(trunc[a]), info[a]
 
-    def _apply_spec_limit(self) -> None:
-        """``make(..., max_episode_steps=N)``: the env truncates at N decisions itself, with the penalty."""
-        steps = getattr(self.spec, "max_episode_steps", None) if self.spec is not None else None
-        own = self._own_max_cycles
-        self._env.max_cycles = own if not steps or steps < 0 else (steps if own is None else min(own, steps))
-
     def render(self):
         return self._env.render()
 
     def close(self) -> None:
         self._env.close()
+
+
+class TruncationPenalty(gymnasium.Wrapper, gymnasium.utils.RecordConstructorArgs):
+    """Adds the reward's truncation part to a step that a wrapper inside (Gymnasium's ``TimeLimit``) truncated
+    and the env did not: the penalty is then the same however the limit was set. The ids' specs put it outside
+    ``TimeLimit``; it changes nothing else."""
+
+    def __init__(self, env: gymnasium.Env) -> None:
+        gymnasium.utils.RecordConstructorArgs.__init__(self)
+        super().__init__(env)
+
+    def step(self, action):
+        obs, reward, term, trunc, info = self.env.step(action)
+        parts = info.get("reward_parts")
+        if trunc and not term and parts is not None and not parts.get("truncation"):
+            weight = self.env.unwrapped.parallel.reward_fn.weights["truncation"]  # type: ignore[attr-defined]
+            if weight:
+                info = {**info, "reward_parts": {**parts, "truncation": weight}}
+                reward = float(reward) + weight
+        return obs, reward, term, trunc, info
 
 
 def gym_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> SingleRobotEnv:

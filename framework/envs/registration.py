@@ -57,6 +57,8 @@ log = logging.getLogger(__name__)
 
 NAMESPACE = "immunav"
 GYM_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:SingleRobotEnv"
+PENALTY_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:TruncationPenalty"
+PENALTY: Any = None  # the WrapperSpec, made when Gymnasium is there
 DEPRECATED_ENTRY_POINT = "immunav.framework.envs.registration:deprecated_scenario_env"
 DEPRECATED_ID = f"{NAMESPACE}/Scenario-v0"
 RL_DEFAULTS: dict[str, Any] = {
@@ -145,13 +147,18 @@ def register_ids(registry: Registry | None = None) -> dict[str, str]:
 def register_gymnasium(ids: dict[str, str]) -> None:
     """Put every variant of the scenarios ``ids`` (:func:`env_ids`) in Gymnasium's registry."""
     import gymnasium
+    from gymnasium.envs.registration import WrapperSpec
 
+    global PENALTY
+    PENALTY = WrapperSpec("TruncationPenalty", PENALTY_ENTRY_POINT, {})
     for gid, sid in _all_ids(ids).items():
         kwargs = {"scenario": sid, **VARIANTS[_variant(gid, sid)]}
         old = gymnasium.registry.get(gid)
         if old is not None and old.entry_point == GYM_ENTRY_POINT and old.kwargs == kwargs:
             continue
-        gymnasium.registry[gid] = ScenarioEnvSpec(id=gid, entry_point=GYM_ENTRY_POINT, kwargs=kwargs, scenario_id=sid)
+        gymnasium.registry[gid] = ScenarioEnvSpec(
+            id=gid, entry_point=GYM_ENTRY_POINT, kwargs=kwargs, scenario_id=sid, additional_wrappers=(PENALTY,)
+        )
     if DEPRECATED_ID not in gymnasium.registry:
         gymnasium.register(DEPRECATED_ID, entry_point=DEPRECATED_ENTRY_POINT, max_episode_steps=None)
 

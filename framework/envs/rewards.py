@@ -98,7 +98,7 @@ class RewardFunction:
             "pass": float(passed),
             "success": 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if passed and pass_time_s is not None else 0.0,
         }
-        return {k: self.weights[k] * raw[k] for k in self._used}
+        return {k: self.weights[k] * raw[k] + 0.0 for k in self._used}  # + 0.0: no -0.0 parts
 
     @staticmethod
     def total(parts: Mapping[str, float]) -> float:
