@@ -46,7 +46,7 @@ class _Loader(importlib.abc.Loader):
         return self.inner.create_module(spec)
 
     def exec_module(self, module: ModuleType) -> None:
-        self.inner.exec_module(module)  # type: ignore[attr-defined]
+        self.inner.exec_module(module)
         self.after()
 
     def __getattr__(self, name: str) -> Any:  # get_resource_reader, is_package, ... as the inner loader's

@@ -123,7 +123,7 @@ def test_a_policy_with_action_repeat_and_normalised_observations_plays_as_in_the
     while True:
         a = int(np.argmax(net.logits(obs)))
         chosen.extend([a] * 5)
-        obs, _, term, trunc, info = env.step(a)
+        obs, _, term, trunc, _info = env.step(a)
         if term or trunc:
             break
     pose_env = env.unwrapped.parallel.sim.world.robots[0].pose.copy()

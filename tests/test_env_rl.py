@@ -21,11 +21,11 @@ KIN = {"motion": "kinematic"}
 
 
 def _rollout(env, seed: int, steps: int, rng: np.random.Generator):
-    obs, _ = env.reset(seed=seed)
+    env.reset(seed=seed)
     out = []
     for _ in range(steps):
         mask = env.unwrapped.action_masks().astype(np.int8)
-        obs, r, term, trunc, info = env.step(int(rng.choice(np.flatnonzero(mask))))
+        _obs, r, term, trunc, info = env.step(int(rng.choice(np.flatnonzero(mask))))
         out.append((r, info, term, trunc))
         if term or trunc:
             break
@@ -54,7 +54,7 @@ def test_progress_is_the_decrease_of_the_true_door_distance_and_a_pass_pays_the_
     d0 = door_distance(sim.arena, *sim.world.robots[0].pose[:2])
     total_progress, passed = 0.0, False
     for _ in range(200):
-        _, r, term, trunc, info = env.step(3)  # forward
+        _, _r, term, _trunc, info = env.step(3)  # forward
         total_progress += info["reward_parts"].get("progress", 0.0)
         if term:
             passed = True

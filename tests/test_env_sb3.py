@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed (pip install 'immunav[rl]')")
 
-from stable_baselines3 import PPO  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
 
-from immunav.framework.envs import SB3VecEnv, make_sb3_vec  # noqa: E402
+from immunav.framework.envs import SB3VecEnv, make_sb3_vec
 
 SHORT = {"n_steps": 256, "batch_size": 128, "n_epochs": 2, "device": "cpu", "seed": 0}
 KW = {"motion": "kinematic", "max_episode_s": 15.0}

@@ -42,7 +42,7 @@ def _unbatch(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
 class SB3VecEnv(VecEnv):
     """A Gymnasium vector env with same-step autoreset as an SB3 ``VecEnv``."""
 
-    def __init__(self, venv: gymnasium.vector.VectorEnv) -> None:
+    def __init__(self, venv: Any) -> None:  # a gymnasium.vector.VectorEnv (SyncVectorEnv, AsyncVectorEnv)
         if venv.metadata.get("autoreset_mode") != AutoresetMode.SAME_STEP:
             raise ValueError(
                 "SB3 needs same-step autoreset: make the vector env with "
