@@ -134,3 +134,22 @@ def test_a_policy_with_action_repeat_and_normalised_observations_plays_as_in_the
     played = [b[0] for b in res.behaviours]
     assert played == chosen[: len(played)]
     assert np.allclose(res.trajectory[-1, 0], pose_env)
+
+
+def test_a_first_compile_is_announced_once_and_leaves_numbas_own_dispatcher(monkeypatch, caplog):
+    import logging
+
+    from immunav.framework.sim import kernels as compiled
+    from immunav.framework.sim import lazy_kernels
+
+    monkeypatch.setattr(lazy_kernels, "_cached", lambda d: False)  # as on a new install
+    monkeypatch.setattr(lazy_kernels._Kernels, "_announced", False)
+    k = lazy_kernels._Kernels()
+    with caplog.at_level(logging.INFO, logger=lazy_kernels.__name__):
+        a = np.arange(3.0)
+        assert k.mean_abs_diff(a, a + 1.0) == 1.0
+        assert k.mean_abs_diff(a, a) == 0.0
+        assert k.door_candidates is not compiled.door_candidates  # still to be called once: announced then
+    warned = [r for r in caplog.records if r.levelno == logging.WARNING]
+    assert len(warned) == 1 and "compiling the simulation's kernels" in warned[0].getMessage()
+    assert k.mean_abs_diff is compiled.mean_abs_diff  # after its first call: the dispatcher itself

@@ -26,18 +26,22 @@ A robot that passes the door leaves the arena; what it becomes in the API is ``f
 (:class:`~.behaviours.Behaviour`) under the same pre-emption rule as any arbiter, so every arbiter is also a
 policy (:class:`~.policies.ArbiterPolicy`); an action must be an integer (a Python or NumPy int, or a
 one-element integer array): ``3.7``, ``"3"`` or ``True`` is a ``ValueError``, not behaviour 3 or 1.
-``action_type="wheels"``: ``Box(-8, 8, (2,))``, the left and right wheel speeds in rad/s; values beyond ±8
-(±inf included) are clipped to ±8, NaN is a ``ValueError`` (it would otherwise pass the clip and corrupt the
-state).
+``action_type="wheels"``: ``Box(-8, 8, (2,))``, the left and right wheel speeds in rad/s (with
+``normalize_actions=True``: ``Box(-1, 1, (2,))``, times the top speed); values beyond the bounds (±inf
+included) are clipped, NaN is a ``ValueError`` (it would otherwise pass the clip and corrupt the state).
 
 **Observations** (:mod:`.spaces`): ``obs_type="flat"`` (default) or ``"dict"``; with ``action_mask=True`` (the
 default for behaviour actions) each is ``{"observation": ..., "action_mask": ...}``, the mask allowing only the
-running behaviour while it cannot be pre-empted.
+running behaviour while it cannot be pre-empted; ``normalize_obs=True`` scales every range to [0, 1].
 
-**Rewards** come from the paper's fitness L_f = 1/(L_t + L_c). Per step, every active robot gets
-−Δt/1000 (Δt = 0.1 s), −0.5 for each new collision (the paper's 500 s), and, when the episode is truncated
-before it passed, −0.8 (the 800 s failure penalty). A robot's episode return is therefore
-−(L_t + L_c)/1000 = −1/(1000·L_f), which ranks runs exactly as L_f does.
+**Rewards** (:mod:`.rewards`): ``reward="fitness"`` (default, the paper's eq. 1: a robot's return is
+−(L_t + L_c)/1000 = −1/(1000·L_f), which ranks runs as L_f does), ``"progress"`` (dense; uses the true distance
+to the door, privileged information) or ``"success"`` (MiniGrid-style, in [0, 1]); ``reward_weights`` replaces
+any weight; ``infos[agent]["reward_parts"]`` holds the weighted parts of the step, which sum to the reward.
+
+**Episodes** (:mod:`.options`): ``decision_hz`` or ``action_repeat`` (control periods per decision),
+``max_cycles`` (decisions) and ``max_episode_s`` (simulated seconds) truncate with the reward's truncation part,
+as the scenario's limit does; ``start`` (:mod:`.starts`) draws the starts for a curriculum.
 
 **infos** per agent: ``collisions`` (so far), ``antigens`` (names present), ``behaviour`` (running, or -1),
 ``passed``, ``active`` (still in the arena), ``action_applied`` (whether the action of the last step ran: False
@@ -45,9 +49,10 @@ when none was given, when the running behaviour could not be pre-empted, or for 
 ``reset``), ``time``.
 
 **reset** ``options``: ``{"start_poses": poses}`` places the robots at ``poses`` (one ``(x, y, yaw)`` per
-robot, in ``possible_agents`` order, or a dict by agent) instead of the seeded starts; the seed still fixes the
-arena and the noise (any other option is ignored with a warning). ``metadata["render_fps"]`` is the control
-rate.
+robot, in ``possible_agents`` order, or a dict by agent) instead of the seeded starts; ``{"start": ...}`` draws
+them by a start option for this episode; the seed still fixes the arena and the noise (any other option is
+ignored with a warning). ``metadata["render_fps"]`` is the decision rate. :meth:`ImmunavParallelEnv.action_mask_of`
+is an agent's current action mask, whether or not the observations carry it.
 """
 
 from __future__ import annotations
