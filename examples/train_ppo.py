@@ -164,8 +164,6 @@ def run(
     model.learn(total_timesteps=steps, callback=counter)
     wall = time.perf_counter() - t0
     probe = parallel_env(scenario, n_robots=1, **{**RL_DEFAULTS, **kwargs})  # what the policy sees
-    enc, cfg, repeat = probe.encoder, probe.sim.config, probe.action_repeat
-    probe.close()
     result = {
         "via": via,
         "scenario": scenario,
@@ -178,7 +176,7 @@ def run(
         "train_seeds_from": TRAIN_SEED_BASE + 1000 * seed,
         "episodes_passed": counter.passed,
         "episodes_truncated": counter.truncated,
-        "simulated_robot_s": round(model.num_timesteps * cfg.world.control_dt * repeat, 1),
+        "simulated_robot_s": round(model.num_timesteps * probe.sim.config.world.control_dt * probe.action_repeat, 1),
         "wall_s": round(wall, 1),
         "ppo": {k: v for k, v in params.items() if k not in ("verbose", "device")},
         "curve": counter.curve,
@@ -189,20 +187,27 @@ def run(
         model.save(out)
         result["out"] = out
     if export:
-        MlpPolicy.from_sb3(
-            model,
-            obs_type=enc.obs_type,
-            action_mask=enc.action_mask,
-            normalize_obs=enc.normalize,
-            action_repeat=repeat,
-            n_laser=enc.n_laser,
-            n_sonar=enc.n_sonar,
-            behaviour_set=cfg.behaviour_set,
-            training={k: v for k, v in result.items() if k not in ("out", "curve")},
-        ).save(export)
+        _export(model, probe, export, {k: v for k, v in result.items() if k not in ("out", "curve")})
         result["export"] = export
+    probe.close()
     venv.close()
     return result
+
+
+def _export(model: PPO, probe: Any, path: str, training: dict[str, Any]) -> None:
+    """The actor as a ``policy-v0`` file, with what it saw in training (observation, decision period)."""
+    enc = probe.encoder
+    MlpPolicy.from_sb3(
+        model,
+        obs_type=enc.obs_type,
+        action_mask=enc.action_mask,
+        normalize_obs=enc.normalize,
+        action_repeat=probe.action_repeat,
+        n_laser=enc.n_laser,
+        n_sonar=enc.n_sonar,
+        behaviour_set=probe.sim.config.behaviour_set,
+        training=training,
+    ).save(path)
 
 
 def plot_curve(curve: list[dict[str, int]], path: str, title: str) -> None:

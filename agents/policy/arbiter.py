@@ -8,7 +8,7 @@ the same laser, sonar, antigens, door and contact values, the same action mask),
 Options:
 
 - ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``examples/train_ppo.py``; its
-  budget and provenance are in the file's ``meta`` and in docs/idiotypic.md); a ``.npz`` exported by
+  budget and provenance are in the file's ``meta`` and in docs/envs.md); a ``.npz`` exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
   whose actor is copied into numpy at load.
 - ``algo``: the SB3 class of a ``.zip`` (default ``PPO``).
