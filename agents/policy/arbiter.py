@@ -14,6 +14,8 @@ Options:
 - ``algo``: the SB3 class of a ``.zip`` (default ``PPO``).
 - ``policy``: instead of a model, ``"module:attr"``, a callable taking the observation and returning a behaviour
   index; ``obs_type`` and ``action_mask`` say which observation it takes (a model's file says it itself).
+- ``normalize_obs``: whether the policy takes normalised observations (the envs' ``normalize_obs``), for a
+  callable or an SB3 ``.zip``, which does not record it (an exported ``.npz`` does, and its record wins).
 - ``deterministic``: the most probable behaviour (default); false: sample from the policy's distribution with
   the arbiter's seeded generator (so one seed still gives one episode).
 
@@ -47,6 +49,7 @@ class PolicyConfig:
     policy: str = ""
     obs_type: Literal["flat", "dict"] = "flat"
     action_mask: bool = True
+    normalize_obs: bool = False
     deterministic: bool = True
 
     def __post_init__(self) -> None:
@@ -125,10 +128,11 @@ class PolicyArbiter(Arbiter):
             raise ConfigError(f"policy-v0: {policy!r} is neither a policy network nor a callable")
         self.obs_type, self.mask = str(obs_type), mask
         meta = self.net.meta if self.net is not None else {}
-        self.normalize = bool(meta.get("normalize_obs", False))  # the env's normalize_obs in training
-        self.repeat = int(meta.get("action_repeat", 1))  # control periods per decision in training
-        if not 1 <= self.repeat <= 1000:
-            raise ConfigError(f"policy-v0: the policy's action_repeat must be 1..1000, got {self.repeat}")
+        self.normalize = bool(meta.get("normalize_obs", cfg.normalize_obs))  # the env's normalize_obs in training
+        repeat = meta.get("action_repeat", 1)  # control periods per decision in training
+        if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= 1000:
+            raise ConfigError(f"policy-v0: the policy's action_repeat must be a whole number 1..1000, got {repeat!r}")
+        self.repeat = repeat
         self._held: tuple[int, int] = (0, -1)  # (periods since the last decision, that decision)
         self._encoder: ObservationEncoder | None = None
         self._last: dict[str, Any] = {}
