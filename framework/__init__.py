@@ -16,7 +16,7 @@ import logging as _logging
 from importlib import metadata as _metadata
 from typing import TYPE_CHECKING, Any
 
-from ._hooks import register_ids_when_imported as _register_ids_when_imported
+from .envs._hooks import register_ids_when_imported as _register_ids_when_imported
 
 if TYPE_CHECKING:  # the names as mypy and editors see them; at run time they load on first use
     from .analysis.graph import analyse as analyse_graph

@@ -119,7 +119,7 @@ def gym_env(scenario: str = "one-door-v0", render_mode: str | None = None, **opt
 def register_envs() -> None:
     """Deprecated: every scenario's ids are registered when ``immunav.framework`` is imported
     (:mod:`.registration`); this registers them again and warns once."""
-    from .._deprecation import warn_once
+    from ._deprecation import warn_once
     from .registration import register_ids
 
     warn_once("register_envs", "register_envs() is deprecated: the ids are registered on import of immunav.framework")

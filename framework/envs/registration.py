@@ -174,7 +174,7 @@ def _variant(gid: str, sid: str) -> str:
 
 def deprecated_scenario_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any):
     """``immunav/Scenario-v0``: deprecated; the per-scenario ids (``immunav/OneDoor-v0`` …) replace it."""
-    from .._deprecation import warn_once
+    from ._deprecation import warn_once
     from .gym_wrapper import SingleRobotEnv
 
     warn_once(

@@ -1,14 +1,19 @@
-"""Register the env ids with Gymnasium and PettingZoo without importing either on ``import immunav.framework``.
+"""Register the env ids with Gymnasium and PettingZoo without importing either on ``import immunav.framework``;
+keep the deprecated module paths importable.
 
 Gymnasium ≥ 1.0 and PettingZoo load no plugins, so the ids must be put in their registries by us; importing
 the two libraries costs more than the rest of the framework's import. So: a library already imported gets the
 ids at once; otherwise a finder on ``sys.meta_path`` waits for its import, lets the library's own loader run,
 then registers (and removes itself). ``gymnasium.make("immunav/OneDoor-v0")`` after ``import immunav.framework``
 therefore works whichever is imported first. A failure is logged, never raised into the user's import.
+
+The deprecated paths of :data:`DEPRECATED_PATHS` (``immunav.framework.pz_env`` …) are found by another finder
+that hands back the module at the new path, warning once: the tree keeps no legacy files.
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.abc
 import importlib.machinery
 import logging
@@ -17,16 +22,20 @@ from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any
 
-__all__ = ["register_ids_when_imported"]
+__all__ = ["register_ids_when_imported", "DEPRECATED_PATHS"]
 
 log = logging.getLogger(__name__)
 
 _LIBRARIES = ("gymnasium", "pettingzoo")
+DEPRECATED_PATHS = {
+    "immunav.framework.pz_env": "immunav.framework.envs.pz_env",
+    "immunav.framework.gym_wrapper": "immunav.framework.envs.gym_wrapper",
+}
 
 
 def _register(library: str) -> None:
     try:
-        from .envs import registration
+        from . import registration
 
         if library == "gymnasium":
             registration.register_gymnasium(registration.env_ids())
@@ -77,8 +86,35 @@ class _Finder(importlib.abc.MetaPathFinder):
         return spec
 
 
+class _AliasLoader(importlib.abc.Loader):
+    """Loads a deprecated path as the module at its new path (the same module object), warning once."""
+
+    def __init__(self, old: str, new: str) -> None:
+        self.old, self.new = old, new
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType:
+        from ._deprecation import warn_once
+
+        warn_once(self.old, f"{self.old} is deprecated: import {self.new} (the same names)", stacklevel=8)
+        return importlib.import_module(self.new)
+
+    def exec_module(self, module: ModuleType) -> None:
+        """Nothing: the module at the new path is already executed."""
+
+
+class _DeprecatedPaths(importlib.abc.MetaPathFinder):
+    def find_spec(
+        self, fullname: str, path: Sequence[str] | None, target: ModuleType | None = None
+    ) -> importlib.machinery.ModuleSpec | None:
+        new = DEPRECATED_PATHS.get(fullname)
+        return None if new is None else importlib.machinery.ModuleSpec(fullname, _AliasLoader(fullname, new))
+
+
 def register_ids_when_imported() -> None:
-    """Register now in each library already imported; hook the import of the others."""
+    """Register now in each library already imported; hook the import of the others (and the deprecated
+    module paths)."""
+    if not any(isinstance(f, _DeprecatedPaths) for f in sys.meta_path):
+        sys.meta_path.append(_DeprecatedPaths())
     for lib in _LIBRARIES:
         if lib in sys.modules:
             _register(lib)
