@@ -118,7 +118,15 @@ def test_the_shipped_policy_says_how_it_was_trained():
     arb = arbiters().create("policy")
     training = arb.net.meta["training"]
     assert training["steps"] > 0 and training["wall_s"] > 0 and training["simulated_robot_s"] > 0
-    assert arb.net.n_inputs == 12 + 202
+    assert arb.net.n_inputs == 202  # the RL id's flat observation, no mask
+    assert arb.net.meta["normalize_obs"] is True and arb.net.meta["action_mask"] is False
+    assert training["train_seeds_from"] >= 1000 and training["env_options"]["reward"] == "progress"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_shipped_policy_passes_the_door_without_collision(seed):
+    res = run_episode(scenarios().create("one-door-v0"), arbiters().create("policy"), seed, SimConfig(time_limit=60.0))
+    assert res.metrics.passed and res.metrics.collisions == 0 and res.metrics.time_s < 30
 
 
 def test_immunav_run_plays_a_policy_file(tmp_path, capsys):
