@@ -8,12 +8,14 @@ the same laser, sonar, antigens, door and contact values, the same action mask),
 Options:
 
 - ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``examples/train_ppo.py``; its
-  budget and provenance are in the file's ``meta`` and in docs/idiotypic.md); a ``.npz`` exported by
+  budget and provenance are in the file's ``meta`` and in docs/envs.md); a ``.npz`` exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
   whose actor is copied into numpy at load.
 - ``algo``: the SB3 class of a ``.zip`` (default ``PPO``).
 - ``policy``: instead of a model, ``"module:attr"``, a callable taking the observation and returning a behaviour
   index; ``obs_type`` and ``action_mask`` say which observation it takes (a model's file says it itself).
+- ``normalize_obs``: whether the policy takes normalised observations (the envs' ``normalize_obs``), for a
+  callable or an SB3 ``.zip``, which does not record it (an exported ``.npz`` does, and its record wins).
 - ``deterministic``: the most probable behaviour (default); false: sample from the policy's distribution with
   the arbiter's seeded generator (so one seed still gives one episode).
 
@@ -47,6 +49,7 @@ class PolicyConfig:
     policy: str = ""
     obs_type: Literal["flat", "dict"] = "flat"
     action_mask: bool = True
+    normalize_obs: bool = False
     deterministic: bool = True
 
     def __post_init__(self) -> None:
@@ -124,6 +127,13 @@ class PolicyArbiter(Arbiter):
         else:
             raise ConfigError(f"policy-v0: {policy!r} is neither a policy network nor a callable")
         self.obs_type, self.mask = str(obs_type), mask
+        meta = self.net.meta if self.net is not None else {}
+        self.normalize = bool(meta.get("normalize_obs", cfg.normalize_obs))  # the env's normalize_obs in training
+        repeat = meta.get("action_repeat", 1)  # control periods per decision in training
+        if isinstance(repeat, bool) or not isinstance(repeat, int) or not 1 <= repeat <= 1000:
+            raise ConfigError(f"policy-v0: the policy's action_repeat must be a whole number 1..1000, got {repeat!r}")
+        self.repeat = repeat
+        self._held: tuple[int, int] = (0, -1)  # (periods since the last decision, that decision)
         self._encoder: ObservationEncoder | None = None
         self._last: dict[str, Any] = {}
 
@@ -147,10 +157,27 @@ class PolicyArbiter(Arbiter):
                     f"policy-v0: the policy was trained with {want[0]} laser beams and {want[1]} sonar "
                     f"transducers; this simulation has {n_laser} and {n_sonar}"
                 )
-            enc = self._encoder = ObservationEncoder(n_laser, n_sonar, obs_type=self.obs_type, action_mask=self.mask)
+            enc = self._encoder = ObservationEncoder(
+                n_laser, n_sonar, obs_type=self.obs_type, action_mask=self.mask, normalize=self.normalize
+            )
         return enc.encode(obs)
 
+    def reset(self, rng: np.random.Generator) -> None:
+        super().reset(rng)
+        self._held = (0, -1)
+
     def decide(self, obs: Observation) -> int:
+        """The policy's choice; a policy trained with ``action_repeat`` k decides every k control periods and
+        holds its choice in between, as the env repeated it."""
+        since, held = self._held
+        if held >= 0 and since < self.repeat:
+            self._held = (since + 1, held)
+            return held
+        choice = self._choose(obs)
+        self._held = (1, choice)
+        return choice
+
+    def _choose(self, obs: Observation) -> int:
         x = self._encode(obs)
         if self.fn is not None:
             choice = int(self.fn(x))
