@@ -59,10 +59,10 @@ class Swarm(Scenario):
     time_limit = 1000.0
 
     @property
-    def max_robots(self) -> int:  # type: ignore[override]
+    def max_robots(self) -> int:
         """64 in the default enclosure; the same density in another (start region's area), at most 256."""
         c = self.config
-        return max(1, min(MAX_ROBOTS, int(round(c.width * (c.depth * 2 / 3) * _PER_M2 + 1e-9))))
+        return max(1, min(MAX_ROBOTS, round(c.width * (c.depth * 2 / 3) * _PER_M2 + 1e-9)))
 
     def door_offsets(self) -> list[float]:
         """The doors' centres along the north wall (x, metres): evenly spread, the wall cut in ``doors + 1``."""
