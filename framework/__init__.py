@@ -12,6 +12,7 @@ from importlib import metadata as _metadata
 
 from .analysis.graph import analyse as analyse_graph
 from .analysis.graph import build_graph, export_graph
+from .errors import DataError, ImmunavError, InputError, PluginFailure
 from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
 from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
 from .nav.door import DoorTracker, TrackedDoor, detect_doors
@@ -47,6 +48,10 @@ __all__ = [
     "Box",
     "Collision",
     "ConfigError",
+    "DataError",
+    "ImmunavError",
+    "InputError",
+    "PluginFailure",
     "Cylinder",
     "DoorTracker",
     "EpisodeResult",

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import PluginFailure
 from .nav.behaviours import N_BEHAVIOURS
 from .plugins.arbiter import Arbiter
 from .plugins.config import ConfigError, make_config
@@ -34,7 +35,7 @@ from .sim.world import WorldConfig
 __all__ = ["ConformanceError", "check_arbiter", "check_scenario"]
 
 
-class ConformanceError(AssertionError):
+class ConformanceError(PluginFailure, AssertionError):
     """A plugin that breaks the arbiter or scenario contract."""
 
 

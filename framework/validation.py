@@ -11,7 +11,7 @@
   :class:`InputError` naming the file; a device or FIFO (``/dev/stdout``) is written directly.
 
 Every error is an :class:`InputError` (a ``ValueError``), which the command line reports as one line, exit 2.
-This module imports nothing of immunav, so every layer may use it.
+This module imports only :mod:`.errors`, so every layer may use it.
 """
 
 from __future__ import annotations
@@ -24,6 +24,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
+
+from .errors import InputError
 
 __all__ = [
     "InputError",
@@ -44,10 +46,6 @@ __all__ = [
 MAX_SEED = 2**63 - 1  # the largest seed: an SQLite INTEGER, a NumPy int64
 MAX_JSON_BYTES = 16 * 1024 * 1024  # a mapping file is a few kB
 MAX_JSON_DEPTH = 64  # nesting of arrays and objects; the formats read here need 4
-
-
-class InputError(ValueError):
-    """Something a user gave (an option, a file, a value) that cannot be used; the message says what is allowed."""
 
 
 def describe(value: Any, limit: int = 60) -> str:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from immunav.framework import ConfigError, scenarios
-from immunav.framework.batch.jobs import plan_jobs, run_job
+from immunav.framework.batch import plan_jobs, run_job
 from immunav.framework.cli import main
 from immunav.framework.plugins.scenario import impassable
 from immunav.framework.plugins.scenario_file import (

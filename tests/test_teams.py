@@ -8,7 +8,7 @@ import json
 import pytest
 
 from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, run_cycles, run_episode, scenarios
-from immunav.framework.batch.jobs import plan_jobs, run_job
+from immunav.framework.batch import plan_jobs, run_job
 from immunav.framework.cli import main
 from immunav.framework.runner.teams import team_metrics
 

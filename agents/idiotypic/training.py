@@ -32,9 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, ConfigError, make_config, run_cycles
-from immunav.framework.batch import make_executor, parse_spec
-from immunav.framework.batch.jobs import cached_simulation
+from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, ConfigError, InputError, make_config, run_cycles
+from immunav.framework.batch import cached_simulation, make_executor, parse_spec
 from immunav.framework.batch.summary import wilson_interval
 
 from .arbiter import IdiotypicArbiter, IdiotypicConfig
@@ -60,7 +59,7 @@ PARAMETER_SETS = ("paratope", "idiotope", "both")
 STATE_VERSION = 1
 
 
-class TrainError(ValueError):
+class TrainError(InputError):
     """Settings or a state file that a training run cannot use; the message says why."""
 
 
@@ -190,8 +189,8 @@ def evaluate(item: dict[str, Any]) -> dict[str, Any]:
     mapping = Mapping.from_dict(item["mapping"], "candidate")
     arb = IdiotypicArbiter(make_config(IdiotypicConfig, item["arbiter_options"], owner="arbiter idiotypic"), mapping)
     name, options = parse_spec(item["scenario"])
-    sim = cached_simulation(name, options, item["sim"])
-    m = run_cycles(sim.scenario, arb, int(item["seed"]), sim.config, sim=sim).metrics
+    with cached_simulation(name, options, item["sim"]) as sim:  # a run that raises drops its client
+        m = run_cycles(sim.scenario, arb, int(item["seed"]), sim.config, sim=sim).metrics
     return {
         "fitness": m.fitness,
         "passes": m.passes,

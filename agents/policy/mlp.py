@@ -22,13 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from immunav.framework import DataError
+
 __all__ = ["MlpPolicy", "PolicyFileError", "FORMAT"]
 
 FORMAT = "immunav-mlp-policy/1"
 _ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 
 
-class PolicyFileError(ValueError):
+class PolicyFileError(DataError, ValueError):
     """A policy file that cannot be read, or a model that cannot be exported."""
 
 

@@ -4,10 +4,14 @@ statistics and plots (``immunav bench``; see docs/batch.md)."""
 from __future__ import annotations
 
 from .executor import BackendError, Executor, Outcome, ProcessExecutor, RayExecutor, default_workers, make_executor
-from .jobs import Job, package_versions, parse_spec, plan_jobs, run_job, sim_config_from_dict, sim_config_to_dict
+from .jobs import Job, JobConfig, Member, parse_spec
+from .planning import plan_jobs
 from .runner import BatchReport, git_commit, progress_bar, replay, run_batch, run_jobs
+from .sim_cache import cached_simulation
+from .sim_json import sim_config_from_dict, sim_config_to_dict
 from .store import ResultStore, StoredRow, StoreError
 from .summary import GroupSummary, PairTest, format_pairs, format_table, pairwise, summarise, wilson_interval, write_csv
+from .worker import package_versions, run_job
 
 __all__ = [
     "BackendError",
@@ -15,6 +19,8 @@ __all__ = [
     "Executor",
     "GroupSummary",
     "Job",
+    "JobConfig",
+    "Member",
     "Outcome",
     "PairTest",
     "ProcessExecutor",
@@ -22,6 +28,7 @@ __all__ = [
     "ResultStore",
     "StoreError",
     "StoredRow",
+    "cached_simulation",
     "default_workers",
     "format_pairs",
     "format_table",

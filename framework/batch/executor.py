@@ -47,6 +47,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from ..errors import InputError
+
 __all__ = [
     "Executor",
     "Outcome",
@@ -68,7 +70,7 @@ _GRACE_S = 10.0  # after a task's timeout, how long its worker has to stop it be
 _PR_SET_PDEATHSIG = 1
 
 
-class BackendError(RuntimeError):
+class BackendError(InputError, RuntimeError):
     """A backend that cannot start (Ray not installed, a cluster address that does not answer, ...)."""
 
 

@@ -15,8 +15,9 @@ from typing import Any
 
 from ..plugins.config import ConfigError
 from .executor import Executor
-from .jobs import Job, run_job, scenario_time_limit
+from .jobs import Job
 from .store import ResultStore
+from .worker import run_job, scenario_time_limit
 
 __all__ = [
     "run_batch",

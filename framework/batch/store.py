@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..errors import DataError
 from .jobs import Job
 
 __all__ = ["ResultStore", "StoreError", "StoredRow", "FailedRun", "SCHEMA_VERSION", "APPLICATION_ID"]
@@ -98,7 +99,7 @@ _COLUMNS = (
 )
 
 
-class StoreError(Exception):
+class StoreError(DataError):
     """The database cannot be used as asked; the message names the file and why."""
 
 

@@ -25,6 +25,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 
+from ..errors import ImmunavError, InputError, exit_code
+
 __all__ = ["main", "build_parser", "Command", "UsageError", "commands"]
 
 log = logging.getLogger(__name__)
@@ -33,9 +35,9 @@ GROUP = "immunav.commands"
 _BUILT_IN_ORDER = ("run", "bench", "report", "plot", "graph", "plugins")  # the framework's own; then the others by name
 
 
-class UsageError(Exception):
-    """A mistake in what the user asked for: printed as one line, exit code 2 (as is any
-    :class:`~immunav.framework.validation.InputError`)."""
+class UsageError(InputError):
+    """A mistake in what the user asked for on the command line: printed as one line, exit code 2 (an
+    :class:`~immunav.framework.errors.InputError`)."""
 
 
 @dataclass(frozen=True)
@@ -108,10 +110,6 @@ def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentPa
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one command; returns its exit code (see :mod:`.failures`: ``--help`` 0, a malformed command line 2,
     ...) and never raises, so it can be called in-process."""
-    from ..plugins.registry import PluginError
-    from ..plugins.scenario import ScenarioError
-    from ..sim.world import DisplayError
-    from ..validation import InputError
     from .failures import EXIT_USAGE, Stopped, explain, stop_on_signals
 
     found = commands()
@@ -128,9 +126,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with stop_on_signals():
             return found[a.command].handler(a)
-    except (UsageError, InputError, PluginError, ScenarioError, DisplayError) as exc:
+    except ImmunavError as exc:  # every user-facing error, one line, the code of its kind
         print(f"immunav {a.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return exit_code(exc)
     except Stopped as exc:
         print(f"immunav {a.command}: stopped by {exc.name}{f': {exc.detail}' if exc.detail else ''}", file=sys.stderr)
         return exc.exit_code

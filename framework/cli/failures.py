@@ -3,10 +3,13 @@
 | exit | meaning |
 |---|---|
 | 0 | done |
-| 1 | a plugin's own exception (one line naming the plugin; ``--debug`` shows the traceback), some runs of a batch failed (each listed as ``FAILED …``), or a replay that differs |
-| 2 | bad input: an option, a value, a file, an output that cannot be written (one line saying what is allowed) |
+| 1 | a plugin's own exception (one line naming the plugin; ``--debug`` shows the traceback), a :class:`~immunav.framework.errors.PluginFailure`, some runs of a batch failed (each listed as ``FAILED …``), or a replay that differs |
+| 2 | any other :class:`~immunav.framework.errors.ImmunavError`: bad input (an option, a value, a name: ``InputError``), a file or record that cannot be read or written (``DataError``); one line saying what is allowed |
 | 70 | an error inside immunav itself (a bug: ``--debug`` shows the traceback to report) |
 | 128 + N | stopped by signal N: 130 SIGINT (Ctrl-C), 143 SIGTERM, 129 SIGHUP; what was finished is kept |
+
+Which error class exits with which code is the one table :data:`~immunav.framework.errors.EXIT_CODES`; ``main``
+catches :class:`~immunav.framework.errors.ImmunavError` once.
 
 SIGTERM and SIGHUP are turned into :class:`Stopped` (a ``BaseException``, so no ``except Exception`` in a plugin
 swallows it), SIGINT stays ``KeyboardInterrupt``; a signal the caller ignores (``nohup``) stays ignored.
@@ -23,6 +26,8 @@ from collections.abc import Iterator
 from importlib import metadata
 from types import TracebackType
 
+from ..errors import EXIT_CODES, InputError, PluginFailure
+
 __all__ = [
     "EXIT_OK",
     "EXIT_FAILED",
@@ -35,7 +40,8 @@ __all__ = [
     "explain",
 ]
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 70
+EXIT_OK, EXIT_INTERNAL = 0, 70
+EXIT_FAILED, EXIT_USAGE = EXIT_CODES[PluginFailure], EXIT_CODES[InputError]  # the table of errors.py
 _SIGNALS = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s is not None)
 _PLUGIN_GROUPS = ("immunav.arbiters", "immunav.scenarios", "immunav.commands")
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..batch.jobs import sim_config_from_dict, sim_config_to_dict
+from ..batch.sim_json import sim_config_from_dict, sim_config_to_dict
 from ..batch.store import ResultStore, StoreError
 from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext

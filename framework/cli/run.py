@@ -7,22 +7,16 @@ immunav run --scenario one-door-v0 --arbiter random --seed 0 [--cycles K | --bud
 from __future__ import annotations
 
 import argparse
-import contextlib
-import csv
 import json
-import os
-import shlex
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from ..plugins.config import parse_options
-from ..plugins.registry import arbiters, scenarios
+from ..plugins.registry import arbiters
 from ..validation import MAX_SEED
 from . import Command, UsageError
-from .failures import RunFailure
 from .options import (
     add_sim_arguments,
     bounded,
@@ -34,7 +28,9 @@ from .options import (
     seed_number,
     sim_config_from_args,
 )
+from .seed_loop import each_run
 from .team_options import add_team_arguments, run_team, team_requested
+from .trace import TraceWriter, trace_header
 
 __all__ = ["COMMAND"]
 
@@ -109,103 +105,6 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
     add_team_arguments(ap)
 
 
-class _TraceWriter:
-    """Writes decision records as JSON lines (after a header line saying what ran) or CSV (columns fixed by the
-    first record) to a temporary file beside ``path``, renamed to ``path`` by :meth:`commit`: a failed write
-    leaves no half-written trace, and :meth:`flush` (after each run, before its result is printed) surfaces a
-    full disk as one line, exit 2."""
-
-    def __init__(self, path: Path, header: dict[str, Any]) -> None:
-        if path.suffix not in (".csv", ".jsonl"):
-            raise UsageError(f"--trace file must end in .csv or .jsonl, got {path.name!r}")
-        if path.is_dir():
-            raise UsageError(f"cannot write trace file {str(path)!r}: it is a folder")
-        self.path = path
-        self._tmp: str | None = None
-        try:
-            if path.exists() and not path.is_file():  # /dev/stdout, a FIFO: written directly
-                self._fh: IO[str] = path.open("w", newline="")
-            else:
-                fd, self._tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=str(path.parent) or ".")
-                self._fh = os.fdopen(fd, "w", newline="")
-        except (OSError, ValueError) as exc:
-            raise UsageError(
-                f"cannot write trace file {str(path)!r}: {getattr(exc, 'strerror', None) or exc}"
-            ) from None
-        self._csv = path.suffix == ".csv"
-        self._writer: csv.DictWriter | None = None
-        if not self._csv:
-            self._fh.write(json.dumps(header) + "\n")
-
-    def __call__(self, rec: dict[str, Any]) -> None:
-        try:
-            if not self._csv:
-                self._fh.write(json.dumps(rec) + "\n")
-                return
-            flat = {k: (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v) for k, v in rec.items()}
-            if self._writer is None:
-                self._writer = csv.DictWriter(self._fh, fieldnames=list(flat), extrasaction="ignore")
-                self._writer.writeheader()
-            self._writer.writerow(flat)
-        except OSError as exc:
-            self._fail(exc)
-
-    def flush(self) -> None:
-        try:
-            self._fh.flush()
-        except OSError as exc:
-            self._fail(exc)
-
-    def commit(self) -> None:
-        """Flush, sync and rename the trace into place."""
-        try:
-            self._fh.flush()
-            if self._tmp is not None:
-                os.fsync(self._fh.fileno())
-            self._fh.close()
-            if self._tmp is not None:
-                os.chmod(self._tmp, 0o666 & ~_umask())
-                os.replace(self._tmp, self.path)
-                self._tmp = None
-        except OSError as exc:
-            self._fail(exc)
-
-    def discard(self) -> None:
-        """Close and remove the temporary file (after a failure); safe to call twice."""
-        with contextlib.suppress(OSError):
-            self._fh.close()
-        if self._tmp is not None:
-            with contextlib.suppress(OSError):
-                os.unlink(self._tmp)
-            self._tmp = None
-
-    def _fail(self, exc: OSError) -> None:
-        self.discard()
-        raise UsageError(f"cannot write trace file {str(self.path)!r}: {exc.strerror or exc}; nothing was written")
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _header(a: argparse.Namespace, cfg: Any) -> dict[str, Any]:
-    """What a trace's first line records: enough to rebuild the room and the arbiter (``immunav plot``)."""
-    from ..batch.jobs import sim_config_to_dict
-    from ..viz.plots import TRACE_FORMAT
-
-    return {
-        "immunav_trace": TRACE_FORMAT,
-        "command": "immunav " + shlex.join(getattr(a, "argv", ["run"])),
-        "scenario": scenarios().resolve(a.scenario),
-        "scenario_options": parse_options(a.scenario_opt),
-        "arbiter": arbiters().resolve(a.arbiter),
-        "arbiter_options": parse_options(a.arbiter_opt),
-        "sim": sim_config_to_dict(cfg),
-    }
-
-
 def _check_watching(a: argparse.Namespace) -> None:
     if a.record is None:
         given = [f for f, v in (("--fps", a.fps), ("--size", a.size), ("--no-laser", a.no_laser)) if v]
@@ -245,11 +144,6 @@ def _observers(a: argparse.Namespace) -> tuple[Callable[[Any], None] | None, Any
 
 
 def _run(a: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from ..batch.runner import progress_bar
-    from ..runner.episode import run_cycles
-
     if a.seed + a.episodes - 1 > MAX_SEED:
         raise UsageError(f"--seed {a.seed} with --episodes {a.episodes} goes beyond the largest seed, {MAX_SEED}")
     _check_watching(a)
@@ -261,51 +155,13 @@ def _run(a: argparse.Namespace) -> int:
         return run_team(a)
     cfg = sim_config_from_args(a)
     scen, arb = make_plugins(a)
-    single = cfg.max_cycles == 1
     sim = make_simulation(scen, cfg)
     on_step, recorder = _observers(a)
-    trace = _TraceWriter(a.trace, _header(a, cfg)) if a.trace else None
+    trace = TraceWriter(a.trace, trace_header(a, cfg)) if a.trace else None
     kept: list[dict[str, Any]] | None = [] if a.plots else None
     graphs: dict[int, Any] = {}
-    results = []
-    bar = progress_bar(a.episodes, "run", enabled=not a.json and a.episodes > 1, unit="run")  # on a terminal only
-    say = print if bar.disable else lambda line, flush=True: tqdm.write(line, file=sys.stdout)
     try:
-        for seed in range(a.seed, a.seed + a.episodes):
-            if seed > a.seed:  # every run starts from the arbiter as configured: nothing learnt is carried over
-                arb = arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
-
-            def tagged(rec: dict[str, Any], seed: int = seed) -> None:
-                rec = {"seed": seed, **rec}
-                if trace is not None:
-                    trace(rec)
-                if kept is not None:
-                    kept.append(rec)
-
-            try:
-                res = run_cycles(
-                    scen, arb, seed, cfg, trace=tagged if trace or kept is not None else None, sim=sim, on_step=on_step
-                )
-            except Exception as exc:
-                if _is_input_error(exc):
-                    raise
-                raise RunFailure(f"seed {seed}, arbiter {a.arbiter} in scenario {a.scenario}") from exc
-            if trace:
-                trace.flush()  # a full disk is reported before this run's result is
-            if kept is not None and callable(getattr(arb, "interaction_graph", None)):
-                graphs[seed] = arb.interaction_graph()
-                graphs[seed].graph["title"] = f"{a.arbiter}'s network at the end of the run of seed {seed}"
-            m = res.metrics.as_dict()
-            if res.arbiter_stats[0]:
-                m["arbiter_stats"] = res.arbiter_stats[0]
-            results.append(m)
-            row = {"scenario": a.scenario, "arbiter": a.arbiter, "seed": seed, **m}
-            if a.json:
-                if a.episodes > 1:
-                    say(json.dumps(row), flush=True)
-            else:
-                say(_format_row(row) if single else _format_run(row), flush=True)
-            bar.update(1)
+        results = _run_seeds(a, sim, cfg, arb, trace, kept, graphs, on_step)
         if recorder is not None:
             recorder.close()  # a GIF is written here: its errors are the command's
         if trace:
@@ -316,7 +172,6 @@ def _run(a: argparse.Namespace) -> int:
         why = exc.strerror or str(exc).splitlines()[0]
         raise UsageError(f"--record: cannot write {str(exc.filename or a.record)!r}: {why}") from None
     finally:
-        bar.close()
         sim.close()
         if trace:
             trace.discard()
@@ -332,8 +187,50 @@ def _run(a: argparse.Namespace) -> int:
             print(json.dumps({"scenario": a.scenario, "arbiter": a.arbiter, "seed": a.seed, **results[0]}))
         return 0
     summary = _summary(results, a)
-    print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, single))
+    print(json.dumps({"summary": summary}) if a.json else _format_summary(summary, cfg.max_cycles == 1))
     return 0
+
+
+def _run_seeds(
+    a: argparse.Namespace,
+    sim: Any,
+    cfg: Any,
+    arb: Any,
+    trace: TraceWriter | None,
+    kept: list[dict[str, Any]] | None,
+    graphs: dict[int, Any],
+    on_step: Callable[[Any], None] | None,
+) -> list[dict[str, Any]]:
+    """Every seed's run, one line each (a progress bar on a terminal); the metrics of each."""
+    from tqdm import tqdm
+
+    from ..batch.runner import progress_bar
+
+    def fresh(i: int) -> Any:  # the first run's arbiter was built (and checked) with the scenario
+        return arb if i == 0 else arbiters().create(a.arbiter, parse_options(a.arbiter_opt))
+
+    results = []
+    bar = progress_bar(a.episodes, "run", enabled=not a.json and a.episodes > 1, unit="run")  # on a terminal only
+    say = print if bar.disable else lambda line, flush=True: tqdm.write(line, file=sys.stdout)
+    runs = each_run(a, sim, cfg, fresh, f"arbiter {a.arbiter}", trace=trace, keep=kept, on_step=on_step)
+    try:
+        for seed, run_arb, res in runs:
+            if kept is not None and callable(getattr(run_arb, "interaction_graph", None)):
+                graphs[seed] = run_arb.interaction_graph()
+                graphs[seed].graph["title"] = f"{a.arbiter}'s network at the end of the run of seed {seed}"
+            m = res.metrics.as_dict()
+            if res.arbiter_stats[0]:
+                m["arbiter_stats"] = res.arbiter_stats[0]
+            results.append(m)
+            row = {"scenario": a.scenario, "arbiter": a.arbiter, "seed": seed, **m}
+            if not a.json:
+                say(_format_row(row) if cfg.max_cycles == 1 else _format_run(row), flush=True)
+            elif a.episodes > 1:
+                say(json.dumps(row), flush=True)
+            bar.update(1)
+    finally:
+        bar.close()
+    return results
 
 
 def _plots(a: argparse.Namespace, records: list[dict[str, Any]], graphs: dict[int, Any], scen: Any) -> list[str]:
@@ -350,17 +247,6 @@ def _plots(a: argparse.Namespace, records: list[dict[str, Any]], graphs: dict[in
     except OSError as exc:
         raise UsageError(f"--plots: cannot write to {str(a.plots)!r}: {exc.strerror}") from None
     return [str(f) for f in files]
-
-
-def _is_input_error(exc: BaseException) -> bool:
-    """A usage error raised while running (a scenario that cannot place its robots, a mapping for the other
-    behaviour set): reported as such, exit 2, not as a plugin failure."""
-    from ..plugins.registry import PluginError
-    from ..plugins.scenario import ScenarioError
-    from ..sim.world import DisplayError
-    from ..validation import InputError
-
-    return isinstance(exc, (UsageError, InputError, PluginError, ScenarioError, DisplayError))
 
 
 def _format_row(r: dict[str, Any]) -> str:

@@ -65,11 +65,10 @@ def run_team(a: argparse.Namespace) -> int:
     from ..batch.jobs import parse_spec
     from ..plugins.config import parse_options
     from ..plugins.registry import arbiters, scenarios
-    from ..runner.episode import run_cycles
     from ..runner.teams import team_metrics
-    from .failures import RunFailure
     from .options import make_simulation, sim_config_from_args
-    from .run import _header, _is_input_error, _TraceWriter
+    from .seed_loop import each_run
+    from .trace import TraceWriter, trace_header
 
     cfg = sim_config_from_args(a)
     specs = _team_of(a)
@@ -77,30 +76,15 @@ def run_team(a: argparse.Namespace) -> int:
     ids = [arbiters().resolve(name) for name, _ in parsed]
     scen = scenarios().create(a.scenario, parse_options(a.scenario_opt))
     sim = make_simulation(scen, cfg, len(specs))
-    trace = _TraceWriter(a.trace, {**_header(a, cfg), "team": list(specs)}) if a.trace else None
+    trace = TraceWriter(a.trace, trace_header(a, cfg, team=list(specs))) if a.trace else None
     results = []
+    fresh = lambda i: [arbiters().create(name, opts) for name, opts in parsed]  # noqa: E731
     try:
-        for seed in range(a.seed, a.seed + a.episodes):
-            arbs = [arbiters().create(name, opts) for name, opts in parsed]  # fresh every run
-
-            def tagged(rec: dict[str, Any], seed: int = seed) -> None:
-                trace({"seed": seed, **rec})  # type: ignore[misc]
-
-            try:
-                res = run_cycles(scen, arbs, seed, cfg, trace=tagged if trace else None, sim=sim)
-            except Exception as exc:
-                if _is_input_error(exc):
-                    raise
-                raise RunFailure(f"seed {seed}, team {','.join(specs)} in scenario {a.scenario}") from exc
-            if trace:
-                trace.flush()  # a full disk is reported before this run's result is
+        for seed, _, res in each_run(a, sim, cfg, fresh, f"team {','.join(specs)}", trace=trace):
             m = team_metrics(res, ids, sim.time_limit)
             row = {"scenario": a.scenario, "team": m["team"]["label"], "seed": seed, **m}
             results.append(m)
-            if a.json:
-                print(json.dumps(row), flush=True)
-            else:
-                print(_format(row), flush=True)
+            print(json.dumps(row) if a.json else _format(row), flush=True)
         if trace:
             trace.commit()
     finally:

@@ -20,6 +20,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from ..errors import ImmunavError
 from .arbiter import Arbiter
 from .scenario import Scenario
 
@@ -44,7 +45,7 @@ _ID = re.compile(r"^(?P<name>[a-z][a-z0-9_-]*?)-v(?P<version>\d+)$")
 T = TypeVar("T")
 
 
-class PluginError(LookupError):
+class PluginError(ImmunavError, LookupError):
     """A plugin id that is unknown, duplicated, malformed or failed to load."""
 
 

@@ -27,6 +27,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from ..errors import InputError
 from ..sim.geometry import Arena, Box, enclosure_walls, unreachable_stages
 from ..sim.robot import RobotSpec
 from .arbiter import NoConfig
@@ -63,7 +64,7 @@ def _impassable(arena: Arena, radius: float, start_clearance: float) -> tuple[st
     return tuple(narrow or unreachable_stages(arena, radius, start_clearance=start_clearance))
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario cannot do what was asked (e.g. more robots than it holds)."""
 
 

@@ -15,16 +15,14 @@ import os
 import sys
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as p
 
+from ..errors import ImmunavError
 from .geometry import Arena
 from .robot import build_kinematic_body, build_wheeled_body
-
-if TYPE_CHECKING:
-    from .world import WorldConfig
+from .world_config import WorldConfig
 
 __all__ = ["PhysicsClient", "Bodies", "DisplayError"]
 
@@ -32,7 +30,7 @@ _PARK = 1.0e4  # m: where kinematic robots that have left the world wait, far fr
 _COLOURS = {"wall": [0.75, 0.75, 0.72, 1], "door_frame": [0.55, 0.35, 0.2, 1], "obstacle": [0.3, 0.6, 0.3, 1]}
 
 
-class DisplayError(RuntimeError):
+class DisplayError(ImmunavError, RuntimeError):
     """A GUI was asked for where there is no display."""
 
 
@@ -47,7 +45,7 @@ class Bodies:
 
 
 class PhysicsClient:
-    """A PyBullet client of its own, configured by a :class:`~.world.WorldConfig`; connects on first use."""
+    """A PyBullet client of its own, configured by a :class:`~.world_config.WorldConfig`; connects on first use."""
 
     #: Wheeled bodies removed (and built again) after which the client is cleared and built anew all the same.
     #: PyBullet keeps ~3.4 kB per removed multibody until ``resetSimulation`` (measured: +17 MB over 5,000

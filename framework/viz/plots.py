@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import DataError
 from ..nav.antigens import Antigen
 from ..nav.behaviours import Behaviour
 from ..plugins.scenario import Scenario
@@ -54,7 +55,7 @@ _ANTIGENS = [a.name.lower() for a in Antigen]
 _KIND_COLOURS = {"wall": "#78786f", "door_frame": "#8c5a32", "obstacle": "#4d994d"}
 
 
-class TraceError(ValueError):
+class TraceError(DataError, ValueError):
     """A trace file that cannot be read or plotted; the message names the file and what is wrong."""
 
 

@@ -22,8 +22,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..batch.jobs import package_versions, sim_config_to_dict
+from ..batch.jobs import JobConfig
+from ..batch.sim_json import sim_config_to_dict
 from ..batch.summary import GroupSummary, PairTest, cycles_of, pairwise, summarise
+from ..batch.worker import package_versions
 from ..runner.simulation import SimConfig
 from .bench_figures import has_cycles, history_figure, learning_figure, per_seed_figure
 
@@ -71,7 +73,7 @@ def replay_argv(row: Any) -> list[str] | None:
     """The ``immunav run`` arguments that run a stored row again exactly (the same metrics), or None when its
     settings include one ``immunav run`` has no option for (then ``immunav bench --replay`` does it)."""
     c = row.config
-    if c.get("robots", 1) != 1:
+    if JobConfig.from_dict(c).team:
         return None
     argv = ["run", "--scenario", c["scenario"], "--arbiter", c["arbiter"], "--seed", str(row.seed)]
     for kind in ("scenario", "arbiter"):

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import DataError
 from ..plugins.arbiter import Arbiter
 from ..plugins.scenario import Scenario
 from ..runner.episode import RunResult, run_cycles
@@ -39,7 +40,7 @@ __all__ = ["VideoRecorder", "VideoError", "record_video", "write_video", "VIDEO_
 VIDEO_SUFFIXES = (".gif", ".mp4")
 
 
-class VideoError(ValueError):
+class VideoError(DataError, ValueError):
     """A video that cannot be written as asked (suffix, size, a missing plugin); the message says what is allowed."""
 
 
