@@ -3,10 +3,10 @@ ended: the figures behind "no traceback and no hang for any input" (docs/batch.m
 
     python benchmarks/fuzz.py [--examples 5000] [--seed 0] [--json]
 
-Command lines come from :func:`immunav.framework.cli.fuzzing.argv_strategy` (each command's own options, values
+Command lines come from :func:`immunav.framework.testing.strategies.argv_strategy` (each command's own options, values
 near their bounds, registered plugins and their options, broken files, junk) and run in this process under
-bounded work (:class:`~immunav.framework.cli.fuzzing.Harness`: short simulations, batches in-process); loader
-inputs from :func:`immunav.framework.cli.fuzz_loaders.loaders` (plugin options as text and as values, mapping
+bounded work (:class:`~immunav.framework.testing.fuzzing.Harness`: short simulations, batches in-process); loader
+inputs from :func:`immunav.framework.testing.fuzz_loaders.loaders` (plugin options as text and as values, mapping
 files, recorded settings, results files). About 70 % of the examples go to the commands. Every input must end
 in a result or one clear error: a traceback, a hang (more than ``--timeout`` s), an exit code other than 0, 2,
 or 1 for a plugin's own error or failed runs, or a loader raising anything but an input error, is counted as
@@ -34,8 +34,9 @@ def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share:
 
     from immunav.agents.idiotypic.mappings import default_mapping
     from immunav.framework.cli import commands
-    from immunav.framework.cli.fuzz_loaders import check, loaders
-    from immunav.framework.cli.fuzzing import Harness, argv_strategy
+    from immunav.framework.testing.fuzz_loaders import check, loaders
+    from immunav.framework.testing.fuzzing import Harness
+    from immunav.framework.testing.strategies import argv_strategy
 
     seeds = [default_mapping("primitive").to_dict(), default_mapping("assisted").to_dict()]
     folder = Path(tempfile.mkdtemp(prefix="immunav-fuzz-"))

@@ -22,7 +22,7 @@ LAYERS = {
     "batch": 5,
     "analysis": 5,
     "viz": 5,
-    "testing": 5,
+    "testing": 7,
     "cli": 6,
 }
 

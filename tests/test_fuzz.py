@@ -16,8 +16,9 @@ from hypothesis import HealthCheck, given, settings
 
 from immunav.agents.idiotypic.mappings import default_mapping
 from immunav.framework.cli import commands
-from immunav.framework.cli.fuzz_loaders import check, loaders
-from immunav.framework.cli.fuzzing import Harness, argv_strategy
+from immunav.framework.testing.fuzz_loaders import check, loaders
+from immunav.framework.testing.fuzzing import Harness
+from immunav.framework.testing.strategies import argv_strategy
 
 CLI_EXAMPLES = 40  # per command
 LOADER_EXAMPLES = 8  # per loader (there are ~35)

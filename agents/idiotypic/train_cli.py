@@ -22,7 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from immunav.framework.batch import BackendError, parse_spec, sim_config_to_dict
+from immunav.framework.batch import parse_spec, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
 from immunav.framework.cli import Command, UsageError
 from immunav.framework.cli.options import (
@@ -301,8 +301,6 @@ def _train(a: argparse.Namespace) -> int:
             ray_address=a.ray_address,
             on_generation=shown,
         )
-    except (TrainError, BackendError) as exc:
-        raise UsageError(str(exc)) from None
     finally:
         if bar is not None:
             bar.close()

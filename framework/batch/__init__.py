@@ -3,7 +3,16 @@ statistics and plots (``immunav bench``; see docs/batch.md)."""
 
 from __future__ import annotations
 
-from .executor import BackendError, Executor, Outcome, ProcessExecutor, RayExecutor, default_workers, make_executor
+from .executor import (
+    BackendError,
+    Executor,
+    InProcessExecutor,
+    Outcome,
+    ProcessExecutor,
+    RayExecutor,
+    default_workers,
+    make_executor,
+)
 from .jobs import Job, JobConfig, Member, parse_spec
 from .planning import plan_jobs
 from .runner import BatchReport, git_commit, progress_bar, replay, run_batch, run_jobs
@@ -18,6 +27,7 @@ __all__ = [
     "BatchReport",
     "Executor",
     "GroupSummary",
+    "InProcessExecutor",
     "Job",
     "JobConfig",
     "Member",

@@ -48,9 +48,11 @@ from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
 from ..errors import InputError
+from ..runner.limits import active_limits
 
 __all__ = [
     "Executor",
+    "InProcessExecutor",
     "Outcome",
     "ProcessExecutor",
     "RayExecutor",
@@ -546,12 +548,53 @@ class RayExecutor(Executor):
         self.close()
 
 
+class InProcessExecutor(Executor):
+    """Runs each task at once, in this process, as it is submitted: no worker processes and no per-task timeout
+    (the caller bounds the time). What :func:`make_executor` gives under
+    :func:`~immunav.framework.runner.limits.work_limits` with ``in_process`` (tests, fuzzing); also a way to run
+    a task under a debugger. ``ray_address`` is checked as :class:`RayExecutor` checks it, so a bad address is
+    the same error."""
+
+    name = "in-process"
+
+    def __init__(self, workers: int | None = None, ray_address: str | None = None) -> None:
+        if ray_address:
+            _check_reachable(ray_address, timeout_s=1.0)
+        self.workers = 1
+
+    def _submit(self, fn: Callable[[T], Any], item: T) -> Future:
+        if isinstance(fn, functools.partial) and fn.func is _call:  # the task itself, without _call's SIGALRM
+            fn = fn.args[0]
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(item))
+        except Exception as exc:
+            fut.set_exception(exc)
+        return fut
+
+    def _wait(self, handles: list[Any], timeout: float) -> list[Any]:
+        return handles
+
+    def _result(self, handle: Any) -> tuple[Any, str | None, bool]:
+        exc = handle.exception()
+        return (None, _error_text(exc), False) if exc else (handle.result(), None, False)
+
+    def _cancel(self, handle: Any) -> None:
+        pass
+
+
 def make_executor(
     backend: str = "process", workers: int | None = None, *, ray_address: str | None = None, start_method: str = "spawn"
 ) -> Executor:
-    """The executor for ``backend`` (``"process"`` or ``"ray"``)."""
+    """The executor for ``backend`` (``"process"`` or ``"ray"``); an :class:`InProcessExecutor` under work
+    limits that ask for one (:mod:`immunav.framework.runner.limits`)."""
     if workers is not None and workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    limits = active_limits()
+    if limits is not None and limits.in_process:
+        if backend not in ("process", "ray"):
+            raise ValueError(f"unknown backend {backend!r}; choose process or ray")
+        return InProcessExecutor(workers, ray_address if backend == "ray" else None)
     if backend == "process":
         return ProcessExecutor(workers, start_method)
     if backend == "ray":

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from importlib import metadata
 
 from ..errors import ImmunavError, InputError, exit_code
+from ..runner.limits import WorkLimits, work_limits
 
 __all__ = ["main", "build_parser", "Command", "UsageError", "commands"]
 
@@ -107,9 +108,11 @@ def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentPa
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, limits: WorkLimits | None = None) -> int:
     """Run one command; returns its exit code (see :mod:`.failures`: ``--help`` 0, a malformed command line 2,
-    ...) and never raises, so it can be called in-process."""
+    ...) and never raises, so it can be called in-process. ``limits`` caps the work of this call (short
+    simulations, few runs, batch tasks in this process: :mod:`immunav.framework.runner.limits`), for tests and
+    fuzzing; past its ``runs`` a :class:`~immunav.framework.runner.limits.LimitReached` is raised."""
     from .failures import EXIT_USAGE, Stopped, explain, stop_on_signals
 
     found = commands()
@@ -124,7 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
     )
     try:
-        with stop_on_signals():
+        with stop_on_signals(), work_limits(limits):
             return found[a.command].handler(a)
     except ImmunavError as exc:  # every user-facing error, one line, the code of its kind
         print(f"immunav {a.command}: error: {exc}", file=sys.stderr)

@@ -148,20 +148,15 @@ def _configure(ap: argparse.ArgumentParser) -> None:
 
 
 def _bench(a: argparse.Namespace) -> int:
-    from ..batch import StoreError
-
-    try:
-        if a.replay is not None:
-            return _replay(a)
-        if a.summary_only:
-            return _summary_only(a)
-        return _run(a)
-    except StoreError as exc:
-        raise UsageError(str(exc)) from None
+    if a.replay is not None:
+        return _replay(a)
+    if a.summary_only:
+        return _summary_only(a)
+    return _run(a)
 
 
 def _run(a: argparse.Namespace) -> int:
-    from ..batch import BackendError, ResultStore, StoreError, make_executor, plan_jobs, run_batch
+    from ..batch import ResultStore, StoreError, make_executor, plan_jobs, run_batch
     from ..batch.executor import default_workers
 
     if a.seed_start + a.seeds - 1 > MAX_SEED:
@@ -198,10 +193,7 @@ def _run(a: argparse.Namespace) -> int:
         print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run", file=sys.stderr)
         report = None
         if todo:
-            try:
-                executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
-            except BackendError as exc:
-                raise UsageError(str(exc)) from None
+            executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
             before = store.count()
             try:
                 with executor:

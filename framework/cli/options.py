@@ -63,7 +63,7 @@ def int_option(minimum: int, maximum: int | None = None) -> Callable[[str], int]
         except InputError as exc:
             raise argparse.ArgumentTypeError(str(exc).removeprefix("the value ")) from None
 
-    parse.bounds = ("int", minimum, maximum)  # type: ignore[attr-defined]  # read by the fuzz tests (.fuzzing)
+    parse.bounds = ("int", minimum, maximum)  # type: ignore[attr-defined]  # read by the fuzz strategies (immunav.framework.testing.strategies)
     return parse
 
 
@@ -98,7 +98,7 @@ def file_path(text: str) -> Path:
     return path
 
 
-file_path.path = True  # type: ignore[attr-defined]  # for the fuzz tests (.fuzzing): a path option
+file_path.path = True  # type: ignore[attr-defined]  # for the fuzz strategies (immunav.framework.testing.strategies): a path option
 
 
 def seed_number(text: str) -> int:
@@ -136,7 +136,7 @@ def _behaviour_set(text: str) -> str:
     return text
 
 
-_behaviour_set.values = BEHAVIOUR_SETS  # type: ignore[attr-defined]  # for the fuzz tests (.fuzzing)
+_behaviour_set.values = BEHAVIOUR_SETS  # type: ignore[attr-defined]  # for the fuzz strategies (immunav.framework.testing.strategies)
 
 
 def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:

@@ -54,12 +54,9 @@ def _network(arbiter: str | None, options: dict[str, Any], behaviour_set: str) -
 
 
 def _plot(a: argparse.Namespace) -> int:
-    from ..viz.plots import TraceError, arena_for, read_trace, write_trace_plots
+    from ..viz.plots import arena_for, read_trace, write_trace_plots
 
-    try:
-        tr = read_trace(a.trace)
-    except TraceError as exc:
-        raise UsageError(str(exc)) from None
+    tr = read_trace(a.trace)
     head = tr.header or {}
     scen_id = a.scenario or head.get("scenario")
     if scen_id is None:
@@ -80,8 +77,6 @@ def _plot(a: argparse.Namespace) -> int:
     label = f"{(arb_id or '?').removesuffix('-v0')} in {scen_id}"
     try:
         files = write_trace_plots(records, a.out, lambda seed: arena_for(scen, seed), graphs=lambda s: G, label=label)
-    except TraceError as exc:
-        raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"cannot write to {str(a.out)!r}: {exc.strerror}") from None
     if a.json:

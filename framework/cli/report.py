@@ -39,7 +39,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
 
 
 def _report(a: argparse.Namespace) -> int:
-    from ..batch import ResultStore, StoreError
+    from ..batch import ResultStore
     from ..viz.report import write_report
 
     if a.out.suffix.lower() not in (".html", ".htm"):
@@ -49,11 +49,8 @@ def _report(a: argparse.Namespace) -> int:
     for h in a.history:
         if not h.is_file():
             raise UsageError(f"--history file {str(h)!r} does not exist")
-    try:
-        with ResultStore(a.db, readonly=True) as store:
-            rows = store.rows()
-    except StoreError as exc:
-        raise UsageError(str(exc)) from None
+    with ResultStore(a.db, readonly=True) as store:
+        rows = store.rows()
     if not rows:
         raise UsageError(f"results database {str(a.db)!r} holds no runs")
     try:

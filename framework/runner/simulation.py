@@ -24,6 +24,7 @@ from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
 from ..sim.kernels import mean_abs_diff
 from ..sim.world import World, WorldConfig
+from .limits import capped, count_run
 
 __all__ = ["Simulation", "SimConfig", "RobotMetrics", "fitness", "cycle_cost", "FAIL_PENALTY_S", "COLLISION_PENALTY_S"]
 
@@ -147,9 +148,10 @@ class Simulation:
         self, scenario: Scenario, n_robots: int = 1, config: SimConfig | None = None, reuse_bodies: bool = True
     ) -> None:
         """``reuse_bodies``: keep the arena's static bodies from reset to reset while its geometry is unchanged
-        (:class:`~.world.World`); replays are bit-identical either way."""
+        (:class:`~.world.World`); replays are bit-identical either way. Inside
+        :func:`~.limits.work_limits`, ``config`` is capped by them."""
         self.scenario = scenario
-        self.config = config or SimConfig()
+        self.config = capped(config or SimConfig())
         self.n_robots = n_robots
         if n_robots > scenario.max_robots:
             raise ScenarioError(
@@ -169,7 +171,8 @@ class Simulation:
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
-        """A new arena from ``seed`` and the first cycle in it."""
+        """A new arena from ``seed`` and the first cycle in it (a run counted against :func:`~.limits.work_limits`)."""
+        count_run()
         self.seed = seed
         ss = np.random.SeedSequence(seed)
         arena_ss, start_ss, world_ss, arb_ss = ss.spawn(4)

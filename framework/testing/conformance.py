@@ -20,17 +20,17 @@ from typing import Any
 
 import numpy as np
 
-from .errors import PluginFailure
-from .nav.behaviours import N_BEHAVIOURS
-from .plugins.arbiter import Arbiter
-from .plugins.config import ConfigError, make_config
-from .plugins.registry import PluginError, is_frozen_dataclass, split_id
-from .plugins.scenario import Scenario, ScenarioError
-from .runner.simulation import SimConfig, Simulation
-from .sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
-from .sim.robot import RobotSpec
-from .sim.sensors import LaserSpec, SonarSpec
-from .sim.world import WorldConfig
+from ..errors import PluginFailure
+from ..nav.behaviours import N_BEHAVIOURS
+from ..plugins.arbiter import Arbiter
+from ..plugins.config import ConfigError, make_config
+from ..plugins.registry import PluginError, is_frozen_dataclass, split_id
+from ..plugins.scenario import Scenario, ScenarioError
+from ..runner.simulation import SimConfig, Simulation
+from ..sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
+from ..sim.robot import RobotSpec
+from ..sim.sensors import LaserSpec, SonarSpec
+from ..sim.world import WorldConfig
 
 __all__ = ["ConformanceError", "check_arbiter", "check_scenario"]
 

@@ -1,17 +1,16 @@
 """Property-based fuzzing of the loaders: every registered plugin's options, the files they name, recorded
-configurations and results files (needs ``hypothesis``; see :mod:`.fuzzing` for the command lines).
+configurations and results files (needs ``hypothesis``; :mod:`.fuzzing` does the command lines).
 
 :func:`loaders` lists them by name, built from the registries, so a newly registered plugin is fuzzed by being
 registered. Each :class:`Loader` has a strategy of inputs and a function that loads one; the property
-(:func:`check`): it returns, or raises one of ``errors`` (an :class:`~immunav.framework.validation.InputError`,
-``PluginError``, ``ScenarioError``, ``StoreError``: what the command line turns into one line and exit 2), and
-within a time bound; any other exception, or a hang, is a failure.
+(:func:`check`): it returns, or raises one of ``errors`` (an :class:`~immunav.framework.errors.ImmunavError`:
+what the command line turns into one line and its exit code), and within a time bound; any other exception,
+or a hang, is a failure.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import signal
 import tempfile
 import time
 from collections.abc import Callable
@@ -22,12 +21,14 @@ from typing import Any
 import numpy as np
 
 from ..batch.sim_json import sim_config_from_dict, sim_config_to_dict
-from ..batch.store import ResultStore, StoreError
+from ..batch.store import ResultStore
+from ..errors import ImmunavError
 from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext
 from ..plugins.registry import arbiters, scenarios
 from ..runner.simulation import SimConfig
-from .fuzzing import _JUNK, LOADER_ERRORS, _st, file_documents, json_documents, mutated_bytes
+from .deadline import Hang, deadline
+from .strategies import JUNK, file_documents, hypothesis_strategies, json_documents, mutated_bytes
 
 __all__ = ["Loader", "loaders", "check"]
 
@@ -39,33 +40,21 @@ class Loader:
     name: str
     strategy: Any
     load: Callable[[Any, Path], Any]
-    errors: tuple[type[BaseException], ...] = LOADER_ERRORS
-
-
-class _Hang(BaseException):
-    pass
-
-
-def _alarm(signum: int, frame: object) -> None:
-    raise _Hang()
+    errors: tuple[type[BaseException], ...] = (ImmunavError,)
 
 
 def check(loader: Loader, value: Any, folder: Path, timeout_s: float = 20.0) -> str:
     """ "ok", "refused" (one of the expected errors), "hang", or "crash: Type: message"."""
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, timeout_s)
     try:
-        loader.load(value, folder)
+        with deadline(timeout_s):
+            loader.load(value, folder)
         return "ok"
-    except _Hang:
+    except Hang:
         return "hang"
     except loader.errors:
         return "refused"
     except Exception as exc:
         return f"crash: {type(exc).__name__}: {str(exc)[:200]}"
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def _fields(cls: Any) -> dict[str, Any]:
@@ -74,7 +63,7 @@ def _fields(cls: Any) -> dict[str, Any]:
 
 def _field_values(f: Any, text: bool) -> Any:
     """Values for one option: near its default and of its type most of the time, anything now and then."""
-    st = _st()
+    st = hypothesis_strategies()
     d = f.default if f.default is not dataclasses.MISSING else None
     kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", str(f.type))
     if isinstance(d, bool):
@@ -91,7 +80,7 @@ def _field_values(f: Any, text: bool) -> Any:
         )
     else:
         near = st.just(d)
-    anything = st.sampled_from([*_JUNK, "1e3", "true", "none", None, [], {}, 10**400, -1, 2**63]) | json_documents()
+    anything = st.sampled_from([*JUNK, "1e3", "true", "none", None, [], {}, 10**400, -1, 2**63]) | json_documents()
     values = st.one_of(near, near, near, anything)
     if text:
         return values.map(
@@ -101,7 +90,7 @@ def _field_values(f: Any, text: bool) -> Any:
 
 
 def _options(fields: dict[str, Any], text: bool) -> Any:
-    st = _st()
+    st = hypothesis_strategies()
     if not fields:
         return st.one_of(st.just({}), st.dictionaries(st.sampled_from(["warp", ""]), json_documents(), max_size=1))
 
@@ -123,7 +112,7 @@ def _use_arbiter(plugin_id: str) -> Callable[[dict[str, Any]], Any]:
         for behaviour_set in BEHAVIOUR_SETS:  # a mapping made for one set is refused by the other
             try:
                 arb.setup(ArbiterContext(behaviour_set))
-            except LOADER_ERRORS as exc:
+            except ImmunavError as exc:
                 refused = exc
                 continue
             arb.reset(np.random.default_rng(0))
@@ -200,7 +189,7 @@ def loaders(seed_documents: list[Any] | None = None, seed_stores: list[bytes] | 
     as Python values; the files its string options may name (``seed_documents``: valid documents to mutate,
     e.g. a mapping); recorded simulation settings (a results row's ``config_json``); results files
     (``seed_stores``: the bytes of valid ones, to damage)."""
-    st = _st()
+    st = hypothesis_strategies()
     out: dict[str, Loader] = {}
     for kind, registry, use in (("arbiter", arbiters(), _use_arbiter), ("scenario", scenarios(), _use_scenario)):
         for plugin_id in registry.ids():
@@ -223,7 +212,7 @@ def loaders(seed_documents: list[Any] | None = None, seed_stores: list[bytes] | 
     sim = sim_config_to_dict(SimConfig())
     out["recorded-sim-config"] = Loader("recorded-sim-config", json_documents([sim]), _recorded)
     stores = [st.binary(max_size=512), file_documents()] + ([mutated_bytes(seed_stores)] * 2 if seed_stores else [])
-    out["results-file"] = Loader("results-file", st.one_of(*stores), _store, (*LOADER_ERRORS, StoreError))
+    out["results-file"] = Loader("results-file", st.one_of(*stores), _store)
     yaml_seeds = _shipped_scenario_files()
     rooms = [file_documents()] + ([mutated_bytes(yaml_seeds)] * 3 if yaml_seeds else [])
     out["scenario-file"] = Loader("scenario-file", st.one_of(*rooms), _scenario_file)
