@@ -141,7 +141,8 @@ def run(
                 bar.set_postfix_str(f"{n}: best {r['best']:.4g}")
                 bar.update(1)
 
-            res = train(s, state, resume=state.exists(), workers=workers, on_generation=shown)
+            with make_executor("process", workers) as ex:
+                res = train(s, state, resume=state.exists(), executor=ex, on_generation=shown)
             trained[name] = res
             training[name] = {
                 "wall_s": round(time.perf_counter() - t0, 1),

@@ -21,7 +21,8 @@ from .plugins.config import ConfigError, make_config
 from .plugins.registry import PluginError, Registry, arbiters, scenarios
 from .plugins.scenario import RoomConfig, Scenario, ScenarioError
 from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
-from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
+from .runner.sim_options import sim_config
+from .runner.simulation import DoorParams, Protocol, RobotMetrics, SimConfig, Simulation, fitness
 from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from .sim.robot import RobotSpec
 from .sim.sensors import LaserSpec, Readings, SonarSpec
@@ -49,9 +50,11 @@ __all__ = [
     "Collision",
     "ConfigError",
     "DataError",
+    "DoorParams",
     "ImmunavError",
     "InputError",
     "PluginFailure",
+    "Protocol",
     "Cylinder",
     "DoorTracker",
     "EpisodeResult",
@@ -83,6 +86,7 @@ __all__ = [
     "make_config",
     "run_episode",
     "run_cycles",
+    "sim_config",
     "RunMetrics",
     "RunResult",
     "scenarios",

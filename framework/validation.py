@@ -22,6 +22,7 @@ import math
 import os
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -29,6 +30,14 @@ from .errors import InputError
 
 __all__ = [
     "InputError",
+    "OptionSpec",
+    "option",
+    "MAX_CYCLES",
+    "MAX_SIM_S",
+    "MAX_COUNT",
+    "MAX_LASER_BEAMS",
+    "MAX_NOISE",
+    "MAX_WHEEL_NOISE",
     "MAX_SEED",
     "MAX_JSON_BYTES",
     "MAX_JSON_DEPTH",
@@ -46,6 +55,53 @@ __all__ = [
 MAX_SEED = 2**63 - 1  # the largest seed: an SQLite INTEGER, a NumPy int64
 MAX_JSON_BYTES = 16 * 1024 * 1024  # a mapping file is a few kB
 MAX_JSON_DEPTH = 64  # nesting of arrays and objects; the formats read here need 4
+# Upper bounds of what a user may ask for, so that a typo cannot ask for years of work or all the memory.
+MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
+MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
+MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
+MAX_LASER_BEAMS = 3601  # ten times the paper's 361
+MAX_NOISE = 10.0  # a sensor's noise standard deviation, m
+MAX_WHEEL_NOISE = 0.99  # the wheels' noise std, a fraction of the speed (WorldConfig takes [0, 1))
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """What a configuration field says about the option that sets it (:func:`option`): the name (a command-line
+    flag ``--name`` and a flat keyword ``name`` with ``_`` for ``-``), the help line, its ``kind`` (``"int"``,
+    ``"float"`` or ``"choice"``), the bounds of a number (``strict``: the minimum itself is refused), the
+    allowed words of a choice, a metavar."""
+
+    name: str
+    help: str
+    kind: str = "float"
+    minimum: float | None = None
+    maximum: float | None = None
+    strict: bool = False
+    choices: tuple[str, ...] = ()
+    metavar: str | None = None
+    noun: str | None = None  # what a choice is called in an error ("behaviour set"); default: the name
+
+    @property
+    def keyword(self) -> str:
+        return self.name.replace("-", "_")
+
+    def check(self, value: Any) -> Any:
+        """``value`` checked against the kind, bounds or choices; an :class:`InputError` says what is allowed."""
+        if self.kind == "choice":
+            if value not in self.choices:
+                noun = self.noun or self.name
+                raise InputError(f"unknown {noun} {describe(value)}; valid: {', '.join(self.choices)}")
+            return value
+        if self.kind == "int":
+            lo, hi = (None if b is None else int(b) for b in (self.minimum, self.maximum))
+            return bounded_int(value, self.keyword, minimum=lo, maximum=hi)
+        return finite_float(value, self.keyword, minimum=self.minimum, maximum=self.maximum, strict_minimum=self.strict)
+
+
+def option(default: Any, name: str, help: str, **spec: Any) -> Any:
+    """A dataclass field with ``default`` that a command-line flag and a flat keyword set (:class:`OptionSpec`:
+    ``name``, ``help`` and the bounds); ``immunav run --help`` and ``docs/batch.md`` list them."""
+    return field(default=default, metadata={"option": OptionSpec(name, help, **spec)})
 
 
 def describe(value: Any, limit: int = 60) -> str:

@@ -18,6 +18,7 @@ import math
 import os
 import shlex
 import sys
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -93,7 +94,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     search = ap.add_argument_group("the search")
     search.add_argument(
         "--popsize",
-        type=bounded(int, 2, "must be >= 2, got {v}"),
+        type=bounded(int, 2),
         default=10,
         help="candidates per generation (default: %(default)s)",
     )
@@ -108,7 +109,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     search.add_argument(
         "--sigma",
-        type=bounded(float, 1e-9, "must be > 0, got {v}"),
+        type=bounded(float, 1e-9),
         default=1.0,
         help="CMA-ES's first step size (default: %(default)s)",
     )
@@ -149,14 +150,14 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     data.add_argument(
         "--train-time-limit",
-        type=bounded(float, 1e-9, "must be > 0, got {v}"),
+        type=bounded(float, 1e-9),
         default=None,
         metavar="S",
         help="a cycle's time limit while training (default: the scenario's, 1000 s; failed cycles dominate the cost)",
     )
     data.add_argument(
         "--holdout-seeds",
-        type=bounded(int, 0, "must be >= 0, got {v}"),
+        type=bounded(int, 0),
         default=20,
         metavar="N",
         help="judge on held-out seeds 0..N-1 at the full time limit (0: skip; default: %(default)s)",
@@ -232,7 +233,7 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
     a.judge_sim = sim_config_to_dict(cfg)  # held-out runs: the protocol as given, at the full time limit
     if a.train_time_limit is not None:
         try:
-            cfg = replace(cfg, time_limit=a.train_time_limit)
+            cfg = replace(cfg, protocol=replace(cfg.protocol, time_limit=a.train_time_limit))
         except ValueError as exc:
             raise UsageError(f"--train-time-limit: {exc}") from None
     _check_out(a.out, a.resume)
@@ -269,11 +270,38 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
 
 
 def _train(a: argparse.Namespace) -> int:
+    from immunav.framework.batch import make_executor
+
     s = settings_from_args(a)
     holdout = [h for h in _specs(a.holdout_scenarios) if h not in s.scenarios]
     state = a.out.with_name(a.out.name + ".state")
+    shown, bar = _progress(a, s, state)
+    try:
+        with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:  # before any file is written
+            res = train(s, state, resume=a.resume, executor=ex, on_generation=shown)
+    finally:
+        if bar is not None:
+            bar.close()
+    _save_mapping(a, s, res, state)
+    report: dict[str, Any] = {
+        "out": str(a.out),
+        "best_fitness": res.best_fitness,
+        "start_fitness": res.start_fitness,
+        "generations": len(res.history),
+        "evaluations": res.evaluations,
+        "history": res.history,
+        "holdout": _holdout(a, s, res, holdout) if a.holdout_seeds else {},
+    }
+    if a.report:
+        _write_report(a.report, report)
+    print(json.dumps(report) if a.json else _format(report, s))
+    return 0
+
+
+def _progress(a: argparse.Namespace, s: TrainSettings, state: Path) -> tuple[Callable[[dict[str, Any]], None], Any]:
+    """What each finished generation shows (a bar on a terminal, never with --json; else a line), and the bar."""
     bar = None
-    if not (a.no_progress or a.json) and sys.stderr.isatty():  # a bar on a terminal, never with --json
+    if not (a.no_progress or a.json) and sys.stderr.isatty():
         from tqdm import tqdm
 
         done = completed_generations(state) if a.resume else 0
@@ -291,19 +319,11 @@ def _train(a: argparse.Namespace) -> int:
                 flush=True,
             )
 
-    try:
-        res = train(
-            s,
-            state,
-            resume=a.resume,
-            backend=a.backend,
-            workers=a.workers,
-            ray_address=a.ray_address,
-            on_generation=shown,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
+    return shown, bar
+
+
+def _save_mapping(a: argparse.Namespace, s: TrainSettings, res: Any, state: Path) -> None:
+    """Write the best mapping with its provenance to --out, then remove the finished training's state."""
     from immunav.framework import __version__
     from immunav.framework.batch import git_commit
 
@@ -332,40 +352,29 @@ def _train(a: argparse.Namespace) -> int:
             f"add --resume once the path is writable"
         ) from None
     state.unlink()  # the mapping holds the result and its history; a rerun starts afresh
-    report: dict[str, Any] = {
-        "out": str(a.out),
-        "best_fitness": res.best_fitness,
-        "start_fitness": res.start_fitness,
-        "generations": len(res.history),
-        "evaluations": res.evaluations,
-        "history": res.history,
-        "holdout": {},
-    }
-    if a.holdout_seeds:
-        from scipy.stats import mannwhitneyu
 
-        from immunav.framework.batch import make_executor
 
-        seeds = list(range(a.holdout_seeds))
-        scen = list(dict.fromkeys([*s.scenarios, *holdout]))
-        with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:  # reached once before: no error
-            judged = {
-                name: evaluate_mapping(m, s, scen, seeds, ex, sim=a.judge_sim)
-                for name, m in (("start", res.start), ("optimised", res.best))
-            }
-        for sc in scen:
-            x, y = judged["optimised"][sc]["fitness"], judged["start"][sc]["fitness"]
-            p = 1.0 if x == y else float(mannwhitneyu(x, y, alternative="two-sided").pvalue)
-            report["holdout"][sc] = {
-                name: {k: v for k, v in judged[name][sc].items() if k != "fitness"} for name in judged
-            } | {"mann_whitney_p": p}
-    if a.report:
-        _write_report(a.report, report)
-    if a.json:
-        print(json.dumps(report))
-    else:
-        print(_format(report, s))
-    return 0
+def _holdout(a: argparse.Namespace, s: TrainSettings, res: Any, holdout: list[str]) -> dict[str, Any]:
+    """The start and the optimised mapping judged on the held-out seeds, per scenario, with a Mann–Whitney p."""
+    from scipy.stats import mannwhitneyu
+
+    from immunav.framework.batch import make_executor
+
+    seeds = list(range(a.holdout_seeds))
+    scen = list(dict.fromkeys([*s.scenarios, *holdout]))
+    with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:  # reached once before: no error
+        judged = {
+            name: evaluate_mapping(m, s, scen, seeds, ex, sim=a.judge_sim)
+            for name, m in (("start", res.start), ("optimised", res.best))
+        }
+    out = {}
+    for sc in scen:
+        x, y = judged["optimised"][sc]["fitness"], judged["start"][sc]["fitness"]
+        p = 1.0 if x == y else float(mannwhitneyu(x, y, alternative="two-sided").pvalue)
+        out[sc] = {name: {k: v for k, v in judged[name][sc].items() if k != "fitness"} for name in judged} | {
+            "mann_whitney_p": p
+        }
+    return out
 
 
 def _format(rep: dict[str, Any], s: TrainSettings) -> str:
@@ -400,12 +409,29 @@ def _format(rep: dict[str, Any], s: TrainSettings) -> str:
     return "\n".join(lines)
 
 
+_HOLDOUT_COLUMNS = [
+    "scenario",
+    "mapping",
+    "runs",
+    "cycles",
+    "passes",
+    "pass_rate",
+    "pass_rate_low",
+    "pass_rate_high",
+    "mean_pass_time_s",
+    "collisions_per_run",
+    "mean_fitness",
+    "fitness_low",
+    "fitness_high",
+    "mann_whitney_p",
+]
+
+
 def _write_report(out: Path, rep: dict[str, Any]) -> None:
+    """The learning curve (CSV and figure) and, with held-out runs, their table and figure, in ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     try:
         out.mkdir(parents=True, exist_ok=True)
         with atomic_write(out / "learning_curve.csv", "w", what="CSV file", newline="") as fh:
@@ -413,77 +439,59 @@ def _write_report(out: Path, rep: dict[str, Any]) -> None:
             w.writerow(["generation", "evaluations", "best", "mean", "best_so_far", "sigma"])
             for r in rep["history"]:
                 w.writerow([r["generation"], r["evaluations"], r["best"], r["mean"], r["best_so_far"], r["sigma"]])
-        fig, ax = plt.subplots(figsize=(6, 3.6))
-        gens = [r["generation"] + 1 for r in rep["history"]]
-        ax.plot(gens, [r["best"] for r in rep["history"]], marker="o", ms=3, label="best of the generation")
-        ax.plot(gens, [r["mean"] for r in rep["history"]], marker="o", ms=3, label="mean of the generation")
-        ax.axhline(rep["start_fitness"], color="grey", ls="--", label="starting mapping (training set)")
-        ax.set_xlabel("generation")
-        ax.set_ylabel("run L_f (training seeds)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / "learning_curve.png", dpi=130)
-        plt.close(fig)
+        _learning_figure(out / "learning_curve.png", rep)
         if rep["holdout"]:
             with atomic_write(out / "holdout.csv", "w", what="CSV file", newline="") as fh:
                 w = csv.writer(fh)
-                w.writerow(
-                    [
-                        "scenario",
-                        "mapping",
-                        "runs",
-                        "cycles",
-                        "passes",
-                        "pass_rate",
-                        "pass_rate_low",
-                        "pass_rate_high",
-                        "mean_pass_time_s",
-                        "collisions_per_run",
-                        "mean_fitness",
-                        "fitness_low",
-                        "fitness_high",
-                        "mann_whitney_p",
-                    ]
-                )
+                w.writerow(_HOLDOUT_COLUMNS)
                 for sc, by in rep["holdout"].items():
                     for name in ("start", "optimised"):
-                        b = by[name]
-                        w.writerow(
-                            [
-                                sc,
-                                name,
-                                b["runs"],
-                                b["cycles"],
-                                b["passes"],
-                                b["pass_rate"],
-                                *b["pass_rate_ci"],
-                                b["mean_pass_time_s"],
-                                b["collisions_per_run"],
-                                b["mean_fitness"],
-                                *b["fitness_ci"],
-                                by["mann_whitney_p"] if name == "optimised" else "",
-                            ]
-                        )
-            fig, ax = plt.subplots(figsize=(max(5, 1.6 * len(rep["holdout"])), 3.6))
-            scen = list(rep["holdout"])
-            for k, name in enumerate(("start", "optimised")):
-                ms = [rep["holdout"][sc][name]["mean_fitness"] for sc in scen]
-                err = [
-                    [m - rep["holdout"][sc][name]["fitness_ci"][0] for m, sc in zip(ms, scen)],
-                    [rep["holdout"][sc][name]["fitness_ci"][1] - m for m, sc in zip(ms, scen)],
-                ]
-                ax.bar([i + 0.38 * k for i in range(len(scen))], ms, 0.36, yerr=err, capsize=3, label=name)
-            ax.set_xticks([i + 0.19 for i in range(len(scen))], scen, fontsize=8, rotation=15)
-            ax.set_ylabel("mean run L_f, 95 % interval")
-            ax.set_title("held-out seeds", fontsize=10)
-            ax.legend(fontsize=8)
-            ax.grid(axis="y", alpha=0.3)
-            fig.tight_layout()
-            fig.savefig(out / "holdout.png", dpi=130)
-            plt.close(fig)
+                        b, p = by[name], by["mann_whitney_p"] if name == "optimised" else ""
+                        counts = [b["runs"], b["cycles"], b["passes"], b["pass_rate"], *b["pass_rate_ci"]]
+                        figures = [b["mean_pass_time_s"], b["collisions_per_run"], b["mean_fitness"]]
+                        w.writerow([sc, name, *counts, *figures, *b["fitness_ci"], p])
+            _holdout_figure(out / "holdout.png", rep["holdout"])
     except OSError as exc:
         raise UsageError(f"cannot write the report in {str(out)!r}: {exc.strerror}") from None
+
+
+def _learning_figure(path: Path, rep: dict[str, Any]) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    gens = [r["generation"] + 1 for r in rep["history"]]
+    ax.plot(gens, [r["best"] for r in rep["history"]], marker="o", ms=3, label="best of the generation")
+    ax.plot(gens, [r["mean"] for r in rep["history"]], marker="o", ms=3, label="mean of the generation")
+    ax.axhline(rep["start_fitness"], color="grey", ls="--", label="starting mapping (training set)")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("run L_f (training seeds)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _holdout_figure(path: Path, holdout: dict[str, Any]) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(max(5, 1.6 * len(holdout)), 3.6))
+    scen = list(holdout)
+    for k, name in enumerate(("start", "optimised")):
+        ms = [holdout[sc][name]["mean_fitness"] for sc in scen]
+        err = [
+            [m - holdout[sc][name]["fitness_ci"][0] for m, sc in zip(ms, scen)],
+            [holdout[sc][name]["fitness_ci"][1] - m for m, sc in zip(ms, scen)],
+        ]
+        ax.bar([i + 0.38 * k for i in range(len(scen))], ms, 0.36, yerr=err, capsize=3, label=name)
+    ax.set_xticks([i + 0.19 for i in range(len(scen))], scen, fontsize=8, rotation=15)
+    ax.set_ylabel("mean run L_f, 95 % interval")
+    ax.set_title("held-out seeds", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
 
 
 COMMAND = Command(

@@ -25,6 +25,7 @@ import math
 import os
 import pickle
 import statistics
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, ConfigError, InputError, make_config, run_cycles
-from immunav.framework.batch import cached_simulation, make_executor, parse_spec
+from immunav.framework.batch import Executor, cached_simulation, make_executor, parse_spec
 from immunav.framework.batch.summary import wilson_interval
 
 from .arbiter import IdiotypicArbiter, IdiotypicConfig
@@ -351,64 +352,33 @@ def completed_generations(state_path: str | Path) -> int:
         return 0
 
 
+_DEPRECATED_EXECUTOR_KEYWORDS = ("backend", "workers", "ray_address")
+_warned: set[str] = set()
+
+
 def train(
     settings: TrainSettings,
     state_path: str | Path,
     *,
     resume: bool = False,
-    backend: str = "process",
-    workers: int | None = None,
-    ray_address: str | None = None,
-    executor: Any = None,
+    executor: Executor | None = None,
     on_generation: Callable[[dict[str, Any]], None] | None = None,
+    **deprecated: Any,
 ) -> TrainResult:
     """Run (or resume) CMA-ES for ``settings.generations`` generations; the state is saved after each one.
 
-    The executor is made from ``backend``/``workers``/``ray_address`` (before any file is written), unless one is
-    given (``executor``: it is used and left open).
+    The candidates are evaluated on ``executor`` (an :class:`~immunav.framework.batch.Executor`: it is used
+    and left open), or, when none is given, on this machine's worker processes (``make_executor()``, made
+    before any file is written and closed at the end). The keywords ``backend``, ``workers`` and
+    ``ray_address`` of before are deprecated: they make the executor as ``make_executor`` does.
     """
-    import cma
-
+    unknown = sorted(set(deprecated) - set(_DEPRECATED_EXECUTOR_KEYWORDS))
+    if unknown:
+        raise TypeError(f"train() got unexpected keyword argument(s) {', '.join(unknown)}")
     path = Path(state_path)
-    behaviours = settings.sim.get("behaviour_set", "primitive")
-    if resume:
-        state = _load(path)
-        if state["settings"] != settings.to_dict():
-            diff = sorted(k for k, v in settings.to_dict().items() if state["settings"].get(k) != v)
-            raise TrainError(
-                f"the state at {str(path)!r} was made with other settings ({', '.join(diff)}); "
-                f"resume with the same options, or start anew with another --out"
-            )
-    else:
-        if path.exists():
-            raise TrainError(f"a training state exists at {str(path)!r}: add --resume to go on with it, or remove it")
-        start = initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
-        start.behaviours = behaviours  # what it will be trained and judged with
-        x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
-        es = cma.CMAEvolutionStrategy(
-            x0,
-            settings.sigma0,
-            {
-                "popsize": settings.popsize,
-                "bounds": [settings.lower, settings.upper],
-                "seed": np.nan,
-                "randn": _Randn(settings.seed),
-                "verbose": -9,
-                "tolfun": 0,
-                "tolx": 0,
-                "tolflatfitness": 10**9,
-            },
-        )
-        state = {
-            "version": STATE_VERSION,
-            "settings": settings.to_dict(),
-            "start": start.to_dict(),
-            "es": es,
-            "history": [],
-            "best": None,
-        }
+    state = _resumed_state(path, settings) if resume else _new_state(path, settings)
     own = executor is None
-    ex = make_executor(backend, workers, ray_address=ray_address) if own else executor
+    ex = _executor_of(deprecated) if executor is None else executor
     try:
         if not resume:
             _save(path, state)
@@ -431,6 +401,61 @@ def train(
         settings.generations * settings.popsize,
         settings,
     )
+
+
+def _executor_of(deprecated: dict[str, Any]) -> Executor:
+    for name in deprecated:
+        if name not in _warned:
+            _warned.add(name)
+            warnings.warn(
+                f"train({name}=...) is deprecated: pass executor=make_executor(backend, workers, ray_address=...)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+    return make_executor(
+        deprecated.get("backend", "process"), deprecated.get("workers"), ray_address=deprecated.get("ray_address")
+    )
+
+
+def _resumed_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
+    state = _load(path)
+    if state["settings"] != settings.to_dict():
+        diff = sorted(k for k, v in settings.to_dict().items() if state["settings"].get(k) != v)
+        raise TrainError(
+            f"the state at {str(path)!r} was made with other settings ({', '.join(diff)}); "
+            f"resume with the same options, or start anew with another --out"
+        )
+    return state
+
+
+def _new_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
+    import cma
+
+    if path.exists():
+        raise TrainError(f"a training state exists at {str(path)!r}: add --resume to go on with it, or remove it")
+    behaviours = settings.sim.get("behaviour_set", "primitive")
+    start = initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
+    start.behaviours = behaviours  # what it will be trained and judged with
+    x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
+    options = {
+        "popsize": settings.popsize,
+        "bounds": [settings.lower, settings.upper],
+        "seed": np.nan,
+        "randn": _Randn(settings.seed),
+        "verbose": -9,
+        "tolfun": 0,
+        "tolx": 0,
+        "tolflatfitness": 10**9,
+    }
+    es = cma.CMAEvolutionStrategy(x0, settings.sigma0, options)
+    return {
+        "version": STATE_VERSION,
+        "settings": settings.to_dict(),
+        "start": start.to_dict(),
+        "es": es,
+        "history": [],
+        "best": None,
+    }
 
 
 def _search(

@@ -1,7 +1,7 @@
 """What one batch row is: a :class:`Job`, a :class:`JobConfig` (the scenario, one :class:`Member` per robot,
 simulation settings and protocol) and a seed.
 
-A job is one *run* of the paper's protocol (``SimConfig.cycles`` / ``budget_s``; a single pass is a run of one
+A job is one *run* of the paper's protocol (``SimConfig.protocol``: ``cycles`` / ``budget_s``; a single pass is a run of one
 cycle), so the protocol is part of the configuration and of its key.
 
 A job is plain JSON so it can travel to a worker process or a Ray task, be stored with its result, and be run
@@ -25,7 +25,7 @@ from typing import Any
 
 from ..plugins.config import ConfigError, parse_options
 from ..runner.simulation import SimConfig
-from .sim_json import canonical, sim_config_from_dict, sim_config_to_dict
+from .sim_json import canonical, current_sim_dict, legacy_sim_dict, sim_config_from_dict, sim_config_to_dict
 
 __all__ = ["Job", "JobConfig", "Member", "parse_spec", "sim_label", "sim_config_to_dict", "sim_config_from_dict"]
 
@@ -117,7 +117,7 @@ class JobConfig:
                 one = Member(c["arbiter"], c["arbiter_options"], c.get("arbiter_defaults", {}))
                 members = (one,) * int(c.get("robots", 1))
             scen = Member(c["scenario"], c["scenario_options"], c.get("scenario_defaults", {}))
-            return cls(scen, members, c["sim"])
+            return cls(scen, members, current_sim_dict(c["sim"]))
         except (KeyError, IndexError, TypeError, ValueError) as exc:
             raise ConfigError(f"a job configuration that lacks or garbles a field: {exc!r}") from None
 
@@ -125,14 +125,27 @@ class JobConfig:
 _KEYS: OrderedDict[int, tuple[dict[str, Any], str, str]] = OrderedDict()
 
 
+def _hash(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _in_current_form(config: dict[str, Any]) -> dict[str, Any]:
+    sim = config.get("sim")
+    current = current_sim_dict(sim) if isinstance(sim, dict) else sim
+    return config if current is sim else {**config, "sim": current}
+
+
 def _json_and_key(config: dict[str, Any]) -> tuple[str, str]:
-    """The canonical JSON of a configuration and its key, computed once for the jobs that share one (a batch's
-    100,000 seeds of one combination share one dict; configurations are never changed in place)."""
+    """The canonical JSON of a configuration and its key (of the configuration in today's form, so a row
+    recorded in an earlier form has the key of the same experiment today), computed once for the jobs that
+    share one (a batch's 100,000 seeds of one combination share one dict; configurations are never changed in
+    place)."""
     hit = _KEYS.get(id(config))
     if hit is not None and hit[0] is config:
         return hit[1], hit[2]
     text = canonical(config)
-    key = hashlib.sha256(text.encode()).hexdigest()[:32]
+    current = _in_current_form(config)
+    key = _hash(text if current is config else canonical(current))
     _KEYS[id(config)] = (config, text, key)
     if len(_KEYS) > 256:
         _KEYS.popitem(last=False)
@@ -154,6 +167,14 @@ class Job:
     @property
     def config_key(self) -> str:
         return _json_and_key(self.config)[1]
+
+    @property
+    def legacy_key(self) -> str:
+        """The key this configuration had before SimConfig's groups (and with ``world.gui`` in it): what a
+        results file written then holds, so it resumes (:meth:`~.store.ResultStore.missing`)."""
+        current = _in_current_form(self.config)
+        sim = current.get("sim")
+        return _hash(canonical({**current, "sim": legacy_sim_dict(sim) if isinstance(sim, dict) else sim}))
 
     @cached_property
     def spec(self) -> JobConfig:
@@ -180,5 +201,6 @@ def sim_label(sim: dict[str, Any]) -> str:
             elif base.get(k, object()) != ours[k]:
                 diff.append(f"{prefix}{k}={ours[k]}")
 
-    walk("", sim, sim_config_to_dict(SimConfig()))
+    ours, base = (legacy_sim_dict(current_sim_dict(d)) for d in (sim, sim_config_to_dict(SimConfig())))
+    walk("", ours, base)  # in the flat names of before, so a label is what it was
     return ",".join(d.removeprefix("world.") for d in diff) or "default"

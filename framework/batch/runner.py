@@ -16,6 +16,7 @@ from typing import Any
 from ..plugins.config import ConfigError
 from .executor import Executor
 from .jobs import Job
+from .sim_json import current_sim_dict
 from .store import ResultStore
 from .worker import run_job, scenario_time_limit
 
@@ -44,7 +45,7 @@ def default_timeout(config: dict[str, Any]) -> float:
     The longest simulated time is ``budget_s`` if set, else cycles × the cycle's time limit (the scenario's
     when ``time_limit`` is unset).
     """
-    sim = config["sim"]
+    sim = current_sim_dict(config["sim"]).get("protocol", {})
     if sim.get("budget_s") is not None:
         longest = float(sim["budget_s"])
     else:

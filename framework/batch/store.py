@@ -99,6 +99,11 @@ _COLUMNS = (
 )
 
 
+def _key_of(config: Any, seed: int) -> str | None:
+    """The key of a recorded configuration in today's form (None for one that is not an object)."""
+    return Job(config, seed).config_key if isinstance(config, dict) else None
+
+
 class StoreError(DataError):
     """The database cannot be used as asked; the message names the file and why."""
 
@@ -311,8 +316,10 @@ class ResultStore:
         return {(k, s) for k, s in self._con.execute("SELECT config_key, seed FROM episodes")}
 
     def missing(self, jobs: Iterable[Job]) -> list[Job]:
+        """The jobs not stored yet (a row stored under a configuration's earlier key counts,
+        :attr:`~.jobs.Job.legacy_key`)."""
         done = self.done_keys()
-        return [j for j in jobs if (j.config_key, j.seed) not in done]
+        return [j for j in jobs if (j.config_key, j.seed) not in done and (j.legacy_key, j.seed) not in done]
 
     def count(self) -> int:
         return self._con.execute("SELECT count(*) FROM episodes").fetchone()[0]
@@ -324,7 +331,8 @@ class ResultStore:
             "backend, wall_s, config_key FROM episodes ORDER BY id"
         )
         keys = None if config_keys is None else set(config_keys)
-        return [self._stored(r) for r in self._execute(sql) if keys is None or r[11] in keys]
+        rows = (self._stored(r) for r in self._execute(sql))
+        return [r for r in rows if keys is None or r.job.config_key in keys]  # rows of an earlier key too
 
     def failures(self, config_keys: Iterable[str] | None = None) -> list[FailedRun]:
         """The runs that failed and have not been stored since (all, or those of the given configurations)."""
@@ -338,12 +346,12 @@ class ResultStore:
         )
         out = []
         for r in self._execute(sql):
-            if keys is not None and r[9] not in keys:
-                continue
             try:
                 config = json.loads(r[6])
             except (TypeError, ValueError, RecursionError):
                 config = {}
+            if keys is not None and r[9] not in keys and _key_of(config, r[0]) not in keys:
+                continue
             out.append(FailedRun(r[0], r[1], r[2], r[3], r[4], r[5], config, r[7], r[8]))
         return out
 

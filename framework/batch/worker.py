@@ -67,7 +67,7 @@ def run_job(job: dict[str, Any], reuse: bool = True) -> dict[str, Any]:
     else:
         scen = scenarios().create(spec.scenario.id, spec.scenario.options)
         res = run_cycles(scen, drive, seed, cfg)
-        limit = cfg.time_limit or scen.time_limit
+        limit = cfg.protocol.time_limit or scen.time_limit
     return {"metrics": _metrics(spec, res, limit), "wall_s": time.perf_counter() - t0, "versions": package_versions()}
 
 

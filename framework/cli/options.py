@@ -2,7 +2,9 @@
 
 Every number is parsed with its bounds (:func:`int_option`, :func:`float_option`, built on
 :mod:`immunav.framework.validation`), so a bad value is one line and exit code 2. The upper bounds are there so
-that a typo cannot ask for years of work or all the memory; they are listed in ``docs/batch.md``.
+that a typo cannot ask for years of work or all the memory (:mod:`immunav.framework.validation`); they are
+listed in ``docs/batch.md``. The simulation settings' flags are generated from :class:`SimConfig`'s fields
+(:func:`add_world_arguments`).
 """
 
 from __future__ import annotations
@@ -14,13 +16,24 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters, scenarios
+from ..runner.sim_options import SimOption, sim_config, sim_options
 from ..runner.simulation import SimConfig, Simulation
-from ..sim.sensors import LaserSpec, SonarSpec
-from ..sim.world import WorldConfig
-from ..validation import MAX_SEED, InputError, bounded_int, check_seed, finite_float
+from ..validation import (
+    MAX_COUNT,
+    MAX_CYCLES,
+    MAX_LASER_BEAMS,
+    MAX_NOISE,
+    MAX_SEED,
+    MAX_SIM_S,
+    MAX_WHEEL_NOISE,
+    InputError,
+    OptionSpec,
+    bounded_int,
+    check_seed,
+    finite_float,
+)
 from . import UsageError
 
 __all__ = [
@@ -45,13 +58,6 @@ __all__ = [
     "MAX_NOISE",
     "MAX_WHEEL_NOISE",
 ]
-
-MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
-MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
-MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
-MAX_LASER_BEAMS = 3601  # ten times the paper's 361
-MAX_NOISE = 10.0  # a sensor's noise standard deviation, m
-MAX_WHEEL_NOISE = 0.99  # the wheels' noise std, a fraction of the speed (WorldConfig takes [0, 1))
 
 
 def int_option(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
@@ -80,11 +86,9 @@ def float_option(minimum: float, maximum: float | None = None, *, strict: bool =
     return parse
 
 
-def bounded(
-    convert: Callable[[str], float], minimum: float, below: str = "", maximum: float | None = None
-) -> Callable[[str], Any]:
+def bounded(convert: Callable[[str], float], minimum: float, *, maximum: float | None = None) -> Callable[[str], Any]:
     """An argparse type: ``convert`` is ``int`` or ``float``; the value must be within [``minimum``, ``maximum``]
-    (floats finite). ``below`` is kept for older callers; the message now always says the allowed range."""
+    (floats finite); the error says the allowed range."""
     if convert is int:
         return int_option(int(minimum), None if maximum is None else int(maximum))
     return float_option(minimum, maximum)
@@ -130,116 +134,53 @@ def add_sim_arguments(ap: argparse.ArgumentParser) -> None:
     add_world_arguments(ap)
 
 
-def _behaviour_set(text: str) -> str:
-    if text not in BEHAVIOUR_SETS:
-        raise argparse.ArgumentTypeError(f"unknown behaviour set {text!r}; valid: {', '.join(BEHAVIOUR_SETS)}")
-    return text
+def _choice(spec: OptionSpec) -> Callable[[str], str]:
+    """An argparse type: one of ``spec.choices`` (the error says which are valid)."""
+
+    def parse(text: str) -> str:
+        try:
+            return str(spec.check(text))
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.values = spec.choices  # type: ignore[attr-defined]  # for the fuzz strategies (immunav.framework.testing)
+    parse.__name__ = spec.keyword
+    return parse
 
 
-_behaviour_set.values = BEHAVIOUR_SETS  # type: ignore[attr-defined]  # for the fuzz strategies (immunav.framework.testing.strategies)
+def _flag(ap: argparse.ArgumentParser | argparse._ArgumentGroup, opt: SimOption) -> None:
+    spec = opt.spec
+    if spec.kind == "choice":
+        kind: Callable[[str], Any] = _choice(spec)
+        default, shown = opt.default, " (default: %(default)s)"
+    else:
+        lo = spec.minimum or 0
+        if spec.kind == "int":
+            kind = int_option(int(lo), _int(spec.maximum))
+        else:
+            kind = float_option(lo, spec.maximum, strict=spec.strict)
+        default, shown = None, "" if opt.default is None else f" (default: {opt.default:g})"
+    metavar = spec.metavar or "{" + ",".join(spec.choices) + "}"
+    ap.add_argument(f"--{spec.name}", type=kind, default=default, metavar=metavar, help=spec.help + shown)
+
+
+def _int(x: float | None) -> int | None:
+    return None if x is None else int(x)
 
 
 def add_world_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """Behaviours, protocol, motion, sensing, noise and time limit: what :func:`sim_config_from_args` reads (run
-    and bench)."""
-    ap.add_argument(
-        "--behaviours",
-        type=_behaviour_set,
-        default="primitive",
-        metavar="SET",
-        help="behaviour set: primitive (reach target steers by eq. 7, search turns on the spot) or "
-        "assisted (the two are planners) (default: %(default)s)",
-    )
-    ap.add_argument(
-        "--cycles",
-        type=int_option(1, MAX_CYCLES),
-        default=None,
-        metavar="K",
-        help=f"a run of K cycles (1 .. {MAX_CYCLES}), each from a fresh start pose, learning carried across "
-        "(default: 1, or as many as --budget-s allows)",
-    )
-    ap.add_argument(
-        "--budget-s",
-        type=positive_float,
-        default=None,
-        metavar="T",
-        help=f"end the run after T simulated seconds in all (the paper's fixed time; at most {MAX_SIM_S:g})",
-    )
-    ap.add_argument(
-        "--motion",
-        choices=["dynamic", "kinematic"],
-        default="dynamic",
-        help="wheel dynamics or kinematic unicycle motion (default: %(default)s)",
-    )
-    ap.add_argument(
-        "--sensing",
-        choices=["planar", "pybullet"],
-        default="planar",
-        help="planar ray caster or PyBullet rayTestBatch (default: %(default)s)",
-    )
-    ap.add_argument(
-        "--laser-noise",
-        type=non_negative_float,
-        default=None,
-        metavar="SIGMA",
-        help=f"laser noise std, m, 0 .. {MAX_NOISE:g} (default: {LaserSpec().noise_std})",
-    )
-    ap.add_argument(
-        "--sonar-noise",
-        type=non_negative_float,
-        default=None,
-        metavar="SIGMA",
-        help=f"sonar noise std, m, 0 .. {MAX_NOISE:g} (default: {SonarSpec().noise_std})",
-    )
-    ap.add_argument(
-        "--wheel-noise",
-        type=float_option(0.0, MAX_WHEEL_NOISE),
-        default=None,
-        metavar="FRACTION",
-        help=f"wheel speed noise std as a fraction, 0 .. {MAX_WHEEL_NOISE:g} (default: {WorldConfig().wheel_noise})",
-    )
-    ap.add_argument(
-        "--laser-beams",
-        type=int_option(3, MAX_LASER_BEAMS),
-        default=None,
-        metavar="N",
-        help=f"laser beams over its field of view, 3 .. {MAX_LASER_BEAMS} (default: {LaserSpec().beams}; the "
-        "paper's is 361)",
-    )
-    ap.add_argument(
-        "--time-limit",
-        type=positive_float,
-        default=None,
-        metavar="S",
-        help=f"one cycle's time limit, simulated seconds, > 0 and <= {MAX_SIM_S:g} (default: the scenario's; there is no unlimited)",
-    )
+    """Behaviours, protocol, motion, sensing, noise and time limit: one flag per named setting of
+    :class:`SimConfig` (:func:`~immunav.framework.runner.sim_options.sim_options`, from the fields' metadata),
+    what :func:`sim_config_from_args` reads (run, bench, train)."""
+    for opt in sim_options():
+        _flag(ap, opt)
 
 
 def sim_config_from_args(a: argparse.Namespace) -> SimConfig:
     """A :class:`SimConfig` from the shared options; invalid values raise :class:`UsageError`."""
     try:
-        laser, sonar = LaserSpec(), SonarSpec()
-        if a.laser_noise is not None:
-            laser = replace(laser, noise_std=a.laser_noise)
-        if a.laser_beams is not None:
-            laser = replace(laser, beams=a.laser_beams)
-        if a.sonar_noise is not None:
-            sonar = replace(sonar, noise_std=a.sonar_noise)
-        world = WorldConfig(
-            motion=a.motion,
-            sensing=a.sensing,
-            laser=laser,
-            sonar=sonar,
-            gui=getattr(a, "gui", False),
-            **({"wheel_noise": a.wheel_noise} if a.wheel_noise is not None else {}),
-        )
-        return SimConfig(
-            world=world,
-            time_limit=a.time_limit,
-            behaviour_set=a.behaviours,
-            cycles=a.cycles,
-            budget_s=a.budget_s,
-        )
+        cfg = sim_config(**{o.keyword: getattr(a, o.keyword) for o in sim_options()})
+        return replace(cfg, world=replace(cfg.world, gui=getattr(a, "gui", False)))
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
 

@@ -86,10 +86,10 @@ def _configure_run(ap: argparse.ArgumentParser) -> None:
     )
     see.add_argument(
         "--fps",
-        type=bounded(float, 0.1, "must be a number from 0.1 to 60, got {v}"),
+        type=bounded(float, 0.1, maximum=60.0),
         default=None,
         metavar="F",
-        help="--record: frames per second (default: 10)",
+        help="--record: frames per second, 0.1 .. 60 (default: 10)",
     )
     see.add_argument(
         "--size", type=_size, default=None, metavar="WxH", help="--record: frame size in pixels (default: 480x480)"

@@ -215,7 +215,7 @@ def run_episode(
     sim: Simulation | None = None,
     on_step: StepFn | None = None,
 ) -> EpisodeResult:
-    """One cycle of ``scenario`` from ``seed`` with one arbiter per robot (``config.cycles`` is not read).
+    """One cycle of ``scenario`` from ``seed`` with one arbiter per robot (``config.protocol.cycles`` is not read).
 
     ``record`` keeps every true pose and chosen behaviour; ``trace`` is called with one dict per robot per
     decision (time, true pose, collisions so far, the behaviour running and the one chosen, antigens present,
@@ -240,7 +240,7 @@ def run_cycles(
     sim: Simulation | None = None,
     on_step: StepFn | None = None,
 ) -> RunResult:
-    """A run of the paper's protocol from ``seed``: cycles until ``config.max_cycles`` or ``config.budget_s``.
+    """A run of the paper's protocol from ``seed``: cycles until ``config.max_cycles`` or ``config.protocol.budget_s``.
 
     Everything is fixed by ``seed``: the arena, every cycle's start poses and noise, the arbiters' generators.
     ``record``, ``trace`` and ``on_step`` as in :func:`run_episode` (trace records carry a ``cycle`` field).
@@ -249,7 +249,7 @@ def run_cycles(
     used = 0.0
     with _started(scenario, arbiters, seed, config, sim) as (sim, arbs):
         cfg = sim.config
-        budget = cfg.budget_s if cfg.budget_s is not None else float("inf")
+        budget = cfg.protocol.budget_s if cfg.protocol.budget_s is not None else float("inf")
         max_cycles = cfg.max_cycles
         half_step = cfg.world.control_dt / 2
         while True:

@@ -41,14 +41,15 @@ class WorkLimits:
 
     def apply(self, config: Any) -> Any:
         """``config`` (a :class:`~.simulation.SimConfig`) with its time limit, cycles and budget capped."""
+        p = config.protocol
         changes: dict[str, float | int] = {}
         if self.cycle_s is not None:
-            changes["time_limit"] = min(config.time_limit or math.inf, self.cycle_s)
-        if self.cycles is not None and config.cycles is not None:
-            changes["cycles"] = min(config.cycles, self.cycles)
-        if self.budget_s is not None and config.budget_s is not None:
-            changes["budget_s"] = min(config.budget_s, self.budget_s)
-        return replace(config, **changes) if changes else config
+            changes["time_limit"] = min(p.time_limit or math.inf, self.cycle_s)
+        if self.cycles is not None and p.cycles is not None:
+            changes["cycles"] = min(p.cycles, self.cycles)
+        if self.budget_s is not None and p.budget_s is not None:
+            changes["budget_s"] = min(p.budget_s, self.budget_s)
+        return replace(config, protocol=replace(p, **changes)) if changes else config
 
 
 @dataclass

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from ..validation import MAX_LASER_BEAMS, MAX_NOISE, option
 from . import kernels as _k
 
 __all__ = ["LaserSpec", "SonarSpec", "SensorLayout", "Readings", "rear_transducers"]
@@ -33,10 +34,20 @@ def rear_transducers(count: int, half_angle_deg: float = 45.0) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LaserSpec:
-    beams: int = 181
+    beams: int = option(
+        181,
+        "laser-beams",
+        f"laser beams over its field of view, 3 .. {MAX_LASER_BEAMS} (the paper's is 361)",
+        kind="int",
+        minimum=3,
+        maximum=MAX_LASER_BEAMS,
+        metavar="N",
+    )
     fov_deg: float = 180.0
     max_range: float = 2.0
-    noise_std: float = 0.005
+    noise_std: float = option(
+        0.005, "laser-noise", f"laser noise std, m, 0 .. {MAX_NOISE:g}", minimum=0.0, maximum=MAX_NOISE, metavar="SIGMA"
+    )
 
     def __post_init__(self) -> None:
         if self.beams < 2:
@@ -59,7 +70,9 @@ class SonarSpec:
     cone_deg: float = 25.0
     rays_per_cone: int = 5
     max_range: float = 1.5
-    noise_std: float = 0.01
+    noise_std: float = option(
+        0.01, "sonar-noise", f"sonar noise std, m, 0 .. {MAX_NOISE:g}", minimum=0.0, maximum=MAX_NOISE, metavar="SIGMA"
+    )
 
     def __post_init__(self) -> None:
         if self.count < 1 or self.rays_per_cone < 1:

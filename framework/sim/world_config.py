@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from ..validation import MAX_WHEEL_NOISE, option
 from .robot import RobotSpec
 from .sensors import LaserSpec, SonarSpec
 
@@ -31,6 +32,8 @@ class WorldConfig:
     - ``wheel_noise``: each wheel's speed is multiplied by (1 + N(0, wheel_noise)) at every control step.
     - ``contact_release_s``: a contact counts as over only after this long without touching, so a robot
       grinding along a wall makes one collision, not one per physics step.
+    - ``gui``: connect to the PyBullet GUI (needs a display). Not part of a recorded configuration or a batch
+      key: watching a run does not change it.
     - ``contact_check_every``: contacts are read every this many physics steps (3: at 20 Hz with dt = 1/60)
       and at the end of each control period, only for robots that were within reach of something at the last
       sensing, and only where the exact planar gap is under 2 mm; a touch shorter than 50 ms can go unseen.
@@ -39,12 +42,31 @@ class WorldConfig:
     dt: float = 1.0 / 60.0
     control_hz: float = 10.0
     solver_iterations: int = 10
-    motion: Motion = "dynamic"
-    sensing: Sensing = "planar"
-    wheel_noise: float = 0.02
+    motion: Motion = option(
+        "dynamic",
+        "motion",
+        "wheel dynamics or kinematic unicycle motion",
+        kind="choice",
+        choices=("dynamic", "kinematic"),
+    )
+    sensing: Sensing = option(
+        "planar",
+        "sensing",
+        "planar ray caster or PyBullet rayTestBatch",
+        kind="choice",
+        choices=("planar", "pybullet"),
+    )
+    wheel_noise: float = option(
+        0.02,
+        "wheel-noise",
+        f"wheel speed noise std as a fraction, 0 .. {MAX_WHEEL_NOISE:g}",
+        minimum=0.0,
+        maximum=MAX_WHEEL_NOISE,
+        metavar="FRACTION",
+    )
     contact_release_s: float = 0.2
     contact_check_every: int = 3
-    gui: bool = False
+    gui: bool = field(default=False, metadata={"recorded": False})  # how to watch, not what runs: in no key
     robot: RobotSpec = field(default_factory=RobotSpec)
     laser: LaserSpec = field(default_factory=LaserSpec)
     sonar: SonarSpec = field(default_factory=SonarSpec)

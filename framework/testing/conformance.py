@@ -26,7 +26,7 @@ from ..plugins.arbiter import Arbiter
 from ..plugins.config import ConfigError, make_config
 from ..plugins.registry import PluginError, is_frozen_dataclass, split_id
 from ..plugins.scenario import Scenario, ScenarioError
-from ..runner.simulation import SimConfig, Simulation
+from ..runner.simulation import Protocol, SimConfig, Simulation
 from ..sim.geometry import Arena, Rect, enclosure_walls, unreachable_stages
 from ..sim.robot import RobotSpec
 from ..sim.sensors import LaserSpec, SonarSpec
@@ -110,7 +110,7 @@ class _ProbeRoom(Scenario):
 
 
 def _sim_config(seconds: float, **world: Any) -> SimConfig:
-    return SimConfig(world=WorldConfig(motion="kinematic", **world), time_limit=seconds)
+    return SimConfig(world=WorldConfig(motion="kinematic", **world), protocol=Protocol(time_limit=seconds))
 
 
 def _rollout(who: str, arb: Arbiter, sim: Simulation, seed: int) -> list[int]:

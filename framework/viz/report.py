@@ -23,9 +23,10 @@ from pathlib import Path
 from typing import Any
 
 from ..batch.jobs import JobConfig
-from ..batch.sim_json import sim_config_to_dict
+from ..batch.sim_json import current_sim_dict, sim_config_to_dict
 from ..batch.summary import GroupSummary, PairTest, cycles_of, pairwise, summarise
 from ..batch.worker import package_versions
+from ..runner.sim_options import sim_options
 from ..runner.simulation import SimConfig
 from .bench_figures import has_cycles, history_figure, learning_figure, per_seed_figure
 
@@ -34,18 +35,7 @@ __all__ = ["write_report", "render_report", "replay_argv", "training_histories",
 MAX_LISTED = 500  # failed/collided runs listed in full; beyond that the page says how many more
 
 # SimConfig fields (dotted, as in sim_config_to_dict) that `immunav run` sets, and the option that sets each.
-_RUN_OPTIONS = {
-    "behaviour_set": "--behaviours",
-    "cycles": "--cycles",
-    "budget_s": "--budget-s",
-    "time_limit": "--time-limit",
-    "world.motion": "--motion",
-    "world.sensing": "--sensing",
-    "world.wheel_noise": "--wheel-noise",
-    "world.laser.noise_std": "--laser-noise",
-    "world.laser.beams": "--laser-beams",
-    "world.sonar.noise_std": "--sonar-noise",
-}
+_RUN_OPTIONS = {".".join(o.path): f"--{o.spec.name}" for o in sim_options()}
 
 
 def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -85,7 +75,7 @@ def replay_argv(row: Any) -> list[str] | None:
             if text is None:
                 return None
             argv += [f"--{kind}-opt", f"{k}={text}"]
-    ours, base = _flat(c["sim"]), _flat(sim_config_to_dict(SimConfig()))
+    ours, base = _flat(current_sim_dict(c["sim"])), _flat(sim_config_to_dict(SimConfig()))
     for key in sorted(set(ours) | set(base)):
         if ours.get(key) == base.get(key):
             continue
