@@ -44,7 +44,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
 from ..errors import InputError
@@ -197,6 +197,15 @@ class _Flight:
     started: float | None = None
 
 
+@dataclass
+class _Queues:
+    """The tasks not yet submitted: fresh ones, those lost with a broken pool (again), suspects (alone)."""
+
+    fresh: Iterator[Any]
+    again: deque[Any] = field(default_factory=deque)
+    alone: deque[Any] = field(default_factory=deque)
+
+
 class Executor(ABC):
     """Runs ``fn(item)`` for every item, concurrently; ``name`` is what a results row records as its backend."""
 
@@ -213,29 +222,11 @@ class Executor(ABC):
         Closing the iterator early cancels the rest.
         """
         limit_of = timeout if callable(timeout) else (lambda _item: timeout)
-        fresh = iter(items)
-        again: deque[Any] = deque()  # in flight when a pool broke, not suspected: they go again first
-        alone: deque[Any] = deque()  # may have broken it: each re-run by itself
+        q = _Queues(iter(items))
         pending: dict[Any, _Flight] = {}
-        window = 2 * self.workers
         try:
             while True:
-                while len(pending) < window:
-                    if alone:
-                        if pending:
-                            break
-                        item, solo = alone.popleft(), True
-                    elif again:
-                        item, solo = again.popleft(), False
-                    else:
-                        item = next(fresh, _END)
-                        if item is _END:
-                            break
-                        solo = False
-                    limit = limit_of(item)
-                    pending[self._submit(functools.partial(_call, fn, limit), item)] = _Flight(item, limit, solo)
-                    if solo:
-                        break
+                self._fill(fn, limit_of, q, pending)
                 if not pending:
                     return
                 done = self._wait(list(pending), _POLL_S)
@@ -252,38 +243,66 @@ class Executor(ABC):
                     else:
                         yield Outcome(flight.item, value, error)
                 if lost:
-                    lost += list(pending.values())  # the pool is gone: whatever was on it is lost too
-                    pending.clear()
-                    lost.sort(key=lambda f: f.started if f.started is not None else float("inf"))
-                    cause = self._recover()
-                    if len(lost) == 1 and lost[0].alone:
-                        yield Outcome(lost[0].item, None, cause)
-                    else:
-                        suspects = lost[: self.workers + 1]  # those that can have been running, and one in transit
-                        log.warning("%s; re-running %d task(s) one at a time to find which", cause, len(suspects))
-                        alone.extend(f.item for f in suspects)
-                        again.extendleft(f.item for f in reversed(lost[self.workers + 1 :]))
+                    yield from self._requeue(lost, pending, q)
                     continue
-                for handle, flight in list(pending.items()):
-                    if (
-                        flight.limit is not None
-                        and flight.started is not None
-                        and now - flight.started > flight.limit + self.grace_s
-                    ):
-                        pending.pop(handle)
-                        others = self._stop(handle, list(pending))
-                        yield Outcome(
-                            flight.item,
-                            None,
-                            f"timed out: still running after {flight.limit:g} s of wall-clock time (the run's "
-                            f"limit), and it did not stop: its worker was killed",
-                        )
-                        for h in reversed(others):  # lost with the killed worker: innocent, they go again
-                            again.appendleft(pending.pop(h).item)
-                        break  # the rest of ``pending`` may have changed
+                yield from self._overdue(now, pending, q)
         finally:
             for handle in pending:
                 self._cancel(handle)
+
+    def _fill(self, fn: Callable[[T], Any], limit_of: Callable[[Any], Any], q: _Queues, pending: dict) -> None:
+        """Submit up to ``2 × workers`` tasks: first those that may have broken a pool, one at a time and alone,
+        then those lost with one, then fresh ones."""
+        while len(pending) < 2 * self.workers:
+            if q.alone:
+                if pending:
+                    break
+                item, solo = q.alone.popleft(), True
+            elif q.again:
+                item, solo = q.again.popleft(), False
+            else:
+                item = next(q.fresh, _END)
+                if item is _END:
+                    break
+                solo = False
+            limit = limit_of(item)
+            pending[self._submit(functools.partial(_call, fn, limit), item)] = _Flight(item, limit, solo)
+            if solo:
+                break
+
+    def _requeue(self, lost: list[_Flight], pending: dict, q: _Queues) -> list[Outcome]:
+        """The pool broke: what was on it goes again (the suspects one at a time); a task that broke it alone
+        fails with the cause."""
+        lost += list(pending.values())  # the pool is gone: whatever was on it is lost too
+        pending.clear()
+        lost.sort(key=lambda f: f.started if f.started is not None else float("inf"))
+        cause = self._recover()
+        if len(lost) == 1 and lost[0].alone:
+            return [Outcome(lost[0].item, None, cause)]
+        suspects = lost[: self.workers + 1]  # those that can have been running, and one in transit
+        log.warning("%s; re-running %d task(s) one at a time to find which", cause, len(suspects))
+        q.alone.extend(f.item for f in suspects)
+        q.again.extendleft(f.item for f in reversed(lost[self.workers + 1 :]))
+        return []
+
+    def _overdue(self, now: float, pending: dict, q: _Queues) -> list[Outcome]:
+        """A task past its limit and its grace: its worker is killed, and the tasks lost with it go again."""
+        for handle, flight in list(pending.items()):
+            if flight.limit is None or flight.started is None or now - flight.started <= flight.limit + self.grace_s:
+                continue
+            pending.pop(handle)
+            others = self._stop(handle, list(pending))
+            for h in reversed(others):  # lost with the killed worker: innocent, they go again
+                q.again.appendleft(pending.pop(h).item)
+            return [
+                Outcome(
+                    flight.item,
+                    None,
+                    f"timed out: still running after {flight.limit:g} s of wall-clock time (the run's "
+                    f"limit), and it did not stop: its worker was killed",
+                )
+            ]
+        return []
 
     @abstractmethod
     def _submit(self, fn: Callable[[T], Any], item: T) -> Any:

@@ -155,12 +155,9 @@ def _bench(a: argparse.Namespace) -> int:
     return _run(a)
 
 
-def _run(a: argparse.Namespace) -> int:
-    from ..batch import ResultStore, StoreError, make_executor, plan_jobs, run_batch
+def _check_backend(a: argparse.Namespace) -> None:
     from ..batch.executor import default_workers
 
-    if a.seed_start + a.seeds - 1 > MAX_SEED:
-        raise UsageError(f"--seed-start {a.seed_start} with --seeds {a.seeds} goes beyond the largest seed, {MAX_SEED}")
     if a.backend == "process" and a.workers is not None and a.workers > WORKERS_PER_CORE * default_workers():
         raise UsageError(
             f"--workers {a.workers} is more than {WORKERS_PER_CORE} per core ({default_workers()} core(s) here: at most "
@@ -170,6 +167,15 @@ def _run(a: argparse.Namespace) -> int:
         raise UsageError("--backend ray needs Ray: pip install 'immunav[ray]'")
     if a.ray_address and a.backend != "ray":
         raise UsageError("--ray-address needs --backend ray")
+
+
+def _plan(a: argparse.Namespace) -> list[Any]:
+    """Every run of the batch; every name and option checked before the file is touched."""
+    from ..batch import plan_jobs
+
+    if a.seed_start + a.seeds - 1 > MAX_SEED:
+        raise UsageError(f"--seed-start {a.seed_start} with --seeds {a.seeds} goes beyond the largest seed, {MAX_SEED}")
+    _check_backend(a)
     scen_specs = split_specs(a.scenarios)
     if scen_specs == ["all"]:
         scen_specs = scenarios().ids()
@@ -180,47 +186,19 @@ def _run(a: argparse.Namespace) -> int:
             f"{len(arb_specs) + len(a.team)} arbiter(s) and team(s) x {len(scen_specs)} scenario(s) x {a.seeds} "
             f"seeds is {planned:,} runs; one batch holds at most {MAX_RUNS:,} (split it: the same --db collects them)"
         )
-    jobs = plan_jobs(
-        arb_specs,
-        scen_specs,
-        list(range(a.seed_start, a.seed_start + a.seeds)),
-        sim_config_from_args(a),
-        robots=a.robots,
-        teams=[team_specs(t) for t in a.team],
-    )  # every name and option checked before the file is touched
+    seeds = list(range(a.seed_start, a.seed_start + a.seeds))
+    teams = [team_specs(t) for t in a.team]
+    return plan_jobs(arb_specs, scen_specs, seeds, sim_config_from_args(a), robots=a.robots, teams=teams)
+
+
+def _run(a: argparse.Namespace) -> int:
+    from ..batch import ResultStore
+
+    jobs = _plan(a)
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))
         print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run", file=sys.stderr)
-        report = None
-        if todo:
-            executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
-            before = store.count()
-            try:
-                with executor:
-                    print(f"bench: {executor.workers} {a.backend} worker(s)", file=sys.stderr)
-                    report = run_batch(
-                        jobs,
-                        store,
-                        executor,
-                        progress=not (a.no_progress or a.json),
-                        episode_timeout=a.episode_timeout,
-                    )
-            except StoreError as exc:
-                stored = store.count() - before
-                raise UsageError(
-                    f"{exc}; {stored} run(s) of this batch were stored and are kept, "
-                    f"{todo - stored} were not: run the same command again to resume"
-                ) from None
-            except (Stopped, KeyboardInterrupt) as exc:
-                stored = store.count() - before
-                detail = (
-                    f"{stored} run(s) of this batch were stored and are kept, {todo - stored} were not: "
-                    f"run the same command again to resume"
-                )
-                signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
-                raise Stopped(signum, detail) from None
-            for job, err in report.failed:
-                print(f"bench: FAILED {' '.join(job.label[:2])} seed {job.seed}: {err}", file=sys.stderr)
+        report = _run_missing(a, jobs, store, todo) if todo else None
         planned_keys = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
         rows = [r for r in store.rows({k for k, _ in planned_keys}) if (r.job.config_key, r.seed) in planned_keys]
         failures = [f for f in store.failures() if (f.job.config_key, f.seed) in planned_keys]
@@ -237,6 +215,30 @@ def _run(a: argparse.Namespace) -> int:
         },
     )
     return 1 if failures else 0
+
+
+def _run_missing(a: argparse.Namespace, jobs: list[Any], store: Any, todo: int) -> Any:
+    """Run the jobs the store lacks; a full disk or a signal says what was kept."""
+    from ..batch import StoreError, make_executor, run_batch
+
+    executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
+    before = store.count()
+    kept = "run(s) of this batch were stored and are kept, {} were not: run the same command again to resume"
+    try:
+        with executor:
+            print(f"bench: {executor.workers} {a.backend} worker(s)", file=sys.stderr)
+            progress = not (a.no_progress or a.json)
+            report = run_batch(jobs, store, executor, progress=progress, episode_timeout=a.episode_timeout)
+    except StoreError as exc:
+        stored = store.count() - before
+        raise UsageError(f"{exc}; {stored} " + kept.format(todo - stored)) from None
+    except (Stopped, KeyboardInterrupt) as exc:
+        stored = store.count() - before
+        signum = exc.signum if isinstance(exc, Stopped) else signal.SIGINT
+        raise Stopped(signum, f"{stored} " + kept.format(todo - stored)) from None
+    for job, err in report.failed:
+        print(f"bench: FAILED {' '.join(job.label[:2])} seed {job.seed}: {err}", file=sys.stderr)
+    return report
 
 
 def _summary_only(a: argparse.Namespace) -> int:

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..plugins.arbiter import Arbiter
+from ..plugins.arbiter import Arbiter, Observation
 from ..plugins.scenario import Scenario
 from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
@@ -162,22 +162,7 @@ def _cycle(
             obs = sim.observation(i)
             choices[i] = int(arbs[i].decide(obs))
             if trace is not None:
-                x, y, yaw = sim.world.robots[i].pose
-                trace(
-                    {
-                        "cycle": sim.cycle,
-                        "t": round(obs.time, 3),
-                        "robot": i,
-                        "x": round(float(x), 4),
-                        "y": round(float(y), 4),
-                        "yaw": round(float(yaw), 4),
-                        "collisions": obs.collisions,
-                        "running": -1 if obs.running is None else int(obs.running),
-                        "antigens": antigen_names(obs.antigens),
-                        "chosen": choices[i],
-                        **arbs[i].trace(),
-                    }
-                )
+                trace(_record(sim, i, obs, choices[i], arbs[i]))
         sim.step(behaviours=choices)
         if on_step is not None:
             on_step(sim)
@@ -187,21 +172,32 @@ def _cycle(
     cut = not sim.done()
     robots = [sim.metrics(i) for i in range(sim.n_robots)]
     if cut:  # stopped by the budget: the time actually spent, no failure penalty
-        robots = [
-            m
-            if m.passed
-            else RobotMetrics(
-                False,
-                sim.time,
-                m.collisions,
-                m.path_m,
-                1.0 / cycle_cost(False, sim.time, m.collisions, sim.time_limit, cut=True),
-                m.stuck_s,
-                m.robot_collisions,
-            )
-            for m in robots
-        ]
+        robots = [m if m.passed else _cut_short(sim, m) for m in robots]
     return EpisodeResult(sim.seed or 0, robots, np.array(poses) if record else None, chosen_log, cut)
+
+
+def _record(sim: Simulation, i: int, obs: Observation, chosen: int, arb: Arbiter) -> dict[str, Any]:
+    """One decision as a trace records it."""
+    x, y, yaw = sim.world.robots[i].pose
+    return {
+        "cycle": sim.cycle,
+        "t": round(obs.time, 3),
+        "robot": i,
+        "x": round(float(x), 4),
+        "y": round(float(y), 4),
+        "yaw": round(float(yaw), 4),
+        "collisions": obs.collisions,
+        "running": -1 if obs.running is None else int(obs.running),
+        "antigens": antigen_names(obs.antigens),
+        "chosen": chosen,
+        **arb.trace(),
+    }
+
+
+def _cut_short(sim: Simulation, m: RobotMetrics) -> RobotMetrics:
+    """A robot's metrics of a cycle cut by the run's budget: the time it lasted, no failure penalty."""
+    cost = cycle_cost(False, sim.time, m.collisions, sim.time_limit, cut=True)
+    return RobotMetrics(False, sim.time, m.collisions, m.path_m, 1.0 / cost, m.stuck_s, m.robot_collisions)
 
 
 def run_episode(

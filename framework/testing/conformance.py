@@ -245,7 +245,6 @@ def check_scenario(
     if not scen.door_width > 0:
         _fail(who, f"door_width must be > 0, got {scen.door_width!r}")
     robot = robot or RobotSpec()
-    r, n = robot.radius, scen.max_robots
     bodies = 0
     for seed in seeds:
         arena = scen.make_arena(np.random.default_rng(seed))
@@ -253,32 +252,39 @@ def check_scenario(
             _fail(who, f"make_arena must return an Arena, got {type(arena).__name__}")
         if scen.make_arena(np.random.default_rng(seed)) != arena:
             _fail(who, f"make_arena gives two different arenas for seed {seed}: use only the rng it is given")
-        problems = _arena_problems(arena, scen, r)
+        problems = _arena_problems(arena, scen, robot.radius)
         if problems:
             _fail(who, f"seed {seed}: " + "; ".join(problems))
         bodies = len(arena.boxes) + len(arena.cylinders)
-        try:
-            poses = scen.starts(arena, np.random.default_rng(seed), n, r)
-        except ScenarioError as exc:
-            _fail(who, f"seed {seed}: cannot start max_robots = {n} robots: {exc}")
-        if np.shape(poses) != (n, 3):
-            _fail(who, f"sample_starts must return an ({n}, 3) array, got shape {np.shape(poses)}")
-        if not np.array_equal(poses, scen.starts(arena, np.random.default_rng(seed), n, r)):
-            _fail(who, f"start poses differ for one seed ({seed}): use only the rng given to sample_starts")
-        for i, (x, y, _yaw) in enumerate(poses):
-            if arena.clearance(x, y) < r:
-                _fail(who, f"seed {seed}: robot {i} starts overlapping something at ({x:.3f}, {y:.3f})")
-            for j in range(i):
-                if math.hypot(x - poses[j][0], y - poses[j][1]) < 2 * r:
-                    _fail(who, f"seed {seed}: robots {j} and {i} start overlapping")
-        try:
-            scen.starts(arena, np.random.default_rng(seed), n + 1, r)
-        except ScenarioError:
-            pass
-        else:
-            _fail(who, f"starting {n + 1} robots (more than max_robots = {n}) was not refused")
+        _check_starts(who, scen, arena, seed, robot.radius)
     _check_bodies_match_sensing(who, scen, seeds[0], robot)
-    return {"seeds": list(seeds), "max_robots": n, "bodies": bodies}
+    return {"seeds": list(seeds), "max_robots": scen.max_robots, "bodies": bodies}
+
+
+def _check_starts(who: str, scen: Scenario, arena: Arena, seed: int, r: float) -> None:
+    """``max_robots`` robots start clear of everything and of each other, the same for one seed; one more is
+    refused."""
+    n = scen.max_robots
+    try:
+        poses = scen.starts(arena, np.random.default_rng(seed), n, r)
+    except ScenarioError as exc:
+        _fail(who, f"seed {seed}: cannot start max_robots = {n} robots: {exc}")
+    if np.shape(poses) != (n, 3):
+        _fail(who, f"sample_starts must return an ({n}, 3) array, got shape {np.shape(poses)}")
+    if not np.array_equal(poses, scen.starts(arena, np.random.default_rng(seed), n, r)):
+        _fail(who, f"start poses differ for one seed ({seed}): use only the rng given to sample_starts")
+    for i, (x, y, _yaw) in enumerate(poses):
+        if arena.clearance(x, y) < r:
+            _fail(who, f"seed {seed}: robot {i} starts overlapping something at ({x:.3f}, {y:.3f})")
+        for j in range(i):
+            if math.hypot(x - poses[j][0], y - poses[j][1]) < 2 * r:
+                _fail(who, f"seed {seed}: robots {j} and {i} start overlapping")
+    try:
+        scen.starts(arena, np.random.default_rng(seed), n + 1, r)
+    except ScenarioError:
+        pass
+    else:
+        _fail(who, f"starting {n + 1} robots (more than max_robots = {n}) was not refused")
 
 
 def _check_bodies_match_sensing(who: str, scen: Scenario, seed: int, robot: RobotSpec) -> None:
