@@ -43,7 +43,7 @@ def test_batch_stores_every_episode_with_its_provenance(db, capsys):
         (a, s) for a in ("idiotypic-v0", "random-v0") for s in range(3)
     ]
     r = rows[0]
-    assert r.config["sim"]["world"]["motion"] == "kinematic" and r.config["sim"]["time_limit"] == 40.0
+    assert r.config["sim"]["world"]["motion"] == "kinematic" and r.config["sim"]["protocol"]["time_limit"] == 40.0
     assert {"python", "immunav", "pybullet", "numpy"} <= set(r.versions) and r.backend == "process"
     assert r.git_commit is None or len(r.git_commit) >= 40
 
@@ -280,8 +280,8 @@ def test_a_row_is_a_run_of_cycles_and_the_protocol_is_in_its_key(tmp_path, capsy
     capsys.readouterr()
     with ResultStore(path, readonly=True) as st:
         rows = st.rows()
-    runs = [r for r in rows if r.config["sim"]["cycles"] == 3]
-    single = [r for r in rows if r.config["sim"]["cycles"] is None]  # the default: one cycle
+    runs = [r for r in rows if r.config["sim"]["protocol"]["cycles"] == 3]
+    single = [r for r in rows if r.config["sim"]["protocol"]["cycles"] is None]  # the default: one cycle
     assert len(runs) == len(single) == 2 and {r.job.config_key for r in runs}.isdisjoint(
         r.job.config_key for r in single
     )

@@ -65,7 +65,8 @@ def legacy_sim_dict(data: dict[str, Any]) -> dict[str, Any]:
     """Today's recorded configuration in the flat form of before the groups, ``world.gui`` false."""
     out = {k: v for k, v in data.items() if k not in ("protocol", "door")}
     for name, (group, attr) in FLAT_NAMES.items():
-        out[name] = data.get(group, {}).get(attr)
+        values = data.get(group)
+        out[name] = values.get(attr) if isinstance(values, dict) else None
     if isinstance(out.get("world"), dict):
         out["world"] = {**out["world"], "gui": False}
     return out
