@@ -26,6 +26,7 @@ if TYPE_CHECKING:  # the names as mypy and editors see them; at run time they lo
     from .envs.pz_env import env, parallel_env
     from .envs.registration import env_ids
     from .envs.spaces import ObservationEncoder
+    from .errors import DataError, ImmunavError, InputError, PluginFailure
     from .nav.antigens import N_ANTIGENS, Antigen, AntigenParams, compute_antigens
     from .nav.behaviours import BEHAVIOUR_SETS, N_BEHAVIOURS, Behaviour, BehaviourParams, BehaviourRunner
     from .nav.door import DoorTracker, TrackedDoor, detect_doors
@@ -34,7 +35,8 @@ if TYPE_CHECKING:  # the names as mypy and editors see them; at run time they lo
     from .plugins.registry import PluginError, Registry, arbiters, scenarios
     from .plugins.scenario import RoomConfig, Scenario, ScenarioError
     from .runner.episode import EpisodeResult, RunMetrics, RunResult, run_cycles, run_episode
-    from .runner.simulation import RobotMetrics, SimConfig, Simulation, fitness
+    from .runner.sim_options import sim_config
+    from .runner.simulation import DoorParams, Protocol, RobotMetrics, SimConfig, Simulation, fitness
     from .sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
     from .sim.robot import RobotSpec
     from .sim.sensors import LaserSpec, Readings, SonarSpec
@@ -61,6 +63,12 @@ __all__ = [
     "Box",
     "Collision",
     "ConfigError",
+    "DataError",
+    "DoorParams",
+    "ImmunavError",
+    "InputError",
+    "PluginFailure",
+    "Protocol",
     "Cylinder",
     "DoorTracker",
     "EpisodeResult",
@@ -92,6 +100,7 @@ __all__ = [
     "make_config",
     "run_episode",
     "run_cycles",
+    "sim_config",
     "RunMetrics",
     "RunResult",
     "scenarios",
@@ -108,6 +117,13 @@ __all__ = [
 
 _LAZY: dict[str, tuple[str, str]] = {
     "analyse_graph": (".analysis.graph", "analyse"),
+    "DataError": (".errors", "DataError"),
+    "ImmunavError": (".errors", "ImmunavError"),
+    "InputError": (".errors", "InputError"),
+    "PluginFailure": (".errors", "PluginFailure"),
+    "sim_config": (".runner.sim_options", "sim_config"),
+    "DoorParams": (".runner.simulation", "DoorParams"),
+    "Protocol": (".runner.simulation", "Protocol"),
     "build_graph": (".analysis.graph", "build_graph"),
     "export_graph": (".analysis.graph", "export_graph"),
     "N_ANTIGENS": (".nav.antigens", "N_ANTIGENS"),

@@ -30,6 +30,8 @@ _LIBRARIES = ("gymnasium", "pettingzoo")
 DEPRECATED_PATHS = {
     "immunav.framework.pz_env": "immunav.framework.envs.pz_env",
     "immunav.framework.gym_wrapper": "immunav.framework.envs.gym_wrapper",
+    "immunav.framework.cli.fuzzing": "immunav.framework.testing.fuzzing",
+    "immunav.framework.cli.fuzz_loaders": "immunav.framework.testing.fuzz_loaders",
 }
 
 

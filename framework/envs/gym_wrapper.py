@@ -124,3 +124,15 @@ def register_envs() -> None:
 
     warn_once("register_envs", "register_envs() is deprecated: the ids are registered on import of immunav.framework")
     register_ids()
+
+
+def deprecated_scenario_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any):
+    """``immunav/Scenario-v0``: deprecated; the per-scenario ids (``immunav/OneDoor-v0`` …) replace it."""
+    from ._deprecation import warn_once
+    from .registration import env_id
+
+    warn_once(
+        "immunav/Scenario-v0",
+        f"the Gymnasium id 'immunav/Scenario-v0' is deprecated: use {env_id(scenario)!r} (one id per scenario)",
+    )
+    return SingleRobotEnv(scenario, render_mode, **options)

@@ -59,7 +59,7 @@ NAMESPACE = "immunav"
 GYM_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:SingleRobotEnv"
 PENALTY_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:TruncationPenalty"
 PENALTY: Any = None  # the WrapperSpec, made when Gymnasium is there
-DEPRECATED_ENTRY_POINT = "immunav.framework.envs.registration:deprecated_scenario_env"
+DEPRECATED_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:deprecated_scenario_env"
 DEPRECATED_ID = f"{NAMESPACE}/Scenario-v0"
 RL_DEFAULTS: dict[str, Any] = {
     "reward": "progress",
@@ -170,18 +170,6 @@ def _all_ids(ids: dict[str, str]) -> dict[str, str]:
 
 def _variant(gid: str, sid: str) -> str:
     return next(v for v in VARIANTS if env_id(sid, v) == gid)
-
-
-def deprecated_scenario_env(scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any):
-    """``immunav/Scenario-v0``: deprecated; the per-scenario ids (``immunav/OneDoor-v0`` …) replace it."""
-    from ._deprecation import warn_once
-    from .gym_wrapper import SingleRobotEnv
-
-    warn_once(
-        "immunav/Scenario-v0",
-        f"the Gymnasium id 'immunav/Scenario-v0' is deprecated: use {env_id(scenario)!r} (one id per scenario)",
-    )
-    return SingleRobotEnv(scenario, render_mode, **options)
 
 
 def register_pettingzoo(ids: dict[str, str]) -> None:
