@@ -101,6 +101,40 @@ class _Family(Scenario):
         raise NotImplementedError
 
 
+def _side_layout(
+    side: str, offset: float, hw: float, hd: float, t: float
+) -> tuple[tuple[float, float], Rect, Rect, Rect]:
+    """For a door at ``offset`` in wall ``side`` of a room of half-sizes ``hw`` × ``hd``: the door's centre, the
+    goal beyond it, the start region (the half of the room away from the door) and the arena's bounds."""
+    far = 10.0
+    return {
+        "north": (
+            (offset, hd + t / 2),
+            Rect(-hw - far, hd + t, hw + far, hd + t + far),
+            Rect(-hw, -hd, hw, 0.0),
+            Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
+        ),
+        "south": (
+            (offset, -hd - t / 2),
+            Rect(-hw - far, -hd - t - far, hw + far, -hd - t),
+            Rect(-hw, 0.0, hw, hd),
+            Rect(-hw - t, -hd - t - 0.5, hw + t, hd + t),
+        ),
+        "east": (
+            (hw + t / 2, offset),
+            Rect(hw + t, -hd - far, hw + t + far, hd + far),
+            Rect(-hw, -hd, 0.0, hd),
+            Rect(-hw - t, -hd - t, hw + t + 0.5, hd + t),
+        ),
+        "west": (
+            (-hw - t / 2, offset),
+            Rect(-hw - t - far, -hd - far, -hw - t, hd + far),
+            Rect(0.0, -hd, hw, hd),
+            Rect(-hw - t - 0.5, -hd - t, hw + t, hd + t),
+        ),
+    }[side]
+
+
 class RandomRoom(_Family):
     """A room of random size with one door in a random wall and random obstacles, always solvable."""
 
@@ -121,33 +155,7 @@ class RandomRoom(_Family):
         offset = float(rng.uniform(-room, room))
         walls = enclosure_walls(w, d, thickness=t, height=h, doors={side: [(offset, c.door_width)]})
         hw, hd = w / 2, d / 2
-        far = 10.0
-        door_xy, goal, start, bounds = {
-            "north": (
-                (offset, hd + t / 2),
-                Rect(-hw - far, hd + t, hw + far, hd + t + far),
-                Rect(-hw, -hd, hw, 0.0),
-                Rect(-hw - t, -hd - t, hw + t, hd + t + 0.5),
-            ),
-            "south": (
-                (offset, -hd - t / 2),
-                Rect(-hw - far, -hd - t - far, hw + far, -hd - t),
-                Rect(-hw, 0.0, hw, hd),
-                Rect(-hw - t, -hd - t - 0.5, hw + t, hd + t),
-            ),
-            "east": (
-                (hw + t / 2, offset),
-                Rect(hw + t, -hd - far, hw + t + far, hd + far),
-                Rect(-hw, -hd, 0.0, hd),
-                Rect(-hw - t, -hd - t, hw + t + 0.5, hd + t),
-            ),
-            "west": (
-                (-hw - t / 2, offset),
-                Rect(-hw - t - far, -hd - far, -hw - t, hd + far),
-                Rect(0.0, -hd, hw, hd),
-                Rect(-hw - t - 0.5, -hd - t, hw + t, hd + t),
-            ),
-        }[side]
+        door_xy, goal, start, bounds = _side_layout(side, offset, hw, hd, t)
         boxes: list[Box] = []
         cylinders: list[Cylinder] = []
         n = int(rng.integers(c.min_obstacles, c.max_obstacles + 1))

@@ -14,9 +14,7 @@ ARGPARSE_TABLES = {
 }
 # Not yet shortened (their modules are being reworked on their own); remove an entry once it is short.
 NOT_YET = {
-    "framework/sim/geometry.py::enclosure_walls",
     "agents/idiotypic/mappings.py::from_dict",
-    "scenarios/families.py::_draw",
 }
 
 

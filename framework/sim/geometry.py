@@ -180,25 +180,7 @@ def enclosure_walls(
     for side, (axis, fixed, half) in sides.items():
         if side in omit:
             continue
-        centre = cx if axis == "x" else cy
-        openings = sorted(doors.get(side, []))
-        # Intervals of solid wall along the side, in absolute coordinates.
-        cuts: list[tuple[float, float]] = []
-        for off, w in openings:
-            if w <= 0:
-                raise ValueError(f"door width on {side} wall must be > 0, got {w}")
-            lo, hi = centre + off - w / 2, centre + off + w / 2
-            if lo < centre - half + t or hi > centre + half - t:
-                raise ValueError(f"door at offset {off} (width {w}) does not fit in the {side} wall")
-            cuts.append((lo, hi))
-        solid: list[tuple[float, float, bool]] = []  # (lo, hi, borders an opening)
-        start = centre - half
-        for lo, hi in cuts:
-            if lo - start > 1e-9:
-                solid.append((start, lo, True))
-            start = hi
-        if centre + half - start > 1e-9:
-            solid.append((start, centre + half, bool(cuts)))
+        solid = _solid_pieces(side, cx if axis == "x" else cy, half, t, sorted(doors.get(side, [])))
         for i, (lo, hi, frame) in enumerate(solid):
             mid, h = (lo + hi) / 2, (hi - lo) / 2
             kind: Kind = "door_frame" if frame else "wall"
@@ -208,6 +190,30 @@ def enclosure_walls(
             else:
                 boxes.append(Box(name, fixed, mid, t / 2, h, height, kind))
     return tuple(boxes)
+
+
+def _solid_pieces(
+    side: str, centre: float, half: float, t: float, openings: list[tuple[float, float]]
+) -> list[tuple[float, float, bool]]:
+    """The intervals of solid wall along a side (absolute coordinates), each with whether it borders an opening;
+    ``openings`` are (offset from the wall's middle, width), sorted."""
+    cuts: list[tuple[float, float]] = []
+    for off, w in openings:
+        if w <= 0:
+            raise ValueError(f"door width on {side} wall must be > 0, got {w}")
+        lo, hi = centre + off - w / 2, centre + off + w / 2
+        if lo < centre - half + t or hi > centre + half - t:
+            raise ValueError(f"door at offset {off} (width {w}) does not fit in the {side} wall")
+        cuts.append((lo, hi))
+    solid: list[tuple[float, float, bool]] = []
+    start = centre - half
+    for lo, hi in cuts:
+        if lo - start > 1e-9:
+            solid.append((start, lo, True))
+        start = hi
+    if centre + half - start > 1e-9:
+        solid.append((start, centre + half, bool(cuts)))
+    return solid
 
 
 # ------------------------------------------------------------------------------------------ free space
