@@ -54,7 +54,7 @@ class Swarm(Scenario):
     """A 3 m × 3 m enclosure for up to 64 robots, several doors in the north wall, an outer wall beyond."""
 
     Config = SwarmConfig
-    description = "A 3 m x 3 m enclosure for up to 64 robots (up to 256 when larger), doors north, a wall beyond."
+    description = "A 3 m x 3 m enclosure for up to 64 robots, three doors north, an outer wall beyond them."
     version = 0
     time_limit = 1000.0
 

@@ -1,5 +1,24 @@
-"""Headless always: PyBullet runs in DIRECT mode everywhere; matplotlib (when used) draws with Agg."""
+"""Headless always: PyBullet runs in DIRECT mode everywhere; matplotlib (when used) draws with Agg.
+
+Every test gets a Ray temporary folder of its own (``RAY_TMPDIR``, inherited by the commands it starts): Ray
+keeps the address of the last cluster started on a machine in that folder, and a ``ray.init()`` with no
+address joins whatever cluster it finds there, so two tests running at once (``pytest -n 2``), or a test and
+a cluster of the user's, would otherwise join each other's. The folder's path is short: Ray puts Unix
+sockets in it, whose paths may not exceed ~107 characters.
+"""
 
 import os
+import shutil
+import tempfile
+
+import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(autouse=True)
+def _own_ray_folder(monkeypatch):
+    folder = tempfile.mkdtemp(prefix="ray-", dir="/tmp" if os.path.isdir("/tmp") else None)
+    monkeypatch.setenv("RAY_TMPDIR", folder)
+    yield
+    shutil.rmtree(folder, ignore_errors=True)
