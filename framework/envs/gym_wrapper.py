@@ -80,9 +80,19 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         return obs[self._agent], infos[self._agent]
 
     def step(self, action):
-        obs, rew, term, trunc, info = self._env.step({self._agent: action})
-        a = self._agent
-        return obs[a], float(rew[a]), bool(term[a]), bool(trunc[a]), info[a]
+        env = self._env  # the parallel env's step for its one agent, without its per-agent dicts
+        if not env.agents:
+            raise RuntimeError("step() called with no agents left: call reset()")
+        moving = env.sim.active()
+        chosen = {0: action} if action is not None and moving else {}
+        truncate, over, active_s = env._step_core(chosen, moving)
+        obs, rew, term, trunc, info = env._result(0, bool(moving), active_s, truncate, over)
+        if term or trunc:
+            env.agents = []
+            env._live = set()
+        if env.render_mode == "human":
+            env.render()
+        return obs, rew, term, trunc, info
 
     def render(self):
         return self._env.render()

@@ -71,6 +71,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
+from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
@@ -93,6 +94,7 @@ __all__ = [
     "RESET_OPTIONS",
 ]
 
+_ANTIGEN_NAMES = antigen_names(np.ones(N_ANTIGENS))  # by index, as antigen_names gives them
 REWARD_SCALE_S = 1000.0  # the fitness reward: seconds of the paper's L_t + L_c divided by this
 RESET_OPTIONS = ("start_poses", "start")
 
@@ -155,6 +157,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._build_spaces()
+        self._cache_constants()
         self._seed_rng = np.random.default_rng()
         self._cycles = 0
         self._episode: _Episode = _Episode(int(n_robots))
@@ -172,6 +175,18 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._act_spaces = dict.fromkeys(self.possible_agents, act_space)
         self.state_space = spaces.Box(-np.inf, np.inf, (len(self.possible_agents) * 4,), np.float64)
 
+    def _cache_constants(self) -> None:
+        """What every step reads and never changes: the decision period, the limits, the action kind."""
+        sim, o = self.sim, self.options
+        self._dt = sim.config.world.control_dt
+        self._behaviours = self.action_type == "behaviour"
+        self._remove = self.finished == "remove"
+        self._live: set[str] = set()
+        # the simulation's own limit and max_episode_s, as Simulation.truncated and the option compare them
+        self._limit_t = min(sim.time_limit, o.max_episode_s if o.max_episode_s is not None else math.inf) - 1e-9
+        limits = [sim.time_limit, o.max_episode_s, self.max_cycles and self.max_cycles * self._dt * self.action_repeat]
+        self._time_limit_s = min(x for x in limits if x)
+
     # ------------------------------------------------------------------ spaces
     def observation_space(self, agent: str) -> spaces.Space:
         return self._obs_spaces[agent]
@@ -188,9 +203,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def time_limit_s(self) -> float:
         """The episode's limit in simulated seconds: the scenario's (or the config's), ``max_episode_s`` and
         ``max_cycles`` decisions, whichever is least."""
-        dt = self.sim.config.world.control_dt * self.action_repeat
-        limits = [self.sim.time_limit, self.options.max_episode_s, self.max_cycles and self.max_cycles * dt]
-        return min(x for x in limits if x)
+        return self._time_limit_s
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int | None = None, options: dict | None = None):
@@ -206,6 +219,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         elif start is not None:
             self.sim.place(self._drawn_starts(start, episode_seed))
         self.agents = list(self.possible_agents)
+        self._live = set(self.agents)
         self._cycles = 0
         self._episode = _Episode(self.sim.n_robots)
         if self.reward_fn.needs_distance:
@@ -217,69 +231,78 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def step(self, actions: dict[str, Any]):
         if not self.agents:
             raise RuntimeError("step() called with no agents left: call reset()")
-        unknown = set(actions) - set(self.agents)
-        if unknown:
-            raise ValueError(f"actions for agents that are not active: {sorted(unknown)}; active: {self.agents}")
-        idx = {a: self._index[a] for a in self.agents}
-        moving = set(self.sim.active())  # placeholders (finished="keep") are not
-        chosen = {idx[a]: act for a, act in actions.items() if act is not None and idx[a] in moving}
-        active_s = self._advance(chosen)
-        self._cycles += 1
-        truncate = self._truncate_now()
-        over = truncate or not self.sim.active()  # the whole episode
+        index = self._index
+        for a in actions:
+            if a not in self._live:
+                unknown = sorted(set(actions) - set(self.agents))
+                raise ValueError(f"actions for agents that are not active: {unknown}; active: {self.agents}")
+        moving = self.sim.active()  # placeholders (finished="keep") are not
+        chosen = {index[a]: act for a, act in actions.items() if act is not None and index[a] in moving}
+        truncate, over, active_s = self._step_core(chosen, moving)
         obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for a in self.agents:
-            i = idx[a]
-            passed = self.sim.passed(i)
-            parts = self._reward_parts(i, active_s[i], truncate and not passed) if i in moving else {}
-            rewards[a] = RewardFunction.total(parts)
-            terms[a] = passed and (over or self.finished == "remove")
-            truncs[a] = truncate and not passed
-            obs[a] = self._observe(i)
-            infos[a] = {**self._info(i), "reward_parts": parts}
+            i = index[a]
+            obs[a], rewards[a], terms[a], truncs[a], infos[a] = self._result(i, i in moving, active_s, truncate, over)
         self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
+        self._live = set(self.agents)
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
 
-    def _advance(self, chosen: dict[int, Any]) -> list[float]:
+    def _step_core(self, chosen: dict[int, Any], moving: list[int]) -> tuple[bool, bool, list[float]]:
+        """One decision for the robots ``moving`` (the active ones); ``(truncate, over, active_s)``."""
+        active_s = self._advance(chosen, moving)
+        self._cycles += 1
+        truncate = self._truncate_now()
+        return truncate, truncate or not self.sim.active(), active_s
+
+    def _result(self, i: int, moved: bool, active_s: list[float], truncate: bool, over: bool) -> tuple:
+        """Robot i's ``(observation, reward, terminated, truncated, info)`` after a decision."""
+        passed = self.sim.world.robots[i].passed_time is not None
+        parts = self._reward_parts(i, active_s[i], truncate and not passed) if moved else {}
+        info = self._info(i)
+        info["reward_parts"] = parts
+        term = passed and (over or self._remove)
+        return self._observe(i), RewardFunction.total(parts), term, truncate and not passed, info
+
+    def _advance(self, chosen: dict[int, Any], moving: list[int]) -> list[float]:
         """Run one decision: ``action_repeat`` control periods with the chosen actions (fewer if the episode
         ends first); returns each robot's simulated seconds in the arena during it."""
-        n, dt = self.sim.n_robots, self.sim.config.world.control_dt
+        sim = self.sim
+        n, dt = sim.n_robots, self._dt
         active_s = [0.0] * n
-        if self.action_type == "behaviour":
+        if self._behaviours:
             beh = {i: _behaviour(self.possible_agents[i], act) for i, act in chosen.items()}
             cmd: dict[str, Any] = {"behaviours": beh}
         else:
-            vmax = self.sim.config.world.robot.max_wheel_speed
+            vmax = sim.config.world.robot.max_wheel_speed
             scale = vmax if self.options.normalize_actions else 1.0
             wheels = {i: _wheels(self.possible_agents[i], act, vmax / scale) * scale for i, act in chosen.items()}
             cmd = {"wheels": wheels}
-        for k in range(self.action_repeat):
-            live = self.sim.active()
-            if not live or (k > 0 and self._truncate_now()):
+        if moving:  # the first period: every chosen robot is among the moving ones
+            sim.step(**cmd)
+            for i in moving:
+                active_s[i] += dt
+            self._episode.applied = self._applied_now(chosen, cmd)
+        for _ in range(1, self.action_repeat):
+            live = sim.active()
+            if not live or self._truncate_now():
                 break
-            step_cmd = {key: {i: v for i, v in d.items() if i in live} for key, d in cmd.items()}
-            self.sim.step(**step_cmd)
+            sim.step(**{key: {i: v for i, v in d.items() if i in live} for key, d in cmd.items()})
             for i in live:
                 active_s[i] += dt
-            if k == 0:
-                self._episode.applied = self._applied_now(chosen, cmd)
         return active_s
 
     def _applied_now(self, chosen: dict[int, Any], cmd: dict[str, Any]) -> list[bool | None]:
         if self.action_type == "behaviour":
             beh = cmd["behaviours"]
-            return [i in beh and self.sim.running(i) == beh[i] for i in range(self.sim.n_robots)]
+            brains = self.sim._brains
+            return [i in beh and brains[i].runner.current == beh[i] for i in range(self.sim.n_robots)]
         return [i in chosen for i in range(self.sim.n_robots)]
 
     def _truncate_now(self) -> bool:
-        o = self.options
-        return (
-            self.sim.truncated
-            or (self.max_cycles is not None and self._cycles >= self.max_cycles)
-            or (o.max_episode_s is not None and self.sim.time >= o.max_episode_s - 1e-9)
-        )
+        t = self.sim.world.time
+        return t >= self._limit_t or (self.max_cycles is not None and self._cycles >= self.max_cycles)
 
     def _reward_parts(self, i: int, active_s: float, truncated: bool) -> dict[str, float]:
         st, ep = self.sim.world.robots[i], self._episode
@@ -296,7 +319,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             progress_m=progress,
             passed=st.passed_time is not None,
             pass_time_s=st.passed_time,
-            time_limit_s=self.time_limit_s,
+            time_limit_s=self._time_limit_s,
         )
 
     def _door_distance(self, i: int) -> float:
@@ -371,10 +394,10 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def _info(self, i: int) -> dict[str, Any]:
         st = self.sim.world.robots[i]
         o = self.sim.observations[i]
-        running = self.sim.running(i)
+        running = self.sim._brains[i].runner.current
         return {
             "collisions": len(st.collisions),
-            "antigens": antigen_names(o.antigens) if o is not None else [],
+            "antigens": [_ANTIGEN_NAMES[k] for k in o.antigens.nonzero()[0].tolist()] if o is not None else [],
             "behaviour": int(running) if running is not None else -1,
             "passed": st.passed_time is not None,
             "active": st.active,

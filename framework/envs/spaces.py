@@ -62,10 +62,13 @@ def flat_layout(n_laser: int, n_sonar: int) -> dict[str, slice]:
 FLAT_LAYOUT = flat_layout(181, 8)
 
 
+_ALL_ALLOWED = np.ones(N_BEHAVIOURS, np.int8)
+
+
 def allowed_behaviours(o: Observation | None) -> np.ndarray:
     """The action mask (int8, one per behaviour) of an observation: 1 where choosing it will run it."""
     if o is None or o.preemptible or o.new_collision or o.running is None:
-        return np.ones(N_BEHAVIOURS, np.int8)
+        return _ALL_ALLOWED.copy()
     mask = np.zeros(N_BEHAVIOURS, np.int8)
     mask[int(o.running)] = 1
     return mask
@@ -159,21 +162,47 @@ class ObservationEncoder:
                 f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
                 f"observation has {len(laser)} and {len(sonar)}"
             )
-        door = np.zeros(3, np.float32)
+        if self.obs_type == "dict":
+            return self._encode_dict(o, laser, sonar)
+        # One float32 buffer filled part by part: the same values as concatenating in float64 and casting
+        # (each value is rounded to float32 once), without the intermediate arrays.
+        lay = self.layout
+        out = np.empty(self.size, np.float32)
+        if self.normalize:
+            out[lay["laser"]] = laser / sc["laser"]
+            out[lay["sonar"]] = sonar / sc["sonar"]
+        else:
+            out[lay["laser"]] = laser
+            out[lay["sonar"]] = sonar
+        out[lay["antigens"]] = o.antigens
+        k = lay["door"].start
         if o.door is not None:
             bearing, dist = o.door.bearing_distance(o.odom)
-            door[:] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / (sc["door"] if self.normalize else 1.0))
+            out[k : k + 3] = self._door_values(bearing, dist)
+        else:
+            out[k : k + 3] = 0.0
+        out[-1] = float(o.in_contact)
+        return out
+
+    def _door_values(self, bearing: float, dist: float) -> np.ndarray:
+        """The door part (recognised, bearing / π, distance), rounded to float32 as the observation holds it."""
+        scale = self.scales["door"] if self.normalize else 1.0
+        return np.array((1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / scale), np.float32)
+
+    def _encode_dict(self, o: Observation, laser: np.ndarray, sonar: np.ndarray) -> dict[str, np.ndarray]:
+        sc = self.scales
+        door = np.zeros(3, np.float32)
+        if o.door is not None:
+            door[:] = self._door_values(*o.door.bearing_distance(o.odom))
         if self.normalize:
             laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
-        if self.obs_type == "dict":
-            return {
-                "laser": laser.astype(np.float32),
-                "sonar": sonar.astype(np.float32),
-                "antigens": o.antigens.astype(np.int8),
-                "door": door,
-                "contact": np.array([o.in_contact], np.int8),
-            }
-        return np.concatenate([laser, sonar, o.antigens, door, (float(o.in_contact),)]).astype(np.float32)
+        return {
+            "laser": laser.astype(np.float32),
+            "sonar": sonar.astype(np.float32),
+            "antigens": o.antigens.astype(np.int8),
+            "door": door,
+            "contact": np.array([o.in_contact], np.int8),
+        }
 
     def _zeros(self) -> Any:
         space = self.inner_space
