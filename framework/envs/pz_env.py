@@ -263,7 +263,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         info = self._info(i)
         info["reward_parts"] = parts
         term = passed and (over or self._remove)
-        return self._observe(i), RewardFunction.total(parts), term, truncate and not passed, info
+        reward = float(sum(parts.values()))  # parts are in PARTS order: RewardFunction.total, faster
+        return self._observe(i), reward, term, truncate and not passed, info
 
     def _advance(self, chosen: dict[int, Any], moving: list[int]) -> list[float]:
         """Run one decision: ``action_repeat`` control periods with the chosen actions (fewer if the episode
@@ -463,6 +464,8 @@ def _make_scenario(scenario: str | Scenario, scenario_options: dict[str, Any] | 
 
 def _behaviour(agent: str, act: Any) -> int:
     """A behaviour action as an int in 0..11; anything that is not an integer is refused, not truncated."""
+    if type(act) is int and 0 <= act < N_BEHAVIOURS:  # the common case, at once (bool is not int here)
+        return act
     arr = np.asarray(act) if not isinstance(act, (str, bytes)) else None
     if arr is None or arr.dtype.kind not in "iu" or arr.size != 1 or arr.ndim > 1:
         raise ValueError(

@@ -90,15 +90,22 @@ class RewardFunction:
         time_limit_s: float,
     ) -> dict[str, float]:
         """The weighted parts with a non-zero weight; their sum is the reward."""
-        raw = {
-            "time": time_s,
-            "collision": float(collisions),
-            "truncation": float(truncated),
-            "progress": progress_m,
-            "pass": float(passed),
-            "success": 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if passed and pass_time_s is not None else 0.0,
-        }
-        return {k: self.weights[k] * raw[k] + 0.0 for k in self._used}  # + 0.0: no -0.0 parts
+        w, out = self.weights, {}
+        for k in self._used:  # + 0.0: no -0.0 parts
+            if k == "time":
+                out[k] = w[k] * time_s + 0.0
+            elif k == "collision":
+                out[k] = w[k] * float(collisions) + 0.0
+            elif k == "truncation":
+                out[k] = w[k] * float(truncated) + 0.0
+            elif k == "progress":
+                out[k] = w[k] * progress_m + 0.0
+            elif k == "pass":
+                out[k] = w[k] * float(passed) + 0.0
+            else:
+                won = passed and pass_time_s is not None
+                out[k] = w[k] * (1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0) + 0.0  # type: ignore[operator]
+        return out
 
     @staticmethod
     def total(parts: Mapping[str, float]) -> float:

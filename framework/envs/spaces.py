@@ -62,6 +62,8 @@ def flat_layout(n_laser: int, n_sonar: int) -> dict[str, slice]:
 FLAT_LAYOUT = flat_layout(181, 8)
 
 
+_NO_DOOR = np.zeros(3, np.float32)
+_CONTACT = (np.zeros(1, np.float32), np.ones(1, np.float32))
 _ALL_ALLOWED = np.ones(N_BEHAVIOURS, np.int8)
 
 
@@ -164,25 +166,13 @@ class ObservationEncoder:
             )
         if self.obs_type == "dict":
             return self._encode_dict(o, laser, sonar)
-        # One float32 buffer filled part by part: the same values as concatenating in float64 and casting
-        # (each value is rounded to float32 once), without the intermediate arrays.
-        lay = self.layout
-        out = np.empty(self.size, np.float32)
+        # One float32 buffer filled by one concatenation: the same values as concatenating in float64 and
+        # casting (each value is rounded to float32 once), without the intermediate array.
         if self.normalize:
-            out[lay["laser"]] = laser / sc["laser"]
-            out[lay["sonar"]] = sonar / sc["sonar"]
-        else:
-            out[lay["laser"]] = laser
-            out[lay["sonar"]] = sonar
-        out[lay["antigens"]] = o.antigens
-        k = lay["door"].start
-        if o.door is not None:
-            bearing, dist = o.door.bearing_distance(o.odom)
-            out[k : k + 3] = self._door_values(bearing, dist)
-        else:
-            out[k : k + 3] = 0.0
-        out[-1] = float(o.in_contact)
-        return out
+            laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
+        door = self._door_values(*o.door.bearing_distance(o.odom)) if o.door is not None else _NO_DOOR
+        out = np.empty(self.size, np.float32)
+        return np.concatenate((laser, sonar, o.antigens, door, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind")
 
     def _door_values(self, bearing: float, dist: float) -> np.ndarray:
         """The door part (recognised, bearing / π, distance), rounded to float32 as the observation holds it."""
