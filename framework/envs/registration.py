@@ -58,6 +58,7 @@ log = logging.getLogger(__name__)
 NAMESPACE = "immunav"
 GYM_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:SingleRobotEnv"
 PENALTY_ENTRY_POINT = "immunav.framework.envs.gym_wrapper:TruncationPenalty"
+VECTOR_ENTRY_POINT = "immunav.framework.envs.vector:make_vector_env"
 PENALTY: Any = None  # the WrapperSpec, made when Gymnasium is there
 DEPRECATED_ENTRY_POINT = "immunav.framework.envs.registration:deprecated_scenario_env"
 DEPRECATED_ID = f"{NAMESPACE}/Scenario-v0"
@@ -157,7 +158,11 @@ def register_gymnasium(ids: dict[str, str]) -> None:
         if old is not None and old.entry_point == GYM_ENTRY_POINT and old.kwargs == kwargs:
             continue
         gymnasium.registry[gid] = ScenarioEnvSpec(
-            id=gid, entry_point=GYM_ENTRY_POINT, kwargs=kwargs, scenario_id=sid, additional_wrappers=(PENALTY,)
+            id=gid,
+            entry_point=GYM_ENTRY_POINT,
+            vector_entry_point=VECTOR_ENTRY_POINT,
+            kwargs=kwargs,
+            scenario_id=sid,
         )
     if DEPRECATED_ID not in gymnasium.registry:
         gymnasium.register(DEPRECATED_ID, entry_point=DEPRECATED_ENTRY_POINT, max_episode_steps=None)

@@ -104,11 +104,20 @@ class SB3VecEnv(VecEnv):
         return [False] * len(self._indices(indices))
 
 
-def make_sb3_vec(env_id: str, n_envs: int = 1, seed: int | None = None, **kwargs: Any) -> SB3VecEnv:
-    """``gymnasium.make_vec(env_id, n_envs, **kwargs)`` with same-step autoreset, as an SB3 ``VecEnv``; ``seed``
-    seeds the first reset (sub-env k gets ``seed + k``)."""
+def make_sb3_vec(
+    env_id: str, n_envs: int = 1, seed: int | None = None, vectorization_mode: str | None = None, **kwargs: Any
+) -> SB3VecEnv:
+    """``gymnasium.make_vec(env_id, n_envs, vectorization_mode, **kwargs)`` with same-step autoreset, as an SB3
+    ``VecEnv``; ``seed`` seeds the first reset (sub-env k gets ``seed + k``). ``vectorization_mode`` None: the
+    id's own vector env (:class:`~.vector.ImmunavVectorEnv`), or ``"sync"``/``"async"`` for Gymnasium's."""
+    same = AutoresetMode.SAME_STEP
+    spec = gymnasium.spec(env_id)
+    native = vectorization_mode == "vector_entry_point" or (
+        vectorization_mode is None and spec.vector_entry_point is not None
+    )
+    extra: dict[str, Any] = {"autoreset_mode": same} if native else {"vector_kwargs": {"autoreset_mode": same}}
     venv = SB3VecEnv(
-        gymnasium.make_vec(env_id, num_envs=n_envs, vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, **kwargs)
+        gymnasium.make_vec(env_id, num_envs=n_envs, vectorization_mode=vectorization_mode, **extra, **kwargs)
     )
     if seed is not None:
         venv.seed(seed)

@@ -1,0 +1,224 @@
+"""N single-robot arenas stepped in one process as one Gymnasium ``VectorEnv``.
+
+    import gymnasium, immunav.framework
+    vec = gymnasium.make_vec("immunav/OneDoorFlat-v0", num_envs=16, vectorization_mode="vector_entry_point")
+    obs, infos = vec.reset(seed=0)                      # sub-env k is seeded 0 + k
+    obs, rewards, terms, truncs, infos = vec.step(vec.action_space.sample())
+    masks = vec.action_masks()                          # (16, 12) booleans
+
+Every id's spec has this env as its ``vector_entry_point``, so it is also what ``gymnasium.make_vec(id, n)``
+gives by default (``vectorization_mode="sync"`` or ``"async"`` still give Gymnasium's wrappers). Each sub-env
+is a :class:`~.gym_wrapper.SingleRobotEnv` with its own PyBullet client; the vector env steps them in a loop
+without Gymnasium's per-env wrapper chain and batches observations, rewards, masks and infos once per step.
+Sub-env k with seed ``s + k`` plays exactly as ``gymnasium.make(id)`` reset with that seed (tested).
+
+**Autoreset** (Gymnasium 1.x, ``metadata["autoreset_mode"]``): ``AutoresetMode.NEXT_STEP`` by default, as
+Gymnasium's own vector envs: the step that ends an episode returns its last observation; the next step resets
+that sub-env (seed ``None``: drawn from its first seed's stream) and ignores its action, returning reward 0 and
+the new episode's first observation and info. ``autoreset_mode=AutoresetMode.SAME_STEP`` (what
+:class:`~.sb3.SB3VecEnv` needs) resets at once and puts the last observation and info in
+``infos["final_obs"]`` and ``infos["final_info"]``.
+
+**Limits.** ``max_episode_steps`` (the spec's, given by ``make_vec``) truncates as Gymnasium's ``TimeLimit``
+does, and adds the reward's truncation part as the single env's :class:`~.gym_wrapper.TruncationPenalty`.
+
+**Infos** are batched as Gymnasium's vector envs batch them: a dict of arrays with a ``_key`` mask per key.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .gym_wrapper import SingleRobotEnv
+
+__all__ = ["ImmunavVectorEnv", "make_vector_env"]
+
+
+class ImmunavVectorEnv(VectorEnv):
+    """``num_envs`` :class:`~.gym_wrapper.SingleRobotEnv` arenas in one process; see the module docstring."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str = "one-door-v0",
+        render_mode: str | None = None,
+        *,
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **options: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 4096:
+            raise ValueError(f"num_envs must be a whole number in 1..4096, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1
+        ):
+            raise ValueError(f"max_episode_steps must be a whole number >= 1 or None, got {max_episode_steps!r}")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(
+                f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
+            ) from None
+        self.envs = [SingleRobotEnv(scenario, render_mode, **options) for _ in range(int(num_envs))]
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        first = self.envs[0]
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
+        self.render_mode = render_mode
+        self._dict_obs = isinstance(self.single_observation_space, gymnasium.spaces.Dict)
+        self._elapsed = np.zeros(self.num_envs, np.int64)
+        self._ended = np.zeros(self.num_envs, bool)  # the last step ended the sub-env's episode (NEXT_STEP)
+        self._penalty = first.parallel.reward_fn.weights["truncation"]
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        """Reset every sub-env: ``seed`` an int (sub-env k gets ``seed + k``), a list of one per sub-env, or None."""
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds: list[int | None] = [None if seed is None else int(seed) + k for k in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"reset needs {self.num_envs} seeds (one per sub-env), got {len(seeds)}")
+        obs, infos = [], []
+        for env, s in zip(self.envs, seeds):
+            o, info = env.reset(seed=s, options=options)
+            obs.append(o)
+            infos.append(info)
+        self._elapsed[:] = 0
+        self._ended[:] = False
+        return self._batch_obs(obs), _batch_infos(infos, self.num_envs)
+
+    def step(self, actions):
+        """One decision in every sub-env (NEXT_STEP: a sub-env whose episode ended is reset instead)."""
+        n = self.num_envs
+        acts = _unbatch_actions(actions, n, self.single_action_space)
+        obs: list[Any] = [None] * n
+        infos: list[dict[str, Any]] = [{}] * n
+        rewards = np.zeros(n, np.float64)
+        terms, truncs = np.zeros(n, bool), np.zeros(n, bool)
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        for k, env in enumerate(self.envs):
+            if self._ended[k] and self.autoreset_mode == AutoresetMode.NEXT_STEP:
+                obs[k], infos[k] = env.reset()
+                self._elapsed[k] = 0
+                continue
+            o, r, term, trunc, info = env.step(acts[k])
+            self._elapsed[k] += 1
+            if self.max_episode_steps is not None and self._elapsed[k] >= self.max_episode_steps and not trunc:
+                r, info = self._time_limit(term, r, info)
+                trunc = True
+            if same_step and (term or trunc):
+                o_new, info_new = env.reset()
+                self._elapsed[k] = 0
+                info_new = {**info_new, "final_obs": o, "final_info": info}
+                o, info = o_new, info_new
+            obs[k], infos[k], rewards[k], terms[k], truncs[k] = o, info, r, term, trunc
+        self._ended = terms | truncs
+        return self._batch_obs(obs), rewards, terms, truncs, _batch_infos(infos, n)
+
+    def _time_limit(self, term: bool, reward: float, info: dict[str, Any]) -> tuple[float, dict[str, Any]]:
+        """The episode is cut by ``max_episode_steps``: the truncation part, as :class:`TruncationPenalty`."""
+        parts = info.get("reward_parts")
+        if not term and parts is not None and not parts.get("truncation") and self._penalty:
+            info = {**info, "reward_parts": {**parts, "truncation": self._penalty}}
+            reward = float(reward) + self._penalty
+        return reward, info
+
+    def action_masks(self) -> np.ndarray:
+        """Every sub-env's :meth:`~.gym_wrapper.SingleRobotEnv.action_masks`, (num_envs, 12) booleans."""
+        return np.stack([env.action_masks() for env in self.envs])
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """Call ``name`` on every sub-env (or read it, if it is not callable), as Gymnasium's vector envs do."""
+        out = []
+        for env in self.envs:
+            attr = env.get_wrapper_attr(name)
+            out.append(attr(*args, **kwargs) if callable(attr) else attr)
+        return tuple(out)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr needs {self.num_envs} values (one per sub-env), got {len(values)}")
+        for env, v in zip(self.envs, values):
+            env.set_wrapper_attr(name, v)
+
+    def render(self) -> tuple[Any, ...] | None:
+        return self.call("render") if self.render_mode is not None else None
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+
+    # ------------------------------------------------------------------ batching
+    def _batch_obs(self, obs: list[Any]) -> Any:
+        if not self._dict_obs:
+            return np.stack(obs)
+        return _stack_dict(obs)
+
+
+def _stack_dict(obs: list[dict[str, Any]]) -> dict[str, Any]:
+    return {k: _stack_dict([o[k] for o in obs]) if isinstance(obs[0][k], dict) else np.stack([o[k] for o in obs])
+            for k in obs[0]}  # fmt: skip
+
+
+def _unbatch_actions(actions: Any, n: int, space: gymnasium.spaces.Space) -> list[Any]:
+    arr = np.asarray(actions)
+    if isinstance(space, gymnasium.spaces.Discrete):
+        if arr.shape != (n,):
+            raise ValueError(f"actions must be {n} behaviours (one per sub-env), got shape {arr.shape}")
+        return arr.tolist() if arr.dtype.kind in "iu" else list(arr)  # non-integers refused by each sub-env
+    if arr.shape != (n, *space.shape):  # type: ignore[misc]
+        raise ValueError(f"actions must have shape {(n, *space.shape)}, got {arr.shape}")  # type: ignore[misc]
+    return list(arr)
+
+
+def _batch_infos(infos: list[dict[str, Any]], n: int) -> dict[str, Any]:
+    """Gymnasium's vector info layout (``VectorEnv._add_info``): per key an array over sub-envs, typed by the
+    first sub-env that has it, and a ``_key`` mask; dicts batched recursively; ``final_obs`` an object array."""
+    out: dict[str, Any] = {}
+    keys: dict[str, None] = {}
+    for info in infos:
+        keys.update(dict.fromkeys(info))
+    for key in keys:
+        have = [k for k in range(n) if key in infos[k]]
+        values = [infos[k][key] for k in have]
+        first = values[0]
+        if key == "final_obs":
+            array: Any = np.full(n, None, dtype=object)
+            for k, v in zip(have, values):
+                array[k] = v
+        elif isinstance(first, dict):
+            sub = [infos[k][key] if key in infos[k] else {} for k in range(n)]
+            array = _batch_infos(sub, n)
+        else:
+            if type(first) in (int, float, bool) or isinstance(first, np.number):
+                array = np.zeros(n, dtype=type(first))
+            elif isinstance(first, np.ndarray):
+                array = np.zeros((n, *first.shape), dtype=first.dtype)
+            else:
+                array = np.full(n, None, dtype=object)
+            for k, v in zip(have, values):
+                array[k] = v
+        mask = np.zeros(n, bool)
+        mask[have] = True
+        out[key], out[f"_{key}"] = array, mask
+    return out
+
+
+def make_vector_env(num_envs: int = 1, **kwargs: Any) -> ImmunavVectorEnv:
+    """The ids' ``vector_entry_point``: :class:`ImmunavVectorEnv` with ``make_vec``'s keyword arguments."""
+    return ImmunavVectorEnv(num_envs, **kwargs)
