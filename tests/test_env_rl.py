@@ -13,6 +13,7 @@ import pytest
 
 import immunav.framework  # noqa: F401 - registers the ids
 from immunav.framework import gym_env, parallel_env
+from immunav.framework.envs.gym_wrapper import TruncationPenalty
 from immunav.framework.envs.registration import RL_DEFAULTS
 from immunav.framework.envs.rewards import DEFAULT_WEIGHTS, PARTS, REWARDS, reward_weights
 from immunav.framework.envs.starts import door_distance
@@ -112,8 +113,8 @@ def test_the_fitness_option_still_ranks_runs_as_l_f():
 )
 def test_the_same_truncation_penalty_however_the_limit_is_set(how):
     kw = {"max_cycles": {"max_cycles": 30}, "max_episode_s": {"max_episode_s": 3.0}}.get(how, {})
-    if how == "max_episode_steps":
-        env = gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, **KIN)
+    if how == "max_episode_steps":  # Gymnasium's TimeLimit: the penalty by TruncationPenalty outside it
+        env = TruncationPenalty(gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, **KIN))
     else:
         env = gymnasium.make("immunav/OneDoor-v0", **kw, **KIN)
     env.reset(seed=0, options={"start_poses": (0.0, -0.3, -math.pi / 2)})
