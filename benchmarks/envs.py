@@ -125,7 +125,7 @@ def _vector(n_envs: int, steps: int, repeats: int, block: int = 50) -> dict[str,
         for rep in range(repeats):
             rngs = {m: np.random.default_rng(rep) for m in envs}
             wall = dict.fromkeys(envs, 0.0)
-            for m, v in envs.items():
+            for v in envs.values():
                 v.reset(seed=[1000 * rep + k for k in range(n_envs)])
             for _ in range(0, steps, block):
                 for m, v in envs.items():
@@ -189,7 +189,7 @@ def _table(res: dict) -> str:
          "pz4_ratio_kinematic"),
         ("16 envs, kinematic (sync -> native)", "sync_steps_per_s_16", "vector_steps_per_s_16", "vector_speedup_16"),
     ]  # fmt: skip
-    lines = [f"| case | reference /s | env /s | ratio | target |", "|---|---|---|---|---|"]
+    lines = ["| case | reference /s | env /s | ratio | target |", "|---|---|---|---|---|"]
     for name, a, b, k in rows:
         if k in res:
             ok = "ok" if res[k] >= TARGETS[k] else "MISS"

@@ -148,7 +148,7 @@ def test_vector_env_same_step_autoreset_and_its_time_limit():
     single = gymnasium.make("immunav/OneDoorFlat-v0", motion="kinematic", max_episode_steps=5)
     vec.reset(seed=[7, 8])
     o_single, _ = single.reset(seed=7)
-    for t in range(5):
+    for _t in range(5):
         o_single, r_single, *_ = single.step(2)
         obs, rew, term, trunc, infos = vec.step(np.array([2, 2]))
     assert trunc.all() and not term.any()
@@ -165,7 +165,7 @@ def test_vector_env_same_step_autoreset_and_its_time_limit():
 
 def test_dict_observations_and_masks_are_batched():
     vec = gymnasium.make_vec("immunav/OneDoor-v0", 2, motion="kinematic")
-    obs, infos = vec.reset(seed=0)
+    obs, _infos = vec.reset(seed=0)
     assert obs["observation"].shape == (2, 202) and obs["action_mask"].shape == (2, 12)
     assert vec.observation_space.contains(obs)
     assert np.array_equal(vec.action_masks(), obs["action_mask"].astype(bool))

@@ -172,7 +172,9 @@ class ObservationEncoder:
             laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
         door = self._door_values(*o.door.bearing_distance(o.odom)) if o.door is not None else _NO_DOOR
         out = np.empty(self.size, np.float32)
-        return np.concatenate((laser, sonar, o.antigens, door, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind")
+        return np.concatenate(
+            (laser, sonar, o.antigens, door, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind"
+        )
 
     def _door_values(self, bearing: float, dist: float) -> np.ndarray:
         """The door part (recognised, bearing / π, distance), rounded to float32 as the observation holds it."""

@@ -202,7 +202,7 @@ def _batch_infos(infos: list[dict[str, Any]], n: int) -> dict[str, Any]:
             for k, v in zip(have, values):
                 array[k] = v
         elif isinstance(first, dict):
-            sub = [infos[k][key] if key in infos[k] else {} for k in range(n)]
+            sub = [infos[k].get(key, {}) for k in range(n)]
             array = _batch_infos(sub, n)
         else:
             if type(first) in (int, float, bool) or isinstance(first, np.number):
