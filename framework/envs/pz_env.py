@@ -398,7 +398,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         running = self.sim._brains[i].runner.current
         return {
             "collisions": len(st.collisions),
-            "antigens": [_ANTIGEN_NAMES[k] for k in o.antigens.nonzero()[0].tolist()] if o is not None else [],
+            "antigens": _names(o.antigens) if o is not None else [],
             "behaviour": int(running) if running is not None else -1,
             "passed": st.passed_time is not None,
             "active": st.active,
@@ -442,6 +442,18 @@ class _Episode:
         self.collisions = [0] * n
         self.distance = [0.0] * n
         self.applied: list[bool | None] = [None] * n
+
+
+_NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at most 2**9 entries
+
+
+def _names(flags: np.ndarray) -> list[str]:
+    """:func:`~.simulation.antigen_names` of ``flags`` (a fresh list), memoised on the flags' bytes."""
+    key = flags.tobytes()
+    names = _NAMES_SEEN.get(key)
+    if names is None:
+        names = _NAMES_SEEN[key] = tuple(_ANTIGEN_NAMES[k] for k in np.flatnonzero(flags).tolist())
+    return list(names)
 
 
 def _env_options(options: dict[str, Any]) -> EnvOptions:

@@ -93,18 +93,19 @@ class RewardFunction:
         w, out = self.weights, {}
         for k in self._used:  # + 0.0: no -0.0 parts
             if k == "time":
-                out[k] = w[k] * time_s + 0.0
+                v = time_s
             elif k == "collision":
-                out[k] = w[k] * float(collisions) + 0.0
+                v = float(collisions)
             elif k == "truncation":
-                out[k] = w[k] * float(truncated) + 0.0
+                v = float(truncated)
             elif k == "progress":
-                out[k] = w[k] * progress_m + 0.0
+                v = progress_m
             elif k == "pass":
-                out[k] = w[k] * float(passed) + 0.0
-            else:
+                v = float(passed)
+            else:  # success
                 won = passed and pass_time_s is not None
-                out[k] = w[k] * (1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0) + 0.0  # type: ignore[operator]
+                v = 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0  # type: ignore[operator]
+            out[k] = w[k] * v + 0.0
         return out
 
     @staticmethod
