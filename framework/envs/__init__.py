@@ -1,5 +1,5 @@
-"""The learner-facing envs: PettingZoo (:mod:`.pz_env`), Gymnasium (:mod:`.gym_wrapper`), ids
-(:mod:`.registration`), observations (:mod:`.spaces`), rewards (:mod:`.rewards`), starts (:mod:`.starts`) and the
+"""The learner-facing envs: PettingZoo (:mod:`.pz_env`), Gymnasium (:mod:`.gym_wrapper`), the vector env
+(:mod:`.vector`), ids (:mod:`.registration`), observations (:mod:`.spaces`), rewards (:mod:`.rewards`), starts (:mod:`.starts`) and the
 Stable-Baselines3 adapter (:mod:`.sb3`). Names load on first use, so importing this package imports neither
 Gymnasium, PettingZoo nor Stable-Baselines3.
 """
@@ -12,6 +12,8 @@ from typing import Any
 __all__ = [
     "ImmunavParallelEnv",
     "SingleRobotEnv",
+    "ImmunavVectorEnv",
+    "TruncationPenalty",
     "parallel_env",
     "env",
     "raw_env",
@@ -36,6 +38,8 @@ _LAZY = {
     "raw_env": ".pz_env",
     "SingleRobotEnv": ".gym_wrapper",
     "gym_env": ".gym_wrapper",
+    "TruncationPenalty": ".gym_wrapper",
+    "ImmunavVectorEnv": ".vector",
     "ObservationEncoder": ".spaces",
     "RewardFunction": ".rewards",
     "REWARDS": ".rewards",
