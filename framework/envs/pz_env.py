@@ -281,7 +281,10 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             wheels = {i: _wheels(self.possible_agents[i], act, vmax / scale) * scale for i, act in chosen.items()}
             cmd = {"wheels": wheels}
         if moving:  # the first period: every chosen robot is among the moving ones
-            sim.step(**cmd)
+            if self._behaviours:
+                sim.step(behaviours=cmd["behaviours"])
+            else:
+                sim.step(wheels=cmd["wheels"])
             for i in moving:
                 active_s[i] += dt
             self._episode.applied = self._applied_now(chosen, cmd)

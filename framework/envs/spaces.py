@@ -101,6 +101,8 @@ class ObservationEncoder:
         self.scales = {"laser": float(laser_max), "sonar": float(sonar_max), "door": DOOR_MAX_M}
         self.layout = flat_layout(self.n_laser, self.n_sonar)
         self.size = self.layout["contact"].stop
+        self._door_at = self.layout["door"].start
+        self._door_scale = DOOR_MAX_M if self.normalize else 1.0
         self.inner_space = self._inner_space(float(laser_max), float(sonar_max))
         self.space: spaces.Space = (
             spaces.Dict(
@@ -170,11 +172,13 @@ class ObservationEncoder:
         # casting (each value is rounded to float32 once), without the intermediate array.
         if self.normalize:
             laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
-        door = self._door_values(*o.door.bearing_distance(o.odom)) if o.door is not None else _NO_DOOR
         out = np.empty(self.size, np.float32)
-        return np.concatenate(
-            (laser, sonar, o.antigens, door, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind"
-        )
+        np.concatenate((laser, sonar, o.antigens, _NO_DOOR, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind")
+        if o.door is not None:  # the door part, each value rounded to float32 once as above
+            bearing, dist = o.door.bearing_distance(o.odom)
+            k = self._door_at
+            out[k : k + 3] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / self._door_scale)
+        return out
 
     def _door_values(self, bearing: float, dist: float) -> np.ndarray:
         """The door part (recognised, bearing / π, distance), rounded to float32 as the observation holds it."""
