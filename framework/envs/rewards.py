@@ -90,15 +90,23 @@ class RewardFunction:
         time_limit_s: float,
     ) -> dict[str, float]:
         """The weighted parts with a non-zero weight; their sum is the reward."""
-        raw = {
-            "time": time_s,
-            "collision": float(collisions),
-            "truncation": float(truncated),
-            "progress": progress_m,
-            "pass": float(passed),
-            "success": 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if passed and pass_time_s is not None else 0.0,
-        }
-        return {k: self.weights[k] * raw[k] + 0.0 for k in self._used}  # + 0.0: no -0.0 parts
+        w, out = self.weights, {}
+        for k in self._used:  # + 0.0: no -0.0 parts
+            if k == "time":
+                v = time_s
+            elif k == "collision":
+                v = float(collisions)
+            elif k == "truncation":
+                v = float(truncated)
+            elif k == "progress":
+                v = progress_m
+            elif k == "pass":
+                v = float(passed)
+            else:  # success
+                won = passed and pass_time_s is not None
+                v = 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0  # type: ignore[operator]
+            out[k] = w[k] * v + 0.0
+        return out
 
     @staticmethod
     def total(parts: Mapping[str, float]) -> float:
