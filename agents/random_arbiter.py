@@ -39,7 +39,7 @@ class RandomArbiter(Arbiter):
     """A uniformly random behaviour out of all 12, re-drawn every ``hold_s`` seconds."""
 
     Config = RandomConfig
-    description = "The paper's baseline: a uniformly random behaviour at each decision."
+    description = "The paper's baseline: a uniformly random behaviour, re-drawn every hold_s (1 s)."
     version = 0
 
     def reset(self, rng) -> None:

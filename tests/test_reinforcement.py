@@ -121,3 +121,31 @@ def test_affinities_decay_towards_their_start_and_stay_within_rate_over_decay():
 def test_a_limit_the_bound_could_reach_is_refused():
     with pytest.raises(ValueError, match="limit"):
         Reinforcer(np.full((12, 9), 9.0), ReinforcementParams(rate=0.02, decay=0.01, limit=10.0))
+
+
+def test_a_fresh_reinforcer_whose_first_observation_shows_the_door_does_not_crash():
+    """Rule 2's edge flag is set in reset(): the first observation may already hold the door."""
+    r, P = _reinforcer()
+    r.update(_obs(0.0, B.SEARCH, 0.0, known=True), A.TARGET_KNOWN)
+    assert r.counts["door_rewards"] == 1
+    assert P[B.SEARCH, A.TARGET_UNKNOWN] > 0
+
+
+def test_the_door_flag_is_cleared_between_cycles():
+    """A door seen at the end of one cycle and at the start of the next is a new recognition (rule 2 again)."""
+    r, _P = _reinforcer()
+    r.update(_obs(0.0, B.SEARCH, 0.0, known=True), A.TARGET_KNOWN)
+    r.reset()
+    r.update(_obs(0.0, B.SEARCH, 0.0, known=True), A.TARGET_KNOWN)
+    assert r.counts["door_rewards"] == 2
+
+
+def test_learning_with_door_confirm_1_runs_seed_2():
+    """The case that raised AttributeError: learning on, the door confirmed at the first sighting, seed 2."""
+    from immunav.framework import SimConfig, arbiters, scenarios
+    from immunav.framework.runner.episode import run_episode
+
+    arb = arbiters().create("idiotypic", {"learn": True})
+    res = run_episode(scenarios().create("one-door-v0", {}), arb, 2, SimConfig(door_confirm=1))
+    assert res.metrics.passed
+    assert arb.reinforcer is not None and arb.reinforcer.counts["door_rewards"] >= 1

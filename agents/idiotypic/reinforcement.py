@@ -112,6 +112,7 @@ class Reinforcer:
         self._pending: tuple[int, int, float, int] | None = None  # (behaviour, antigen, first measure, collisions)
         self._decision: tuple[float, int, float | None, int] | None = None  # (time, dominant, measure, collisions)
         self._latest: tuple[float, float | None, int] | None = None  # the pending antigen at the last decision
+        self._door_known = False  # whether "target known" was present at the last decision (rule 2's edge)
 
     def _end_measure(self, p: int, obs: Observation, started: float) -> tuple[float | None, int]:
         """The pending behaviour's situation when it ended: at the decision that started the next one."""
@@ -119,7 +120,6 @@ class Reinforcer:
         if last is not None and abs(last[0] - started) < 1e-9:
             return last[1], last[2]
         return situation_measure(p, obs, self.side_deg), obs.collisions
-        self._door_known = False
 
     def _credit(self, i: int, p: int, delta: float) -> None:
         m0 = self.initial[i, p]
