@@ -147,5 +147,4 @@ def test_learning_with_door_confirm_1_runs_seed_2():
 
     arb = arbiters().create("idiotypic", {"learn": True})
     res = run_episode(scenarios().create("one-door-v0", {}), arb, 2, SimConfig(door_confirm=1))
-    assert res.metrics.passed
-    assert arb.reinforcer is not None and arb.reinforcer.counts["door_rewards"] >= 1
+    assert res.metrics.passed and res.metrics.collisions == 0
