@@ -8,8 +8,10 @@ stall-prone variants ``corner-door-v0``, ``deep-jambs-v0``, ``dead-end-v0``, ``o
 
 Per cell: cycles passed, mean time per pass, collisions per run, mean run L_f, time spent stuck per run, and the
 share of decisions in which the idiotope terms changed the winner (overall and while stuck; idiotope-on cells).
+A fifth cell, ``lookup``, reads the same mapping as a table (the argmax of the antigens' paratope stimulation at
+each decision, no dynamics, no learning): the control for what the network's dynamics add.
 Per scenario, two-sided paired Wilcoxon signed-rank tests (scipy) on run L_f: idiotope on vs off (with and without
-learning) and learning on vs off (with and without the idiotope).
+learning), learning on vs off (with and without the idiotope), and the network (idiotope on, no learning) vs lookup.
 
     python benchmarks/ablation.py [--seeds 30] [--cycles 10] [--scenarios ...] [--db ablation.sqlite] [--json]
 """
@@ -33,12 +35,14 @@ CELLS = {
     ("off", "off"): "idiotypic:idiotope=false",
     ("on", "on"): "idiotypic:learn=true",
     ("off", "on"): "idiotypic:idiotope=false,learn=true",
+    ("lookup", "off"): "lookup",
 }
 COMPARISONS = (
     ("idiotope on vs off, no learning", ("on", "off"), ("off", "off")),
     ("idiotope on vs off, learning", ("on", "on"), ("off", "on")),
     ("learning on vs off, idiotope on", ("on", "on"), ("on", "off")),
     ("learning on vs off, idiotope off", ("off", "on"), ("off", "off")),
+    ("network vs lookup, no learning", ("on", "off"), ("lookup", "off")),
 )
 
 
@@ -68,7 +72,8 @@ def run(
         g = summarise(rows)[0]
         stats = [r.metrics.get("arbiter_stats", {}) for r in rows]
         block = out["scenarios"].setdefault(scen, {"cells": {}, "tests": []})
-        block["cells"]["idiotope {}, learning {}".format(*cell)] = {
+        label = "lookup (no dynamics)" if cell[0] == "lookup" else "idiotope {}, learning {}".format(*cell)
+        block["cells"][label] = {
             "idiotope": cell[0],
             "learning": cell[1],
             "cycles": g.cycles,
@@ -79,6 +84,7 @@ def run(
             "mean_fitness": g.mean_fitness,
             "stuck_s_per_run": g.stuck_s_per_run,
             "idiotope_changed_share": _weighted(stats, "changed_share", "decisions") if cell[0] == "on" else None,
+            "differs_argmax_share": _weighted(stats, "differs_argmax_share", "decided"),
             "idiotope_changed_share_stuck": (
                 _weighted(stats, "changed_stuck_share", "stuck_decisions") if cell[0] == "on" else None
             ),

@@ -2,6 +2,7 @@
 
 Rows are arbiter specs ``id[:key=value,...]``; the defaults are the baselines ``random`` (uniform over all 12
 behaviours) and ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), the
+``lookup`` (the network's mapping as a table: the argmax of the antigens' paratope stimulation, no dynamics), the
 ``idiotypic`` network and its ablation ``idiotypic:idiotope=false`` (antigen stimulation only), ``subsumption``,
 when the example plugin is installed (``pip install ./examples/wall_follower``) ``wall-follower``, and ``policy``,
 the shipped PPO policy (a policy that never passes costs 1000 simulated seconds a seed: the slowest row). Every
@@ -39,6 +40,7 @@ from immunav.framework.cli.options import non_negative_float, positive_int
 DEFAULT_ROWS = (
     "random",
     "random-stimulated",
+    "lookup",
     "idiotypic",
     "idiotypic:idiotope=false",
     "subsumption",
@@ -69,7 +71,7 @@ def default_rows() -> tuple[str, ...]:
 
 def _influence(stats: list[dict[str, Any]]) -> dict[str, float] | None:
     """The idiotope's share of changed winners over many runs, each share weighted by its decisions."""
-    stats = [s for s in stats if s.get("decisions")]
+    stats = [s for s in stats if s.get("decisions") and "changed_share" in s]  # the idiotypic network's
     if not stats:
         return None
 
@@ -77,10 +79,13 @@ def _influence(stats: list[dict[str, Any]]) -> dict[str, float] | None:
         n = sum(s[count] for s in stats)
         return sum(s[share] * s[count] for s in stats) / n if n else 0.0
 
-    return {
+    out = {
         "idiotope_changed_share": pooled("changed_share", "decisions"),
         "idiotope_changed_effective_share": pooled("changed_effective_share", "effective_decisions"),
     }
+    if all("differs_argmax_share" in s for s in stats):
+        out["differs_argmax_share"] = pooled("differs_argmax_share", "decided")
+    return out
 
 
 def run(

@@ -13,7 +13,9 @@ door, wheel dynamics, default noise, primitive behaviours), each run **K = 10 cy
 - **Rows**: ``idiotypic`` with on-line reinforcement (``learn=true``: the paper's method, §2.2), the same network
   without it, the paper's ``random`` baseline (uniform over the 12 behaviours, held 1 s) and
   ``random-stimulated`` (uniform among the behaviours the present antigens stimulate), which separates what the
-  antigens say from what the network does.
+  antigens say from what the network does, and ``lookup`` (the network's mapping read as a table: the argmax
+  of the antigens' paratope stimulation at each decision, no dynamics), which separates the mapping from the
+  network's dynamics.
 - **Time**: the paper's minutes are the average time its robot took to "complete the task", measured in a way it
   does not state; ours are the *simulated time of a whole run of K cycles* (a failed cycle counts its 1000 s), in
   minutes, and the mean time per pass. Only the direction and the ratio random / immune compare.
@@ -46,6 +48,7 @@ ROWS = {
     "idiotypic, no learning": "idiotypic",
     "random": "random",
     "random-stimulated": "random-stimulated",
+    "lookup": "lookup",
 }
 
 

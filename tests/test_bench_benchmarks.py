@@ -33,7 +33,7 @@ def test_paper_table_puts_the_paper_beside_ours(tmp_path):
     mod = _load("paper_table")
     res = mod.run(runs=2, cycles=2, db=tmp_path / "p.sqlite")
     a = res["arbiters"]
-    assert set(a) == {"idiotypic", "idiotypic, no learning", "random", "random-stimulated"}
+    assert set(a) == {"idiotypic", "idiotypic, no learning", "random", "random-stimulated", "lookup"}
     assert a["idiotypic"]["runs"] == 2 and a["idiotypic"]["cycles"] == 4
     assert a["idiotypic"]["total_collisions"] == 0 and a["idiotypic"]["passes"] == 4
     assert a["random"]["mean_run_min"] > a["idiotypic"]["mean_run_min"] > 0
@@ -66,7 +66,9 @@ def test_ablation_benchmark_pairs_every_cell():
     mod = _load("ablation")
     res = mod.run(seeds=2, cycles=1, scenarios=("one-door-v0",))
     block = res["scenarios"]["one-door-v0"]
-    assert len(block["cells"]) == 4 and all(c["cycles"] == 2 for c in block["cells"].values())
+    assert len(block["cells"]) == 5 and all(c["cycles"] == 2 for c in block["cells"].values())
+    assert "lookup (no dynamics)" in block["cells"]
+    assert block["tests"][-1]["comparison"] == "network vs lookup, no learning"
     assert next(t["comparison"] for t in block["tests"]) == "idiotope on vs off, no learning"
     assert all(0 <= t["wilcoxon_p"] <= 1 for t in block["tests"])
     assert block["cells"]["idiotope on, learning off"]["idiotope_changed_share"] is not None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -10,6 +11,7 @@ import numpy as np
 
 from immunav.framework import Arbiter, ArbiterContext, ConfigError, Observation
 from immunav.framework.nav.antigens import dominant
+from immunav.framework.nav.stall import StallMonitor, StallParams
 
 from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping, naive_mapping
 from .network import Dynamics, Network
@@ -33,6 +35,14 @@ class IdiotypicConfig:
       :class:`~.reinforcement.ReinforcementParams`.
     - ``measure_influence``: at each decision also integrate without the idiotope terms from the same
       concentrations, to count the decisions in which the antibody–antibody interaction changed the winner.
+    - ``memory``: False resets the concentrations before every decision (no state carried from one decision
+      to the next: the ablation of eq. 2's memory; ours, docs/idiotypic.md §3.1).
+    - ``stall``: read the progress signal (:class:`~immunav.framework.nav.stall.StallMonitor`: net odometry
+      displacement under ``stall_move_m`` in ``stall_window_s``); while it holds, the running antibody's growth
+      rate is lowered by ``b * stall_penalty`` (ours, docs/idiotypic.md §3.2). False: eq. 2 as before, bit for bit.
+    - ``stall_memory_s``: with ``stall``, an antibody suppressed for a stall stays suppressed after it stops
+      running or the stall ends, the suppression fading with this time constant (s), so that the network does
+      not go straight back to a behaviour that just failed (ours, §3.2). 0: the suppression ends with the stall.
     """
 
     mapping: str = ""
@@ -42,7 +52,7 @@ class IdiotypicConfig:
     b: float = 1.0
     k1: float = 1.0
     k2: float = 0.1
-    time_scale: float = 3.0
+    time_scale: float = 0.5
     substeps: int = 6
     c_min: float = 0.01
     c_total: float = 1.0
@@ -52,10 +62,25 @@ class IdiotypicConfig:
     tie_tol: float = 0.005
     affinity_limit: float = 20.0
     measure_influence: bool = True
+    memory: bool = True
+    stall: bool = True
+    stall_penalty: float = 3.0
+    stall_window_s: float = 5.0
+    stall_move_m: float = 0.05
+    stall_memory_s: float = 0.0
 
     def __post_init__(self) -> None:
         self.dynamics()  # validate early
         self.reinforcement()
+        self.stall_params()
+        if not (isinstance(self.stall_penalty, (int, float)) and 0 <= self.stall_penalty <= 100):
+            raise ValueError(f"stall_penalty must be a number in [0, 100], got {self.stall_penalty!r}")
+        m = self.stall_memory_s
+        if not (isinstance(m, (int, float)) and 0 <= m <= 600):
+            raise ValueError(f"stall_memory_s must be a number of seconds in [0, 600], got {m!r}")
+
+    def stall_params(self) -> StallParams:
+        return StallParams(self.stall_window_s, self.stall_move_m)
 
     def dynamics(self) -> Dynamics:
         return Dynamics(self.b, self.k1, self.k2, self.time_scale, self.substeps, self.c_min, self.c_total)
@@ -93,7 +118,15 @@ class IdiotypicArbiter(Arbiter):
             "changed_effective": 0,
             "stuck": 0,
             "changed_stuck": 0,
+            "decided": 0,  # decisions counted against the argmax (with or without the idiotope)
+            "differs_argmax": 0,
+            "stalled": 0,
+            "differs_argmax_stalled": 0,
         }
+        self._stall = StallMonitor(cfg.stall_params()) if cfg.stall else None
+        self._bias = np.zeros(len(ANTIBODY_NAMES))
+        self._fatigue = np.zeros(len(ANTIBODY_NAMES))  # 1: suppressed in full for a stall; fades (stall_memory_s)
+        self._fatigue_t = 0.0
         self._last: tuple | None = None  # (winner, idiotope changed it, y, c) of the last decision
 
     def _use(self, mapping: Mapping) -> None:
@@ -126,6 +159,10 @@ class IdiotypicArbiter(Arbiter):
         self.network.reset()
         if self.reinforcer is not None:
             self.reinforcer.reset()
+        if self._stall is not None:
+            self._stall.reset()
+        self._fatigue[:] = 0.0
+        self._fatigue_t = 0.0
         self._last = None
 
     def decide(self, obs: Observation) -> int:
@@ -133,12 +170,15 @@ class IdiotypicArbiter(Arbiter):
         if self.reinforcer is not None:
             self.reinforcer.update(obs, dominant(obs.antigens))
         y = obs.antigens.astype(float)
+        if not cfg.memory:
+            net.reset()
+        bias = self._stall_bias(obs)
         changed = False
+        s = self._counts
         if cfg.measure_influence and cfg.idiotope:
-            net.c, alone = net.advance_pair(net.c, y)
+            net.c, alone = net.advance_pair(net.c, y, bias)
             winner = int(net.c.argmax())
             changed = alone != winner
-            s = self._counts
             s["decisions"] += 1
             s["changed"] += changed
             # A choice takes effect only if the running behaviour can be replaced (or is the one chosen).
@@ -149,10 +189,40 @@ class IdiotypicArbiter(Arbiter):
                 s["stuck"] += 1
                 s["changed_stuck"] += changed
         else:
-            net.c = net.advance(net.c, y, idiotope=cfg.idiotope)
+            net.c = net.advance(net.c, y, idiotope=cfg.idiotope, bias=bias)
             winner = int(net.c.argmax())
+        if cfg.measure_influence:
+            s["decided"] += 1
+            differs = winner != int(np.argmax(net.paratope @ y))  # against the plain lookup table
+            s["differs_argmax"] += differs
+            if self._stall is not None and self._stall.stalled:
+                s["stalled"] += 1
+                s["differs_argmax_stalled"] += differs
         self._last = (winner, changed, y, net.c)
         return winner
+
+    def _stall_bias(self, obs: Observation) -> np.ndarray | None:
+        """The stall suppression of the running antibody (None when off, or when nothing is suppressed)."""
+        if self._stall is None:
+            return None
+        cfg = self.config
+        stalled = self._stall.update(obs.time, obs.odom[0], obs.odom[1]) and obs.running is not None
+        if cfg.stall_memory_s <= 0:
+            if not stalled:
+                return None
+            bias = self._bias
+            bias[:] = 0.0
+            bias[int(obs.running)] = -cfg.b * cfg.stall_penalty  # type: ignore[arg-type]
+            return bias
+        f = self._fatigue
+        f *= math.exp(-max(0.0, obs.time - self._fatigue_t) / cfg.stall_memory_s)
+        self._fatigue_t = obs.time
+        if stalled:
+            f[int(obs.running)] = 1.0  # type: ignore[arg-type]
+        if not f.any():
+            return None
+        f[f < 1e-3] = 0.0
+        return -cfg.b * cfg.stall_penalty * f
 
     def trace(self) -> dict[str, Any]:
         """The antigens' concentrations, every antibody's concentration and the winner of the last decision."""
@@ -182,6 +252,9 @@ class IdiotypicArbiter(Arbiter):
             "changed_effective_share": share("changed_effective", "effective"),
             "stuck_decisions": s["stuck"],
             "changed_stuck_share": share("changed_stuck", "stuck"),
+            "differs_argmax_share": share("differs_argmax", "decided"),
+            "stalled_decisions": s["stalled"],
+            "differs_argmax_stalled_share": share("differs_argmax_stalled", "stalled"),
         }
 
     def stats(self) -> dict[str, Any]:

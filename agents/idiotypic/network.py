@@ -101,6 +101,7 @@ class Network:
         self._wb = self.dynamics.b * (self.idiotope.T - self.dynamics.k1 * self.idiotope)
         self._floor = self.dynamics.c_min * self.n_antibodies
         self._free = self.dynamics.c_total - self._floor
+        self._zeros = np.zeros(self.n_antibodies)
 
     def reset(self) -> None:
         """Every antibody at the same concentration (no antibody favoured before the first antigen)."""
@@ -119,16 +120,28 @@ class Network:
     def _rates(self, c: np.ndarray, antigen_term: np.ndarray, idiotope: bool) -> np.ndarray:
         return antigen_term + self._wb @ c if idiotope else antigen_term
 
-    def advance(self, c: np.ndarray, y: np.ndarray, idiotope: bool = True, time: float | None = None) -> np.ndarray:
+    def advance(
+        self,
+        c: np.ndarray,
+        y: np.ndarray,
+        idiotope: bool = True,
+        time: float | None = None,
+        bias: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The concentrations after integrating ``time`` (default: one decision's ``time_scale``) from ``c``.
 
         Pure: ``c`` is not changed. See the module docstring for how the result stays finite and >= 0.
+        ``bias`` (one number per antibody) is added to each per-capita rate for this integration: the arbiter's
+        stall suppression (``docs/idiotypic.md`` §3.2); None or zeros: eq. 2 unchanged.
         """
         y, steps, h = self._check(y, time)
         D = self.dynamics
+        base = self._antigen_term(y)
+        if bias is not None:
+            base = base + self._check_bias(bias)
         return _integrate(
             np.asarray(c, dtype=float),
-            self._antigen_term(y),
+            base,
             self._wb,
             h,
             steps,
@@ -139,27 +152,51 @@ class Network:
             idiotope,
         )
 
-    def advance_pair(self, c: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, int]:
+    def advance_pair(
+        self, c: np.ndarray, y: np.ndarray, bias: np.ndarray | None = None
+    ) -> tuple[np.ndarray, int]:
         """One decision's integration with the idiotope terms, and the winner without them from the same ``c``
-        (to measure the idiotope's influence): ``(concentrations, winner_without_idiotope)``. One compiled call."""
+        (to measure the idiotope's influence): ``(concentrations, winner_without_idiotope)``. One compiled call.
+        ``bias`` as in :meth:`advance` (both integrations get it)."""
         D = self.dynamics
         c = np.asarray(c, dtype=float)
         y = np.asarray(y, dtype=float)
         out = np.empty_like(c)
+        extra = self._zeros if bias is None else self._check_bias(bias)
         alone = _decide(
-            c, y, self.paratope, D.b, D.k2, self._wb, D.h, D.substeps, D.c_min, D.c_total, self._floor, self._free, out
+            c,
+            y,
+            self.paratope,
+            D.b,
+            D.k2,
+            self._wb,
+            D.h,
+            D.substeps,
+            D.c_min,
+            D.c_total,
+            self._floor,
+            self._free,
+            out,
+            extra,
         )
         if alone < 0:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
         return out, alone
 
     def advance_reference(
-        self, c: np.ndarray, y: np.ndarray, idiotope: bool = True, time: float | None = None
+        self,
+        c: np.ndarray,
+        y: np.ndarray,
+        idiotope: bool = True,
+        time: float | None = None,
+        bias: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`advance` written with numpy array operations: the specification of the compiled integration."""
         y, steps, h = self._check(y, time)
         D = self.dynamics
         base = self._antigen_term(y)
+        if bias is not None:
+            base = base + self._check_bias(bias)
         c = np.asarray(c, dtype=float)
         for _ in range(steps):
             c = np.maximum(c * np.exp(np.minimum(h * self._rates(c, base, idiotope), 50.0)), D.c_min)
@@ -167,6 +204,12 @@ class Network:
             if total > D.c_total:  # shrink the part above the floor: keeps the order, the floor and the total
                 c = D.c_min + (c - D.c_min) * (self._free / (total - self._floor))
         return c
+
+    def _check_bias(self, bias: np.ndarray) -> np.ndarray:
+        bias = np.asarray(bias, dtype=float)
+        if bias.shape != (self.n_antibodies,) or not np.isfinite(bias).all():
+            raise ValueError(f"bias must be {self.n_antibodies} finite numbers, got {bias!r}")
+        return bias
 
     def _check(self, y: np.ndarray, time: float | None) -> tuple[np.ndarray, int, float]:
         D = self.dynamics
@@ -205,9 +248,9 @@ def _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, idiotope):  #
 
 
 @njit(cache=True, nogil=True)
-def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, out):  # pragma: no cover - compiled
+def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, out, bias):  # pragma: no cover
     """:func:`_integrate` with the idiotope terms into ``out``, and returns the winner without them (-1 when
-    ``y`` is not finite)."""
+    ``y`` is not finite). ``bias`` is added to every per-capita rate (zeros: eq. 2 as it is, bit for bit)."""
     n, m = paratope.shape
     base = np.empty(n)
     for i in range(n):
@@ -216,7 +259,7 @@ def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, ou
             if not math.isfinite(y[p]):
                 return -1
             acc += paratope[i, p] * y[p]
-        base[i] = b * acc - k2
+        base[i] = b * acc - k2 + bias[i]
     out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
     alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
     return int(np.argmax(alone))

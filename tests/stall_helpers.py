@@ -1,0 +1,31 @@
+"""Observations of a robot pinned in place (its odometry never moves): for the stall tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from immunav.framework import Behaviour, Observation, Readings
+
+ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)
+
+
+def pinned_obs(t: float, antigens: np.ndarray, running: Behaviour | None, since: float = 0.0) -> Observation:
+    """The robot at the origin facing a wall 0.2 m ahead, at time ``t``, ``running`` since ``since``."""
+    laser = np.full(181, 0.2)
+    return Observation(
+        readings=Readings(laser, np.full(8, 1.0), ANGLES, 0.4),
+        antigens=np.asarray(antigens, dtype=bool),
+        door=None,
+        sighting=None,
+        odom=np.zeros(3),
+        time=t,
+        running=running,
+        running_since=since,
+        running_done=False,
+        preemptible=True,
+        in_contact=False,
+        new_collision=False,
+        collisions=0,
+        stuck=False,
+        door_width=0.22,
+    )
