@@ -199,7 +199,8 @@ def run(
 
 def format_result(res: dict[str, Any]) -> str:
     s = res["seeds"]
-    lines = [f"seeds {s[0]}-{s[-1]}, {'single passes' if res['cycles'] == 1 else f'runs of {res["cycles"]} cycles'}"]
+    how = "single passes" if res["cycles"] == 1 else f"runs of {res['cycles']} cycles"
+    lines = [f"seeds {s[0]}-{s[-1]}, {how}"]
     head = ["arbiter", "passed (95 % CI)", "time to pass", "mean time", "collisions/ep", "mean L_f", "≠ argmax"]
     rooms = list(dict.fromkeys(c["scenario"] for c in res["cells"]))
     for room in rooms:

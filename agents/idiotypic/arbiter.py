@@ -252,6 +252,7 @@ class IdiotypicArbiter(Arbiter):
             "changed_effective_share": share("changed_effective", "effective"),
             "stuck_decisions": s["stuck"],
             "changed_stuck_share": share("changed_stuck", "stuck"),
+            "decided": s["decided"],
             "differs_argmax_share": share("differs_argmax", "decided"),
             "stalled_decisions": s["stalled"],
             "differs_argmax_stalled_share": share("differs_argmax_stalled", "stalled"),
