@@ -83,7 +83,9 @@ class LookupArbiter(Arbiter):
         except MappingError as exc:
             raise ConfigError(str(exc)) from None
         self._paratope = self._paratope_for("primitive")
-        self._stall = StallMonitor(StallParams(cfg.stall_window_s, cfg.stall_move_m)) if cfg.stall or cfg.whitbrook else None
+        self._stall = (
+            StallMonitor(StallParams(cfg.stall_window_s, cfg.stall_move_m)) if cfg.stall or cfg.whitbrook else None
+        )
         self._counts = {"decisions": 0, "stalled": 0, "second": 0}
         self._last: dict[str, Any] = {}
 

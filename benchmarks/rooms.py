@@ -246,8 +246,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     a = ap.parse_args(argv)
     if not 1 <= a.seeds <= 100_000 or a.first_seed < 0 or not 1 <= a.cycles <= 1000:
-        ap.error(f"need 1 <= --seeds <= 100000, --first-seed >= 0, 1 <= --cycles <= 1000; got {a.seeds}, "
-                 f"{a.first_seed}, {a.cycles}")
+        ap.error(
+            f"need 1 <= --seeds <= 100000, --first-seed >= 0, 1 <= --cycles <= 1000; got {a.seeds}, "
+            f"{a.first_seed}, {a.cycles}"
+        )
     if a.workers is not None and a.workers < 1:
         ap.error(f"--workers must be >= 1, got {a.workers}")
     try:
@@ -257,8 +259,17 @@ def main(argv: list[str] | None = None) -> int:
     rooms = tuple(r.strip() for r in a.rooms.split(",") if r.strip())
     if not rooms or not arbs:
         ap.error("give at least one room and one arbiter")
-    res = run(rooms, arbs, a.seeds, a.first_seed, a.cycles, a.workers, a.db, a.reference,
-              progress=not a.json and sys.stderr.isatty())
+    res = run(
+        rooms,
+        arbs,
+        a.seeds,
+        a.first_seed,
+        a.cycles,
+        a.workers,
+        a.db,
+        a.reference,
+        progress=not a.json and sys.stderr.isatty(),
+    )
     print(json.dumps(res) if a.json else format_result(res))
     return 0
 

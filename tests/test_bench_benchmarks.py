@@ -158,3 +158,37 @@ def test_teams_benchmark_reports_each_team_with_its_figures():
         assert (r["mean_last_pass_s"] is None) == (r["all_passed"] == 0)
     assert rows["1x subsumption-v0"]["robot_collisions_per_robot"] == 0  # alone, there is no one to hit
     assert "all passed (95 % CI)" in _load("teams").format_table(res)
+
+
+def test_rooms_benchmark_fills_every_cell_and_tests_the_reference_against_the_others(tmp_path):
+    mod = _load("rooms")
+    assert mod.split_arbiters("lookup,idiotypic:stall=false,time_scale=3,subsumption") == [
+        "lookup",
+        "idiotypic:stall=false,time_scale=3",
+        "subsumption",
+    ]
+    res = mod.run(("one-door-v0",), ("lookup", "idiotypic"), seeds=2, first_seed=1000, workers=1)
+    assert [c["arbiter"] for c in res["cells"]] == ["lookup", "idiotypic"]
+    for c in res["cells"]:
+        assert {"scenario", "success_rate", "mean_time_s", "mean_pass_time_s", "collisions_per_episode"} <= set(c)
+        assert c["success_rate"] == 1.0 and c["success_ci"][0] < 1.0 == c["success_ci"][1]
+    assert 0 <= res["cells"][1]["differs_argmax_share"] <= 1 and "differs_argmax_share" not in res["cells"][0]
+    assert {(t["a"], t["b"], t["test"]) for t in res["tests"]} == {
+        ("idiotypic", "lookup", "wilcoxon"),
+        ("idiotypic", "lookup", "mcnemar"),
+    }
+    assert all(0 <= t["p"] <= 1 and t["better"] in ("a", "b", "tie") for t in res["tests"])
+    lo, hi = res["iqm"][0]["iqm_ci"]
+    assert lo <= res["iqm"][0]["iqm_time_s"] <= hi
+    assert "IQM time" in mod.format_result(res)
+
+
+def test_rooms_statistics_are_the_textbook_ones():
+    import numpy as np
+
+    mod = _load("rooms")
+    assert mod.iqm(np.arange(8.0)) == 3.5  # the middle half: 2, 3, 4, 5
+    assert mod.mcnemar([True] * 10, [False] * 10) == pytest.approx(2 * 0.5**10)
+    assert mod.mcnemar([True, False], [True, False]) == 1.0
+    point, lo, hi = mod.stratified_iqm([np.full(5, 2.0), np.full(5, 4.0)])
+    assert point == lo == hi == 3.0

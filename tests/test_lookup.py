@@ -6,12 +6,11 @@ import itertools
 
 import numpy as np
 import pytest
+from stall_helpers import pinned_obs
 
 from immunav.agents.idiotypic import default_mapping
 from immunav.agents.lookup import LookupArbiter, LookupConfig
 from immunav.framework import ArbiterContext, Behaviour, ConfigError, arbiters, run_episode, scenarios
-
-from stall_helpers import pinned_obs
 
 
 def test_registered_under_its_id():

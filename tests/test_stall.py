@@ -19,7 +19,10 @@ RECORDED = {
     ("one-door-v0", (), 0, 1): (64, "05413bf2297f5ff472daf2078facedd51e46da79f3787fe7932bdbeeb17fdb4b"),
     ("corner-door-v0", (), 3, 1): (93, "6414229d261281afeae78b81d3982cdc70be36ae3dda12ba38b0cb611e861fa8"),
     ("dead-end-v0", (), 1000, 1): (77, "276431ad109d25cb60a698723098c940654e711d4dd85f9de9746ebf2d052da9"),
-    ("one-door-v0", (("learn", True),), 1, 3): (228, "71da22a35e860cbb929f3d9e8cc141b72e30df0f6f8c718084e8c7301d1eb051"),
+    ("one-door-v0", (("learn", True),), 1, 3): (
+        228,
+        "71da22a35e860cbb929f3d9e8cc141b72e30df0f6f8c718084e8c7301d1eb051",
+    ),
 }
 OFF = {"stall": False, "memory": True, "time_scale": 3.0}  # the network as it was: every switch off
 

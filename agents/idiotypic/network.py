@@ -152,9 +152,7 @@ class Network:
             idiotope,
         )
 
-    def advance_pair(
-        self, c: np.ndarray, y: np.ndarray, bias: np.ndarray | None = None
-    ) -> tuple[np.ndarray, int]:
+    def advance_pair(self, c: np.ndarray, y: np.ndarray, bias: np.ndarray | None = None) -> tuple[np.ndarray, int]:
         """One decision's integration with the idiotope terms, and the winner without them from the same ``c``
         (to measure the idiotope's influence): ``(concentrations, winner_without_idiotope)``. One compiled call.
         ``bias`` as in :meth:`advance` (both integrations get it)."""
