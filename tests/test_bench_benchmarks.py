@@ -35,7 +35,7 @@ def test_paper_table_puts_the_paper_beside_ours(tmp_path):
     mod = _load("paper_table")
     res = mod.run(runs=2, cycles=2, db=tmp_path / "p.sqlite")
     a = res["arbiters"]
-    assert set(a) == {"idiotypic", "idiotypic, no learning", "random", "random-stimulated"}
+    assert set(a) == {"idiotypic", "idiotypic, no learning", "random", "random-stimulated", "lookup"}
     assert a["idiotypic"]["runs"] == 2 and a["idiotypic"]["cycles"] == 4
     assert a["idiotypic"]["total_collisions"] == 0 and a["idiotypic"]["passes"] == 4
     assert a["random"]["mean_run_min"] > a["idiotypic"]["mean_run_min"] > 0
@@ -68,7 +68,9 @@ def test_ablation_benchmark_pairs_every_cell():
     mod = _load("ablation")
     res = mod.run(seeds=2, cycles=1, scenarios=("one-door-v0",))
     block = res["scenarios"]["one-door-v0"]
-    assert len(block["cells"]) == 4 and all(c["cycles"] == 2 for c in block["cells"].values())
+    assert len(block["cells"]) == 5 and all(c["cycles"] == 2 for c in block["cells"].values())
+    assert "lookup (no dynamics)" in block["cells"]
+    assert block["tests"][-1]["comparison"] == "network vs lookup, no learning"
     assert next(t["comparison"] for t in block["tests"]) == "idiotope on vs off, no learning"
     assert all(0 <= t["wilcoxon_p"] <= 1 for t in block["tests"])
     assert block["cells"]["idiotope on, learning off"]["idiotope_changed_share"] is not None
@@ -204,3 +206,37 @@ def test_episodes_bare_replay_redoes_the_workloads_physics():
             assert np.allclose(np.concatenate(pose), np.concatenate(end), atol=1e-9), (seed, pose, end)
     finally:
         sim.close()
+
+
+def test_rooms_benchmark_fills_every_cell_and_tests_the_reference_against_the_others(tmp_path):
+    mod = _load("rooms")
+    assert mod.split_arbiters("lookup,idiotypic:stall=false,time_scale=3,subsumption") == [
+        "lookup",
+        "idiotypic:stall=false,time_scale=3",
+        "subsumption",
+    ]
+    res = mod.run(("one-door-v0",), ("lookup", "idiotypic"), seeds=2, first_seed=1000, workers=1)
+    assert [c["arbiter"] for c in res["cells"]] == ["lookup", "idiotypic"]
+    for c in res["cells"]:
+        assert {"scenario", "success_rate", "mean_time_s", "mean_pass_time_s", "collisions_per_episode"} <= set(c)
+        assert c["success_rate"] == 1.0 and c["success_ci"][0] < 1.0 == c["success_ci"][1]
+    assert 0 <= res["cells"][1]["differs_argmax_share"] <= 1 and "differs_argmax_share" not in res["cells"][0]
+    assert {(t["a"], t["b"], t["test"]) for t in res["tests"]} == {
+        ("idiotypic", "lookup", "wilcoxon"),
+        ("idiotypic", "lookup", "mcnemar"),
+    }
+    assert all(0 <= t["p"] <= 1 and t["better"] in ("a", "b", "tie") for t in res["tests"])
+    lo, hi = res["iqm"][0]["iqm_ci"]
+    assert lo <= res["iqm"][0]["iqm_time_s"] <= hi
+    assert "IQM time" in mod.format_result(res)
+
+
+def test_rooms_statistics_are_the_textbook_ones():
+    import numpy as np
+
+    mod = _load("rooms")
+    assert mod.iqm(np.arange(8.0)) == 3.5  # the middle half: 2, 3, 4, 5
+    assert mod.mcnemar([True] * 10, [False] * 10) == pytest.approx(2 * 0.5**10)
+    assert mod.mcnemar([True, False], [True, False]) == 1.0
+    point, lo, hi = mod.stratified_iqm([np.full(5, 2.0), np.full(5, 4.0)])
+    assert point == lo == hi == 3.0
