@@ -12,10 +12,6 @@ ARGPARSE_TABLES = {
     "framework/cli/bench.py::_configure",
     "agents/idiotypic/train_cli.py::_configure",
 }
-# Not yet shortened (their modules are being reworked on their own); remove an entry once it is short.
-NOT_YET = {
-    "agents/idiotypic/mappings.py::from_dict",
-}
 
 
 def _long_functions() -> dict[str, int]:
@@ -31,7 +27,7 @@ def _long_functions() -> dict[str, int]:
 
 
 def test_every_function_is_at_most_60_lines_but_the_argparse_tables():
-    long = {k: v for k, v in _long_functions().items() if k not in ARGPARSE_TABLES | NOT_YET}
+    long = {k: v for k, v in _long_functions().items() if k not in ARGPARSE_TABLES}
     assert not long, f"functions over {MAX_LINES} lines: {long}"
 
 

@@ -212,13 +212,13 @@ class IdiotypicArbiter(Arbiter):
                 return None
             bias = self._bias
             bias[:] = 0.0
-            bias[int(obs.running)] = -cfg.b * cfg.stall_penalty  # type: ignore[arg-type]
+            bias[int(obs.running)] = -cfg.b * cfg.stall_penalty
             return bias
         f = self._fatigue
         f *= math.exp(-max(0.0, obs.time - self._fatigue_t) / cfg.stall_memory_s)
         self._fatigue_t = obs.time
         if stalled:
-            f[int(obs.running)] = 1.0  # type: ignore[arg-type]
+            f[int(obs.running)] = 1.0
         if not f.any():
             return None
         f[f < 1e-3] = 0.0

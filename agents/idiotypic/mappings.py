@@ -151,40 +151,8 @@ class Mapping:
             raise MappingError(
                 f"{source}: unknown key(s) {describe(', '.join(extra), 200)}; allowed: {', '.join(sorted(allowed))}"
             )
-        para = np.zeros((N_BEHAVIOURS, N_ANTIGENS))
-        p_data = data.get("paratope", {})
-        if not isinstance(p_data, dict):
-            raise MappingError(
-                f"{source}: 'paratope' must map antibody names to {{antigen: affinity}}, got {_kind(p_data)}"
-            )
-        for ab, row in p_data.items():
-            i = _index(ab, ANTIBODY_NAMES, "antibody", source)
-            if not isinstance(row, dict):
-                raise MappingError(f"{source}: paratope[{ab!r}] must map antigen names to affinities, got {_kind(row)}")
-            for ag, v in row.items():
-                para[i, _index(ag, ANTIGEN_NAMES, "antigen", source)] = _finite(v, f"paratope[{ab!r}][{ag!r}]", source)
-        idio = np.zeros((N_BEHAVIOURS, N_BEHAVIOURS))
-        why: dict[tuple[str, str], str] = {}
-        entries = data.get("idiotope", [])
-        if not isinstance(entries, list):
-            raise MappingError(
-                f"{source}: 'idiotope' must be a list of {{recogniser, recognised, affinity}}, got {_kind(entries)}"
-            )
-        for n, e in enumerate(entries):
-            if not isinstance(e, dict) or not {"recogniser", "recognised", "affinity"} <= set(e):
-                raise MappingError(f"{source}: idiotope entry {n} needs 'recogniser', 'recognised' and 'affinity'")
-            unknown = sorted(set(e) - {"recogniser", "recognised", "affinity", "why"})
-            if unknown:
-                raise MappingError(
-                    f"{source}: idiotope entry {n} has unknown key(s) {describe(', '.join(unknown), 200)}"
-                )
-            i = _index(e["recogniser"], ANTIBODY_NAMES, "antibody", source)
-            j = _index(e["recognised"], ANTIBODY_NAMES, "antibody", source)
-            pair = (ANTIBODY_NAMES[i], ANTIBODY_NAMES[j])
-            if pair in why or idio[j, i]:
-                raise MappingError(f"{source}: idiotope pair {pair[0]!r} -> {pair[1]!r} given twice")
-            idio[j, i] = _finite(e["affinity"], f"idiotope entry {n}", source)
-            why[pair] = _text(e.get("why", ""), f"idiotope entry {n} 'why'", source)
+        para = _paratope(data.get("paratope", {}), source)
+        idio, why = _idiotope(data.get("idiotope", []), source)
         sets = tuple(_FILES)
         behaviours = data.get("behaviours")
         if behaviours is not None and (not isinstance(behaviours, str) or behaviours not in sets):
@@ -251,6 +219,46 @@ def naive_mapping(seed: int = 0, scale: float = 0.1) -> Mapping:
         np.zeros((N_BEHAVIOURS, N_BEHAVIOURS)),
         f"naive: uniform [0, {scale}) paratope affinities from seed {seed}, no idiotope",
     )
+
+
+def _paratope(p_data: Any, source: str) -> np.ndarray:
+    """The paratope matrix (antibody x antigen) of a mapping file's ``paratope`` object, checked."""
+    para = np.zeros((N_BEHAVIOURS, N_ANTIGENS))
+    if not isinstance(p_data, dict):
+        raise MappingError(
+            f"{source}: 'paratope' must map antibody names to {{antigen: affinity}}, got {_kind(p_data)}"
+        )
+    for ab, row in p_data.items():
+        i = _index(ab, ANTIBODY_NAMES, "antibody", source)
+        if not isinstance(row, dict):
+            raise MappingError(f"{source}: paratope[{ab!r}] must map antigen names to affinities, got {_kind(row)}")
+        for ag, v in row.items():
+            para[i, _index(ag, ANTIGEN_NAMES, "antigen", source)] = _finite(v, f"paratope[{ab!r}][{ag!r}]", source)
+    return para
+
+
+def _idiotope(entries: Any, source: str) -> tuple[np.ndarray, dict[tuple[str, str], str]]:
+    """The idiotope matrix of a mapping file's ``idiotope`` list, and each pair's reason, checked."""
+    idio = np.zeros((N_BEHAVIOURS, N_BEHAVIOURS))
+    why: dict[tuple[str, str], str] = {}
+    if not isinstance(entries, list):
+        raise MappingError(
+            f"{source}: 'idiotope' must be a list of {{recogniser, recognised, affinity}}, got {_kind(entries)}"
+        )
+    for n, e in enumerate(entries):
+        if not isinstance(e, dict) or not {"recogniser", "recognised", "affinity"} <= set(e):
+            raise MappingError(f"{source}: idiotope entry {n} needs 'recogniser', 'recognised' and 'affinity'")
+        unknown = sorted(set(e) - {"recogniser", "recognised", "affinity", "why"})
+        if unknown:
+            raise MappingError(f"{source}: idiotope entry {n} has unknown key(s) {describe(', '.join(unknown), 200)}")
+        i = _index(e["recogniser"], ANTIBODY_NAMES, "antibody", source)
+        j = _index(e["recognised"], ANTIBODY_NAMES, "antibody", source)
+        pair = (ANTIBODY_NAMES[i], ANTIBODY_NAMES[j])
+        if pair in why or idio[j, i]:
+            raise MappingError(f"{source}: idiotope pair {pair[0]!r} -> {pair[1]!r} given twice")
+        idio[j, i] = _finite(e["affinity"], f"idiotope entry {n}", source)
+        why[pair] = _text(e.get("why", ""), f"idiotope entry {n} 'why'", source)
+    return idio, why
 
 
 def _index(name: Any, names: tuple[str, ...], kind: str, source: str) -> int:
