@@ -40,7 +40,7 @@ def test_batch_stores_every_episode_with_its_provenance(db, capsys):
     with ResultStore(db, readonly=True) as st:
         rows = st.rows()
     assert sorted((r.arbiter, r.seed) for r in rows) == [
-        (a, s) for a in ("idiotypic-v0", "random-v0") for s in range(3)
+        (a, s) for a in ("idiotypic-v1", "random-v0") for s in range(3)
     ]
     r = rows[0]
     assert r.config["sim"]["world"]["motion"] == "kinematic" and r.config["sim"]["protocol"]["time_limit"] == 40.0
@@ -74,7 +74,7 @@ def test_summary_only_json_csv_and_plots(db, tmp_path, capsys):
     )
     out = json.loads(capsys.readouterr().out)
     by_arb = {g["arbiter"]: g for g in out["summary"]}
-    assert by_arb["idiotypic-v0"]["runs"] == 3 and by_arb["idiotypic-v0"]["passes"] == 3
+    assert by_arb["idiotypic-v1"]["runs"] == 3 and by_arb["idiotypic-v1"]["passes"] == 3
     assert [t["measure"] for t in out["pairwise"]] == ["time", "fitness"]
     assert (tmp_path / "s.csv").read_text().startswith("arbiter,scenario,settings,runs,cycles,passes")
     assert (tmp_path / "s_pairwise.csv").exists()

@@ -31,7 +31,7 @@ def scen():
 
 
 def test_registered_under_its_id():
-    assert arbiters().resolve("idiotypic") == "idiotypic-v0"
+    assert arbiters().resolve("idiotypic") == "idiotypic-v1"
     assert arbiters().get("idiotypic") is IdiotypicArbiter
 
 
@@ -78,7 +78,7 @@ def test_cli_run_with_trace_file(tmp_path, capsys):
     assert main(["run", "--arbiter", "idiotypic", "--seed", "0", "--trace", str(path)]) == 0
     assert "passed" in capsys.readouterr().out
     header, *lines = [json.loads(x) for x in path.read_text().splitlines()]
-    assert header["arbiter"] == "idiotypic-v0" and header["arbiter_options"] == {}  # what ran, then each decision
+    assert header["arbiter"] == "idiotypic-v1" and header["arbiter_options"] == {}  # what ran, then each decision
     assert lines[0]["seed"] == 0 and "c_search" in lines[0] and "winner" in lines[0]
 
 
@@ -118,3 +118,17 @@ def test_compare_benchmark_runs_small():
     assert by[("idiotypic", "heavy")]["success_rate"] == 1.0
     assert "idiotope_changed_share" not in by[("idiotypic:idiotope=false", "default")]
     assert "| idiotypic" in compare.format_table(rows)
+
+
+def test_idiotypic_v0_keeps_its_first_defaults_and_plays_as_they_do():
+    from immunav.framework import SimConfig, WorldConfig, run_episode, scenarios
+
+    v0, v1 = arbiters().create("idiotypic-v0"), arbiters().create("idiotypic")
+    assert (v0.config.time_scale, v0.config.stall) == (3.0, False)
+    assert (v1.config.time_scale, v1.config.stall) == (0.5, True) and arbiters().resolve("idiotypic") == "idiotypic-v1"
+    scen, cfg = scenarios().create("dead-end-v0"), SimConfig(world=WorldConfig(motion="kinematic"))
+    explicit = arbiters().create("idiotypic-v1", {"time_scale": "3", "stall": "false"})
+    for seed in (0, 1):
+        a = run_episode(scen, arbiters().create("idiotypic-v0"), seed, cfg, record=True)
+        b = run_episode(scen, explicit, seed, cfg, record=True)
+        assert a.metrics == b.metrics and np.array_equal(a.trajectory, b.trajectory)

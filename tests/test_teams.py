@@ -43,7 +43,7 @@ def test_a_mixed_team_from_the_command_line_and_its_mistakes(capsys):
     args = ["run", "--team", "idiotypic:learn=true,subsumption", "--seed", "1", *FAST]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert "idiotypic-v0" in out and "subsumption-v0" in out and "team     idiotypic-v0+subsumption-v0" in out
+    assert "idiotypic-v1" in out and "subsumption-v0" in out and "team     idiotypic-v1+subsumption-v0" in out
     assert main(["run", "--robots", "5", *FAST]) == 2
     assert "holds at most 4 robot(s), asked for 5" in capsys.readouterr().err
     assert main(["run", "--robots", "2", "--team", "random,random", *FAST]) == 2
@@ -58,8 +58,8 @@ def test_team_rows_carry_the_team_in_their_key_and_single_rows_keep_theirs():
     } and single.config["robots"] == 1  # fmt: skip
     jobs = plan_jobs(["random"], ["one-door-v0"], [0], robots=2, teams=[["random", "random"], ["idiotypic", "random"]])
     labels = [j.label[0] for j in jobs]
-    assert labels == ["2x random-v0", "idiotypic-v0+random-v0"]  # --robots 2 and --team random,random: one team
-    assert jobs[0].config["robots"] == 2 and jobs[1].config["team"][0][0] == "idiotypic-v0"
+    assert labels == ["2x random-v0", "idiotypic-v1+random-v0"]  # --robots 2 and --team random,random: one team
+    assert jobs[0].config["robots"] == 2 and jobs[1].config["team"][0][0] == "idiotypic-v1"
     assert len({single.config_key, jobs[0].config_key, jobs[1].config_key}) == 3
     with pytest.raises(ValueError, match="holds at most 4"):
         plan_jobs(["random"], ["one-door-v0"], [0], robots=5)

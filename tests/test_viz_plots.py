@@ -41,7 +41,7 @@ def test_immunav_plot_draws_trajectory_timeline_and_network_of_a_trace(idiotypic
     tr = read_trace(idiotypic_trace)
     scen = scenarios().create(tr.header["scenario"])
     ref = write_trace_plots(
-        tr.records, tmp_path / "ref", lambda seed: arena_for(scen, seed), label="idiotypic in one-door-v0"
+        tr.records, tmp_path / "ref", lambda seed: arena_for(scen, seed), label="idiotypic-v1 in one-door-v0"
     )
     for path in ref:
         with Image.open(path) as want, Image.open(out / path.name) as got:
@@ -50,7 +50,7 @@ def test_immunav_plot_draws_trajectory_timeline_and_network_of_a_trace(idiotypic
 
 def test_the_figures_hold_what_the_trace_holds(idiotypic_trace) -> None:
     tr = read_trace(idiotypic_trace)
-    assert tr.header is not None and tr.header["arbiter"] == "idiotypic-v0" and tr.seeds() == [1]
+    assert tr.header is not None and tr.header["arbiter"] == "idiotypic-v1" and tr.seeds() == [1]
     arena = arena_for(scenarios().create(tr.header["scenario"]), 1)
     fig = trajectory_figure(tr.records, arena)
     assert [ax.get_title().split(":")[0] for ax in fig.axes if ax.get_title()] == ["cycle 1", "cycle 2"]

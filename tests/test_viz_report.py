@@ -47,7 +47,7 @@ def test_the_report_is_one_self_contained_page(bench_db) -> None:
         with Image.open(io.BytesIO(data)) as im:
             assert im.format == "PNG" and im.width > 300
     summary = page[page.index('<table class="summary">') : page.index("</table>")]
-    assert summary.count("<tr>") == 1 + 2 and "idiotypic-v0:learn=True" in summary and "random-v0" in summary
+    assert summary.count("<tr>") == 1 + 2 and "idiotypic-v1:learn=True" in summary and "random-v0" in summary
     assert 'id="learning"' in page and 'id="tests"' in page and "p (Holm)" in page
 
 

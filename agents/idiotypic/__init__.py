@@ -10,7 +10,7 @@ follow Farmer's equation (paper eq. 2) and the antibody of highest concentration
 
 from __future__ import annotations
 
-from .arbiter import IdiotypicArbiter, IdiotypicConfig
+from .arbiter import IdiotypicArbiter, IdiotypicArbiterV0, IdiotypicConfig, IdiotypicV0Config
 from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, default_mapping, naive_mapping
 from .network import Dynamics, Network
 from .reinforcement import ReinforcementParams, Reinforcer, situation_measure
@@ -20,6 +20,8 @@ __all__ = [
     "ANTIGEN_NAMES",
     "Dynamics",
     "IdiotypicArbiter",
+    "IdiotypicArbiterV0",
+    "IdiotypicV0Config",
     "IdiotypicConfig",
     "Mapping",
     "MappingError",

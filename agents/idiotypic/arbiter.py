@@ -17,7 +17,7 @@ from .mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, MappingError, defa
 from .network import Dynamics, Network
 from .reinforcement import ReinforcementParams, Reinforcer
 
-__all__ = ["IdiotypicArbiter", "IdiotypicConfig"]
+__all__ = ["IdiotypicArbiter", "IdiotypicConfig", "IdiotypicArbiterV0", "IdiotypicV0Config"]
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,7 @@ class IdiotypicArbiter(Arbiter):
 
     Config = IdiotypicConfig
     description = "The paper's idiotypic immune network: Farmer dynamics over 9 antigens and 12 antibodies."
-    version = 0
+    version = 1
 
     def __init__(self, config: IdiotypicConfig | None = None, mapping: Mapping | None = None) -> None:
         super().__init__(config)
@@ -279,3 +279,21 @@ class IdiotypicArbiter(Arbiter):
 
         idio = self.mapping.idiotope if self.config.idiotope else np.zeros_like(self.mapping.idiotope)
         return build_graph(self.mapping.paratope, idio, ANTIBODY_NAMES, ANTIGEN_NAMES, k1=self.config.k1)
+
+
+@dataclass(frozen=True)
+class IdiotypicV0Config(IdiotypicConfig):
+    """``idiotypic-v0``'s defaults: the network as it was before the stall signal (``time_scale=3``,
+    ``stall=False``); every other option as :class:`IdiotypicConfig`."""
+
+    time_scale: float = 3.0
+    stall: bool = False
+
+
+class IdiotypicArbiterV0(IdiotypicArbiter):
+    """``idiotypic-v0``: the same network with the earlier defaults, kept so that a stored result or a command
+    naming ``idiotypic-v0`` gives what it gave (``idiotypic`` alone is the newest version, ``idiotypic-v1``)."""
+
+    Config = IdiotypicV0Config
+    description = "The idiotypic network with its first defaults (time scale 3, no stall signal)."
+    version = 0

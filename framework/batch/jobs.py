@@ -48,7 +48,7 @@ class Member:
 
     @property
     def label(self) -> str:
-        """The id plus the options that differ from the defaults, e.g. ``idiotypic-v0:idiotope=False``."""
+        """The id plus the options that differ from the defaults, e.g. ``idiotypic-v1:idiotope=False``."""
         diff = [f"{k}={v}" for k, v in sorted(self.options.items()) if self.defaults.get(k, object()) != v]
         return self.id + (":" + ",".join(diff) if diff else "")
 
@@ -81,7 +81,7 @@ class JobConfig:
 
     @property
     def arbiter_label(self) -> str:
-        """``idiotypic-v0``, a uniform team ``4x idiotypic-v0``, a mixed one its members joined by ``+``."""
+        """``idiotypic-v1``, a uniform team ``4x idiotypic-v1``, a mixed one its members joined by ``+``."""
         if self.mixed:
             return "+".join(m.label for m in self.members)
         return ("" if not self.team else f"{self.robots}x ") + self.members[0].label

@@ -27,7 +27,7 @@ __all__ = ["team_metrics", "team_label"]
 
 
 def team_label(arbiter_ids: list[str]) -> str:
-    """A team's readable name: ``4x idiotypic-v0`` for one arbiter, ``idiotypic-v0+subsumption-v0`` otherwise."""
+    """A team's readable name: ``4x idiotypic-v1`` for one arbiter, ``idiotypic-v1+subsumption-v0`` otherwise."""
     if len(set(arbiter_ids)) == 1:
         return f"{len(arbiter_ids)}x {arbiter_ids[0]}"
     return "+".join(arbiter_ids)
