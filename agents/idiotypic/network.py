@@ -20,9 +20,9 @@ Keeping concentrations finite and non-negative for any input:
   down by the same factor (a finite pool of resources); this never changes which antibody leads;
 - non-finite inputs are rejected.
 
-The integration is compiled (numba, :func:`_integrate`): the arbiter integrates once per decision, and once more
-from the same concentrations without the idiotope terms to measure their influence, so a numpy version's ~25
-small array calls per integration were most of a kinematic control step. :meth:`Network.advance_reference` is
+The integration is compiled (numba, in :mod:`._kernels`, imported on first use): the arbiter integrates once
+per decision, and once more from the same concentrations without the idiotope terms to measure their
+influence, so a numpy version's ~25 small array calls per integration were most of a kinematic control step. :meth:`Network.advance_reference` is
 the same integration written with numpy, kept as the specification the compiled one is tested against (equal to
 1e-12).
 
@@ -36,9 +36,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numba import njit
 
 __all__ = ["Dynamics", "Network"]
 
@@ -139,7 +139,7 @@ class Network:
         base = self._antigen_term(y)
         if bias is not None:
             base = base + self._check_bias(bias)
-        return _integrate(
+        return _compiled.integrate(
             np.asarray(c, dtype=float),
             base,
             self._wb,
@@ -161,7 +161,7 @@ class Network:
         y = np.asarray(y, dtype=float)
         out = np.empty_like(c)
         extra = self._zeros if bias is None else self._check_bias(bias)
-        alone = _decide(
+        alone = _compiled.decide(
             c,
             y,
             self.paratope,
@@ -218,46 +218,17 @@ class Network:
         return y, steps, D.h if time is None else time / steps
 
 
-@njit(cache=True, nogil=True)
-def _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, idiotope):  # pragma: no cover - compiled
-    """``steps`` multiplicative Euler steps of eq. 2 from ``c`` (see :meth:`Network.advance_reference`)."""
-    n = c.shape[0]
-    out = c.copy()
-    rate = np.empty(n)
-    for _ in range(steps):
-        for i in range(n):
-            r = base[i]
-            if idiotope:
-                for j in range(n):
-                    r += wb[i, j] * out[j]
-            rate[i] = r
-        total = 0.0
-        for i in range(n):
-            v = out[i] * math.exp(min(h * rate[i], 50.0))
-            if v < c_min:
-                v = c_min
-            out[i] = v
-            total += v
-        if total > c_total:
-            f = free / (total - floor)
-            for i in range(n):
-                out[i] = c_min + (out[i] - c_min) * f
-    return out
+class _Compiled:
+    """The compiled integration (:mod:`._kernels`), imported on first use: importing it imports numba (about
+    half a second), which ``immunav --help`` and ``import immunav.agents`` should not pay. After the first
+    access the attributes are numba's dispatchers themselves."""
+
+    def __getattr__(self, name: str) -> Any:
+        from . import _kernels
+
+        value = {"integrate": _kernels._integrate, "decide": _kernels._decide}[name]
+        setattr(self, name, value)
+        return value
 
 
-@njit(cache=True, nogil=True)
-def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, out, bias):  # pragma: no cover
-    """:func:`_integrate` with the idiotope terms into ``out``, and returns the winner without them (-1 when
-    ``y`` is not finite). ``bias`` is added to every per-capita rate (zeros: eq. 2 as it is, bit for bit)."""
-    n, m = paratope.shape
-    base = np.empty(n)
-    for i in range(n):
-        acc = 0.0
-        for p in range(m):
-            if not math.isfinite(y[p]):
-                return -1
-            acc += paratope[i, p] * y[p]
-        base[i] = b * acc - k2 + bias[i]
-    out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
-    alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
-    return int(np.argmax(alone))
+_compiled = _Compiled()

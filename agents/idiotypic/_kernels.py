@@ -1,0 +1,56 @@
+"""The compiled integration of paper eq. 2 (numba), kept apart so that numba is imported only when a network
+first runs (:mod:`.network` loads this module on first use)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__: list[str] = []
+
+
+@njit(cache=True, nogil=True)
+def _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, idiotope):  # pragma: no cover - compiled
+    """``steps`` multiplicative Euler steps of eq. 2 from ``c`` (see :meth:`Network.advance_reference`)."""
+    n = c.shape[0]
+    out = c.copy()
+    rate = np.empty(n)
+    for _ in range(steps):
+        for i in range(n):
+            r = base[i]
+            if idiotope:
+                for j in range(n):
+                    r += wb[i, j] * out[j]
+            rate[i] = r
+        total = 0.0
+        for i in range(n):
+            v = out[i] * math.exp(min(h * rate[i], 50.0))
+            if v < c_min:
+                v = c_min
+            out[i] = v
+            total += v
+        if total > c_total:
+            f = free / (total - floor)
+            for i in range(n):
+                out[i] = c_min + (out[i] - c_min) * f
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, out, bias):  # pragma: no cover
+    """:func:`_integrate` with the idiotope terms into ``out``, and returns the winner without them (-1 when
+    ``y`` is not finite). ``bias`` is added to every per-capita rate (zeros: eq. 2 as it is, bit for bit)."""
+    n, m = paratope.shape
+    base = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for p in range(m):
+            if not math.isfinite(y[p]):
+                return -1
+            acc += paratope[i, p] * y[p]
+        base[i] = b * acc - k2 + bias[i]
+    out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
+    alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
+    return int(np.argmax(alone))
