@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
-import pickle
 import signal
 import subprocess
 import sys
@@ -127,9 +126,8 @@ def test_a_search_that_finds_nothing_better_keeps_the_start(tmp_path, capsys):
 
 def _generations(state: Path) -> int:
     try:
-        with open(state, "rb") as fh:
-            return len(pickle.load(fh)["history"])
-    except (FileNotFoundError, EOFError, pickle.UnpicklingError):
+        return len(json.loads(state.read_text())["history"])
+    except (FileNotFoundError, ValueError, KeyError):
         return 0
 
 

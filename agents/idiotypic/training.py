@@ -21,9 +21,9 @@ optimises the network structure offline, updating the paratope mapping table"; `
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
-import pickle
 import statistics
 import warnings
 from collections.abc import Callable, Sequence
@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, ConfigError, InputError, make_config, run_cycles
+from immunav.framework.errors import DataError
+from immunav.framework.validation import atomic_write, describe, read_json_file
 from immunav.framework.batch import Executor, cached_simulation, make_executor, parse_spec
 from immunav.framework.batch.summary import wilson_interval
 
@@ -45,6 +47,7 @@ __all__ = [
     "TrainSettings",
     "TrainResult",
     "TrainError",
+    "TrainStateError",
     "train",
     "encode",
     "decode",
@@ -57,11 +60,17 @@ __all__ = [
 ]
 
 PARAMETER_SETS = ("paratope", "idiotope", "both")
-STATE_VERSION = 1
+STATE_VERSION = 2  # 1: a pickle (never read now: loading a pickle can run code); 2: JSON
+STATE_FORMAT = "immunav-train-state"
+MAX_STATE_BYTES = 256 * 1024 * 1024
 
 
 class TrainError(InputError):
     """Settings or a state file that a training run cannot use; the message says why."""
+
+
+class TrainStateError(TrainError, DataError):
+    """A training state file that cannot be used (not JSON, another version, damaged content); exit 2."""
 
 
 @dataclass(frozen=True)
@@ -299,8 +308,8 @@ def judged_cells(b: dict[str, Any]) -> list[str]:
 
 # ---------------------------------------------------------------------------------------------- the search
 class _Randn:
-    """CMA-ES's normal samples from a generator of its own (pickled with the optimiser: a resumed run draws the
-    same candidates), instead of the global ``numpy.random`` state."""
+    """CMA-ES's normal samples from a generator of its own (a resumed run, replaying the stored generations, draws
+    the same candidates), instead of the global ``numpy.random`` state."""
 
     def __init__(self, seed: int) -> None:
         self.rng = np.random.default_rng([seed, 7_919])
@@ -317,38 +326,101 @@ def _batch_seeds(s: TrainSettings, generation: int) -> list[int]:
 
 
 def _save(path: Path, state: dict[str, Any]) -> None:
-    """Write the state so that a kill at any moment leaves either the old file or the new one, whole."""
-    tmp = path.with_name(path.name + ".tmp")
+    """Write the state as JSON (data only: nothing in it runs when read) so that a kill at any moment leaves
+    either the old file or the new one, whole. The optimiser is not stored: the candidates and scores of every
+    generation are, and :func:`_replayed_es` rebuilds it from them."""
+    data = {k: v for k, v in state.items() if k != "es"}
     try:
-        with open(tmp, "wb") as fh:
-            pickle.dump(state, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise TrainError(f"cannot write the training state {str(path)!r}: {exc.strerror}") from None
+        with atomic_write(path, "w", what="the training state", encoding="utf-8") as fh:
+            json.dump(data, fh, allow_nan=False)
+    except InputError as exc:
+        raise TrainError(str(exc)) from None
+
+
+_STATE_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "format": str,
+    "version": int,
+    "settings": dict,
+    "start": dict,
+    "history": list,
+    "generations": list,
+    "best": (dict, type(None)),
+    "x0": list,
+}
 
 
 def _load(path: Path) -> dict[str, Any]:
+    """The JSON state at ``path``, its fields checked (a :class:`TrainStateError` names what is wrong)."""
+    if not path.exists():
+        raise TrainError(f"no training state to resume at {str(path)!r}")
     try:
-        with open(path, "rb") as fh:
-            state = pickle.load(fh)
-    except FileNotFoundError:
-        raise TrainError(f"no training state to resume at {str(path)!r}") from None
-    except Exception as exc:
-        raise TrainError(
-            f"{str(path)!r} is not a training state this immunav can read ({type(exc).__name__})"
+        state = read_json_file(path, "training state", max_bytes=MAX_STATE_BYTES)
+    except InputError as exc:
+        raise TrainStateError(
+            f"{exc} (a training state is JSON; states of immunav versions that wrote pickles are not read, "
+            f"because loading a pickle can run code: start anew)"
         ) from None
-    if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
-        raise TrainError(f"{str(path)!r} is not a training state of this version")
+    if not isinstance(state, dict):
+        raise TrainStateError(f"{str(path)!r} is not a training state: a JSON object was expected")
+    if state.get("format") != STATE_FORMAT:
+        raise TrainStateError(f"{str(path)!r} is not a training state (format {describe(state.get('format'))})")
+    if state.get("version") != STATE_VERSION:
+        raise TrainStateError(
+            f"{str(path)!r} is a training state of version {describe(state.get('version'))}; "
+            f"this immunav reads version {STATE_VERSION}"
+        )
+    bad = [k for k, kind in _STATE_FIELDS.items() if not isinstance(state.get(k), kind)]
+    if bad:
+        raise TrainStateError(f"the training state {str(path)!r} lacks or garbles {', '.join(bad)}")
     return state
+
+
+def _check_generations(path: Path, state: dict[str, Any], settings: TrainSettings) -> None:
+    """Each stored generation holds ``popsize`` candidates of the right length with finite scores."""
+    n, dims = settings.popsize, settings.dimensions
+    if len(state["generations"]) != len(state["history"]) or len(state["history"]) > settings.generations:
+        raise TrainStateError(
+            f"the training state {str(path)!r} holds {len(state['generations'])} generations of candidates "
+            f"and {len(state['history'])} of history (of {settings.generations})"
+        )
+    for g, gen in enumerate(state["generations"]):
+        xs, fs = (gen.get("x"), gen.get("f")) if isinstance(gen, dict) else (None, None)
+        ok = (
+            isinstance(xs, list)
+            and isinstance(fs, list)
+            and len(xs) == len(fs) == n
+            and all(isinstance(x, list) and len(x) == dims for x in xs)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) for x in xs for v in [*x])
+            and all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in fs)
+        )
+        if not ok:
+            raise TrainStateError(
+                f"the training state {str(path)!r}: generation {g} is not {n} candidates of {dims} numbers "
+                f"with one score each"
+            )
+
+
+def _replayed_es(path: Path, state: dict[str, Any], settings: TrainSettings) -> Any:
+    """The optimiser after the stored generations: made anew as :func:`_new_state` makes it and told each
+    generation's scores again. Its sampling is seeded, so it asks the stored candidates again; a state whose
+    candidates differ was not made by these settings (or was edited) and is refused."""
+    es = _new_es(np.array(state["x0"], dtype=float), settings)
+    for g, gen in enumerate(state["generations"]):
+        xs = es.ask()
+        if not np.allclose(np.array(xs), np.array(gen["x"], dtype=float), rtol=1e-9, atol=1e-12):
+            raise TrainStateError(
+                f"the training state {str(path)!r}: the candidates of generation {g} are not those these "
+                f"settings draw (an edited or foreign state)"
+            )
+        es.tell(xs, [-float(f) for f in gen["f"]])
+    return es
 
 
 def completed_generations(state_path: str | Path) -> int:
     """How many generations a saved state holds (0 when there is none)."""
     try:
         return len(_load(Path(state_path))["history"])
-    except TrainError:
+    except (TrainError, DataError):
         return 0
 
 
@@ -419,24 +491,29 @@ def _executor_of(deprecated: dict[str, Any]) -> Executor:
 
 def _resumed_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
     state = _load(path)
-    if state["settings"] != settings.to_dict():
-        diff = sorted(k for k, v in settings.to_dict().items() if state["settings"].get(k) != v)
+    want = json.loads(json.dumps(settings.to_dict()))  # as JSON holds it (tuples are lists)
+    if state["settings"] != want:
+        diff = sorted(k for k, v in want.items() if state["settings"].get(k) != v)
         raise TrainError(
-            f"the state at {str(path)!r} was made with other settings ({', '.join(diff)}); "
+            f"the state at {str(path)!r} was made with other settings ({', '.join(diff) or 'unknown keys'}); "
             f"resume with the same options, or start anew with another --out"
         )
+    try:
+        Mapping.from_dict(state["start"], "start")
+    except (MappingError, KeyError, TypeError, ValueError) as exc:
+        raise TrainStateError(f"the training state {str(path)!r}: its start mapping is damaged ({exc})") from None
+    _check_generations(path, state, settings)
+    if len(state["x0"]) != settings.dimensions or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in state["x0"]
+    ):
+        raise TrainStateError(f"the training state {str(path)!r}: x0 is not {settings.dimensions} numbers")
+    state["es"] = _replayed_es(path, state, settings)
     return state
 
 
-def _new_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
+def _new_es(x0: np.ndarray, settings: TrainSettings) -> Any:
     import cma
 
-    if path.exists():
-        raise TrainError(f"a training state exists at {str(path)!r}: add --resume to go on with it, or remove it")
-    behaviours = settings.sim.get("behaviour_set", "primitive")
-    start = initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
-    start.behaviours = behaviours  # what it will be trained and judged with
-    x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
     options = {
         "popsize": settings.popsize,
         "bounds": [settings.lower, settings.upper],
@@ -447,13 +524,25 @@ def _new_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
         "tolx": 0,
         "tolflatfitness": 10**9,
     }
-    es = cma.CMAEvolutionStrategy(x0, settings.sigma0, options)
+    return cma.CMAEvolutionStrategy(x0, settings.sigma0, options)
+
+
+def _new_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
+    if path.exists():
+        raise TrainError(f"a training state exists at {str(path)!r}: add --resume to go on with it, or remove it")
+    behaviours = settings.sim.get("behaviour_set", "primitive")
+    start = initial_mapping(settings.init, behaviours, settings.init_seed, (settings.lower, settings.upper))
+    start.behaviours = behaviours  # what it will be trained and judged with
+    x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
     return {
+        "format": STATE_FORMAT,
         "version": STATE_VERSION,
-        "settings": settings.to_dict(),
+        "settings": json.loads(json.dumps(settings.to_dict())),
         "start": start.to_dict(),
-        "es": es,
+        "x0": [float(v) for v in x0],  # the search's first mean, exactly (the start's file rounds it)
+        "es": _new_es(x0, settings),
         "history": [],
+        "generations": [],
         "best": None,
     }
 
@@ -479,6 +568,7 @@ def _search(
         results = _run_all(ex, items)
         fits = [_mean_fitness(results[k * per : (k + 1) * per]) for k in range(len(xs))]
         es.tell(xs, [-f for f in fits])
+        state["generations"].append({"x": [[float(v) for v in x] for x in xs], "f": [float(f) for f in fits]})
         k = int(np.argmax(fits))
         if state["best"] is None or fits[k] > state["best"]["fitness"]:
             state["best"] = {"vector": [float(v) for v in xs[k]], "fitness": fits[k], "generation": g}
