@@ -10,10 +10,12 @@ Options:
 - ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``examples/train_ppo.py``; its
   budget and provenance are in the file's ``meta`` and in docs/envs.md); a ``.npz`` exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
-  whose actor is copied into numpy at load.
+  whose actor's weights are read into numpy at load without unpickling anything (:mod:`.sb3_zip`; see
+  docs/security.md).
 - ``algo``: the SB3 class of a ``.zip`` (default ``PPO``).
 - ``policy``: instead of a model, ``"module:attr"``, a callable taking the observation and returning a behaviour
-  index; ``obs_type`` and ``action_mask`` say which observation it takes (a model's file says it itself).
+  index. This imports and runs code, as an entry point does: give it only on the command line or in code
+  (``bench --replay`` refuses a stored row that names one; docs/security.md); ``obs_type`` and ``action_mask`` say which observation it takes (a model's file says it itself).
 - ``normalize_obs``: whether the policy takes normalised observations (the envs' ``normalize_obs``), for a
   callable or an SB3 ``.zip``, which does not record it (an exported ``.npz`` does, and its record wins).
 - ``deterministic``: the most probable behaviour (default); false: sample from the policy's distribution with
@@ -76,20 +78,9 @@ def load_policy(path: str | Path, algo: str = "PPO") -> MlpPolicy:
         return MlpPolicy.load(path)
     if path.suffix != ".zip":
         raise PolicyFileError(f"a policy file is a .npz (exported) or a .zip (Stable-Baselines3), got {path.name!r}")
-    try:
-        import stable_baselines3
-    except ImportError:
-        raise PolicyFileError(
-            f"{path.name!r} is a Stable-Baselines3 model: pip install 'immunav[rl]' (or export it to .npz)"
-        ) from None
-    cls = getattr(stable_baselines3, algo, None)
-    if cls is None:
-        raise PolicyFileError(f"unknown Stable-Baselines3 algorithm {algo!r}; e.g. PPO, A2C")
-    model = cls.load(str(path), device="cpu")
-    keys = list(getattr(model.observation_space, "spaces", {}))
-    mask = "action_mask" in keys
-    flat = not keys or keys == ["action_mask", "observation"]
-    return MlpPolicy.from_sb3(model, obs_type="flat" if flat else "dict", action_mask=mask, source=path.name)
+    from .sb3_zip import load_sb3_zip  # reads the weights and spaces as data: nothing in the file is unpickled
+
+    return load_sb3_zip(path, algo)
 
 
 class PolicyArbiter(Arbiter):
