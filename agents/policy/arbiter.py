@@ -89,6 +89,7 @@ class PolicyArbiter(Arbiter):
     Config = PolicyConfig
     description = "a trained policy (the shipped PPO by default) choosing behaviours from the envs' observation"
     version = 0
+    code_options = ("policy",)
 
     def __init__(self, config: PolicyConfig | None = None, policy: MlpPolicy | Callable[[Any], int] | None = None):
         super().__init__(config)

@@ -24,6 +24,7 @@ import io
 import json
 import pickletools
 import re
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -139,7 +140,9 @@ def load_sb3_zip(path: str | Path, algo: str = "PPO") -> MlpPolicy:
         with zipfile.ZipFile(path) as z:
             data = json.loads(_entry(z, "data", source).decode("utf-8"))
             pth = _entry(z, "policy.pth", source)
-        weights = torch.load(io.BytesIO(pth), map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns of a pickle protocol it then refuses anyway
+            warnings.simplefilter("ignore")
+            weights = torch.load(io.BytesIO(pth), map_location="cpu", weights_only=True)
     except PolicyFileError:
         raise
     except Exception as exc:  # a bad zip, bad JSON, a pickle torch refuses (weights_only), a truncated file

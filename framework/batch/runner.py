@@ -210,6 +210,26 @@ def _bar(total: int, enabled: bool) -> Any:
 _CONFIG_FIELDS = {"arbiter": str, "arbiter_options": dict, "scenario": str, "scenario_options": dict, "sim": dict}
 
 
+def _refuse_code_options(config: dict[str, Any]) -> None:
+    """A stored row never names code to run: an arbiter option that imports code (``Arbiter.code_options``, e.g.
+    ``policy-v0``'s ``policy=module:attr``) set in it is refused, before any plugin is made."""
+    from ..plugins.registry import arbiters
+    from .jobs import JobConfig
+
+    registry = arbiters()
+    for m in JobConfig.from_dict(config).members:
+        try:
+            cls = registry.get(m.id)
+        except Exception:  # an unknown arbiter: the run itself reports it
+            continue
+        for opt in getattr(cls, "code_options", ()):
+            if any(isinstance(o, dict) and o.get(opt) not in (None, "") for o in (m.options, m.defaults)):
+                raise ConfigError(
+                    f"it sets {m.id}'s option {opt!r}, which imports and runs code: a stored row is never "
+                    f"trusted with that; run it from the command line instead"
+                )
+
+
 def replay(row: Any) -> dict[str, Any]:
     """Run a stored row's episode again in this process (a fresh PyBullet client) and return its metrics.
 
@@ -219,4 +239,5 @@ def replay(row: Any) -> dict[str, Any]:
     bad = [k for k, kind in _CONFIG_FIELDS.items() if not isinstance(config.get(k), kind)]
     if bad:
         raise ConfigError(f"its configuration lacks or garbles {', '.join(bad)}")
+    _refuse_code_options(config)
     return run_job(row.job.to_dict(), reuse=False)["metrics"]

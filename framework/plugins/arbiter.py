@@ -75,6 +75,10 @@ class Arbiter(ABC):
     Config: ClassVar[type] = NoConfig
     description: ClassVar[str] = ""
     version: ClassVar[int] = 0
+    #: Options whose value names code to import and run (``"module:attr"``), as an entry point does. They are
+    #: taken from a command line or from code only: ``bench --replay`` refuses a stored row that sets one
+    #: (docs/security.md).
+    code_options: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, config: Any = None) -> None:
         self.config = config if config is not None else self.Config()

@@ -1,0 +1,186 @@
+"""Files from elsewhere run no code: a crafted training state, a crafted Stable-Baselines3 ``.zip`` and a stored
+row naming code are refused with exit 2 and the marker file their payload would write never appears."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import pickle
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from immunav.framework import ConfigError
+
+CLI = "import sys; from immunav.framework.cli import main; sys.exit(main())"
+TINY = ["--popsize", "4", "--seeds", "2", "--cycles", "1", "--motion", "kinematic", "--train-time-limit", "20"]
+TINY += ["--holdout-scenarios", "", "--holdout-seeds", "0", "--no-progress", "--workers", "1"]
+
+
+class _Payload:
+    """Unpickling this creates ``marker`` (``open(marker, "w")``): harmless, and visible if it ever ran."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (str(self.marker), "w"))
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", CLI, *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def _one_line(r: subprocess.CompletedProcess[str]) -> list[str]:
+    return [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
+
+
+def _state(tmp_path: Path, content: bytes) -> Path:
+    out = tmp_path / "t.json"
+    out.with_name("t.json.state").write_bytes(content)
+    return out
+
+
+@pytest.mark.parametrize(
+    "kind",
+    ["pickle", "wrong-version", "wrong-content", "not-json", "fifo"],
+)
+def test_a_crafted_training_state_runs_nothing_and_exits_2(tmp_path, kind):
+    marker = tmp_path / "MARKER"
+    good = {"format": "immunav-train-state", "version": 2, "settings": {}, "start": {}, "x0": []}
+    good.update(history=[], generations=[], best=None)
+    contents = {
+        "pickle": pickle.dumps({"version": 1, "es": _Payload(marker)}),
+        "wrong-version": json.dumps({**good, "version": 1}).encode(),
+        "wrong-content": json.dumps({**good, "generations": "x"}).encode(),
+        "not-json": b"\x80\x04garbage",
+    }
+    if kind == "fifo":
+        import os
+
+        out = tmp_path / "t.json"
+        os.mkfifo(out.with_name("t.json.state"))
+    else:
+        out = _state(tmp_path, contents[kind])
+    r = _cli("train", "--out", str(out), "--resume", *TINY, cwd=tmp_path)
+    lines = _one_line(r)
+    assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert not marker.exists()
+    assert {
+        "pickle": "JSON",
+        "wrong-version": "version 1; this immunav reads version 2",
+        "wrong-content": "generations",
+        "not-json": "JSON",
+        "fifo": "not a regular file",
+    }[kind] in lines[0]
+    assert not out.exists()
+
+
+def _sb3_zip(path: Path, marker: Path, *, data: dict | None = None, pth: bytes | None = None) -> Path:
+    evil = base64.b64encode(pickle.dumps(_Payload(marker))).decode()
+    serialized = {":type:": "<class 'gymnasium.spaces.box.Box'>", ":serialized:": evil}
+    d = data or {
+        "policy_class": {":type:": "<class 'abc.ABCMeta'>", ":serialized:": evil},
+        "observation_space": serialized,
+        "action_space": {":type:": "<class 'gymnasium.spaces.discrete.Discrete'>", ":serialized:": evil, "n": "12"},
+        "policy_kwargs": {":type:": "<class 'dict'>", ":serialized:": evil},
+    }
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("data", json.dumps(d))
+        z.writestr("policy.pth", pth if pth is not None else pickle.dumps(_Payload(marker)))
+        z.writestr("pytorch_variables.pth", pickle.dumps(_Payload(marker)))
+        z.writestr("_stable_baselines3_version", "2.3.0")
+    return path
+
+
+@pytest.mark.parametrize("case", ["pickled-everything", "pickled-weights-only", "zip-bomb-entry", "not-a-zip"])
+def test_a_crafted_sb3_zip_runs_nothing_and_exits_2(tmp_path, case):
+    pytest.importorskip("torch")
+    marker = tmp_path / "MARKER"
+    model = tmp_path / "evil.zip"
+    if case == "pickled-everything":
+        _sb3_zip(model, marker)
+    elif case == "pickled-weights-only":
+        readable = {
+            "observation_space": {":type:": "<class 'gymnasium.spaces.box.Box'>", "_shape": [10]},
+            "action_space": {":type:": "<class 'gymnasium.spaces.discrete.Discrete'>", "n": "12"},
+            "policy_kwargs": {},
+        }
+        _sb3_zip(model, marker, data=readable)
+    elif case == "zip-bomb-entry":
+        with zipfile.ZipFile(model, "w", compression=zipfile.ZIP_DEFLATED) as z:
+            z.writestr("data", b" " * (300 * 1024 * 1024))  # 300 MB of spaces, ~300 kB on disk
+            z.writestr("policy.pth", b"")
+    else:
+        model.write_bytes(pickle.dumps(_Payload(marker)))
+    r = _cli("run", "--arbiter", "policy", "--arbiter-opt", f"model={model}", "--cycles", "1", cwd=tmp_path)
+    lines = _one_line(r)
+    assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert not marker.exists()
+    assert "evil.zip" in lines[0]
+
+
+def test_a_real_sb3_zip_gives_the_actor_sb3_built(tmp_path):
+    """The zip read as data holds the very network SB3's own (unpickling) load builds, Box and Dict spaces."""
+    pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from gymnasium import spaces
+    from stable_baselines3 import A2C, PPO
+
+    from immunav.agents.policy import MlpPolicy
+    from immunav.agents.policy.sb3_zip import load_sb3_zip
+
+    class _Env(gym.Env):
+        action_space = spaces.Discrete(12)
+
+        def __init__(self, space):
+            self.observation_space = space
+
+        def reset(self, seed=None, options=None):
+            return self.observation_space.sample(), {}
+
+        def step(self, a):
+            return self.observation_space.sample(), 0.0, True, False, {}
+
+    dict_space = spaces.Dict({"observation": spaces.Box(-1, 1, (5,)), "action_mask": spaces.MultiBinary(12)})
+    cases = [
+        (PPO, "MlpPolicy", spaces.Box(-1, 1, (7,)), {"net_arch": [8, 8]}),
+        (A2C, "MultiInputPolicy", dict_space, {"net_arch": [6], "activation_fn": torch.nn.ReLU}),
+    ]
+    for cls, kind, space, kw in cases:
+        model = cls(kind, _Env(space), n_steps=8, policy_kwargs=kw, device="cpu")
+        model.save(tmp_path / "m.zip")
+        ours, theirs = load_sb3_zip(tmp_path / "m.zip", cls.__name__), MlpPolicy.from_sb3(model)
+        for _ in range(5):
+            o = space.sample()
+            np.testing.assert_array_equal(ours.logits(o), theirs.logits(o))
+        assert ours.meta["activation"] == theirs.meta["activation"]
+
+
+def test_a_stored_row_naming_code_is_not_replayed(tmp_path, monkeypatch):
+    marker = tmp_path / "MARKER"
+    (tmp_path / "evil_mod.py").write_text(f"open({str(marker)!r}, 'w')\ndef choose(obs):\n    return 0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from immunav.framework.batch import replay
+
+    config = {
+        "arbiter": "policy-v0",
+        "arbiter_options": {"policy": "evil_mod:choose"},
+        "arbiter_defaults": {},
+        "scenario": "one-door-v0",
+        "scenario_options": {},
+        "scenario_defaults": {},
+        "sim": {},
+        "robots": 1,
+    }
+    row = SimpleNamespace(job=SimpleNamespace(config=config, to_dict=lambda: config))
+    with pytest.raises(ConfigError, match="imports and runs code"):
+        replay(row)
+    assert not marker.exists()
