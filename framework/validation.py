@@ -20,6 +20,7 @@ import contextlib
 import json
 import math
 import os
+import reprlib
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -104,10 +105,18 @@ def option(default: Any, name: str, help: str, **spec: Any) -> Any:
     return field(default=default, metadata={"option": OptionSpec(name, help, **spec)})
 
 
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxtuple, _SHORT.maxdict, _SHORT.maxset = 3, 8, 8, 6, 6
+_SHORT.maxstring, _SHORT.maxother, _SHORT.maxlong = 200, 200, 200
+
+
 def describe(value: Any, limit: int = 60) -> str:
-    """``repr(value)``, shortened to ``limit`` characters (a 400-digit number or a long list stays readable)."""
+    """``repr(value)``, shortened to ``limit`` characters (a 400-digit number or a long list stays readable).
+
+    The text is built shortened (:mod:`reprlib`: a few items of each list, a few levels deep), never whole and
+    cut afterwards, so a huge value (a list of a billion items, a deeply shared structure) costs no memory."""
     try:
-        text = repr(value)
+        text = _SHORT.repr(value)
     except Exception:  # a repr that fails (say, an int beyond Python's digit limit)
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 5] + "…" + text[-4:]

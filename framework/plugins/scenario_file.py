@@ -39,10 +39,12 @@ a later ``bench --replay`` rebuilds it without the file.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import itertools
 import math
 import re
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -50,9 +52,9 @@ import numpy as np
 
 from ..sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from ..sim.robot import RobotSpec
-from ..validation import json_depth
+from ..validation import MAX_SIM_S, describe, json_depth
 from .config import ConfigError
-from .scenario import Scenario, door_problems, door_record, impassable
+from .scenario import RoomConfig, Scenario, door_problems, door_record, impassable
 
 __all__ = [
     "ScenarioFileError",
@@ -90,7 +92,13 @@ _TOP = {
 
 
 _MAX_TEXT = 1_000_000  # characters: the shipped files are ~1 kB
+_MAX_BYTES = 4 * _MAX_TEXT  # a file's size on disk, checked before it is read (UTF-8: <= 4 bytes a character)
 _MAX_DEPTH = 64  # levels of [ ] and { } nesting
+# The cost of an arena, bounded before anything is built (each like its command-line twin).
+MAX_SIDE_M = RoomConfig.max_side  # a room's inside side, as the built-in rooms' --width/--depth
+MAX_COORD_M = 100.0  # any coordinate, offset or size: the arena lies within +-100 m
+MAX_ELEMENTS = 500  # rooms + doors + walls + obstacles + polyline points + regions (the shipped files: < 30)
+MAX_ROBOTS = 64  # max_robots, as run --robots
 
 
 class ScenarioFileError(ConfigError):
@@ -136,11 +144,60 @@ def load_scenario_file(path: str | Path, options: dict[str, Any] | None = None) 
         )
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        text = _read_text(p)
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise ScenarioFileError(f"cannot read scenario file {str(p)!r}: {reason}") from None
     return scenario_from_text(text, label=str(p), default_id=p.stem)
+
+
+def _read_text(p: Path) -> str:
+    """A regular file of at most :data:`_MAX_BYTES`, checked before it is opened (a FIFO or a device is refused
+    at once, never read) and read no further than the limit."""
+    st = p.stat()
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioFileError(f"cannot read scenario file {describe(str(p))}: it is not a regular file")
+    if st.st_size > _MAX_BYTES:
+        raise ScenarioFileError(
+            f"cannot read scenario file {describe(str(p))}: {st.st_size:,} bytes; at most {_MAX_BYTES:,}"
+        )
+    with p.open("rb") as fh:
+        data = fh.read(_MAX_BYTES + 1)
+    if len(data) > _MAX_BYTES:
+        raise ScenarioFileError(f"cannot read scenario file {describe(str(p))}: larger than {_MAX_BYTES:,} bytes")
+    return data.decode("utf-8")
+
+
+@functools.cache
+def _loader() -> type:
+    """PyYAML's safe loader, refusing anchors and aliases: a scenario file needs neither, and an alias bomb
+    (aliases of aliases, a few hundred bytes expanding to gigabytes) is stopped at its first alias."""
+    import yaml
+
+    class NoAliasLoader(yaml.SafeLoader):
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
+                raise yaml.composer.ComposerError(
+                    None, None, "anchors and aliases (&name, *name) are not allowed in a scenario file", event.start_mark
+                )
+            return super().compose_node(parent, index)
+
+    return NoAliasLoader
+
+
+def _count_elements(data: Any) -> int:
+    if not isinstance(data, dict):
+        return 0
+    n = 0
+    for key in ("rooms", "doors", "walls", "obstacles", "start_regions", "goals"):
+        items = data.get(key)
+        if isinstance(items, list):
+            n += len(items)
+            for item in items:
+                if isinstance(item, dict) and isinstance(item.get("polyline"), list):
+                    n += len(item["polyline"])
+    return n
 
 
 def scenario_from_text(
@@ -159,7 +216,7 @@ def scenario_from_text(
     if json_depth(text, _MAX_DEPTH) > _MAX_DEPTH:
         raise ScenarioFileError(f"{label}: nested more than {_MAX_DEPTH} levels deep (a scenario file needs 4)")
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_loader())  # noqa: S506  # a SafeLoader that also refuses aliases
     except RecursionError:  # block nesting (by indentation) deeper than the parser can follow
         raise ScenarioFileError(f"{label}: nested too deeply (a scenario file needs 4 levels)") from None
     except ValueError as exc:  # a number the parser cannot convert (e.g. an integer of over 4,300 digits)
@@ -169,6 +226,12 @@ def scenario_from_text(
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ScenarioFileError(f"{label}: not valid YAML{where}: {problem}") from None
+    n = _count_elements(data)
+    if n > MAX_ELEMENTS:
+        raise ScenarioFileError(
+            f"{label}: {n:,} rooms, doors, walls, obstacles, points and regions; a scenario file holds at most "
+            f"{MAX_ELEMENTS}"
+        )
     arena, info = _Reader(label).scenario(data, default_id)
     file_id = f"{info['id']}@{sha[:12]}"
     config_cls = dataclasses.make_dataclass(
@@ -239,6 +302,9 @@ class _Reader:
             raise self.fail(where, f"must be > 0, got {obj}")
         if low is not None and obj < low:
             raise self.fail(where, f"must be >= {low:g}, got {obj}")
+        top = MAX_SIM_S if where == "time_limit" else MAX_COORD_M
+        if abs(obj) > top:
+            raise self.fail(where, f"must be between {-top:g} and {top:g}, got {describe(obj)}")
         return float(obj)
 
     def numbers(self, obj: Any, where: str, n: int, what: str) -> list[float]:
@@ -330,8 +396,8 @@ class _Reader:
             raise self.fail("description", f"must be text, got {_show(info['description'])}")
         info["time_limit"] = self.number(top.get("time_limit", 1000.0), "time_limit", positive=True)
         robots = top.get("max_robots", 4)
-        if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
-            raise self.fail("max_robots", f"must be a whole number >= 1, got {_show(robots)}")
+        if isinstance(robots, bool) or not isinstance(robots, int) or not 1 <= robots <= MAX_ROBOTS:
+            raise self.fail("max_robots", f"must be a whole number 1..{MAX_ROBOTS}, got {_show(robots)}")
         info["max_robots"] = robots
         return info
 
@@ -381,8 +447,8 @@ class _Reader:
         r = self.mapping(obj, where, {"size", "centre", "name", "omit"}, {"size"})
         width, depth = self.numbers(r["size"], f"{where}.size", 2, "[width, depth]")
         for i, v in enumerate((width, depth)):
-            if not v > 0.3:
-                raise self.fail(f"{where}.size[{i}]", f"a room's inside must be > 0.3 m a side, got {v}")
+            if not 0.3 < v <= MAX_SIDE_M:
+                raise self.fail(f"{where}.size[{i}]", f"a room's inside must be > 0.3 m and <= {MAX_SIDE_M:g} m a side, got {v}")
         centre = self.numbers(r.get("centre", [0.0, 0.0]), f"{where}.centre", 2, "[x, y]")
         name = r.get("name", "")
         if not isinstance(name, str) or (name and not _NAME.match(name)):
@@ -452,8 +518,7 @@ def _bounds_of(boxes: list[Box]) -> Rect:
 
 
 def _show(obj: Any) -> str:
-    text = repr(obj)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return describe(obj)
 
 
 # ---------------------------------------------------------------------------------------------- comparing
