@@ -36,6 +36,9 @@ __all__ = [
     "MAX_CYCLES",
     "MAX_SIM_S",
     "MAX_COUNT",
+    "MAX_ROBOTS",
+    "MAX_POPSIZE",
+    "MAX_BOUND",
     "MAX_LASER_BEAMS",
     "MAX_NOISE",
     "MAX_WHEEL_NOISE",
@@ -60,6 +63,9 @@ MAX_JSON_DEPTH = 64  # nesting of arrays and objects; the formats read here need
 MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
 MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
 MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
+MAX_ROBOTS = 256  # robots in one arena (the largest built-in arena, swarm-v0 enlarged, holds 256)
+MAX_POPSIZE = 10_000  # CMA-ES candidates per generation (the default is 10)
+MAX_BOUND = 1e6  # |a bound| of a trained parameter (the paper's values are within +-10)
 MAX_LASER_BEAMS = 3601  # ten times the paper's 361
 MAX_NOISE = 10.0  # a sensor's noise standard deviation, m
 MAX_WHEEL_NOISE = 0.99  # the wheels' noise std, a fraction of the speed (WorldConfig takes [0, 1))

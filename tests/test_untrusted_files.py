@@ -184,3 +184,65 @@ def test_a_stored_row_naming_code_is_not_replayed(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match="imports and runs code"):
         replay(row)
     assert not marker.exists()
+
+
+ALIAS_BOMB = "\n".join(
+    [
+        'a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]',
+        *(f"{c}: &{c} [{','.join([f'*{p}'] * 9)}]" for p, c in zip("abcdef", "bcdefg")),
+        "id: *g",
+    ]
+)
+
+
+def _room(**changes: str) -> str:
+    text = (Path(__file__).parents[1] / "scenarios" / "files" / "one-door-v0.yaml").read_text()
+    for old, new in changes.items():
+        assert old in text
+        text = text.replace(old, new)
+    return text
+
+
+@pytest.mark.parametrize(
+    "case,needle",
+    [
+        ("fifo", "not a regular file"),
+        ("dev-zero", "not a regular file"),
+        ("folder", "not a regular file"),
+        ("sparse-3g", "bytes; at most"),
+        ("alias-bomb", "aliases"),
+        ("huge-size", "size[0]"),
+        ("huge-time", "time_limit"),
+        ("many-obstacles", "at most 500"),
+        ("many-robots", "max_robots"),
+    ],
+)
+def test_a_scenario_file_is_checked_before_it_is_read_or_built(tmp_path, case, needle):
+    import os
+
+    from immunav.framework.plugins.scenario_file import ScenarioFileError, load_scenario_file
+
+    path = tmp_path / "room.yaml"
+    if case == "fifo":
+        os.mkfifo(path)
+    elif case == "dev-zero":
+        path.symlink_to("/dev/zero")
+    elif case == "folder":
+        path.mkdir()
+    elif case == "sparse-3g":
+        with open(path, "wb") as fh:
+            fh.truncate(3 * 1024**3)
+    elif case == "alias-bomb":
+        path.write_text(ALIAS_BOMB)
+    elif case == "huge-size":
+        path.write_text(_room(**{"size: [1.0, 1.0]": "size: [1.0e6, 1.0]"}))
+    elif case == "huge-time":
+        path.write_text(_room(**{"time_limit: 1000": "time_limit: 1.0e300"}))
+    elif case == "many-obstacles":
+        rows = "".join(f"  - {{name: p{i}, cylinder: [0.0, 0.0, 0.01]}}\n" for i in range(20_000))
+        path.write_text(_room() + "obstacles:\n" + rows)
+    else:
+        path.write_text(_room(**{"max_robots: 4": "max_robots: 1000000"}))
+    with pytest.raises(ScenarioFileError) as err:
+        load_scenario_file(path)
+    assert needle in str(err.value) and len(str(err.value)) < 400

@@ -9,7 +9,8 @@ import statistics
 from typing import Any
 
 from . import UsageError
-from .options import positive_int, split_specs
+from ..validation import MAX_ROBOTS
+from .options import int_option, split_specs
 
 __all__ = ["add_team_arguments", "team_requested", "team_specs", "run_team"]
 
@@ -18,7 +19,7 @@ def add_team_arguments(ap: argparse.ArgumentParser | argparse._ArgumentGroup, *,
     """``--robots N`` (the same arbiter for every robot) and ``--team SPECS`` (one arbiter per robot)."""
     ap.add_argument(
         "--robots",
-        type=positive_int,
+        type=int_option(1, MAX_ROBOTS),
         default=1,
         metavar="N",
         help=("every --arbiters spec as a team of N robots" if bench else "N robots, each with --arbiter")

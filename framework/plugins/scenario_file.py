@@ -52,7 +52,7 @@ import numpy as np
 
 from ..sim.geometry import Arena, Box, Cylinder, Rect, enclosure_walls
 from ..sim.robot import RobotSpec
-from ..validation import MAX_SIM_S, describe, json_depth
+from ..validation import MAX_ROBOTS, MAX_SIM_S, describe, json_depth
 from .config import ConfigError
 from .scenario import RoomConfig, Scenario, door_problems, door_record, impassable
 
@@ -98,7 +98,6 @@ _MAX_DEPTH = 64  # levels of [ ] and { } nesting
 MAX_SIDE_M = RoomConfig.max_side  # a room's inside side, as the built-in rooms' --width/--depth
 MAX_COORD_M = 100.0  # any coordinate, offset or size: the arena lies within +-100 m
 MAX_ELEMENTS = 500  # rooms + doors + walls + obstacles + polyline points + regions (the shipped files: < 30)
-MAX_ROBOTS = 64  # max_robots, as run --robots
 
 
 class ScenarioFileError(ConfigError):
@@ -396,8 +395,10 @@ class _Reader:
             raise self.fail("description", f"must be text, got {_show(info['description'])}")
         info["time_limit"] = self.number(top.get("time_limit", 1000.0), "time_limit", positive=True)
         robots = top.get("max_robots", 4)
-        if isinstance(robots, bool) or not isinstance(robots, int) or not 1 <= robots <= MAX_ROBOTS:
-            raise self.fail("max_robots", f"must be a whole number 1..{MAX_ROBOTS}, got {_show(robots)}")
+        if isinstance(robots, bool) or not isinstance(robots, int) or robots < 1:
+            raise self.fail("max_robots", f"must be a whole number >= 1, got {_show(robots)}")
+        if robots > MAX_ROBOTS:
+            raise self.fail("max_robots", f"must be at most {MAX_ROBOTS} (as --robots), got {_show(robots)}")
         info["max_robots"] = robots
         return info
 
