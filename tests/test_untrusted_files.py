@@ -213,7 +213,8 @@ def _room(**changes: str) -> str:
         ("alias-bomb", "aliases"),
         ("huge-size", "size[0]"),
         ("huge-time", "time_limit"),
-        ("many-obstacles", "at most 500"),
+        ("many-obstacles", "more than 20,000 values"),
+        ("600-obstacles", "at most 500"),
         ("many-robots", "max_robots"),
     ],
 )
@@ -240,6 +241,9 @@ def test_a_scenario_file_is_checked_before_it_is_read_or_built(tmp_path, case, n
         path.write_text(_room(**{"time_limit: 1000": "time_limit: 1.0e300"}))
     elif case == "many-obstacles":
         rows = "".join(f"  - {{name: p{i}, cylinder: [0.0, 0.0, 0.01]}}\n" for i in range(20_000))
+        path.write_text(_room() + "obstacles:\n" + rows)
+    elif case == "600-obstacles":
+        rows = "".join(f"  - {{name: p{i}, cylinder: [0.0, 0.0, 0.01]}}\n" for i in range(600))
         path.write_text(_room() + "obstacles:\n" + rows)
     else:
         path.write_text(_room(**{"max_robots: 4": "max_robots: 1000000"}))

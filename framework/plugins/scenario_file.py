@@ -94,6 +94,7 @@ _TOP = {
 _MAX_TEXT = 1_000_000  # characters: the shipped files are ~1 kB
 _MAX_BYTES = 4 * _MAX_TEXT  # a file's size on disk, checked before it is read (UTF-8: <= 4 bytes a character)
 _MAX_DEPTH = 64  # levels of [ ] and { } nesting
+_MAX_NODES = 20_000  # YAML values (each number, text, list, mapping): MAX_ELEMENTS elements need < 10,000
 # The cost of an arena, bounded before anything is built (each like its command-line twin).
 MAX_SIDE_M = RoomConfig.max_side  # a room's inside side, as the built-in rooms' --width/--depth
 MAX_COORD_M = 100.0  # any coordinate, offset or size: the arena lies within +-100 m
@@ -174,8 +175,15 @@ def _loader() -> type:
     import yaml
 
     class NoAliasLoader(yaml.SafeLoader):
+        nodes = 0
+
         def compose_node(self, parent: Any, index: Any) -> Any:
             event = self.peek_event()
+            self.nodes += 1
+            if self.nodes > _MAX_NODES:  # stops the parse itself (events are read as nodes are composed)
+                raise yaml.composer.ComposerError(
+                    None, None, f"more than {_MAX_NODES:,} values: a scenario file is far smaller", event.start_mark
+                )
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
                 raise yaml.composer.ComposerError(
                     None, None, "anchors and aliases (&name, *name) are not allowed in a scenario file", event.start_mark
