@@ -35,7 +35,15 @@ from typing import Any, Literal
 
 import numpy as np
 
-from immunav.framework import N_BEHAVIOURS, Arbiter, ArbiterContext, ConfigError, Observation, ObservationEncoder
+from immunav.framework import (
+    N_BEHAVIOURS,
+    Arbiter,
+    ArbiterContext,
+    ConfigError,
+    Observation,
+    ObservationEncoder,
+    PluginFailure,
+)
 
 from .mlp import MlpPolicy, PolicyFileError
 
@@ -172,7 +180,11 @@ class PolicyArbiter(Arbiter):
     def _choose(self, obs: Observation) -> int:
         x = self._encode(obs)
         if self.fn is not None:
-            choice = int(self.fn(x))
+            raw = self.fn(x)
+            if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, np.integer)):  # 3.7 is not 3
+                raise PluginFailure(f"policy-v0: the policy {self.config.policy or 'callable'} returned {raw!r:.60}, "
+                                    f"not a whole behaviour index")
+            choice = int(raw)
             self._last = {"policy_choice": choice}
             return choice
         assert self.net is not None

@@ -23,7 +23,10 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import PluginFailure
+from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Arbiter, Observation
+from ..validation import describe
 from ..plugins.scenario import Scenario
 from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
@@ -160,7 +163,7 @@ def _cycle(
         choices: dict[int, int] = {}
         for i in sim.active():
             obs = sim.observation(i)
-            choices[i] = int(arbs[i].decide(obs))
+            choices[i] = checked_choice(arbs[i], arbs[i].decide(obs), obs.time)
             if trace is not None:
                 trace(_record(sim, i, obs, choices[i], arbs[i]))
         sim.step(behaviours=choices)
@@ -174,6 +177,25 @@ def _cycle(
     if cut:  # stopped by the budget: the time actually spent, no failure penalty
         robots = [m if m.passed else _cut_short(sim, m) for m in robots]
     return EpisodeResult(sim.seed or 0, robots, np.array(poses) if record else None, chosen_log, cut)
+
+
+def checked_choice(arb: Arbiter, choice: Any, t: float) -> int:
+    """An arbiter's ``decide()`` result as a behaviour index; anything else (a float such as 3.7, never
+    truncated; a bool; an index outside 0..11) is the plugin's error, a :class:`PluginFailure` (exit 1)."""
+    if isinstance(choice, (bool, np.bool_)) or not isinstance(choice, (int, np.integer)):
+        raise PluginFailure(
+            f"arbiter {_name(arb)}: decide() must return a whole behaviour index 0..{N_BEHAVIOURS - 1}, "
+            f"got {describe(choice)} ({type(choice).__name__}) at t={t:.1f} s"
+        )
+    if not 0 <= int(choice) < N_BEHAVIOURS:
+        raise PluginFailure(
+            f"arbiter {_name(arb)}: decide() returned {int(choice)}, outside 0..{N_BEHAVIOURS - 1}, at t={t:.1f} s"
+        )
+    return int(choice)
+
+
+def _name(arb: Arbiter) -> str:
+    return str(getattr(arb, "id", None) or type(arb).__name__)
 
 
 def _record(sim: Simulation, i: int, obs: Observation, chosen: int, arb: Arbiter) -> dict[str, Any]:
