@@ -19,6 +19,7 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import logging
+import math
 import os
 import sqlite3
 import stat
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import DataError
+from ..validation import describe
 from .jobs import Job
 
 __all__ = ["ResultStore", "StoreError", "StoredRow", "FailedRun", "SCHEMA_VERSION", "APPLICATION_ID"]
@@ -169,7 +171,13 @@ class ResultStore:
     def __init__(self, path: str | os.PathLike[str], *, readonly: bool = False, busy_timeout_s: float = 30.0) -> None:
         self.path = Path(path)
         self.readonly = readonly
-        where = f"results database {str(self.path)!r}"
+        where = f"results database {describe(str(self.path), 120)}"
+        try:
+            self.path.stat()
+        except FileNotFoundError:
+            pass
+        except (OSError, ValueError) as exc:  # a name too long for the file system, a NUL byte, a loop
+            raise StoreError(f"cannot use {where}: {getattr(exc, 'strerror', None) or exc}") from None
         if readonly:
             if not self.path.is_file():
                 raise StoreError(f"{where} does not exist")
@@ -237,10 +245,27 @@ class ResultStore:
                 f"{where} is not an immunav results database (tables: {', '.join(sorted(tables))}); "
                 f"it was left untouched"
             )
-        if version != SCHEMA_VERSION or tuple(cols) != _COLUMNS:
+        if version != SCHEMA_VERSION:
             self._con.close()
             raise StoreError(
                 f"{where} has schema version {version}, this immunav reads version {SCHEMA_VERSION}; "
+                f"it was left untouched (give another --db)"
+            )
+        if tuple(cols) != _COLUMNS:
+            self._con.close()
+            missing = [c for c in _COLUMNS if c not in cols]
+            extra = [c for c in cols if c not in _COLUMNS]
+            what = "; ".join(
+                part
+                for part in (
+                    f"missing column(s) {', '.join(missing)}" if missing else "",
+                    f"unknown column(s) {', '.join(extra[:5])}" if extra else "",
+                    "columns in another order" if not missing and not extra else "",
+                )
+                if part
+            )
+            raise StoreError(
+                f"{where} is damaged: its episodes table (schema version {version}) has {what}; "
                 f"it was left untouched (give another --db)"
             )
         return False
@@ -383,6 +408,7 @@ class ResultStore:
             parsed = [json.loads(r[k]) for k in (5, 6, 7)]
             if not all(isinstance(p, dict) for p in parsed) or not isinstance(r[1], int):
                 raise ValueError("a JSON column is not an object")
+            _check_metrics(parsed[0])
         except (TypeError, ValueError, RecursionError) as exc:
             raise StoreError(f"results database {str(self.path)!r}: row {r[0]} is damaged ({exc})") from None
         return StoredRow(r[0], r[1], r[2], r[3], r[4], parsed[0], parsed[1], parsed[2], r[8], r[9], r[10])
@@ -395,3 +421,26 @@ class ResultStore:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_METRIC_FIELDS = ("passed", "time_s", "collisions", "fitness")
+
+
+def _check_metrics(m: dict[str, Any]) -> None:
+    """A row's metrics hold what the summaries read: ``passed``, ``time_s``, ``collisions``, ``fitness`` as
+    finite numbers (and each of ``per_cycle``, if there, ``passed`` and ``time_s``); a ``ValueError`` names the
+    field."""
+
+    def number(d: Any, key: str, where: str) -> None:
+        v = d.get(key) if isinstance(d, dict) else None
+        if not isinstance(v, (int, float)) or (isinstance(v, float) and not math.isfinite(v)):
+            raise ValueError(f"{where}{key} is {describe(v)}, not a finite number")
+
+    for key in _METRIC_FIELDS:
+        number(m, key, "metrics.")
+    cycles = m.get("per_cycle", [])
+    if not isinstance(cycles, list):
+        raise ValueError(f"metrics.per_cycle is {describe(cycles)}, not a list")
+    for i, c in enumerate(cycles):
+        for key in ("passed", "time_s"):
+            number(c, key, f"metrics.per_cycle[{i}].")

@@ -195,10 +195,17 @@ def _run(a: argparse.Namespace) -> int:
     from ..batch import ResultStore
 
     jobs = _plan(a)
+    executor = None
+    if a.backend == "ray":  # reach the cluster (or refuse) before the database is created
+        from ..batch import make_executor
+
+        executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
     with ResultStore(a.db) as store:
         todo = len(store.missing(jobs))
         print(f"bench: {len(jobs)} runs planned, {len(jobs) - todo} already in {a.db}, {todo} to run", file=sys.stderr)
-        report = _run_missing(a, jobs, store, todo) if todo else None
+        report = _run_missing(a, jobs, store, todo, executor) if todo else None
+        if executor is not None and not todo:
+            executor.close()
         planned_keys = {(j.config_key, j.seed) for j in jobs}  # not other seeds the file may hold for these configs
         rows = [r for r in store.rows({k for k, _ in planned_keys}) if (r.job.config_key, r.seed) in planned_keys]
         failures = [f for f in store.failures() if (f.job.config_key, f.seed) in planned_keys]
@@ -217,11 +224,13 @@ def _run(a: argparse.Namespace) -> int:
     return 1 if failures else 0
 
 
-def _run_missing(a: argparse.Namespace, jobs: list[Any], store: Any, todo: int) -> Any:
-    """Run the jobs the store lacks; a full disk or a signal says what was kept."""
+def _run_missing(a: argparse.Namespace, jobs: list[Any], store: Any, todo: int, executor: Any = None) -> Any:
+    """Run the jobs the store lacks (on ``executor``, else one made here); a full disk or a signal says what was
+    kept."""
     from ..batch import StoreError, make_executor, run_batch
 
-    executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
+    if executor is None:
+        executor = make_executor(a.backend, a.workers, ray_address=a.ray_address, start_method=a.start_method)
     before = store.count()
     kept = "run(s) of this batch were stored and are kept, {} were not: run the same command again to resume"
     try:
