@@ -36,7 +36,15 @@ from immunav.framework.cli.options import (
 )
 from immunav.framework.plugins.config import parse_options
 from immunav.framework.plugins.registry import scenarios
-from immunav.framework.validation import MAX_SEED, InputError, atomic_write, finite_float
+from immunav.framework.validation import (
+    MAX_BOUND,
+    MAX_POPSIZE,
+    MAX_SEED,
+    InputError,
+    atomic_write,
+    describe,
+    finite_float,
+)
 
 from .training import (
     PARAMETER_SETS,
@@ -82,7 +90,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         "--bounds",
         default="-10,10",
         metavar="LO,HI",
-        help="affinity bounds; write --bounds=-5,5 when LO is negative (default: %(default)s)",
+        help=f"affinity bounds, within +-{MAX_BOUND:g}; write --bounds=-5,5 when LO is negative (default: %(default)s)",
     )
     what.add_argument(
         "--arbiter-opt",
@@ -94,9 +102,9 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     search = ap.add_argument_group("the search")
     search.add_argument(
         "--popsize",
-        type=bounded(int, 2),
+        type=bounded(int, 2, maximum=MAX_POPSIZE),
         default=10,
-        help="candidates per generation (default: %(default)s)",
+        help=f"candidates per generation, 2..{MAX_POPSIZE} (default: %(default)s)",
     )
     search.add_argument("--generations", type=positive_int, default=None, metavar="G", help="(default: 10)")
     search.add_argument(
@@ -109,7 +117,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     search.add_argument(
         "--sigma",
-        type=bounded(float, 1e-9),
+        type=bounded(float, 1e-9, maximum=MAX_BOUND),
         default=1.0,
         help="CMA-ES's first step size (default: %(default)s)",
     )
@@ -208,6 +216,9 @@ def _check_out(out: Path, resume: bool) -> None:
     state = out.with_name(out.name + ".state")
     if out.is_dir() or state.is_dir():
         raise UsageError(f"--out {str(out)!r} is a folder (or its .state is); give a file name")
+    for f in (out, state):
+        if f.exists() and not f.is_file():  # /dev/full, a FIFO: it would train fully, then fail to write
+            raise UsageError(f"--out {str(out)!r}: {str(f)!r} is not a regular file; give a file name")
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
@@ -224,9 +235,11 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
         raise UsageError("give --budget or --generations, not both")
     generations = a.generations or (math.ceil(a.budget / a.popsize) if a.budget else 10)
     try:
-        lo, hi = (finite_float(v, "--bounds") for v in a.bounds.split(","))
+        lo, hi = (finite_float(v, "--bounds", minimum=-MAX_BOUND, maximum=MAX_BOUND) for v in a.bounds.split(","))
     except (ValueError, InputError):
-        raise UsageError(f"--bounds must be LO,HI (two finite numbers), got {a.bounds!r}") from None
+        raise UsageError(
+            f"--bounds must be LO,HI (two numbers within +-{MAX_BOUND:g}), got {describe(a.bounds)}"
+        ) from None
     if a.cycles is None and a.budget_s is None:  # a run of several cycles: L_f over a run, not of one episode
         a.cycles = DEFAULT_CYCLES
     cfg = sim_config_from_args(a)
