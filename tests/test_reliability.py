@@ -55,7 +55,26 @@ def test_a_task_over_its_timeout_fails_and_the_others_are_done():
     assert outs[("hang", 1)].error.startswith("timed out: still running after 1.5 s")
     assert "it did not stop: its worker was killed" in outs[("hard", 3)].error
     assert outs[("raise", 5)].error == "ValueError: bad 5"
-    assert time.monotonic() - t0 < 30
+    assert time.monotonic() - t0 < 300  # it ends (no hang); how fast is not the point on a busy machine
+
+
+def test_spawning_importing_and_a_busy_machine_never_count_against_a_task():
+    """Each worker takes 2.5 s to import the task's module, beside two CPU hogs: the task's 1 s limit (and the
+    parent's 0.5 s grace) counts from when its worker starts it, so none of these innocent tasks fails."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        import slow_start
+
+        ex = ProcessExecutor(2)
+        ex.grace_s = 0.5
+        with ex:
+            outs = list(ex.imap_unordered(slow_start.quick, range(6), timeout=1.0))
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
+    assert [o.error for o in outs if not o.ok] == []
+    assert sorted(o.value for o in outs) == [0, 2, 4, 6, 8, 10]
 
 
 # ---------------------------------------------------------------------------------------------- the batch

@@ -16,6 +16,9 @@ What a task cannot take down (``docs/batch.md``):
 - **A task that overruns** its wall-clock ``timeout`` is stopped inside its worker by ``SIGALRM`` (the worker
   lives on) and fails with ``timed out …``; one stuck where Python signals cannot reach it is stopped from the
   parent ``grace_s`` (10) seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
+  A local worker tells the parent when it starts each task, and the limit counts from there: the time a worker
+  takes to spawn and import, or to get a CPU on a busy machine, never counts against a task (with Ray, the
+  parent takes the oldest tasks in flight to be running since it saw them so).
 - **The parent's death**: a local worker sets ``PR_SET_PDEATHSIG`` (Linux, through ``ctypes``) in its
   initializer, so the kernel kills it with SIGKILL the moment the parent dies, even if it is stuck in C code
   holding the GIL (where a watchdog thread could never run). Where ``prctl`` is missing, and with
@@ -31,6 +34,7 @@ import contextlib
 import ctypes
 import ctypes.util
 import functools
+import itertools
 import logging
 import multiprocessing
 import os
@@ -107,8 +111,17 @@ def _on_alarm(signum: int, frame: object) -> None:
     raise TaskTimeout()
 
 
-def _call(fn: Callable[[Any], Any], limit: float | None, item: Any) -> Any:
-    """Run ``fn(item)`` in a worker, stopped by ``SIGALRM`` after ``limit`` seconds (then every second)."""
+_STARTS: Any = None  # in a worker: the queue on which it tells the parent when each task starts
+
+
+def _call(fn: Callable[[Any], Any], limit: float | None, item: Any, token: int | None = None) -> Any:
+    """Run ``fn(item)`` in a worker, stopped by ``SIGALRM`` after ``limit`` seconds (then every second).
+
+    First it tells the parent (``token``, the time now) on the worker's start queue: the parent counts a task's
+    limit from there, so the time a worker takes to spawn and import, or waits for a CPU, never counts."""
+    if token is not None and _STARTS is not None:
+        with contextlib.suppress(Exception):
+            _STARTS.put((token, time.monotonic()))  # CLOCK_MONOTONIC: one clock for every process of the machine
     if limit is None or threading.current_thread() is not threading.main_thread():
         return fn(item)
     previous = signal.signal(signal.SIGALRM, _on_alarm)
@@ -164,8 +177,10 @@ def _alive(pid: int) -> bool:
     return raw[raw.rfind(")") + 2 :][:1] not in ("Z", "X")
 
 
-def _worker_init(parent: int) -> None:
+def _worker_init(parent: int, starts: Any = None) -> None:
+    global _STARTS
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent decides
+    _STARTS = starts
     _die_with_parent(parent)
 
 
@@ -195,6 +210,7 @@ class _Flight:
     limit: float | None
     alone: bool = False  # re-run alone after a broken pool: its worker's death is its own
     started: float | None = None
+    token: int = 0  # what its worker reports its start with
 
 
 @dataclass
@@ -212,6 +228,13 @@ class Executor(ABC):
     name = "?"
     workers = 1
     grace_s = _GRACE_S  # after a task's timeout, how long it has to stop before its worker is killed
+    #: Whether the workers report when each task starts (:meth:`_reported_starts`); if not, the parent takes
+    #: the oldest tasks in flight to be running since it first saw them so (an estimate).
+    reports_starts = False
+
+    def _reported_starts(self) -> list[tuple[int, float]]:
+        """(token, start time) of the tasks that have started since last asked."""
+        return []
 
     def imap_unordered(
         self, fn: Callable[[T], Any], items: Iterable[T], *, timeout: Timeout = None
@@ -231,9 +254,7 @@ class Executor(ABC):
                     return
                 done = self._wait(list(pending), _POLL_S)
                 now = time.monotonic()
-                for flight in list(pending.values())[: self.workers]:  # FIFO: the oldest ones are running
-                    if flight.started is None:
-                        flight.started = now
+                self._note_starts(pending, now)
                 lost: list[_Flight] = []
                 for handle in done:
                     flight = pending.pop(handle)
@@ -249,6 +270,19 @@ class Executor(ABC):
         finally:
             for handle in pending:
                 self._cancel(handle)
+
+    def _note_starts(self, pending: dict, now: float) -> None:
+        """When the tasks in flight started: as their workers reported it, or else estimated (FIFO)."""
+        if self.reports_starts:
+            by_token = {f.token: f for f in pending.values()}
+            for token, t in self._reported_starts():
+                flight = by_token.get(token)
+                if flight is not None and flight.started is None:
+                    flight.started = t
+            return
+        for flight in list(pending.values())[: self.workers]:  # FIFO: the oldest ones are running
+            if flight.started is None:
+                flight.started = now
 
     def _fill(self, fn: Callable[[T], Any], limit_of: Callable[[Any], Any], q: _Queues, pending: dict) -> None:
         """Submit up to ``2 × workers`` tasks: first those that may have broken a pool, one at a time and alone,
@@ -266,7 +300,9 @@ class Executor(ABC):
                     break
                 solo = False
             limit = limit_of(item)
-            pending[self._submit(functools.partial(_call, fn, limit), item)] = _Flight(item, limit, solo)
+            token = next(_TOKENS)
+            call = functools.partial(_call, fn, limit, token=token if self.reports_starts else None)
+            pending[self._submit(call, item)] = _Flight(item, limit, solo, token=token)
             if solo:
                 break
 
@@ -348,12 +384,14 @@ class Executor(ABC):
 
 
 _END = object()
+_TOKENS = itertools.count(1)
 
 
 class ProcessExecutor(Executor):
     """Local worker processes (:class:`~concurrent.futures.ProcessPoolExecutor`), rebuilt when one dies."""
 
     name = "process"
+    reports_starts = True
 
     def __init__(self, workers: int | None = None, start_method: str = "spawn") -> None:
         if start_method not in ("spawn", "forkserver"):
@@ -367,9 +405,18 @@ class ProcessExecutor(Executor):
         self._seen: dict[int, Any] = {}  # pid -> Process, to tell how a lost worker ended
 
     def _new_pool(self) -> ProcessPoolExecutor:
+        # A new start queue with each pool: a worker killed while writing to the old one may have left it locked.
+        self._starts = self._context.SimpleQueue()
         return ProcessPoolExecutor(
-            self.workers, mp_context=self._context, initializer=_worker_init, initargs=(os.getpid(),)
+            self.workers, mp_context=self._context, initializer=_worker_init, initargs=(os.getpid(), self._starts)
         )
+
+    def _reported_starts(self) -> list[tuple[int, float]]:
+        out = []
+        with contextlib.suppress(Exception):
+            while not self._starts.empty():
+                out.append(self._starts.get())
+        return out
 
     def _processes(self) -> dict[int, Any]:
         return dict(getattr(self._pool, "_processes", None) or {})
