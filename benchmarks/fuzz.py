@@ -27,8 +27,18 @@ from typing import Any
 BAD = ("traceback", "hang", "internal", "wrong-code", "crash")
 
 
-def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share: float = 0.7) -> dict[str, Any]:
-    """Fuzz until ``examples`` inputs were tried; returns the counts and the first wrong ones."""
+def run(
+    examples: int = 5000,
+    seed: int = 0,
+    timeout_s: float = 20.0,
+    cli_share: float = 0.7,
+    *,
+    files: bool = True,
+    only_files: bool = False,
+) -> dict[str, Any]:
+    """Fuzz until ``examples`` inputs were tried; returns the counts and the first wrong ones. ``files``: also
+    the files from elsewhere of :mod:`fuzz_files` (file kinds, alias bombs, big numbers, damaged rows, crafted
+    checkpoints and policies); ``only_files``: those alone (no command lines, no other loaders)."""
     from hypothesis import HealthCheck, Phase, given, settings
     from hypothesis import seed as hseed
 
@@ -46,8 +56,14 @@ def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share:
     results = harness.make_results_db(["--arbiters", "random,subsumption", "--seeds", "2", "--motion", "kinematic"])
     harness.make_trace(["--arbiter", "idiotypic", "--motion", "kinematic", "--time-limit", "5"])
     (folder / "loaders").mkdir()
-    cmds = list(commands())
+    cmds = [] if only_files else list(commands())
     lds = loaders(seeds, [Path(results).read_bytes()])
+    if files:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from fuzz_files import file_loaders
+
+        extra = file_loaders(Path(results).read_bytes())
+        lds = extra if only_files else {**lds, **extra}
     counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     wrong: list[str] = []
     seconds: collections.Counter = collections.Counter()
@@ -81,7 +97,9 @@ def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share:
 
     while total < examples:
         left = examples - total
-        per_cmd = max(1, round(left * cli_share / len(cmds)))
+        per_cmd = max(1, round(left * cli_share / len(cmds))) if cmds else 0
+        if not cmds:
+            cli_share = 0.0
         per_loader = max(1, round(left * (1 - cli_share) / len(lds)))
         for cmd in cmds:
 
@@ -109,6 +127,7 @@ def run(examples: int = 5000, seed: int = 0, timeout_s: float = 20.0, cli_share:
         "hangs": overall["hang"],
         "wrong_exit_codes": overall["internal"] + overall["wrong-code"],
         "loader_crashes": overall["crash"],
+        "markers": sum("MARKER" in w for w in wrong),
         "outcomes": dict(overall),
         "by_target": {k: dict(v) for k, v in sorted(counts.items())},
         "seconds_by_target": {k: round(v, 1) for k, v in sorted(seconds.items())},
@@ -134,8 +153,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hypothesis's seed (default: %(default)s)")
     ap.add_argument("--timeout", type=float, default=20.0, help="seconds before an input counts as a hang")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
+    ap.add_argument("--only-files", action="store_true", help="only the files from elsewhere (benchmarks/fuzz_files.py)")
+    ap.add_argument("--no-files", action="store_true", help="without the files from elsewhere")
     a = ap.parse_args(argv)
-    res = run(a.examples, a.seed, a.timeout)
+    res = run(a.examples, a.seed, a.timeout, files=not a.no_files, only_files=a.only_files)
     if a.json:
         print(json.dumps(res))
     else:
