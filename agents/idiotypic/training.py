@@ -383,6 +383,7 @@ def _check_generations(path: Path, state: dict[str, Any], settings: TrainSetting
             f"the training state {str(path)!r} holds {len(state['generations'])} generations of candidates "
             f"and {len(state['history'])} of history (of {settings.generations})"
         )
+    _check_rows(path, state, dims)
     for g, gen in enumerate(state["generations"]):
         xs, fs = (gen.get("x"), gen.get("f")) if isinstance(gen, dict) else (None, None)
         ok = (
@@ -400,11 +401,53 @@ def _check_generations(path: Path, state: dict[str, Any], settings: TrainSetting
             )
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _is_vector(v: Any, dims: int) -> bool:
+    return isinstance(v, list) and len(v) == dims and all(_is_number(x) for x in v)
+
+
+_HISTORY_KEYS = {"generation": int, "evaluations": int, "best": float, "mean": float, "best_so_far": float}
+
+
+def _check_rows(path: Path, state: dict[str, Any], dims: int) -> None:
+    """The history rows, the best candidate and the final choice hold what the search and the report read."""
+    where = f"the training state {str(path)!r}"
+    for g, row in enumerate(state["history"]):
+        if not isinstance(row, dict) or not all(_is_number(row.get(k)) for k in (*_HISTORY_KEYS, "sigma")):
+            raise TrainStateError(f"{where}: history[{g}] lacks or garbles {', '.join(_HISTORY_KEYS)} or sigma")
+        if not isinstance(row.get("seeds"), list):
+            raise TrainStateError(f"{where}: history[{g}].seeds is not a list")
+    best = state["best"]
+    if (best is None) != (not state["history"]) or (
+        best is not None
+        and not (
+            _is_vector(best.get("vector"), dims)
+            and _is_number(best.get("fitness"))
+            and isinstance(best.get("generation"), int)
+        )
+    ):
+        raise TrainStateError(f"{where}: best is not a candidate of {dims} numbers with its fitness and generation")
+    final = state.get("final")
+    if final is not None and not (
+        isinstance(final, dict)
+        and final.get("pick") in ("start", "best seen", "final mean")
+        and isinstance(final.get("scores"), dict)
+        and all(_is_number(final["scores"].get(k)) for k in ("start", "best seen", "final mean"))
+        and _is_vector(final.get("vector"), dims)
+    ):
+        raise TrainStateError(f"{where}: final is not a pick among start, best seen and final mean with scores")
+    if final is not None and len(state["history"]) != state["settings"].get("generations"):
+        raise TrainStateError(f"{where}: a final choice before the last generation")
+
+
 def _replayed_es(path: Path, state: dict[str, Any], settings: TrainSettings) -> Any:
     """The optimiser after the stored generations: made anew as :func:`_new_state` makes it and told each
     generation's scores again. Its sampling is seeded, so it asks the stored candidates again; a state whose
     candidates differ was not made by these settings (or was edited) and is refused."""
-    es = _new_es(np.array(state["x0"], dtype=float), settings)
+    es = _new_es(np.clip(np.array(state["x0"], dtype=float), settings.lower, settings.upper), settings)
     for g, gen in enumerate(state["generations"]):
         xs = es.ask()
         if not np.allclose(np.array(xs), np.array(gen["x"], dtype=float), rtol=1e-9, atol=1e-12):
@@ -503,10 +546,12 @@ def _resumed_state(path: Path, settings: TrainSettings) -> dict[str, Any]:
     except (MappingError, KeyError, TypeError, ValueError) as exc:
         raise TrainStateError(f"the training state {str(path)!r}: its start mapping is damaged ({exc})") from None
     _check_generations(path, state, settings)
-    if len(state["x0"]) != settings.dimensions or not all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) for v in state["x0"]
-    ):
-        raise TrainStateError(f"the training state {str(path)!r}: x0 is not {settings.dimensions} numbers")
+    start = Mapping.from_dict(state["start"], "start")
+    x0 = np.clip(encode(start, settings.optimise), settings.lower, settings.upper)
+    if not _is_vector(state["x0"], settings.dimensions) or not np.allclose(state["x0"], x0, rtol=0, atol=1e-4):
+        raise TrainStateError(
+            f"the training state {str(path)!r}: x0 is not the start's {settings.dimensions} values within the bounds"
+        )
     state["es"] = _replayed_es(path, state, settings)
     return state
 
