@@ -153,7 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="hypothesis's seed (default: %(default)s)")
     ap.add_argument("--timeout", type=float, default=20.0, help="seconds before an input counts as a hang")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--only-files", action="store_true", help="only the files from elsewhere (benchmarks/fuzz_files.py)")
+    ap.add_argument(
+        "--only-files", action="store_true", help="only the files from elsewhere (benchmarks/fuzz_files.py)"
+    )
     ap.add_argument("--no-files", action="store_true", help="without the files from elsewhere")
     a = ap.parse_args(argv)
     res = run(a.examples, a.seed, a.timeout, files=not a.no_files, only_files=a.only_files)

@@ -99,7 +99,9 @@ def _open_as(target: str, path: Path) -> Any:
 
 def _file_kind(value: tuple[str, str], folder: Path) -> Any:
     kind, target = value
-    suffix = {"scenario": ".yaml", "policy-npz": ".npz", "policy-zip": ".zip", "results": ".sqlite"}.get(target, ".json")
+    suffix = {"scenario": ".yaml", "policy-npz": ".npz", "policy-zip": ".zip", "results": ".sqlite"}.get(
+        target, ".json"
+    )
     path = folder / f"kind-{time.monotonic_ns()}{suffix}"
     _place(kind, path, folder)
     try:
@@ -210,7 +212,9 @@ def _checkpoint(value: tuple[str, Any], folder: Path) -> Any:
     if kind == "pickle":
         path.write_bytes(_evil(folder))
     elif kind == "pickle-in-json":
-        path.write_text(json.dumps({"format": "immunav-train-state", "version": 2, "es": base64.b64encode(_evil(folder)).decode()}))
+        path.write_text(
+            json.dumps({"format": "immunav-train-state", "version": 2, "es": base64.b64encode(_evil(folder)).decode()})
+        )
     else:
         path.write_text(json.dumps(doc))
     try:

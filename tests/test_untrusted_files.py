@@ -4,7 +4,6 @@ row naming code are refused with exit 2 and the marker file their payload would 
 from __future__ import annotations
 
 import base64
-import io
 import json
 import pickle
 import subprocess

@@ -23,7 +23,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import statistics
 import warnings
 from collections.abc import Callable, Sequence
@@ -34,10 +33,10 @@ from typing import Any
 import numpy as np
 
 from immunav.framework import N_ANTIGENS, N_BEHAVIOURS, ConfigError, InputError, make_config, run_cycles
-from immunav.framework.errors import DataError
-from immunav.framework.validation import atomic_write, describe, read_json_file
 from immunav.framework.batch import Executor, cached_simulation, make_executor, parse_spec
 from immunav.framework.batch.summary import wilson_interval
+from immunav.framework.errors import DataError
+from immunav.framework.validation import atomic_write, describe, read_json_file
 
 from .arbiter import IdiotypicArbiter, IdiotypicConfig
 from .mappings import Mapping, MappingError, default_mapping, naive_mapping

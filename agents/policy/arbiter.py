@@ -182,8 +182,10 @@ class PolicyArbiter(Arbiter):
         if self.fn is not None:
             raw = self.fn(x)
             if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, np.integer)):  # 3.7 is not 3
-                raise PluginFailure(f"policy-v0: the policy {self.config.policy or 'callable'} returned {raw!r:.60}, "
-                                    f"not a whole behaviour index")
+                raise PluginFailure(
+                    f"policy-v0: the policy {self.config.policy or 'callable'} returned {raw!r:.60}, "
+                    f"not a whole behaviour index"
+                )
             choice = int(raw)
             self._last = {"policy_choice": choice}
             return choice

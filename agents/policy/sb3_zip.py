@@ -149,13 +149,15 @@ def load_sb3_zip(path: str | Path, algo: str = "PPO") -> MlpPolicy:
         raise PolicyFileError(f"{source!r} is not a readable Stable-Baselines3 model ({type(exc).__name__})") from None
     if not isinstance(data, dict) or not isinstance(weights, dict):
         raise PolicyFileError(f"{source!r} is not a Stable-Baselines3 model (its data or weights are not a mapping)")
-    action = data.get("action_space")
-    if _type_name(action) != "Discrete":
+    action: dict[str, Any] = data.get("action_space") or {}
+    if not isinstance(action, dict) or _type_name(action) != "Discrete":
         raise PolicyFileError(f"{source!r}: the policy's actions must be Discrete behaviours")
     keys = _keys(data.get("observation_space"), source)
     layers = _layers(weights, source)
     if str(action.get("n")) != str(layers[-1][0].shape[0]):
-        raise PolicyFileError(f"{source!r}: {action.get('n')} actions, but the action head has {layers[-1][0].shape[0]}")
+        raise PolicyFileError(
+            f"{source!r}: {action.get('n')} actions, but the action head has {layers[-1][0].shape[0]}"
+        )
     meta: dict[str, Any] = {"activation": _activation(data, source), "keys": keys, "source": source}
     meta["action_mask"] = "action_mask" in keys
     meta["obs_type"] = "flat" if not keys or keys == ["action_mask", "observation"] else "dict"

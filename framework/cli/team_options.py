@@ -8,8 +8,8 @@ import json
 import statistics
 from typing import Any
 
-from . import UsageError
 from ..validation import MAX_ROBOTS
+from . import UsageError
 from .options import int_option, split_specs
 
 __all__ = ["add_team_arguments", "team_requested", "team_specs", "run_team"]

@@ -186,7 +186,10 @@ def _loader() -> type:
                 )
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None) is not None:
                 raise yaml.composer.ComposerError(
-                    None, None, "anchors and aliases (&name, *name) are not allowed in a scenario file", event.start_mark
+                    None,
+                    None,
+                    "anchors and aliases (&name, *name) are not allowed in a scenario file",
+                    event.start_mark,
                 )
             return super().compose_node(parent, index)
 
@@ -223,7 +226,7 @@ def scenario_from_text(
     if json_depth(text, _MAX_DEPTH) > _MAX_DEPTH:
         raise ScenarioFileError(f"{label}: nested more than {_MAX_DEPTH} levels deep (a scenario file needs 4)")
     try:
-        data = yaml.load(text, Loader=_loader())  # noqa: S506  # a SafeLoader that also refuses aliases
+        data = yaml.load(text, Loader=_loader())  # a SafeLoader that also refuses aliases
     except RecursionError:  # block nesting (by indentation) deeper than the parser can follow
         raise ScenarioFileError(f"{label}: nested too deeply (a scenario file needs 4 levels)") from None
     except ValueError as exc:  # a number the parser cannot convert (e.g. an integer of over 4,300 digits)
@@ -457,7 +460,9 @@ class _Reader:
         width, depth = self.numbers(r["size"], f"{where}.size", 2, "[width, depth]")
         for i, v in enumerate((width, depth)):
             if not 0.3 < v <= MAX_SIDE_M:
-                raise self.fail(f"{where}.size[{i}]", f"a room's inside must be > 0.3 m and <= {MAX_SIDE_M:g} m a side, got {v}")
+                raise self.fail(
+                    f"{where}.size[{i}]", f"a room's inside must be > 0.3 m and <= {MAX_SIDE_M:g} m a side, got {v}"
+                )
         centre = self.numbers(r.get("centre", [0.0, 0.0]), f"{where}.centre", 2, "[x, y]")
         name = r.get("name", "")
         if not isinstance(name, str) or (name and not _NAME.match(name)):

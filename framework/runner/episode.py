@@ -26,8 +26,8 @@ import numpy as np
 from ..errors import PluginFailure
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Arbiter, Observation
-from ..validation import describe
 from ..plugins.scenario import Scenario
+from ..validation import describe
 from .simulation import RobotMetrics, SimConfig, Simulation, antigen_names, cycle_cost
 
 __all__ = ["run_episode", "run_cycles", "EpisodeResult", "RunResult", "RunMetrics", "TraceFn", "StepFn"]
