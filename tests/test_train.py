@@ -181,7 +181,10 @@ def test_ray_gives_the_same_history_as_processes(tmp_path):
     "args,needle",
     [
         (["--budget", "0"], "--budget: must be between 1 and 1000000"),
-        (["--popsize", "1"], "--popsize: must be >= 2"),
+        (["--popsize", "1"], "--popsize: must be between 2 and 10000"),
+        (["--popsize", "1000000"], "--popsize: must be between 2 and 10000"),
+        (["--bounds=-1e308,1e308"], "two numbers within +-1e+06"),
+        (["--sigma", "1e300"], "--sigma: must be between"),
         (["--optimise", "everything"], "invalid choice: 'everything'"),
         (["--init", "/no/such/mapping.json"], "cannot read mapping file"),
         (["--init", ASSISTED], "is for the assisted behaviour set"),
