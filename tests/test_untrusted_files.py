@@ -249,3 +249,91 @@ def test_a_scenario_file_is_checked_before_it_is_read_or_built(tmp_path, case, n
     with pytest.raises(ScenarioFileError) as err:
         load_scenario_file(path)
     assert needle in str(err.value) and len(str(err.value)) < 400
+
+
+# ---------------------------------------------------------------------------------------------- exit codes
+@pytest.fixture(scope="module")
+def results_db(tmp_path_factory):
+    from immunav.framework.cli import main
+
+    db = tmp_path_factory.mktemp("db") / "r.sqlite"
+    args = ["bench", "--arbiters", "random", "--seeds", "1", "--db", str(db), "--workers", "1", "--no-progress"]
+    assert main([*args, "--motion", "kinematic", "--time-limit", "5"]) == 0
+    return db
+
+
+@pytest.mark.parametrize(
+    "edit,needle",
+    [
+        (
+            "UPDATE episodes SET metrics_json = json_remove(metrics_json, '$.passed')",
+            "row 1 is damaged (metrics.passed",
+        ),
+        ("UPDATE episodes SET metrics_json = json_set(metrics_json, '$.fitness', 'x')", "metrics.fitness is 'x'"),
+        ("UPDATE episodes SET metrics_json = '[1]'", "row 1 is damaged"),
+        ("ALTER TABLE episodes DROP COLUMN wall_s", "missing column(s) wall_s"),
+    ],
+)
+def test_a_damaged_row_or_table_is_exit_2_naming_it(tmp_path, results_db, capsys, edit, needle):
+    import shutil
+    import sqlite3
+
+    from immunav.framework.cli import main
+
+    db = tmp_path / "d.sqlite"
+    shutil.copy(results_db, db)
+    with sqlite3.connect(db) as con:
+        con.execute(edit)
+    con.close()
+    for argv in (["report", str(db), "--out", str(tmp_path / "r.html")], ["bench", "--summary-only", "--db", str(db)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert needle in err and "this immunav reads version 1" not in err, err
+
+
+def test_a_name_the_file_system_refuses_is_exit_2(tmp_path, capsys):
+    from immunav.framework.cli import main
+
+    db = tmp_path / ("x" * 300 + ".sqlite")
+    assert main(["bench", "--summary-only", "--db", str(db)]) == 2
+    assert "File name too long" in capsys.readouterr().err
+
+
+def test_ray_is_reached_before_the_database_is_created(tmp_path, capsys):
+    pytest.importorskip("ray")
+    from immunav.framework.cli import main
+
+    db = tmp_path / "r.sqlite"
+    assert main(["bench", "--backend", "ray", "--ray-address", "127.0.0.1:1", "--db", str(db), "--no-progress"]) == 2
+    assert "cannot reach Ray" in capsys.readouterr().err and not db.exists()
+
+
+@pytest.mark.parametrize(
+    "returned,needle", [("3.7", "returned 3.7"), ("99", "outside 0..11"), ("True", "returned True")]
+)
+def test_a_plugin_returning_no_behaviour_is_its_own_error_exit_1(tmp_path, returned, needle):
+    (tmp_path / "bad_policy.py").write_text(f"def choose(obs):\n    return {returned}\n")
+    r = subprocess.run(
+        [sys.executable, "-c", CLI, "run", "--arbiter", "policy", "--arbiter-opt", "policy=bad_policy:choose"]
+        + ["--cycles", "1", "--motion", "kinematic", "--time-limit", "5"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)},
+        timeout=120,
+    )
+    lines = _one_line(r)
+    assert r.returncode == 1 and len(lines) == 1 and needle in lines[0], r.stderr
+
+
+def test_the_episode_loop_refuses_a_float_behaviour():
+    from immunav.framework.errors import PluginFailure
+    from immunav.framework.runner.episode import checked_choice
+
+    class _Arb:
+        id = "fake-v0"
+
+    assert checked_choice(_Arb(), 3, 0.0) == 3
+    for bad in (3.7, 3.0, True, -1, 12, "3", None):
+        with pytest.raises(PluginFailure, match="fake-v0"):
+            checked_choice(_Arb(), bad, 0.0)
