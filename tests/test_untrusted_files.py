@@ -337,3 +337,23 @@ def test_the_episode_loop_refuses_a_float_behaviour():
     for bad in (3.7, 3.0, True, -1, 12, "3", None):
         with pytest.raises(PluginFailure, match="fake-v0"):
             checked_choice(_Arb(), bad, 0.0)
+
+
+@pytest.mark.slow
+def test_the_files_fuzz_benchmark_runs_small_with_nothing_wrong():
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "benchmarks" / "fuzz.py"
+    spec = importlib.util.spec_from_file_location("fuzz_bench", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    res = bench.run(14, seed=3, only_files=True)
+    assert res["examples"] >= 14 and len(res["by_target"]) == 7
+    assert (res["tracebacks"], res["hangs"], res["wrong_exit_codes"], res["loader_crashes"], res["markers"]) == (
+        0,
+        0,
+        0,
+        0,
+        0,
+    ), res["wrong"]
