@@ -4,6 +4,7 @@ row naming code are refused with exit 2 and the marker file their payload would 
 from __future__ import annotations
 
 import base64
+import os
 import json
 import pickle
 import subprocess
@@ -60,8 +61,6 @@ def test_a_crafted_training_state_runs_nothing_and_exits_2(tmp_path, kind):
         "not-json": b"\x80\x04garbage",
     }
     if kind == "fifo":
-        import os
-
         out = tmp_path / "t.json"
         os.mkfifo(out.with_name("t.json.state"))
     else:
@@ -218,8 +217,6 @@ def _room(**changes: str) -> str:
     ],
 )
 def test_a_scenario_file_is_checked_before_it_is_read_or_built(tmp_path, case, needle):
-    import os
-
     from immunav.framework.plugins.scenario_file import ScenarioFileError, load_scenario_file
 
     path = tmp_path / "room.yaml"
@@ -313,13 +310,13 @@ def test_ray_is_reached_before_the_database_is_created(tmp_path, capsys):
 )
 def test_a_plugin_returning_no_behaviour_is_its_own_error_exit_1(tmp_path, returned, needle):
     (tmp_path / "bad_policy.py").write_text(f"def choose(obs):\n    return {returned}\n")
+    argv = ["run", "--arbiter", "policy", "--arbiter-opt", "policy=bad_policy:choose", "--cycles", "1"]
     r = subprocess.run(
-        [sys.executable, "-c", CLI, "run", "--arbiter", "policy", "--arbiter-opt", "policy=bad_policy:choose"]
-        + ["--cycles", "1", "--motion", "kinematic", "--time-limit", "5"],
+        [sys.executable, "-c", CLI, *argv, "--motion", "kinematic", "--time-limit", "5"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
-        env={**__import__("os").environ, "PYTHONPATH": str(tmp_path)},
+        env={**os.environ, "PYTHONPATH": str(tmp_path)},
         timeout=120,
     )
     lines = _one_line(r)
