@@ -4,8 +4,8 @@ row naming code are refused with exit 2 and the marker file their payload would 
 from __future__ import annotations
 
 import base64
-import os
 import json
+import os
 import pickle
 import subprocess
 import sys
