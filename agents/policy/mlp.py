@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,7 @@ from immunav.framework import DataError
 __all__ = ["MlpPolicy", "PolicyFileError", "FORMAT"]
 
 FORMAT = "immunav-mlp-policy/1"
+MAX_NPZ_BYTES = 256 * 1024 * 1024  # unpacked arrays of a policy file (the shipped one: ~100 kB)
 _ACTIVATIONS: dict[str, Callable[[np.ndarray], np.ndarray]] = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
 
 
@@ -85,13 +87,24 @@ class MlpPolicy:
 
     @classmethod
     def load(cls, path: str | Path) -> MlpPolicy:
+        """The policy in an exported ``.npz`` (``allow_pickle=False``; its arrays' unpacked sizes checked first)."""
         try:
+            with zipfile.ZipFile(path) as z:
+                unpacked = sum(i.file_size for i in z.infolist())
+            if unpacked > MAX_NPZ_BYTES:
+                raise PolicyFileError(
+                    f"policy file {str(path)!r} unpacks to {unpacked:,} bytes; at most {MAX_NPZ_BYTES:,}"
+                )
             with np.load(path, allow_pickle=False) as f:
                 meta = json.loads(str(f["meta"]))
                 n = sum(1 for k in f.files if k.startswith("w"))
                 weights = [(f[f"w{k}"], f[f"b{k}"]) for k in range(n)]
-        except (OSError, KeyError, ValueError) as exc:
-            raise PolicyFileError(f"cannot read policy file {str(path)!r}: {exc}") from None
+        except PolicyFileError:
+            raise
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile, RecursionError) as exc:
+            raise PolicyFileError(f"cannot read policy file {str(path)!r}: {type(exc).__name__}: {exc}") from None
+        if not isinstance(meta, dict):
+            raise PolicyFileError(f"{str(path)!r} is not an immunav policy file (its meta is not an object)")
         if meta.get("format") != FORMAT:
             raise PolicyFileError(f"{str(path)!r} is not an immunav policy file (format {meta.get('format')!r})")
         return cls(weights, meta)
