@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import csv
 import json
+import stat
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -93,12 +94,20 @@ def _typed(rec: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+MAX_TRACE_BYTES = 512 * 1024 * 1024  # a trace of 1000 s at 10 Hz is ~2 MB a cycle
+
+
 def read_trace(path: str | Path) -> Trace:
     """Read a ``.jsonl`` or ``.csv`` trace; errors name the file and the line."""
     path = Path(path)
     if path.suffix not in (".jsonl", ".csv"):
         raise TraceError(f"a trace file ends in .jsonl or .csv, got {path.name!r}")
     try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):  # a FIFO or a device (/dev/zero, /dev/full) would be read for ever
+            raise TraceError(f"cannot read trace {str(path)!r}: it is not a regular file")
+        if st.st_size > MAX_TRACE_BYTES:
+            raise TraceError(f"cannot read trace {str(path)!r}: {st.st_size:,} bytes; at most {MAX_TRACE_BYTES:,}")
         fh = path.open(newline="")
     except OSError as exc:
         raise TraceError(f"cannot read trace {str(path)!r}: {exc.strerror}") from None
