@@ -354,3 +354,18 @@ def test_the_files_fuzz_benchmark_runs_small_with_nothing_wrong():
         0,
         0,
     ), res["wrong"]
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-full", "folder"])
+def test_a_trace_that_is_not_a_regular_file_is_refused_unread(tmp_path, kind):
+    from immunav.framework.viz.plots import TraceError, read_trace
+
+    path = tmp_path / "t.csv"
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "dev-full":
+        path.symlink_to("/dev/full")
+    else:
+        path.mkdir()
+    with pytest.raises(TraceError, match="not a regular file"):
+        read_trace(path)
