@@ -20,6 +20,7 @@ import contextlib
 import json
 import math
 import os
+import reprlib
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -35,6 +36,9 @@ __all__ = [
     "MAX_CYCLES",
     "MAX_SIM_S",
     "MAX_COUNT",
+    "MAX_ROBOTS",
+    "MAX_POPSIZE",
+    "MAX_BOUND",
     "MAX_LASER_BEAMS",
     "MAX_NOISE",
     "MAX_WHEEL_NOISE",
@@ -59,6 +63,9 @@ MAX_JSON_DEPTH = 64  # nesting of arrays and objects; the formats read here need
 MAX_CYCLES = 10_000  # cycles in one run (the longest measured learning run has 1,000)
 MAX_SIM_S = 1_000_000.0  # simulated seconds: a time limit, a budget (the paper's limit is 1,000 s)
 MAX_COUNT = 1_000_000  # episodes, seeds, generations, ...: any count of runs
+MAX_ROBOTS = 256  # robots in one arena (the largest built-in arena, swarm-v0 enlarged, holds 256)
+MAX_POPSIZE = 10_000  # CMA-ES candidates per generation (the default is 10)
+MAX_BOUND = 1e6  # |a bound| of a trained parameter (the paper's values are within +-10)
 MAX_LASER_BEAMS = 3601  # ten times the paper's 361
 MAX_NOISE = 10.0  # a sensor's noise standard deviation, m
 MAX_WHEEL_NOISE = 0.99  # the wheels' noise std, a fraction of the speed (WorldConfig takes [0, 1))
@@ -104,10 +111,18 @@ def option(default: Any, name: str, help: str, **spec: Any) -> Any:
     return field(default=default, metadata={"option": OptionSpec(name, help, **spec)})
 
 
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxtuple, _SHORT.maxdict, _SHORT.maxset = 3, 8, 8, 6, 6
+_SHORT.maxstring, _SHORT.maxother, _SHORT.maxlong = 200, 200, 200
+
+
 def describe(value: Any, limit: int = 60) -> str:
-    """``repr(value)``, shortened to ``limit`` characters (a 400-digit number or a long list stays readable)."""
+    """``repr(value)``, shortened to ``limit`` characters (a 400-digit number or a long list stays readable).
+
+    The text is built shortened (:mod:`reprlib`: a few items of each list, a few levels deep), never whole and
+    cut afterwards, so a huge value (a list of a billion items, a deeply shared structure) costs no memory."""
     try:
-        text = repr(value)
+        text = _SHORT.repr(value)
     except Exception:  # a repr that fails (say, an int beyond Python's digit limit)
         text = f"<{type(value).__name__}>"
     return text if len(text) <= limit else text[: limit - 5] + "…" + text[-4:]

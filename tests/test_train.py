@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
-import pickle
 import signal
 import subprocess
 import sys
@@ -127,9 +126,8 @@ def test_a_search_that_finds_nothing_better_keeps_the_start(tmp_path, capsys):
 
 def _generations(state: Path) -> int:
     try:
-        with open(state, "rb") as fh:
-            return len(pickle.load(fh)["history"])
-    except (FileNotFoundError, EOFError, pickle.UnpicklingError):
+        return len(json.loads(state.read_text())["history"])
+    except (FileNotFoundError, ValueError, KeyError):
         return 0
 
 
@@ -183,7 +181,10 @@ def test_ray_gives_the_same_history_as_processes(tmp_path):
     "args,needle",
     [
         (["--budget", "0"], "--budget: must be between 1 and 1000000"),
-        (["--popsize", "1"], "--popsize: must be >= 2"),
+        (["--popsize", "1"], "--popsize: must be between 2 and 10000"),
+        (["--popsize", "1000000"], "--popsize: must be between 2 and 10000"),
+        (["--bounds=-1e308,1e308"], "two numbers within +-1e+06"),
+        (["--sigma", "1e300"], "--sigma: must be between"),
         (["--optimise", "everything"], "invalid choice: 'everything'"),
         (["--init", "/no/such/mapping.json"], "cannot read mapping file"),
         (["--init", ASSISTED], "is for the assisted behaviour set"),
