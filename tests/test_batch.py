@@ -124,6 +124,7 @@ def test_process_executor_yields_every_outcome_and_errors_as_text():
         ProcessExecutor(1, start_method="fork")
 
 
+@pytest.mark.slow
 def test_worker_rows_equal_a_fresh_run_in_this_process(tmp_path):
     """Workers reuse their PyBullet client between episodes; a fresh client gives the very same metrics."""
     jobs = _jobs(seeds=(0, 1, 2))
@@ -135,6 +136,8 @@ def test_worker_rows_equal_a_fresh_run_in_this_process(tmp_path):
         assert row.metrics == run_job(row.job.to_dict(), reuse=False)["metrics"], row.id
 
 
+@pytest.mark.slow
+@pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
 def test_ray_and_processes_give_identical_rows(tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'immunav[ray]')")
     from immunav.framework.batch import RayExecutor

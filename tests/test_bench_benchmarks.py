@@ -19,6 +19,7 @@ def _load(name: str):
     return mod
 
 
+@pytest.mark.slow
 def test_parallel_benchmark_reports_both_worker_counts():
     res = _load("parallel").run(episodes=4, workers=(1, 2), time_limit=20.0)
     one, two = res["rows"]
@@ -31,6 +32,7 @@ def test_parallel_benchmark_reports_both_worker_counts():
     assert one["simulated_s_per_s"] * one["wall_s"] == pytest.approx(two["simulated_s_per_s"] * two["wall_s"], rel=0.01)
 
 
+@pytest.mark.slow
 def test_paper_table_puts_the_paper_beside_ours(tmp_path):
     mod = _load("paper_table")
     res = mod.run(runs=2, cycles=2, db=tmp_path / "p.sqlite")
@@ -45,6 +47,7 @@ def test_paper_table_puts_the_paper_beside_ours(tmp_path):
     assert again["arbiters"] == a
 
 
+@pytest.mark.slow
 def test_learning_benchmark_reports_curves_and_targets(tmp_path):
     mod = _load("learning")
     res = mod.run(runs=2, cycles=2, long_cycles=3)
@@ -64,6 +67,7 @@ def test_learning_benchmark_reports_curves_and_targets(tmp_path):
     assert mod.plot(res, tmp_path / "curve.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_ablation_benchmark_pairs_every_cell():
     mod = _load("ablation")
     res = mod.run(seeds=2, cycles=1, scenarios=("one-door-v0",))
@@ -87,6 +91,7 @@ def test_compare_benchmark_json_keeps_one_entry_per_arbiter():
     assert rows[0]["time_ratio_vs_rs"] == 1.0 and set(mod.targets(rows)) == set(mod.TARGETS)
 
 
+@pytest.mark.slow
 def test_offline_benchmark_trains_three_ways_and_judges_five_rows_held_out():
     mod = _load("offline")
     res = mod.run(popsize=2, generations=1, batch=1, select=1, time_limit=20.0, holdout_seeds=2, measure_speed=False)
@@ -125,6 +130,7 @@ def test_throughput_benchmark_reports_its_ratios_from_its_own_figures():
         assert three["meets_scaling_target"] == (three["scaling"] >= 0.5)
 
 
+@pytest.mark.slow
 def test_episodes_benchmark_reports_its_figures_and_targets():
     mod = _load("episodes")
     res = mod.run(seeds=3, repeats=1, cycles=2, memory_episodes=4)

@@ -217,6 +217,7 @@ def test_full_disk_stops_with_one_line_and_keeps_what_was_stored(db, tmp_path, c
 
 
 # ---------------------------------------------------------------------------------------------- kill -9
+@pytest.mark.slow
 def test_kill_9_mid_batch_then_the_same_command_runs_only_what_is_missing(tmp_path):
     path = tmp_path / "k.sqlite"
     cli = "import sys; from immunav.framework.cli import main; sys.exit(main())"  # the `immunav` script

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import pytest
+
 from immunav.framework import arbiters
 
 
@@ -22,6 +24,7 @@ def test_default_rows_include_the_plugins_that_are_installed():
     assert ("wall-follower" in rows) == ("wall-follower" in arbiters())
 
 
+@pytest.mark.slow
 def test_compare_runs_rows_on_several_scenarios(capsys):
     compare = _compare()
     assert compare.main(["--seeds", "1", "--rows", "subsumption", "--scenarios", "two-door-v0", "two-room-v0"]) == 0

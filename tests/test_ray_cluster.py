@@ -77,6 +77,7 @@ def _immunav(*args: str) -> str:
     return f'"{sys.executable}" -m immunav.framework.cli ' + " ".join(args)
 
 
+@pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
 def test_bench_and_train_on_a_two_node_cluster_equal_the_process_backend(tmp_path):
     reason = _can_isolate()
     if reason:

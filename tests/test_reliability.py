@@ -88,6 +88,7 @@ def _failed_lines(text: str) -> list[str]:
     return sorted(ln.removeprefix("bench: ") for ln in text.splitlines() if ln.startswith(("bench: FAILED", "FAILED")))
 
 
+@pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
 @pytest.mark.parametrize("backend", ["process", pytest.param("ray", marks=pytest.mark.slow)])
 def test_a_dying_and_a_hung_run_fail_alone_are_recorded_and_the_batch_goes_on(tmp_path, backend):
     if backend == "ray" and not _have_ray():
@@ -206,6 +207,7 @@ def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_pat
     assert "Traceback" not in err.decode()
 
 
+@pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
 @pytest.mark.slow
 def test_a_ray_started_by_the_batch_goes_with_it_when_the_batch_is_killed(tmp_path):
     if not _have_ray() or not Path("/proc").is_dir():

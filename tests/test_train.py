@@ -167,6 +167,7 @@ def test_a_killed_run_resumes_to_the_same_end(tmp_path):
     )
 
 
+@pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
 @pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="the [ray] extra is not installed")
 def test_ray_gives_the_same_history_as_processes(tmp_path):
