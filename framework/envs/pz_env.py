@@ -99,6 +99,29 @@ REWARD_SCALE_S = 1000.0  # the fitness reward: seconds of the paper's L_t + L_c 
 RESET_OPTIONS = ("start_poses", "start")
 
 
+def _sim_keywords() -> frozenset[str]:
+    """The simulation's named settings an env takes as keywords (``laser_noise=0.02``, ``time_limit=40``, ...):
+    the command line's flags, from the fields' own metadata (:func:`~immunav.framework.runner.sim_options.
+    sim_options`), less the run protocol (``cycles``, ``budget_s``: an env's episodes are set by ``max_cycles``
+    and ``max_episode_s``) and ``motion`` (a keyword of its own)."""
+    from ..runner.sim_options import sim_options
+
+    return frozenset(o.keyword for o in sim_options()) - {"cycles", "budget_s", "motion"}
+
+
+def _with_settings(cfg: SimConfig, settings: dict[str, Any]) -> SimConfig:
+    """``cfg`` with the named settings, each checked against its bounds (a bad one is a ``ValueError`` naming it)."""
+    if not settings:
+        return cfg
+    from ..errors import InputError
+    from ..runner.sim_options import sim_config as named
+
+    try:
+        return named(cfg, **settings)
+    except InputError as exc:
+        raise ValueError(str(exc)) from None
+
+
 class ImmunavParallelEnv(ParallelEnv, EzPickle):
     """N robots in one scenario; see the module docstring for spaces, rewards, infos and ``finished``."""
 
@@ -136,9 +159,10 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
         if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
+        settings = {k: options.pop(k) for k in list(options) if k in _sim_keywords()}
         self.options = _env_options(options)
         self.scenario = _make_scenario(scenario, scenario_options, int(n_robots))
-        cfg = sim_config(config, motion, gui=render_mode == "human")
+        cfg = _with_settings(sim_config(config, motion, gui=render_mode == "human"), settings)
         self.action_repeat = action_repeat_for(self.options, cfg.world.control_hz)
         hz = cfg.world.control_hz / self.action_repeat
         self.metadata = {
@@ -466,6 +490,7 @@ def _env_options(options: dict[str, Any]) -> EnvOptions:
     if unknown:
         raise TypeError(
             f"unknown env option(s) {unknown}; valid: scenario_options, config, motion, render_size, {', '.join(valid)}"
+            f"; the simulation's settings {', '.join(sorted(_sim_keywords()))}"
         )
     return EnvOptions(**options)
 
