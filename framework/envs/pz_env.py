@@ -60,6 +60,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import weakref
 from collections.abc import Mapping
 from typing import Any
 
@@ -177,6 +178,9 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self.action_mask, self.finished = bool(o.action_mask), o.finished
         self.reward_fn = RewardFunction(o.reward, o.weights)
         self.sim = Simulation(self.scenario, int(n_robots), cfg)
+        # an env dropped without close() releases its PyBullet client too (the finaliser holds the simulation, not
+        # the env, so the env can still be collected; close() runs it at once, and only once)
+        self._release = weakref.finalize(self, Simulation.close, self.sim)
         self.possible_agents = [f"robot_{i}" for i in range(int(n_robots))]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -358,7 +362,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
 
     def close(self) -> None:
         """Release the physics client; safe to call twice."""
-        self.sim.close()
+        self._release()
 
     def _reset_options(self, options: dict | None) -> tuple[Any, Any]:
         """``(start_poses, start)`` of reset's options; ``start`` falls back to the constructor's."""
