@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from stall_helpers import observation
 
 from immunav.agents.idiotypic import ReinforcementParams, Reinforcer
-from immunav.framework import Antigen, Behaviour, Observation, Readings
+from immunav.framework import Antigen, Behaviour, Observation
 
 A, B = Antigen, Behaviour
-ANGLES = np.linspace(-np.pi / 2, np.pi / 2, 181)
 
 
 def _obs(
@@ -22,23 +22,7 @@ def _obs(
     a = np.zeros(9, dtype=bool)
     a[A.TARGET_KNOWN if known else A.TARGET_UNKNOWN] = True
     a[A.OBJECT_CENTRE] = ahead < 0.21
-    return Observation(
-        readings=Readings(laser, np.full(8, 1.0), ANGLES, 0.4),
-        antigens=a,
-        door=None,
-        sighting=None,
-        odom=np.zeros(3),
-        time=t,
-        running=running,
-        running_since=since,
-        running_done=False,
-        preemptible=True,
-        in_contact=False,
-        new_collision=False,
-        collisions=collisions,
-        stuck=False,
-        door_width=0.22,
-    )
+    return observation(laser, a, t, running, since, collisions)
 
 
 def _reinforcer(**params) -> tuple[Reinforcer, np.ndarray]:
