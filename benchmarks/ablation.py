@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from immunav.framework import SimConfig
+from immunav.framework import Protocol, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import markdown_table, paired_wilcoxon
 
@@ -59,7 +59,7 @@ def run(
     db: str | Path | None = None,
     progress: bool = False,
 ) -> dict[str, Any]:
-    cfg = SimConfig(cycles=cycles)
+    cfg = SimConfig(protocol=Protocol(cycles=cycles))
     plan = [
         (scen, cell, plan_jobs([spec], [scen], list(range(seeds)), cfg))
         for scen in scenarios

@@ -41,7 +41,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework import Protocol, SimConfig, Simulation, WorldConfig, arbiters, scenarios
 from immunav.framework.batch import progress_bar
 from immunav.framework.runner.episode import run_cycles, run_episode
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
@@ -58,7 +58,7 @@ TARGETS = {
 
 
 def _config(motion: str, cycles: int | None = None) -> SimConfig:
-    return SimConfig(world=replace(WorldConfig(), motion=motion), cycles=cycles)
+    return SimConfig(world=replace(WorldConfig(), motion=motion), protocol=Protocol(cycles=cycles))
 
 
 def _episodes(sim: Simulation, seeds: list[int], record: list | None = None, obs: list | None = None) -> tuple:

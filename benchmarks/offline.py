@@ -37,7 +37,7 @@ from typing import Any
 
 from immunav.agents.idiotypic import default_mapping
 from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, judged_cells, train
-from immunav.framework import SimConfig
+from immunav.framework import Protocol, SimConfig
 from immunav.framework.batch import make_executor, progress_bar, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
 
@@ -76,7 +76,7 @@ def _settings(
         batch=batch,
         select=select,
         arbiter_options=arbiter_options or {},
-        sim=sim_config_to_dict(SimConfig(time_limit=time_limit, cycles=cycles)),
+        sim=sim_config_to_dict(SimConfig(protocol=Protocol(time_limit=time_limit, cycles=cycles))),
     )
 
 

@@ -34,7 +34,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from immunav.framework import BEHAVIOUR_SETS, SimConfig
+from immunav.framework import BEHAVIOUR_SETS, Protocol, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs, summarise
 from immunav.framework.batch.summary import markdown_table
 
@@ -61,7 +61,7 @@ def run(
     progress: bool = False,
 ) -> dict[str, Any]:
     """Run (or find in ``db``) seeds ``0 .. runs-1`` of every row, each a run of ``cycles`` cycles."""
-    cfg = SimConfig(cycles=cycles, behaviour_set=behaviours)
+    cfg = SimConfig(protocol=Protocol(cycles=cycles), behaviour_set=behaviours)
     out: dict[str, Any] = {"runs": runs, "cycles": cycles, "behaviours": behaviours, "arbiters": {}}
     jobs = {name: plan_jobs([spec], ["one-door-v0"], list(range(runs)), cfg) for name, spec in ROWS.items()}
     stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)

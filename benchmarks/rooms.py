@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from immunav.framework import SimConfig
+from immunav.framework import Protocol, SimConfig
 from immunav.framework.batch import plan_jobs, run_jobs
 from immunav.framework.batch.summary import cycles_of, markdown_table, paired_wilcoxon, summarise_runs
 
@@ -174,7 +174,7 @@ def run(
     if ref not in arbiters:
         raise ValueError(f"the reference {ref!r} is not among the arbiters {list(arbiters)}")
     seed_list = list(range(first_seed, first_seed + seeds))
-    cfg = SimConfig(cycles=cycles)
+    cfg = SimConfig(protocol=Protocol(cycles=cycles))
     plan = [(room, spec, plan_jobs([spec], [room], seed_list, cfg)) for room in rooms for spec in arbiters]
     stored = run_jobs([j for *_x, js in plan for j in js], db, workers, progress=progress)
     by: dict[str, dict[str, list[dict[str, Any]]]] = {}
