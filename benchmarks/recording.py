@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from immunav.framework import SimConfig, arbiters, run_cycles, scenarios
+from immunav.framework import Protocol, SimConfig, arbiters, run_cycles, scenarios
 from immunav.framework.batch import progress_bar
 from immunav.framework.batch.summary import markdown_table
 from immunav.framework.viz import VideoRecorder
@@ -24,7 +24,7 @@ from immunav.framework.viz import VideoRecorder
 
 def _once(seconds: float, path: Path | None, fps: float, size: tuple[int, int]) -> tuple[float, int]:
     scen, arb = scenarios().create("one-door-v0"), arbiters().create("random")
-    cfg = SimConfig(time_limit=seconds)
+    cfg = SimConfig(protocol=Protocol(time_limit=seconds))
     t0 = time.perf_counter()
     if path is None:
         res = run_cycles(scen, arb, 0, cfg)

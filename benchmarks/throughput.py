@@ -41,7 +41,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework import Protocol, SimConfig, Simulation, WorldConfig, arbiters, scenarios
 from immunav.framework.batch import progress_bar
 from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its banner
 
@@ -129,7 +129,7 @@ def run(episodes: int = 6, repeats: int = 3, seed: int = 0, time_limit: float = 
     arbiter = arbiters().create("random")
     immune = arbiters().create("idiotypic")
     seeds = list(range(seed, seed + episodes))
-    base = SimConfig(time_limit=time_limit)
+    base = SimConfig(protocol=Protocol(time_limit=time_limit))
     dyn = Simulation(scenario, 1, base)
     kin = Simulation(scenario, 1, replace(base, world=replace(WorldConfig(), motion="kinematic")))
     fine_world = WorldConfig()
@@ -196,7 +196,11 @@ def run_multi(
     for motion in ("dynamic", "kinematic"):
         rows = []
         for n in robots:
-            sim = Simulation(scenario, n, SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=seconds))
+            sim = Simulation(
+                scenario,
+                n,
+                SimConfig(world=replace(WorldConfig(), motion=motion), protocol=Protocol(time_limit=seconds)),
+            )
             arbs = [arbiters().create("random") for _ in range(n)]
             for a in arbs:
                 a.setup(sim.arbiter_context)
