@@ -113,6 +113,28 @@ def test_offline_benchmark_trains_three_ways_and_judges_five_rows_held_out():
     assert "held-out seeds 0–1" in mod.format_result(res)
 
 
+@pytest.mark.slow
+def test_offline_budget_trains_each_budget_and_judges_it_held_out(monkeypatch):
+    mod = _load("offline_budget")
+    monkeypatch.setattr(mod, "POPSIZE", 2)
+    monkeypatch.setattr(mod, "HARD_ROOMS", ("dead-end-v0",))
+    res = mod.run(budgets=(2, 4), holdout_seeds=2, hard_seeds=2, runs=2, cycles=2, workers=1)
+    b = res["budget"]["budgets"]
+    assert [b[k]["training"]["evaluations"] for k in ("2", "4")] == [2, 4]
+    assert [len(b[k]["training"]["history"]) for k in ("2", "4")] == [1, 2]  # generations = budget / popsize
+    for row in b.values():
+        h = row["held_out"]
+        assert h["runs"] == 2 and 0 <= h["passes"] <= h["cycles"] == 2
+        assert h["reaches_hand"] == (h["mean_fitness"] >= res["budget"]["hand"]["fitness_ci"][0])
+    assert set(res["hard"]["rooms"]) == {"dead-end-v0"} and res["hard"]["budget"] == 4
+    assert 0.0 <= res["hard"]["rooms"]["dead-end-v0"]["fisher_p"] <= 1.0
+    rows = res["twotimescale"]["rows"]
+    assert len(rows) == 5 and all(r["runs"] == 2 and r["cycles"] == 4 for r in rows.values())
+    assert rows["both (optimised, learning)"]["mann_whitney_p_vs_both"] == 1.0
+    text = mod.format_result(res)
+    assert "two timescales" in text and "naive, 4 candidates" in text
+
+
 def test_throughput_benchmark_reports_its_ratios_from_its_own_figures():
     res = _load("throughput").run(episodes=1, repeats=1, time_limit=5.0)
     for key in ("rtf_full", "rtf_bare", "rtf_kinematic", "rtf_full_361_beams"):
