@@ -1,12 +1,14 @@
-"""``immunav train``: optimise the idiotypic network's mapping offline with CMA-ES (``docs/training.md``).
+"""``immunav train --method cma``: optimise the idiotypic network's mapping offline with CMA-ES
+(``docs/training.md``).
 
-    immunav train --out trained.json [--optimise paratope|idiotope|both] [--init hand|naive|random|FILE]
+    immunav train [--method cma] --out trained.json [--optimise paratope|idiotope|both] [--init hand|naive|random|FILE]
                   [--popsize 10] [--generations 10 | --budget N] [--scenarios one-door-v0,...] [--seeds 10]
                   [--cycles K] [--train-time-limit S] [--holdout-seeds 20] [--holdout-scenarios ...]
                   [--backend process|ray] [--resume] [--report DIR] [--json]
 
-A command of the idiotypic plugin, declared under the ``immunav.commands`` entry points in the distribution's
-``pyproject.toml``: the framework itself knows nothing of it.
+A training method of the idiotypic plugin (:data:`METHOD`), declared under the ``immunav.train_methods`` entry
+points in the distribution's ``pyproject.toml``: the framework's ``train`` command finds it there and knows
+nothing else of it. ``--budget`` counts candidate evaluations (each one runs every training seed).
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ import argparse
 import csv
 import json
 import math
-import os
 import shlex
 import sys
 from collections.abc import Callable
@@ -25,7 +26,7 @@ from typing import Any
 
 from immunav.framework.batch import parse_spec, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
-from immunav.framework.cli import Command, UsageError
+from immunav.framework.cli import UsageError
 from immunav.framework.cli.options import (
     add_world_arguments,
     bounded,
@@ -34,6 +35,7 @@ from immunav.framework.cli.options import (
     sim_config_from_args,
     split_specs,
 )
+from immunav.framework.cli.train import TrainMethod, check_out, state_path
 from immunav.framework.plugins.config import parse_options
 from immunav.framework.plugins.registry import scenarios
 from immunav.framework.validation import (
@@ -57,15 +59,16 @@ from .training import (
     train,
 )
 
-__all__ = ["COMMAND"]
+__all__ = ["METHOD"]
 
 
 DEFAULT_HOLDOUT = "two-door-v0,two-room-v0,one-door-anywhere-v0"
 DEFAULT_CYCLES = 3
 
 
-def _configure(ap: argparse.ArgumentParser) -> None:
-    what = ap.add_argument_group("what to optimise")
+def _configure(ap: Any) -> None:
+    """CMA-ES's own flags, in its argument group of ``immunav train --help``."""
+    what = search = data = how = ap
     what.add_argument(
         "--optimise",
         choices=PARAMETER_SETS,
@@ -99,7 +102,6 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         default=[],
         help="an idiotypic option for every candidate, e.g. idiotope=false (repeatable)",
     )
-    search = ap.add_argument_group("the search")
     search.add_argument(
         "--popsize",
         type=bounded(int, 2, maximum=MAX_POPSIZE),
@@ -108,26 +110,11 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     search.add_argument("--generations", type=positive_int, default=None, metavar="G", help="(default: 10)")
     search.add_argument(
-        "--budget",
-        type=positive_int,
-        default=None,
-        metavar="N",
-        help="candidate evaluations in all, instead of --generations (rounded up to whole "
-        "generations); not --budget-s, a run's simulated time",
-    )
-    search.add_argument(
         "--sigma",
         type=bounded(float, 1e-9, maximum=MAX_BOUND),
         default=1.0,
         help="CMA-ES's first step size (default: %(default)s)",
     )
-    search.add_argument(
-        "--seed",
-        type=seed_number,
-        default=0,
-        help="CMA-ES's seed, and the draws of --batch (default: 0)",
-    )
-    data = ap.add_argument_group("training and held-out runs")
     data.add_argument(
         "--scenarios",
         default="one-door-v0",
@@ -164,24 +151,12 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         help="a cycle's time limit while training (default: the scenario's, 1000 s; failed cycles dominate the cost)",
     )
     data.add_argument(
-        "--holdout-seeds",
-        type=bounded(int, 0),
-        default=20,
-        metavar="N",
-        help="judge on held-out seeds 0..N-1 at the full time limit (0: skip; default: %(default)s)",
-    )
-    data.add_argument(
         "--holdout-scenarios",
         default=DEFAULT_HOLDOUT,
         metavar="SPEC,...",
         help="unseen scenarios to judge on as well as the training ones (default: %(default)s)",
     )
     add_world_arguments(data)
-    how = ap.add_argument_group("how")
-    how.add_argument("--out", type=Path, required=True, metavar="FILE", help="write the optimised mapping here")
-    how.add_argument(
-        "--resume", action="store_true", help="go on from FILE.state, the state a killed run left next to --out"
-    )
     how.add_argument(
         "--backend",
         choices=["process", "ray"],
@@ -197,8 +172,6 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="write the learning curve and the held-out table (PNG and CSV) here",
     )
-    how.add_argument("--no-progress", action="store_true", help="no progress bar")
-    how.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _specs(text: str) -> tuple[str, ...]:
@@ -207,27 +180,6 @@ def _specs(text: str) -> tuple[str, ...]:
     for spec in out:  # an unknown scenario or option is an error before anything runs
         scenarios().create(*parse_spec(spec))
     return out
-
-
-def _check_out(out: Path, resume: bool) -> None:
-    """--out and its state can be written, before anything runs."""
-    if not out.name or out.name in (".", ".."):
-        raise UsageError(f"--out must name a file, got {str(out)!r}")
-    state = out.with_name(out.name + ".state")
-    if out.is_dir() or state.is_dir():
-        raise UsageError(f"--out {str(out)!r} is a folder (or its .state is); give a file name")
-    for f in (out, state):
-        if f.exists() and not f.is_file():  # /dev/full, a FIFO: it would train fully, then fail to write
-            raise UsageError(f"--out {str(out)!r}: {str(f)!r} is not a regular file; give a file name")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} is not writable")
-    if resume and not state.exists():
-        raise UsageError(f"nothing to resume: no {state.name} next to {out}")
-    if not resume and state.exists():
-        raise UsageError(f"{state} holds an unfinished training: add --resume to go on with it, or remove it")
 
 
 def settings_from_args(a: argparse.Namespace) -> TrainSettings:
@@ -249,7 +201,7 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
             cfg = replace(cfg, protocol=replace(cfg.protocol, time_limit=a.train_time_limit))
         except ValueError as exc:
             raise UsageError(f"--train-time-limit: {exc}") from None
-    _check_out(a.out, a.resume)
+    check_out(a.out, a.resume)
     if a.seed_start + a.seeds - 1 > MAX_SEED:
         raise UsageError(f"--seed-start {a.seed_start} with --seeds {a.seeds} goes beyond the largest seed, {MAX_SEED}")
     seeds = range(a.seed_start, a.seed_start + a.seeds)
@@ -282,12 +234,17 @@ def settings_from_args(a: argparse.Namespace) -> TrainSettings:
     return s
 
 
-def _train(a: argparse.Namespace) -> int:
+def _train(a: argparse.Namespace, options: dict[str, str] | None = None) -> int:
     from immunav.framework.batch import make_executor
 
+    if options:
+        raise UsageError(
+            f"--method cma takes no --method-opt (got {', '.join(sorted(options))}): its options are flags, "
+            "see immunav train --help"
+        )
     s = settings_from_args(a)
     holdout = [h for h in _specs(a.holdout_scenarios) if h not in s.scenarios]
-    state = a.out.with_name(a.out.name + ".state")
+    state = state_path(a.out)
     shown, bar = _progress(a, s, state)
     try:
         with make_executor(a.backend, a.workers, ray_address=a.ray_address) as ex:  # before any file is written
@@ -295,15 +252,17 @@ def _train(a: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    _save_mapping(a, s, res, state)
+    judged = _holdout(a, s, res, holdout) if a.holdout_seeds else {}  # the state is kept until it is written
+    _save_mapping(a, s, res, state, judged)
     report: dict[str, Any] = {
+        "method": "cma",
         "out": str(a.out),
         "best_fitness": res.best_fitness,
         "start_fitness": res.start_fitness,
         "generations": len(res.history),
         "evaluations": res.evaluations,
         "history": res.history,
-        "holdout": _holdout(a, s, res, holdout) if a.holdout_seeds else {},
+        "holdout": judged,
     }
     if a.report:
         _write_report(a.report, report)
@@ -335,8 +294,9 @@ def _progress(a: argparse.Namespace, s: TrainSettings, state: Path) -> tuple[Cal
     return shown, bar
 
 
-def _save_mapping(a: argparse.Namespace, s: TrainSettings, res: Any, state: Path) -> None:
-    """Write the best mapping with its provenance to --out, then remove the finished training's state."""
+def _save_mapping(a: argparse.Namespace, s: TrainSettings, res: Any, state: Path, judged: dict[str, Any]) -> None:
+    """Write the best mapping with its provenance (and the held-out judgement) to --out, then remove the
+    finished training's state."""
     from immunav.framework import __version__
     from immunav.framework.batch import git_commit
 
@@ -348,12 +308,14 @@ def _save_mapping(a: argparse.Namespace, s: TrainSettings, res: Any, state: Path
     )
     res.best.provenance = {
         "command": "immunav " + shlex.join(getattr(a, "argv", ["train"])),
+        "method": "cma",
         "settings": s.to_dict(),
         "generations": len(res.history),
         "evaluations": res.evaluations,
         "best_fitness": res.best_fitness,
         "start_fitness": res.start_fitness,
         "history": [{k: r[k] for k in ("generation", "best", "mean", "sigma")} for r in res.history],
+        "holdout": {"seeds": f"0-{a.holdout_seeds - 1}", "scenarios": judged} if judged else {},
         "immunav": __version__,
         "git_commit": git_commit(),
     }
@@ -507,9 +469,23 @@ def _holdout_figure(path: Path, holdout: dict[str, Any]) -> None:
     plt.close(fig)
 
 
-COMMAND = Command(
-    "train",
-    "optimise the idiotypic network's mapping offline (CMA-ES) and judge it on held-out runs",
-    _configure,
-    _train,
+METHOD = TrainMethod(
+    "cma",
+    "CMA-ES of the idiotypic network's mapping, judged on held-out runs",
+    budget_unit="candidate evaluations (each runs every training seed; or --generations)",
+    output="an idiotypic mapping (JSON; immunav run --arbiter idiotypic --arbiter-opt mapping=FILE)",
+    configure=_configure,
+    handler=_train,
 )
+
+
+def __getattr__(name: str) -> Any:
+    """``COMMAND``: deprecated, ``train`` is the framework's command now and this module a method of it."""
+    if name == "COMMAND":
+        from immunav.framework.cli.train import COMMAND as command
+        from immunav.framework.envs._deprecation import warn_once
+
+        warn_once("train_cli.COMMAND", "immunav.agents.idiotypic.train_cli.COMMAND is deprecated: the train "
+                  "command is immunav.framework.cli.train.COMMAND; this module's METHOD is its --method cma")  # fmt: skip
+        return command
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

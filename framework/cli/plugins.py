@@ -1,4 +1,4 @@
-"""``immunav plugins``: every arbiter, scenario and command that is installed, with where it comes from, and the
+"""``immunav plugins``: every arbiter, scenario, command and training method that is installed, with where it comes from, and the
 Gymnasium/PettingZoo id of each scenario (:mod:`..envs.registration`)."""
 
 from __future__ import annotations
@@ -28,7 +28,12 @@ def _plugins(a: argparse.Namespace) -> int:
     print("commands:")
     for cmd in (getattr(a, "commands", None) or commands()).values():
         print(f"  {cmd.name:<20} {'':<4} {cmd.origin:<28} {cmd.help}")
+    from .train import train_methods
+
+    print("train methods (immunav train --method NAME):")
+    for m in train_methods().values():
+        print(f"  {m.name:<20} {'':<4} {m.origin:<28} {m.help}; --budget: {m.budget_unit}")
     return 0
 
 
-COMMAND = Command("plugins", "list arbiters, scenarios and commands with their origin", lambda ap: None, _plugins)
+COMMAND = Command("plugins", "list arbiters, scenarios, commands and training methods with their origin", lambda ap: None, _plugins)

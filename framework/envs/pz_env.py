@@ -187,6 +187,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._build_spaces()
         self._cache_constants()
         self._seed_rng = np.random.default_rng()
+        self.episode_seed: int | None = None  # the seed of the current episode (drawn from the stream, or given)
         self._cycles = 0
         self._episode: _Episode = _Episode(int(n_robots))
 
@@ -234,6 +235,21 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self._time_limit_s
 
     # ------------------------------------------------------------------ lifecycle
+    def seed_stream_state(self) -> dict[str, Any]:
+        """The state of the stream that draws the next episode's seed on ``reset()`` without one (plain data:
+        NumPy's bit-generator state), for a checkpoint; :meth:`set_seed_stream_state` puts it back."""
+        return dict(self._seed_rng.bit_generator.state)
+
+    def set_seed_stream_state(self, state: dict[str, Any]) -> None:
+        """Go on drawing episode seeds from ``state`` (from :meth:`seed_stream_state`); a malformed one is an
+        error naming it."""
+        rng = np.random.default_rng()
+        try:
+            rng.bit_generator.state = state
+        except (TypeError, ValueError, KeyError, OverflowError) as exc:
+            raise ValueError(f"not a seed-stream state of this env ({type(exc).__name__}: {exc})") from None
+        self._seed_rng = rng
+
     def reset(self, seed: int | None = None, options: dict | None = None):
         poses, start = self._reset_options(options)
         if seed is not None:
@@ -241,6 +257,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             episode_seed = int(seed)
         else:
             episode_seed = int(self._seed_rng.integers(2**31))
+        self.episode_seed = episode_seed
         self.sim.reset(episode_seed)
         if poses is not None:
             self.sim.place(self._checked_poses(poses))

@@ -133,6 +133,29 @@ class ImmunavVectorEnv(VectorEnv):
             reward = float(reward) + self._penalty
         return reward, info
 
+    def episode_of(self, k: int) -> dict[str, Any]:
+        """Sub-env ``k``'s current episode as plain data: its ``seed`` and the ``stream`` state that draws the
+        seeds of the episodes after it; with the actions taken since, :meth:`replay` rebuilds the sub-env."""
+        env = self.envs[k].parallel
+        return {"seed": env.episode_seed, "stream": env.seed_stream_state()}
+
+    def replay(self, k: int, seed: int, stream: dict[str, Any], actions: list[Any]) -> Any:
+        """Rebuild sub-env ``k`` in the middle of an episode: reset it with ``seed``, put back the seed ``stream``
+        (:meth:`episode_of`) and take ``actions`` again (the simulation is deterministic given its seed); returns
+        its observation. The actions must not end the episode."""
+        env = self.envs[k]
+        obs, _ = env.reset(seed=int(seed))
+        env.parallel.set_seed_stream_state(stream)
+        for i, act in enumerate(actions):
+            obs, _, term, trunc, _ = env.step(act)
+            if term or trunc:
+                raise ValueError(
+                    f"replay of sub-env {k}: the episode (seed {seed}) ends at action {i + 1} of {len(actions)}"
+                )
+        self._elapsed[k] = len(actions)
+        self._ended[k] = False
+        return obs
+
     def action_masks(self) -> np.ndarray:
         """Every sub-env's :meth:`~.gym_wrapper.SingleRobotEnv.action_masks`, (num_envs, 12) booleans."""
         return np.stack([env.action_masks() for env in self.envs])
