@@ -7,11 +7,12 @@
     python examples/train_ppo.py --via supersuit --robots 4 --steps 20000
     immunav run --arbiter policy --arbiter-opt model=ppo.npz --seed 0
 
-Training (``--via gym``, the default) runs ``gymnasium.make_vec("immunav/OneDoorRL-v0", n)`` (the learner's
-defaults: 100 s episodes, normalised flat observations; ``--reward`` picks the reward option) through the
-package's Stable-Baselines3 adapter (:func:`immunav.framework.envs.make_sb3_vec`), with ``MlpPolicy`` and SB3's
-default PPO hyperparameters: the script sets only the seed, the device (CPU) and torch's threads. ``--via
-supersuit`` trains several robots of one arena through SuperSuit (``finished="keep"``) instead.
+Training (``--via gym``, the default) is ``immunav train --method ppo`` with the same settings (the same model
+for the same seed: :mod:`immunav.agents.policy.ppo`): ``gymnasium.make_vec("immunav/OneDoorRL-v0", n)`` (the
+learner's defaults: 100 s episodes, normalised flat observations; ``--reward`` picks the reward option) through
+the package's Stable-Baselines3 adapter (:func:`immunav.framework.envs.make_sb3_vec`), with ``MlpPolicy`` and
+SB3's default PPO hyperparameters: the script sets only the seed, the device (CPU) and torch's threads. ``--via
+supersuit`` trains several robots of one arena through SuperSuit (``finished="keep"``) instead (not resumable).
 
 Seeds: training arenas come from seeds ``1000 + 1000·seed`` onwards (one stream per sub-env), never from the
 evaluation seeds. ``--eval-seeds N`` plays the exported policy as the ``policy`` arbiter (``immunav run``'s
@@ -26,104 +27,32 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import math
 import sys
 import time
 from importlib import metadata as md
 from typing import Any
 
-import numpy as np
-import torch
-from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.utils import set_random_seed
-from stable_baselines3.common.vec_env import VecEnv
-
-from immunav.agents.policy import MlpPolicy, PolicyArbiter, PolicyConfig
-from immunav.framework import SimConfig, run_episode, scenarios
+from immunav.agents.policy.ppo import TRAIN_SEED_BASE, PPORun, PPOSettings, make_counter, train_ppo
+from immunav.agents.policy.train_method import judge, wilson
 from immunav.framework.batch import git_commit
-from immunav.framework.envs import RL_DEFAULTS, env_id, make_sb3_vec, parallel_env
+from immunav.framework.envs import RL_DEFAULTS, env_id, parallel_env
 from immunav.framework.envs.sb3 import SB3VecEnv as GymVecEnv
 
-__all__ = ["run", "evaluate", "wilson", "GymVecEnv", "EpisodeCounter"]
+__all__ = ["run", "evaluate", "wilson", "GymVecEnv"]  # and EpisodeCounter, made on first use
 
 log = logging.getLogger("train_ppo")
-TRAIN_SEED_BASE = 1000  # training arenas: seeds >= 1000; evaluation: 0 .. N-1
 
 
-class EpisodeCounter(BaseCallback):
-    """Counts the episodes that end, by passing or by truncation, and keeps the passes per rollout (the curve)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.passed = self.truncated = 0
-        self._roll_passed = self._roll_ended = 0
-        self.curve: list[dict[str, int]] = []
-
-    def _on_step(self) -> bool:
-        for done, info in zip(self.locals["dones"], self.locals["infos"]):
-            if done:
-                self._roll_ended += 1
-                if info.get("passed"):
-                    self.passed += 1
-                    self._roll_passed += 1
-                else:
-                    self.truncated += 1
-        return True
-
-    def _on_rollout_end(self) -> None:
-        point = {"frames": int(self.num_timesteps), "passed": self._roll_passed, "ended": self._roll_ended}
-        self.curve.append(point)
-        log.info("frames %d: %d of %d episodes passed", point["frames"], point["passed"], point["ended"])
-        self._roll_passed = self._roll_ended = 0
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of k successes in n trials (95 % for z = 1.96)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+def __getattr__(name: str) -> Any:
+    if name == "EpisodeCounter":  # the method's callback (importing it imports Stable-Baselines3)
+        return type(make_counter())
+    raise AttributeError(name)
 
 
 def evaluate(model_path: str, scenario: str = "one-door-v0", seeds: int = 100, motion: str | None = None) -> dict:
-    """The exported policy as the ``policy`` arbiter on seeds 0 … seeds−1 of ``scenario`` as shipped."""
-    cfg = SimConfig() if motion is None else SimConfig(world=SimConfig().world.__class__(motion=motion))  # type: ignore[arg-type]
-    scen = scenarios().create(scenario)
-    arb = PolicyArbiter(PolicyConfig(model=model_path))
-    passed, times, collisions = 0, [], []
-    for seed in range(seeds):
-        m = run_episode(scen, arb, seed, cfg).metrics
-        passed += bool(m.passed)
-        collisions.append(m.collisions)
-        if m.passed:
-            times.append(m.time_s)
-    lo, hi = wilson(passed, seeds)
-    return {
-        "eval_seeds": f"0-{seeds - 1}",
-        "success_rate": passed / seeds,
-        "success_ci95": [round(lo, 3), round(hi, 3)],
-        "mean_time_s": round(float(np.mean(times)), 2) if times else None,
-        "collisions_per_episode": round(float(np.mean(collisions)), 3),
-    }
-
-
-def _venv(via: str, scenario: str, envs: int, robots: int, seed: int, kwargs: dict[str, Any]) -> VecEnv:
-    first = TRAIN_SEED_BASE + 1000 * seed
-    if via == "gym":
-        return make_sb3_vec(env_id(scenario, "RL"), envs, seed=first, **kwargs)
-    if via == "supersuit":
-        import supersuit as ss
-
-        penv = parallel_env(scenario, n_robots=robots, finished="keep", **{**RL_DEFAULTS, **kwargs})
-        vec = ss.pettingzoo_env_to_vec_env_v1(penv)
-        venv = ss.concat_vec_envs_v1(vec, envs, num_cpus=0, base_class="stable_baselines3")
-        venv.venv.reset(seed=first)  # seeds every arena; SB3's own resets continue each one's seeded stream
-        penv.close()
-        return venv
-    raise ValueError(f"via must be 'gym' or 'supersuit', got {via!r}")
+    """The exported policy as the ``policy`` arbiter on seeds 0 … seeds−1 of ``scenario`` as shipped (the held-out
+    judgement of ``immunav train --method ppo``)."""
+    return judge(model_path, scenario, seeds, motion)
 
 
 def run(
@@ -144,70 +73,109 @@ def run(
     env_options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train PPO for ``steps`` agent steps on ``scenario``'s RL id; save to ``out`` (SB3 ``.zip``) and
-    ``export`` (``.npz`` for ``policy-v0``). ``env_options`` override the RL id's defaults."""
+    ``export`` (``.npz`` for ``policy-v0``). ``env_options`` override the RL id's defaults. ``via="gym"`` is
+    ``immunav train --method ppo`` (:func:`immunav.agents.policy.ppo.train_ppo`) with these settings."""
+    if via == "supersuit":
+        return _run_supersuit(steps, scenario, reward, envs, robots, seed, max_cycles, motion, ppo, out, export,
+                              threads, env_options)  # fmt: skip
+    if via != "gym":
+        raise ValueError(f"via must be 'gym' or 'supersuit', got {via!r}")
+    settings = PPOSettings(
+        scenario=scenario,
+        reward=reward,
+        steps=steps,
+        envs=envs,
+        seed=seed,
+        max_cycles=max_cycles,
+        motion=motion,
+        ppo=dict(ppo or {}),
+        env_options=dict(env_options or {}),
+        threads=threads,
+    )
+    trained = train_ppo(settings)
+    result = dict(trained.result)
+    _save(trained, result, out, export)
+    return result
+
+
+def _save(trained: PPORun, result: dict[str, Any], out: str | None, export: str | None) -> None:
+    if out:
+        trained.model.save(out)
+        result["out"] = out
+    if export:
+        trained.export(export, training={k: v for k, v in result.items() if k not in ("out", "curve")})
+        result["export"] = export
+
+
+def _run_supersuit(
+    steps: int,
+    scenario: str,
+    reward: str,
+    envs: int,
+    robots: int,
+    seed: int,
+    max_cycles: int | None,
+    motion: str | None,
+    ppo: dict[str, Any] | None,
+    out: str | None,
+    export: str | None,
+    threads: int,
+    env_options: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """Several robots of one arena, parameter-shared, through SuperSuit (``finished="keep"``)."""
+    import supersuit as ss
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.utils import set_random_seed
+
     torch.set_num_threads(threads)
     kwargs: dict[str, Any] = {"reward": reward, **(env_options or {})}
     if max_cycles is not None:
         kwargs["max_cycles"] = max_cycles
     if motion is not None:
         kwargs["motion"] = motion
-    venv = _venv(via, scenario, envs, robots, seed, kwargs)
+    first = TRAIN_SEED_BASE + 1000 * seed
+    penv = parallel_env(scenario, n_robots=robots, finished="keep", **{**RL_DEFAULTS, **kwargs})
+    venv = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(penv), envs, num_cpus=0, base_class="stable_baselines3"
+    )
+    venv.venv.reset(seed=first)  # seeds every arena; SB3's own resets continue each one's seeded stream
+    penv.close()
+    params = {"verbose": 0, "device": "cpu", **(ppo or {})}
+    set_random_seed(seed)  # SuperSuit's ConcatVecEnv has no seed(), which PPO(seed=...) calls: seed torch here
     keys = list(getattr(venv.observation_space, "spaces", {}))
-    params = {"verbose": 0, "seed": seed, "device": "cpu", **(ppo or {})}
-    if via == "supersuit":  # SuperSuit's ConcatVecEnv has no seed(), which PPO(seed=...) calls: seed torch here
-        set_random_seed(params.pop("seed"))
     model = PPO("MultiInputPolicy" if keys else "MlpPolicy", venv, **params)
-    params["seed"] = seed
-    counter = EpisodeCounter()
+    counter = make_counter()
     code = git_commit()  # the tree trained from, read before a long run lets it change
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=counter)
     wall = time.perf_counter() - t0
     probe = parallel_env(scenario, n_robots=1, **{**RL_DEFAULTS, **kwargs})  # what the policy sees
     result = {
-        "via": via,
+        "via": "supersuit",
         "scenario": scenario,
         "env_id": env_id(scenario, "RL"),
         "env_options": {k: v for k, v in {**RL_DEFAULTS, **kwargs}.items() if k != "motion"},
         "steps": int(model.num_timesteps),
         "envs": envs,
-        "robots_per_arena": robots if via == "supersuit" else 1,
+        "robots_per_arena": robots,
         "seed": seed,
-        "train_seeds_from": TRAIN_SEED_BASE + 1000 * seed,
+        "train_seeds_from": first,
         "episodes_passed": counter.passed,
         "episodes_truncated": counter.truncated,
         "simulated_robot_s": round(model.num_timesteps * probe.sim.config.world.control_dt * probe.action_repeat, 1),
         "wall_s": round(wall, 1),
-        "ppo": {k: v for k, v in params.items() if k not in ("verbose", "device")},
+        "ppo": {"seed": seed, **(ppo or {})},
         "curve": counter.curve,
         "code": code,
         "versions": {name: md.version(name) for name in ("immunav", "stable_baselines3", "torch", "gymnasium")},
     }
-    if out:
-        model.save(out)
-        result["out"] = out
-    if export:
-        _export(model, probe, export, {k: v for k, v in result.items() if k not in ("out", "curve")})
-        result["export"] = export
     probe.close()
+    trained = PPORun(model, result, PPOSettings(scenario=scenario, reward=reward, steps=steps, envs=envs, seed=seed,
+                                                max_cycles=max_cycles, motion=motion, env_options=dict(env_options or {})))  # fmt: skip
+    _save(trained, result, out, export)
     venv.close()
     return result
-
-
-def _export(model: PPO, probe: Any, path: str, training: dict[str, Any]) -> None:
-    """The actor as a ``policy-v0`` file, with what it saw in training (observation, decision period)."""
-    enc = probe.encoder
-    MlpPolicy.from_sb3(
-        model,
-        obs_type=enc.obs_type,
-        action_mask=enc.action_mask,
-        normalize_obs=enc.normalize,
-        action_repeat=probe.action_repeat,
-        n_laser=enc.n_laser,
-        n_sonar=enc.n_sonar,
-        behaviour_set=probe.sim.config.behaviour_set,
-        training=training,
-    ).save(path)
 
 
 def plot_curve(curve: list[dict[str, int]], path: str, title: str) -> None:

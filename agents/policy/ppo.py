@@ -273,7 +273,8 @@ def train_ppo(
     torch.set_num_threads(settings.threads)
     s = settings
     venv = _recorder(make_sb3_vec(env_id(s.scenario, "RL"), s.envs, **s.env_kwargs()), holdout_below)
-    model = PPO("MlpPolicy", venv, verbose=0, seed=s.seed, device="cpu", **s.ppo)
+    kind = "MultiInputPolicy" if hasattr(venv.observation_space, "spaces") else "MlpPolicy"  # obs_type="dict"
+    model = PPO(kind, venv, verbose=0, seed=s.seed, device="cpu", **s.ppo)
     venv.seed(s.first_seed)  # PPO(seed=) seeds the sub-envs with `seed` itself: the arenas must stay >= 1000
     EpisodeCounter, Checkpoints = _callbacks()
     counter = EpisodeCounter()
@@ -389,7 +390,7 @@ def _snapshot(model: Any, venv: Any, counter: Any, s: PPOSettings, extra: dict[s
     kind, mt, pos, has_gauss, gauss = np.random.get_state()
     arrays["rng/torch"] = torch.get_rng_state().numpy()
     arrays["rng/numpy"] = np.asarray(mt, np.uint32)
-    arrays["last_obs"] = np.asarray(model._last_obs)
+    arrays.update({f"last_obs/{k}": v for k, v in _obs_parts(model._last_obs).items()})
     py = random.getstate()
     meta = {
         "format": STATE_FORMAT,
@@ -448,7 +449,8 @@ def _restore(model: Any, venv: Any, counter: Any, s: PPOSettings, st: dict[str, 
     try:
         _restore_tensors(model, arrays)
         _restore_rngs(model, meta, arrays)
-        obs = _rebuild_envs(venv, meta["envs"], arrays["last_obs"])
+        saved = {k.removeprefix("last_obs/"): v for k, v in arrays.items() if k.startswith("last_obs/")}
+        obs = _rebuild_envs(venv, meta["envs"], saved)
         n = int(meta["num_timesteps"])
         if not 0 < n < s.steps + 2 * s.envs * model.n_steps:
             raise ValueError(f"num_timesteps {n} does not fit a budget of {s.steps}")
@@ -519,7 +521,17 @@ def _restore_rngs(model: Any, meta: dict[str, Any], arrays: dict[str, np.ndarray
     model.action_space.np_random.bit_generator.state = meta["action_space_rng"]
 
 
-def _rebuild_envs(venv: Any, envs: list[dict[str, Any]], last_obs: np.ndarray) -> np.ndarray:
+def _obs_parts(obs: Any, prefix: str = "") -> dict[str, np.ndarray]:
+    """A batched observation (an array, or a dict of them for ``obs_type="dict"``) as named arrays."""
+    if not isinstance(obs, dict):
+        return {prefix or "obs": np.asarray(obs)}
+    out: dict[str, np.ndarray] = {}
+    for k, v in obs.items():
+        out.update(_obs_parts(v, f"{prefix}{k}/"))
+    return {k.rstrip("/"): v for k, v in out.items()}
+
+
+def _rebuild_envs(venv: Any, envs: list[dict[str, Any]], last_obs: dict[str, np.ndarray]) -> Any:
     """Each sub-env replayed to where the checkpoint left it; its observation must be the one saved."""
     if not isinstance(envs, list) or len(envs) != venv.num_envs:
         raise ValueError(
@@ -538,7 +550,8 @@ def _rebuild_envs(venv: Any, envs: list[dict[str, Any]], last_obs: np.ndarray) -
         obs.append(venv.vec.replay(k, seed, e["stream"], acts))
         venv.episodes[k] = {"seed": seed, "stream": e["stream"]}
         venv.actions[k] = list(acts)
-    out = np.stack(obs)
-    if out.shape != last_obs.shape or not np.array_equal(out, last_obs):
+    out = venv.vec._batch_obs(obs)
+    rebuilt = _obs_parts(out)
+    if set(rebuilt) != set(last_obs) or not all(np.array_equal(rebuilt[k], last_obs[k]) for k in rebuilt):
         raise ValueError("the rebuilt sub-envs do not reach the saved observations (another immunav version?)")
     return out

@@ -43,10 +43,7 @@ _SETTING_OPTIONS = {
 }
 OPTIONS = {
     **_SETTING_OPTIONS,
-    **{
-        k: f"SB3 PPO's {k} ({'whole number' if t is int else 'number'} {lo:g}..{hi:g})"
-        for k, (t, lo, hi) in PPO_OPTIONS.items()
-    },
+    **{k: f"SB3 PPO's {k} ({describe_range(k)})" for k in PPO_OPTIONS},
     "judge_time_limit": "the held-out episodes' time limit, s (default: the scenario's)",
 }
 
