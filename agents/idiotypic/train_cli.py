@@ -482,10 +482,12 @@ METHOD = TrainMethod(
 def __getattr__(name: str) -> Any:
     """``COMMAND``: deprecated, ``train`` is the framework's command now and this module a method of it."""
     if name == "COMMAND":
-        from immunav.framework.cli.train import COMMAND as command
-        from immunav.framework.envs._deprecation import warn_once
+        import warnings
 
-        warn_once("train_cli.COMMAND", "immunav.agents.idiotypic.train_cli.COMMAND is deprecated: the train "
-                  "command is immunav.framework.cli.train.COMMAND; this module's METHOD is its --method cma")  # fmt: skip
+        from immunav.framework.cli.train import COMMAND as command
+
+        warnings.warn("immunav.agents.idiotypic.train_cli.COMMAND is deprecated: the train command is "
+                      "immunav.framework.cli.train.COMMAND; this module's METHOD is its --method cma",
+                      DeprecationWarning, stacklevel=2)  # fmt: skip
         return command
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from immunav.framework.errors import DataError, InputError
-from immunav.framework.validation import MAX_COUNT, MAX_SEED, atomic_write
+from immunav.framework.errors import DataError
+from immunav.framework.validation import MAX_COUNT, MAX_SEED, InputError, atomic_write
 
 __all__ = [
     "PPOSettings",
@@ -231,7 +231,8 @@ class PPORun:
         return net
 
     def policy(self, **meta: Any) -> Any:
-        from immunav.framework.envs import RL_DEFAULTS, parallel_env
+        from immunav.framework import parallel_env
+        from immunav.framework.envs import RL_DEFAULTS
 
         from .mlp import MlpPolicy
 
