@@ -33,7 +33,11 @@ def test_help_and_plugins_list_every_method_with_its_budget_unit(capsys):
     assert "--method {cma,ppo}" in out and "cma: candidate evaluations" in out and "ppo: simulated decisions" in out
     assert "n_steps" in out and "--popsize" in out  # ppo's --method-opt keys, cma's own flags
     assert main(["plugins"]) == 0
-    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.split("train methods (immunav train --method NAME):")[1].splitlines() if ln.strip()}
+    lines = {
+        ln.split()[0]: ln
+        for ln in capsys.readouterr().out.split("train methods (immunav train --method NAME):")[1].splitlines()
+        if ln.strip()
+    }
     assert "built in" in lines["cma"] and "Stable-Baselines3" in lines["ppo"]
 
 
@@ -91,8 +95,6 @@ def _interrupt_after(module, monkeypatch, first: int | None, seen: list | None =
     monkeypatch.setattr(module, "_progress", progress)
 
 
-
-
 @pytest.fixture
 def sb3():
     return pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed (the rl extra)")
@@ -110,7 +112,9 @@ def test_a_tiny_ppo_run_writes_a_policy_with_provenance_that_plays(sb3, tmp_path
     assert prov["method"] == "ppo" and prov["settings"]["steps"] == 256 and "immunav train" in prov["command"]
     assert prov["holdout"]["success_rate"] == rep["holdout"]["success_rate"] and prov["budget_unit"]
     assert prov["train_episodes_on_seeds_0_999"] == 0 and len(prov["history"]) == 4
-    res = run_episode(scenarios().create("one-door-v0"), arb, 0, SimConfig(world=WorldConfig(motion="kinematic"), time_limit=10.0))
+    res = run_episode(
+        scenarios().create("one-door-v0"), arb, 0, SimConfig(world=WorldConfig(motion="kinematic"), time_limit=10.0)
+    )
     assert 0 < res.metrics.time_s <= 10.0
 
 
@@ -151,7 +155,8 @@ def test_resuming_with_other_settings_or_a_damaged_state_is_refused(sb3, tmp_pat
         arrays = {k: f[k] for k in f.files}
     meta = json.loads(str(arrays["meta"]))
     meta["envs"][0]["actions"].append(99)  # not a behaviour
-    np.savez(open(state, "wb"), **{**arrays, "meta": np.array(json.dumps(meta))})
+    with open(state, "wb") as fh:
+        np.savez(fh, **{**arrays, "meta": np.array(json.dumps(meta))})
     assert main([*argv, "--resume"]) == 2
     assert "an action is not a behaviour" in capsys.readouterr().err
 
@@ -173,14 +178,18 @@ def test_a_distribution_adds_a_train_method_that_is_listed_and_runs(tmp_path, ca
         group.add_argument("--scaled-steps", type=int, default=1)
 
     mod = types.ModuleType("fake_train_method")
-    mod.METHOD = train_command.TrainMethod("scaled", "scale the hand mapping", "nothing", "a mapping", configure, handler)
+    mod.METHOD = train_command.TrainMethod(
+        "scaled", "scale the hand mapping", "nothing", "a mapping", configure, handler
+    )
     monkeypatch.setitem(sys.modules, "fake_train_method", mod)
     dist = FakeDistribution("scaler", {"scaled": "fake_train_method:METHOD"}, version="0.3", group=train_command.GROUP)
     real = train_command.metadata.entry_points
     monkeypatch.setattr(
         train_command.metadata,
         "entry_points",
-        lambda group=None, **kw: list(real(group=group)) + (list(eps(dist, group=group)) if group == train_command.GROUP else []),
+        lambda group=None, **kw: (
+            list(real(group=group)) + (list(eps(dist, group=group)) if group == train_command.GROUP else [])
+        ),
     )
     assert main(["train", "--help"]) == 0
     assert "--method {cma,ppo,scaled}" in capsys.readouterr().out

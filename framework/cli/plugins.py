@@ -36,4 +36,6 @@ def _plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-COMMAND = Command("plugins", "list arbiters, scenarios, commands and training methods with their origin", lambda ap: None, _plugins)
+COMMAND = Command(
+    "plugins", "list arbiters, scenarios, commands and training methods with their origin", lambda ap: None, _plugins
+)
