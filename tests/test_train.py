@@ -83,7 +83,9 @@ def test_a_tiny_run_improves_a_poor_mapping_and_writes_a_loadable_file(tmp_path,
     assert len(rep["history"]) == 2 and rep["holdout"]["one-door-v0"]["optimised"]["runs"] == 2
     m = Mapping.load(out)
     assert m.provenance["best_fitness"] == rep["best_fitness"] and m.provenance["settings"]["init"] == "naive"
-    assert "immunav train" in m.provenance["command"]
+    assert "immunav train" in m.provenance["command"] and m.provenance["method"] == "cma"
+    judged = m.provenance["holdout"]  # the held-out judgement, printed and kept with the mapping
+    assert judged["seeds"] == "0-1" and judged["scenarios"] == rep["holdout"]
     arb = arbiters().create("idiotypic", {"mapping": str(out)})  # what run, bench and compare.py load
     np.testing.assert_allclose(arb.mapping.paratope, m.paratope)
     for name in ("learning_curve.png", "learning_curve.csv", "holdout.png", "holdout.csv"):
