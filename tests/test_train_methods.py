@@ -205,3 +205,26 @@ def test_a_distribution_adds_a_train_method_that_is_listed_and_runs(tmp_path, ca
     assert arbiters().create("idiotypic", {"mapping": str(out)}).mapping.paratope.shape == m.paratope.shape
     assert main(["train", "--method", "cma", "--out", str(tmp_path / "x.json"), "--scaled-steps", "2"]) == 2
     assert "--scaled-steps is an option of --method scaled" in capsys.readouterr().err
+
+
+def test_a_cma_run_stopped_and_resumed_gives_the_same_mapping(tmp_path, monkeypatch):
+    """The fast twin of test_train.py's kill -9 test (slow): stopped as by Ctrl-C after its first generation."""
+    from test_train import TINY
+
+    from immunav.agents.idiotypic import Mapping, train_cli
+
+    ref, out = tmp_path / "ref.json", tmp_path / "out.json"
+    argv = ["train", "--init", "naive", "--generations", "2", "--holdout-seeds", "0", "--workers", "1", *TINY]
+    assert main([*argv, "--out", str(ref)]) == 0
+    with monkeypatch.context() as m:
+        _interrupt_after(train_cli, m, 1)
+        assert main([*argv, "--out", str(out)]) == 130
+    assert (tmp_path / "out.json.state").is_file() and not out.exists()
+    seen: list[int] = []
+    with monkeypatch.context() as m:
+        _interrupt_after(train_cli, m, None, seen)
+        assert main([*argv, "--out", str(out), "--resume"]) == 0
+    assert seen == [2]  # only the second generation was run again
+    a, b = Mapping.load(ref), Mapping.load(out)
+    np.testing.assert_array_equal(a.paratope, b.paratope)
+    assert a.provenance["history"] == b.provenance["history"] and a.provenance["method"] == "cma"
