@@ -228,3 +228,19 @@ def test_a_cma_run_stopped_and_resumed_gives_the_same_mapping(tmp_path, monkeypa
     a, b = Mapping.load(ref), Mapping.load(out)
     np.testing.assert_array_equal(a.paratope, b.paratope)
     assert a.provenance["history"] == b.provenance["history"] and a.provenance["method"] == "cma"
+
+
+def test_the_example_script_trains_the_same_model_as_the_method(sb3, tmp_path):
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+    spec = importlib.util.spec_from_file_location("train_ppo_example", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    short = {"n_steps": 32, "batch_size": 32, "n_epochs": 2}
+    res = example.run(256, max_cycles=40, motion="kinematic", ppo=short, seed=1, export=str(tmp_path / "ex.npz"))
+    assert res["train_seeds_from"] == 2000 and res["train_episodes_on_seeds_0_999"] == 0
+    argv = ["train", *PPO_TINY, "--seed", "1", "--holdout-seeds", "0", "--out", str(tmp_path / "cli.npz")]
+    assert main(argv) == 0
+    for a, b in zip(_weights(tmp_path / "ex.npz"), _weights(tmp_path / "cli.npz"), strict=True):
+        np.testing.assert_array_equal(a, b)
