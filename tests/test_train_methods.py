@@ -49,6 +49,7 @@ def test_help_and_plugins_list_every_method_with_its_budget_unit(capsys):
         (["--method", "ppo", "--method-opt", "n_steps=1"], "n_steps must be a whole number 2..1048576"),
         (["--method", "ppo", "--method-opt", "scenario=moon-v0"], "unknown scenario 'moon-v0'"),
         (["--method", "ppo", "--budget", "0"], "--budget: must be between 1 and 10000000000"),
+        (["--method", "ppo", "--seed", str(2**32)], "seed must be a whole number 0..4294967295 for PPO"),
         (["--method", "cma", "--method-opt", "a=1"], "--method cma takes no --method-opt"),
         (["--method", "sgd"], "invalid choice: 'sgd'"),
     ],

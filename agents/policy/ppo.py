@@ -107,10 +107,9 @@ class PPOSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise InputError(f"{name} must be a whole number {lo}..{hi}, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}")
-        if self.first_seed + self.envs > MAX_SEED:
-            raise InputError(f"seed {self.seed} puts the training arenas beyond the largest seed, {MAX_SEED}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            # SB3 seeds NumPy's global generator with it (np.random.seed), which takes seeds below 2**32
+            raise InputError(f"seed must be a whole number 0..{2**32 - 1} for PPO, got {self.seed!r}")
         if self.max_cycles is not None and not (isinstance(self.max_cycles, int) and 1 <= self.max_cycles <= MAX_COUNT):
             raise InputError(f"max_cycles must be a whole number 1..{MAX_COUNT} or None, got {self.max_cycles!r}")
         if self.motion not in (None, "dynamic", "kinematic"):
