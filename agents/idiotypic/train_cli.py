@@ -8,7 +8,7 @@
 
 A training method of the idiotypic plugin (:data:`METHOD`), declared under the ``immunav.train_methods`` entry
 points in the distribution's ``pyproject.toml``: the framework's ``train`` command finds it there and knows
-nothing else of it. ``--budget`` counts candidate evaluations (each one runs every training seed).
+nothing else of it. ``--budget`` counts candidate evaluations (each runs the generation's training seeds).
 """
 
 from __future__ import annotations
@@ -472,7 +472,7 @@ def _holdout_figure(path: Path, holdout: dict[str, Any]) -> None:
 METHOD = TrainMethod(
     "cma",
     "CMA-ES of the idiotypic network's mapping, judged on held-out runs",
-    budget_unit="candidate evaluations (each runs every training seed; or --generations)",
+    budget_unit="candidate evaluations (each runs the generation's training seeds; or --generations)",
     output="an idiotypic mapping (JSON; immunav run --arbiter idiotypic --arbiter-opt mapping=FILE)",
     configure=_configure,
     handler=_train,
