@@ -19,7 +19,8 @@ from immunav.framework import Arbiter, Observation
 def task(item: tuple[str, int]) -> int:
     """``("ok", v)`` -> 2 v after 0.2 s; ``die``/``kill``: the worker exits / is SIGKILLed; ``hang``: sleeps
     for ever (Python can stop it); ``hard``: sleeps with SIGALRM blocked (only killing the worker stops it);
-    ``raise``: ValueError."""
+    ``spin``/``hardspin``: computes for ever, the same two ways (SIGALRM and SIGPROF blocked); ``raise``:
+    ValueError."""
     kind, v = item
     if kind == "die":
         os._exit(3)
@@ -31,6 +32,13 @@ def task(item: tuple[str, int]) -> int:
     if kind == "hard":
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
         time.sleep(3600)
+    if kind == "spin":
+        while True:
+            pass
+    if kind == "hardspin":
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM, signal.SIGPROF})
+        while True:
+            pass
     if kind == "raise":
         raise ValueError(f"bad {v}")
     time.sleep(0.2)
@@ -39,7 +47,7 @@ def task(item: tuple[str, int]) -> int:
 
 @dataclass(frozen=True)
 class FaultConfig:
-    """``mode``: ok, die (the process exits), hang (sleeps for ever), raise; ``after_s``: simulated seconds of
+    """``mode``: ok, die (the process exits), hang (computes for ever), sleep (sleeps for ever), raise; ``after_s``: simulated seconds of
     normal driving before the fault."""
 
     mode: str = "ok"
@@ -56,7 +64,10 @@ class FaultArbiter(Arbiter):
         if obs.time >= self.config.after_s:
             if self.config.mode == "die":
                 os._exit(3)
-            if self.config.mode == "hang":
+            if self.config.mode == "hang":  # a run stuck computing, as a hung run is
+                while True:
+                    pass
+            if self.config.mode == "sleep":  # a run stuck waiting
                 while True:
                     time.sleep(0.1)
             if self.config.mode == "raise":

@@ -44,18 +44,34 @@ def test_a_task_that_kills_its_worker_fails_alone_and_the_others_are_done():
     assert "worker process died (killed by SIGKILL)" in outs[("kill", 91)].error
 
 
-def test_a_task_over_its_timeout_fails_and_the_others_are_done():
-    items = [("hang", 1), ("ok", 2), ("hard", 3), ("ok", 4), ("raise", 5), ("ok", 6)]
+def test_a_task_over_its_cpu_time_limit_fails_and_the_others_are_done():
+    items = [("spin", 1), ("ok", 2), ("hardspin", 3), ("ok", 4), ("raise", 5), ("ok", 6)]
     ex = ProcessExecutor(2)
-    ex.grace_s = 1.0  # the parent kills the worker of a task that ignores SIGALRM this long after its limit
+    ex.grace_s = 1.0  # the parent kills the worker of a task that ignores SIGPROF this long after its limit
+    ex.wall_factor = 100.0  # only the CPU-time limit can end these, however busy the machine
     t0 = time.monotonic()
     with ex:
         outs = {o.item: o for o in ex.imap_unordered(faults.task, items, timeout=1.5)}
     assert {i: o.value for i, o in outs.items() if o.ok} == {("ok", 2): 4, ("ok", 4): 8, ("ok", 6): 12}
-    assert outs[("hang", 1)].error.startswith("timed out: still running after 1.5 s")
-    assert "it did not stop: its worker was killed" in outs[("hard", 3)].error
+    assert outs[("spin", 1)].error == "timed out: used 1.5 s of CPU time (the run's limit)"
+    assert outs[("hardspin", 3)].error.startswith("timed out: used 1.5 s of CPU time")
+    assert outs[("hardspin", 3)].error.endswith("it did not stop: its worker was killed")
     assert outs[("raise", 5)].error == "ValueError: bad 5"
     assert time.monotonic() - t0 < 300  # it ends (no hang); how fast is not the point on a busy machine
+
+
+def test_a_task_waiting_without_computing_is_stopped_by_the_wall_clock_backstop():
+    items = [("hang", 1), ("ok", 2), ("hard", 3), ("ok", 4)]
+    ex = ProcessExecutor(2)
+    ex.grace_s = 1.0
+    ex.wall_factor = 4.0  # 4 x the 0.5 s limit of wall clock, for a task that uses none of its CPU time
+    with ex:
+        outs = {o.item: o for o in ex.imap_unordered(faults.task, items, timeout=0.5)}
+    assert {i: o.value for i, o in outs.items() if o.ok} == {("ok", 2): 4, ("ok", 4): 8}
+    for item in (("hang", 1), ("hard", 3)):
+        assert outs[item].error.startswith("timed out: still running after 2 s of wall-clock time (4 times")
+        assert "which it had not used" in outs[item].error
+    assert outs[("hard", 3)].error.endswith("its worker was killed")  # it blocks SIGALRM: only the parent stops it
 
 
 def test_spawning_importing_and_a_busy_machine_never_count_against_a_task():

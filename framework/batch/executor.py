@@ -13,12 +13,16 @@ What a task cannot take down (``docs/batch.md``):
   breaks as a whole when one worker dies and fails every task in flight; the pool is rebuilt, the tasks that were
   queued go again, and the few that may have been running are each re-run *alone*: one that kills its worker
   alone is the culprit (``worker process died …``), the others succeed. Ray does this itself.
-- **A task that overruns** its wall-clock ``timeout`` is stopped inside its worker by ``SIGALRM`` (the worker
-  lives on) and fails with ``timed out …``; one stuck where Python signals cannot reach it is stopped from the
-  parent ``grace_s`` (10) seconds later by killing its worker (process pool) or ``ray.cancel(force=True)``.
-  A local worker tells the parent when it starts each task, and the limit counts from there: the time a worker
-  takes to spawn and import, or to get a CPU on a busy machine, never counts against a task (with Ray, the
-  parent takes the oldest tasks in flight to be running since it saw them so).
+- **A task that overruns** its ``timeout``, in seconds of its worker's *CPU time*, is stopped inside its
+  worker by ``SIGPROF`` (the worker lives on) and fails with ``timed out …``. CPU time, not wall-clock time: a
+  task on a machine busy with other work gets less of a CPU and takes longer, but uses no more CPU, so load never
+  fails an innocent task, while a task that computes for ever does reach its limit. A task that waits without
+  computing (a deadlock, a read that never returns) is stopped by a wall-clock backstop of ``wall_factor`` (10)
+  times the limit (``SIGALRM``). One stuck where Python signals cannot reach it (in C code) is stopped from the
+  parent ``grace_s`` (10) seconds later by killing its worker: a local worker tells the parent when it starts
+  each task, its process id and its CPU time then, and the parent reads the worker's CPU time from ``/proc``
+  (Linux; elsewhere, and with Ray, whose tasks ``ray.cancel(force=True)`` stops, the wall-clock backstop only).
+  The time a worker takes to spawn and import, or to get a CPU, never counts against a task.
 - **The parent's death**: a local worker sets ``PR_SET_PDEATHSIG`` (Linux, through ``ctypes``) in its
   initializer, so the kernel kills it with SIGKILL the moment the parent dies, even if it is stuck in C code
   holding the GIL (where a watchdog thread could never run). Where ``prctl`` is missing, and with
@@ -73,6 +77,8 @@ Timeout = float | Callable[[Any], float | None] | None
 
 _POLL_S = 0.5  # how often the parent looks at the clock while it waits
 _GRACE_S = 10.0  # after a task's timeout, how long its worker has to stop it before the parent kills the worker
+WALL_FACTOR = 10.0  # a task that is not computing is stopped after this times its (CPU-time) limit of wall clock
+_CLK_TCK = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 _PR_SET_PDEATHSIG = 1
 
 
@@ -108,31 +114,64 @@ def default_workers() -> int:
 
 # ---------------------------------------------------------------------------------------------- in the worker
 def _on_alarm(signum: int, frame: object) -> None:
-    raise TaskTimeout()
+    raise TaskTimeout(signum)
 
 
 _STARTS: Any = None  # in a worker: the queue on which it tells the parent when each task starts
 
 
-def _call(fn: Callable[[Any], Any], limit: float | None, item: Any, token: int | None = None) -> Any:
-    """Run ``fn(item)`` in a worker, stopped by ``SIGALRM`` after ``limit`` seconds (then every second).
+def _call(
+    fn: Callable[[Any], Any], limit: float | None, item: Any, token: int | None = None, wall_factor: float = WALL_FACTOR
+) -> Any:
+    """Run ``fn(item)`` in a worker, stopped by ``SIGPROF`` after ``limit`` seconds of the worker's CPU time, or
+    by ``SIGALRM`` after ``wall_factor × limit`` seconds of wall clock (then every second).
 
-    First it tells the parent (``token``, the time now) on the worker's start queue: the parent counts a task's
-    limit from there, so the time a worker takes to spawn and import, or waits for a CPU, never counts."""
+    First it tells the parent (``token``, the time now, its process id, its CPU time now) on the worker's start
+    queue: the parent counts a task's limit from there, so the time a worker takes to spawn and import, or waits
+    for a CPU, never counts."""
     if token is not None and _STARTS is not None:
-        with contextlib.suppress(Exception):
-            _STARTS.put((token, time.monotonic()))  # CLOCK_MONOTONIC: one clock for every process of the machine
+        with contextlib.suppress(Exception):  # CLOCK_MONOTONIC: one clock for every process of the machine
+            _STARTS.put((token, time.monotonic(), os.getpid(), _own_cpu_s()))
     if limit is None or threading.current_thread() is not threading.main_thread():
         return fn(item)
-    previous = signal.signal(signal.SIGALRM, _on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, limit, 1.0)
+    previous = {sig: signal.signal(sig, _on_alarm) for sig in (signal.SIGPROF, signal.SIGALRM)}
+    signal.setitimer(signal.ITIMER_PROF, limit, 1.0)
+    signal.setitimer(signal.ITIMER_REAL, wall_factor * limit, 1.0)
     try:
         return fn(item)
-    except TaskTimeout:
-        raise TaskTimeout(f"timed out: still running after {limit:g} s of wall-clock time (the run's limit)") from None
+    except TaskTimeout as exc:
+        raise TaskTimeout(_timeout_text(limit, wall_factor, exc.args[:1] == (signal.SIGALRM,))) from None
     finally:
+        signal.setitimer(signal.ITIMER_PROF, 0)
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _timeout_text(limit: float, wall_factor: float, waiting: bool, killed: bool = False) -> str:
+    end = ", and it did not stop: its worker was killed" if killed else ""
+    if waiting:
+        return (
+            f"timed out: still running after {wall_factor * limit:g} s of wall-clock time ({wall_factor:g} times "
+            f"the run's limit of {limit:g} s of CPU time, which it had not used: waiting, or starved of a CPU){end}"
+        )
+    return f"timed out: used {limit:g} s of CPU time (the run's limit){end}"
+
+
+def _own_cpu_s() -> float:
+    """This process's CPU time, user and system, as ``/proc/PID/stat`` counts it."""
+    t = os.times()
+    return t.user + t.system
+
+
+def _cpu_s(pid: int) -> float | None:
+    """Process ``pid``'s CPU time in seconds (user + system, from ``/proc``), or None where it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            fields = fh.read().decode("ascii", "replace").rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / _CLK_TCK  # utime, stime: fields 14 and 15 of stat(5)
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def _die_with_parent(parent: int) -> None:
@@ -211,6 +250,8 @@ class _Flight:
     alone: bool = False  # re-run alone after a broken pool: its worker's death is its own
     started: float | None = None
     token: int = 0  # what its worker reports its start with
+    pid: int | None = None  # the worker running it, and that worker's CPU time when it started (as reported)
+    cpu0: float | None = None
 
 
 @dataclass
@@ -228,12 +269,13 @@ class Executor(ABC):
     name = "?"
     workers = 1
     grace_s = _GRACE_S  # after a task's timeout, how long it has to stop before its worker is killed
+    wall_factor = WALL_FACTOR  # a task not computing is stopped after this times its limit of wall clock
     #: Whether the workers report when each task starts (:meth:`_reported_starts`); if not, the parent takes
     #: the oldest tasks in flight to be running since it first saw them so (an estimate).
     reports_starts = False
 
-    def _reported_starts(self) -> list[tuple[int, float]]:
-        """(token, start time) of the tasks that have started since last asked."""
+    def _reported_starts(self) -> list[tuple[Any, ...]]:
+        """(token, start time, worker pid, worker CPU time) of the tasks that have started since last asked."""
         return []
 
     def imap_unordered(
@@ -241,7 +283,8 @@ class Executor(ABC):
     ) -> Iterator[Outcome[T]]:
         """Yield one :class:`Outcome` per item as each finishes, with at most ``2 × workers`` in flight.
 
-        ``timeout``: wall-clock seconds a task may run (a number, or a function of the item; None: no limit).
+        ``timeout``: seconds of CPU time a task may use (a number, or a function of the item; None: no limit);
+        one that is not computing is stopped after :attr:`wall_factor` times that of wall clock.
         Closing the iterator early cancels the rest.
         """
         limit_of = timeout if callable(timeout) else (lambda _item: timeout)
@@ -275,10 +318,12 @@ class Executor(ABC):
         """When the tasks in flight started: as their workers reported it, or else estimated (FIFO)."""
         if self.reports_starts:
             by_token = {f.token: f for f in pending.values()}
-            for token, t in self._reported_starts():
+            for token, t, *worker in self._reported_starts():
                 flight = by_token.get(token)
                 if flight is not None and flight.started is None:
                     flight.started = t
+                    if len(worker) == 2:
+                        flight.pid, flight.cpu0 = int(worker[0]), float(worker[1])
             return
         for flight in list(pending.values())[: self.workers]:  # FIFO: the oldest ones are running
             if flight.started is None:
@@ -301,7 +346,9 @@ class Executor(ABC):
                 solo = False
             limit = limit_of(item)
             token = next(_TOKENS)
-            call = functools.partial(_call, fn, limit, token=token if self.reports_starts else None)
+            call = functools.partial(
+                _call, fn, limit, token=token if self.reports_starts else None, wall_factor=self.wall_factor
+            )
             pending[self._submit(call, item)] = _Flight(item, limit, solo, token=token)
             if solo:
                 break
@@ -324,20 +371,19 @@ class Executor(ABC):
     def _overdue(self, now: float, pending: dict, q: _Queues) -> list[Outcome]:
         """A task past its limit and its grace: its worker is killed, and the tasks lost with it go again."""
         for handle, flight in list(pending.items()):
-            if flight.limit is None or flight.started is None or now - flight.started <= flight.limit + self.grace_s:
+            if flight.limit is None or flight.started is None:
+                continue
+            waiting = now - flight.started > self.wall_factor * flight.limit + self.grace_s
+            used = _cpu_s(flight.pid) if flight.pid is not None and flight.cpu0 is not None else None
+            computing = used is not None and used - flight.cpu0 > flight.limit + self.grace_s
+            if not (waiting or computing):
                 continue
             pending.pop(handle)
             others = self._stop(handle, list(pending))
             for h in reversed(others):  # lost with the killed worker: innocent, they go again
                 q.again.appendleft(pending.pop(h).item)
-            return [
-                Outcome(
-                    flight.item,
-                    None,
-                    f"timed out: still running after {flight.limit:g} s of wall-clock time (the run's "
-                    f"limit), and it did not stop: its worker was killed",
-                )
-            ]
+            text = _timeout_text(flight.limit, self.wall_factor, waiting and not computing, killed=True)
+            return [Outcome(flight.item, None, text)]
         return []
 
     @abstractmethod
@@ -411,7 +457,7 @@ class ProcessExecutor(Executor):
             self.workers, mp_context=self._context, initializer=_worker_init, initargs=(os.getpid(), self._starts)
         )
 
-    def _reported_starts(self) -> list[tuple[int, float]]:
+    def _reported_starts(self) -> list[tuple[Any, ...]]:
         out = []
         with contextlib.suppress(Exception):
             while not self._starts.empty():

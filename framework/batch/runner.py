@@ -33,7 +33,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-REAL_TIME_FACTOR = 50.0  # simulated seconds per wall second a run is expected to reach at least (measured: 100-150)
+REAL_TIME_FACTOR = 50.0  # simulated seconds per CPU second a run is expected to reach at least (measured: 100-150)
 TIMEOUT_FACTOR = 10.0  # the default --episode-timeout is this times the expected wall time ...
 MIN_TIMEOUT_S = 60.0  # ... and at least this
 _HELD = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
@@ -106,7 +106,8 @@ def run_batch(
 ) -> BatchReport:
     """Run the jobs ``store`` does not hold yet; each result is committed before the next is awaited.
 
-    ``episode_timeout``: wall-clock seconds one run may take (None: :func:`default_timeout` of each). A run that
+    ``episode_timeout``: seconds of CPU time one run may use (None: :func:`default_timeout` of each; a run that
+    is not computing is stopped after :data:`~.executor.WALL_FACTOR` times that of wall clock). A run that
     raises, whose worker dies or that overruns is recorded in the store's failures (``--summary-only`` lists
     it), reported in ``failed`` and not stored; the others go on. A :class:`~.store.StoreError` (disk full, ...)
     stops the batch and propagates: what was stored stays, and the same call later runs only what is missing.

@@ -95,8 +95,9 @@ def _configure(ap: argparse.ArgumentParser) -> None:
         type=float_option(0.0, MAX_SIM_S, strict=True),
         default=None,
         metavar="S",
-        help="wall-clock seconds a run may take before it is stopped and recorded as FAILED (default: 10 times "
-        "what its simulated time should take, at least 60 s; see docs/batch.md)",
+        help="seconds of CPU time a run may use before it is stopped and recorded as FAILED (default: 10 times "
+        "what its simulated time should take, at least 60 s; a run not computing is stopped after 10 times S of "
+        "wall clock; see docs/batch.md)",
     )
     how.add_argument(
         "--backend",
