@@ -4,6 +4,7 @@ with the observation's, the flat and RL ids under ``check_env``, and the depreca
 
 from __future__ import annotations
 
+import copy
 import math
 import warnings
 
@@ -108,25 +109,54 @@ def test_the_fitness_option_still_ranks_runs_as_l_f():
     env.close()
 
 
-@pytest.mark.parametrize(
-    "how", ["max_cycles", "max_episode_s", "max_episode_steps"], ids=["max_cycles", "max_episode_s", "make"]
-)
+def _limited(how: str):
+    """One-door (fitness reward) whose episodes are cut at 30 decisions, the limit set as ``how`` says."""
+    if how == "max_cycles":
+        return gymnasium.make("immunav/OneDoor-v0", max_cycles=30, **KIN)
+    if how == "max_episode_s":
+        return gymnasium.make("immunav/OneDoor-v0", max_episode_s=3.0, **KIN)
+    if how == "make":  # Gymnasium's TimeLimit, shorter than the env's own limit
+        return gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, **KIN)
+    if how == "make-and-max_cycles":  # the smaller of the two
+        return gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, max_cycles=500, **KIN)
+    if how == "spec":  # the spec's own max_episode_steps
+        spec = copy.deepcopy(gymnasium.spec("immunav/OneDoor-v0"))
+        spec.max_episode_steps = 30
+        return gymnasium.make(spec, **KIN)
+    if how == "make-and-wrapper":  # TruncationPenalty over it adds nothing more
+        return TruncationPenalty(gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, **KIN))
+    vec = "vector_entry_point" if how == "make_vec" else "sync"
+    return gymnasium.make_vec("immunav/OneDoor-v0", 1, vectorization_mode=vec, max_episode_steps=30, **KIN)
+
+
+_HOWS = ["max_cycles", "max_episode_s", "make", "make-and-max_cycles", "spec", "make-and-wrapper", "make_vec"]
+
+
+@pytest.mark.parametrize("how", [*_HOWS, "make_vec-sync"])
 def test_the_same_truncation_penalty_however_the_limit_is_set(how):
-    kw = {"max_cycles": {"max_cycles": 30}, "max_episode_s": {"max_episode_s": 3.0}}.get(how, {})
-    if how == "max_episode_steps":  # Gymnasium's TimeLimit: the penalty by TruncationPenalty outside it
-        env = TruncationPenalty(gymnasium.make("immunav/OneDoor-v0", max_episode_steps=30, **KIN))
-    else:
-        env = gymnasium.make("immunav/OneDoor-v0", **kw, **KIN)
-    env.reset(seed=0, options={"start_poses": (0.0, -0.3, -math.pi / 2)})
+    env = _limited(how)
+    vector = how.startswith("make_vec")
+    start = {"start_poses": (0.0, -0.3, -math.pi / 2)}
+    env.reset(seed=0, options=start)
     n = 0
     while True:
         n += 1
-        _, r, term, trunc, info = env.step(7)
+        _, r, term, trunc, info = env.step(np.array([7]) if vector else 7)
+        if vector:
+            r, term, trunc = float(r[0]), bool(term[0]), bool(trunc[0])
+            info = {"reward_parts": {k: v[0] for k, v in info["reward_parts"].items() if not k.startswith("_")}}
         if term or trunc:
             break
     assert trunc and not term and n == 30
     assert info["reward_parts"]["truncation"] == -0.8 and r == pytest.approx(-0.8 - 0.1 / 1000)
     env.close()
+
+
+def test_a_make_limit_longer_than_the_envs_own_or_none_leaves_the_envs_own():
+    assert gymnasium.make("immunav/OneDoorRL-v0", max_episode_steps=-1, **KIN).unwrapped.parallel.max_cycles is None
+    long = gymnasium.make("immunav/OneDoorRL-v0", max_episode_steps=5000, max_cycles=40, **KIN)
+    assert long.unwrapped.parallel.max_cycles == 40
+    assert gym_env(**KIN).parallel.max_cycles is None  # not made by gymnasium.make: no limit read
 
 
 def test_decision_hz_repeats_each_action_over_whole_control_periods():

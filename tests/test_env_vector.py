@@ -154,7 +154,7 @@ def test_vector_env_same_step_autoreset_and_its_time_limit():
     assert trunc.all() and not term.any()
     assert np.array_equal(infos["final_obs"][0], o_single) and infos["_final_obs"].all()
     assert infos["final_info"]["reward_parts"]["truncation"][0] == -0.8  # the TimeLimit's penalty, applied here
-    assert rew[0] == pytest.approx(r_single - 0.8)
+    assert rew[0] == pytest.approx(r_single)  # as the single env made with the same limit, which applies it itself
     assert (infos["time"] == 0.0).all() and obs.shape == (2, 202)  # the new episodes' first observations
     with pytest.raises(ValueError, match="num_envs"):
         ImmunavVectorEnv(0)

@@ -9,10 +9,15 @@ an episode ends (``terminated``) when the robot passes, and is truncated at the 
 ``reset(options={"start_poses": (x, y, yaw)})`` places the robot, ``reset(options={"start": ...})`` draws its
 start (:mod:`.starts`).
 
-**Limits.** However the episode's limit is set (the scenario's, ``max_cycles``, ``max_episode_s``, or
-``gymnasium.make(..., max_episode_steps=N)``), the step that truncates carries the reward's truncation part:
-the env applies it at its own limits, and the ids' specs add :class:`TruncationPenalty` outside Gymnasium's
-``TimeLimit``, which applies it (once) when ``TimeLimit`` is the one that truncated.
+**Limits.** However the episode's limit is set (the scenario's, ``max_cycles``, ``max_episode_s``,
+``gymnasium.make(..., max_episode_steps=N)`` or the spec's default ``max_episode_steps``), the step that
+truncates carries the reward's truncation part, because the env itself truncates at that step. Gymnasium gives
+an env no way to learn the ``TimeLimit`` that ``make`` puts outside it (``make`` sets ``env.unwrapped.spec``
+with ``max_episode_steps=None``, and a spec with a vector entry point may not carry wrappers), so an env that
+``gymnasium.make`` constructs reads the step limit ``make`` is about to apply (its ``max_episode_steps``
+argument, else the spec's; none for -1) from ``make``'s call and takes it as ``max_cycles`` (the smaller of
+the two if both are given). ``TimeLimit`` then ends the episode at the step the env already truncated.
+:class:`TruncationPenalty` is for a ``TimeLimit`` the user adds by hand.
 
 **Masks.** :meth:`SingleRobotEnv.action_masks` is the current action mask as booleans (what sb3-contrib's
 ``MaskablePPO`` asks for), the same as the observation's ``action_mask``.
@@ -24,6 +29,7 @@ headless.
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import gymnasium
@@ -41,6 +47,7 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
     metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 10}  # noqa: RUF012 - as gymnasium.Env
 
     def __init__(self, scenario: str = "one-door-v0", render_mode: str | None = None, **options: Any) -> None:
+        options = _with_make_limit(options, _make_limit())
         EzPickle.__init__(self, scenario, render_mode, **options)
         if "n_robots" in options:
             raise ValueError("the single-robot env has one robot: use parallel_env(...) for n_robots")
@@ -101,10 +108,51 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         self._env.close()
 
 
+def _make_limit(depth: int = 4) -> int | None:
+    """The step limit of the ``TimeLimit`` that ``gymnasium.make`` will put on the env being constructed (its
+    ``max_episode_steps`` argument, else its spec's), or None: not made by ``gymnasium.make`` within ``depth``
+    calls of the constructor, or made without a ``TimeLimit`` (-1, or no limit anywhere).
+
+    Read from ``make``'s frame (only its ``max_episode_steps`` and ``env_spec``, only when the frame's code is
+    Gymnasium's ``make``): Gymnasium passes the limit to ``TimeLimit`` only, never to the env."""
+    from gymnasium.envs.registration import make
+
+    frame = inspect.currentframe()
+    frame = frame.f_back.f_back if frame is not None and frame.f_back is not None else None  # the constructor's caller
+    for _ in range(depth):
+        if frame is None:
+            return None
+        if frame.f_code is make.__code__:
+            break
+        frame = frame.f_back
+    else:
+        return None
+    local = frame.f_locals
+    del frame
+    limit = local.get("max_episode_steps")
+    if limit is None:
+        limit = getattr(local.get("env_spec"), "max_episode_steps", None)
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 1:
+        return None
+    return limit
+
+
+def _with_make_limit(options: dict[str, Any], limit: int | None) -> dict[str, Any]:
+    """``options`` with ``max_cycles`` at most ``limit`` (a bad ``max_cycles`` is left for the env to refuse)."""
+    if limit is None:
+        return options
+    given = options.get("max_cycles")
+    if given is None:
+        return {**options, "max_cycles": limit}
+    if isinstance(given, int) and not isinstance(given, bool) and given > limit:
+        return {**options, "max_cycles": limit}
+    return options
+
+
 class TruncationPenalty(gymnasium.Wrapper, gymnasium.utils.RecordConstructorArgs):
-    """Adds the reward's truncation part to a step that a wrapper inside (Gymnasium's ``TimeLimit``) truncated
-    and the env did not: the penalty is then the same however the limit was set. The ids' specs put it outside
-    ``TimeLimit``; it changes nothing else."""
+    """Adds the reward's truncation part to a step that a wrapper inside (a ``TimeLimit`` added by hand, not by
+    ``gymnasium.make``, whose limit the env applies itself) truncated and the env did not, once; it changes
+    nothing else."""
 
     def __init__(self, env: gymnasium.Env) -> None:
         gymnasium.utils.RecordConstructorArgs.__init__(self)

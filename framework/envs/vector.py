@@ -20,7 +20,7 @@ the new episode's first observation and info. ``autoreset_mode=AutoresetMode.SAM
 ``infos["final_obs"]`` and ``infos["final_info"]``.
 
 **Limits.** ``max_episode_steps`` (the spec's, given by ``make_vec``) truncates as Gymnasium's ``TimeLimit``
-does, and adds the reward's truncation part as the single env's :class:`~.gym_wrapper.TruncationPenalty`.
+does, and adds the reward's truncation part, as ``gymnasium.make(id, max_episode_steps=N)`` gives it.
 
 **Infos** are batched as Gymnasium's vector envs batch them: a dict of arrays with a ``_key`` mask per key.
 """
