@@ -4,10 +4,14 @@
     immunav bench ...   immunav report ...   immunav plot ...   immunav graph ...   immunav plugins
 
 A command is a :class:`Command` (name, one-line help, a function that adds its options to a parser, a handler
-that takes the parsed namespace, whose ``argv`` is the command line as typed, and returns the exit code); a distribution adds one by declaring it in its ``pyproject.toml``::
+that takes the parsed namespace, whose ``argv`` is the command line as typed, and returns the exit code); a
+distribution adds one by declaring it in its ``pyproject.toml``::
 
     [project.entry-points."immunav.commands"]
     my-report = "my_package.cli:COMMAND"
+
+A command's module is imported only when the command runs (or is listed by ``immunav plugins``): ``immunav
+--help`` reads each one-line help from the module's source (:mod:`.summaries`).
 
 Every user error (an unknown name, a bad number, an impossible setting, a file that cannot be read or
 written) prints one line saying what is allowed and exits with code 2, without a traceback; a plugin's own
@@ -21,9 +25,10 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import metadata
+from typing import Any
 
 from ..errors import ImmunavError, InputError, exit_code
 from ..runner.limits import WorkLimits, work_limits
@@ -54,25 +59,81 @@ class Command:
 
 def commands() -> dict[str, Command]:
     """Every installed command by name, built-ins first; one that fails to load is skipped with a warning."""
-    found: dict[str, Command] = {}
-    for ep in sorted(metadata.entry_points(group=GROUP), key=lambda e: (_rank(e.name), e.name)):
-        try:
-            cmd = ep.load()
-            if not isinstance(cmd, Command):
-                raise TypeError(f"{ep.value} is a {type(cmd).__name__}, not an immunav.framework.cli.Command")
-        except Exception as exc:  # a broken third-party command must not take the others down
-            print(f"immunav: warning: command {ep.name!r} could not be loaded: {exc}", file=sys.stderr)
-            continue
-        dist = getattr(ep, "dist", None)
-        origin = "built in" if dist is None or dist.name == "immunav" else f"{dist.name} {dist.version}"
-        if ep.name in found:
-            print(
-                f"immunav: warning: command {ep.name!r} is declared twice; keeping {found[ep.name].origin}",
-                file=sys.stderr,
-            )
-            continue
-        found[ep.name] = Command(ep.name, cmd.help, cmd.configure, cmd.handler, origin)
-    return found
+    return _Commands().all()
+
+
+class _Commands(Mapping[str, Command]):
+    """The installed commands by name, each entry point loaded when its command is first asked for: ``main``
+    loads only the command it runs (iterating loads them all, as :func:`commands`). A command that fails to
+    load is skipped with a warning, and of two declaring one name the first that loads is kept (warned)."""
+
+    def __init__(self) -> None:
+        eps = sorted(metadata.entry_points(group=GROUP), key=lambda e: (_rank(e.name), e.name))
+        self.entry_points = eps
+        self.names = list(dict.fromkeys(ep.name for ep in eps))
+        self._loaded: dict[str, Command | None] = {}
+
+    def get_command(self, name: str) -> Command | None:
+        """The command ``name`` (its entry points loaded, warnings printed, once), or None."""
+        if name not in self._loaded:
+            self._loaded[name] = self._load(name)
+        return self._loaded[name]
+
+    def _load(self, name: str) -> Command | None:
+        kept: Command | None = None
+        for ep in self.entry_points:
+            if ep.name != name:
+                continue
+            try:
+                cmd = ep.load()
+                if not isinstance(cmd, Command):
+                    raise TypeError(f"{ep.value} is a {type(cmd).__name__}, not an immunav.framework.cli.Command")
+            except Exception as exc:  # a broken third-party command must not take the others down
+                print(f"immunav: warning: command {ep.name!r} could not be loaded: {exc}", file=sys.stderr)
+                continue
+            if kept is not None:
+                print(
+                    f"immunav: warning: command {ep.name!r} is declared twice; keeping {kept.origin}", file=sys.stderr
+                )
+                continue
+            dist = getattr(ep, "dist", None)
+            origin = "built in" if dist is None or dist.name == "immunav" else f"{dist.name} {dist.version}"
+            kept = Command(ep.name, cmd.help, cmd.configure, cmd.handler, origin)
+        return kept
+
+    def summary(self, name: str) -> str | None:
+        """The one-line help of ``name`` for ``immunav --help``: read from its module's source when it can be
+        (:mod:`.summaries`), which imports nothing; else from the loaded command (None: it does not load)."""
+        if name not in self._loaded:
+            from .summaries import static_help
+
+            values = [ep.value for ep in self.entry_points if ep.name == name]
+            if len(values) == 1 and values[0].partition(":")[0].strip() not in sys.modules:
+                text = static_help(values[0])
+                if text is not None:
+                    return text
+        cmd = self.get_command(name)
+        return None if cmd is None else cmd.help
+
+    def all(self) -> dict[str, Command]:
+        out = {}
+        for name in self.names:
+            cmd = self.get_command(name)
+            if cmd is not None:
+                out[name] = cmd
+        return out
+
+    def __getitem__(self, name: str) -> Command:
+        cmd = self.get_command(name) if name in self.names else None
+        if cmd is None:
+            raise KeyError(name)
+        return cmd
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.all())
+
+    def __len__(self) -> int:
+        return len(self.all())
 
 
 def _rank(name: str) -> int:
@@ -91,8 +152,16 @@ def _add_debug(ap: argparse.ArgumentParser, default: object) -> None:
         ap.add_argument("--debug", action="store_true", default=default, help="print the traceback behind a failure")
 
 
-def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentParser:
+def build_parser(found: Mapping[str, Command] | None = None) -> argparse.ArgumentParser:
+    """The whole command line's parser, every command's options added (``found``: default :func:`commands`)."""
     found = commands() if found is None else found
+    ap, sub = _top_parser()
+    for cmd in found.values():
+        _add_command(sub, cmd)
+    return ap
+
+
+def _top_parser() -> tuple[argparse.ArgumentParser, Any]:
     ap = _Parser(
         prog="immunav",
         description="Robots that find and pass a door, choosing behaviours through "
@@ -100,11 +169,46 @@ def build_parser(found: dict[str, Command] | None = None) -> argparse.ArgumentPa
     )
     ap.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv: debug)")
     _add_debug(ap, False)
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for cmd in found.values():
-        sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
-        cmd.configure(sp)
-        _add_debug(sp, argparse.SUPPRESS)  # so `immunav run ... --debug` works too, without hiding `immunav --debug`
+    return ap, ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+
+def _add_command(sub: Any, cmd: Command) -> None:
+    sp = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help)
+    cmd.configure(sp)
+    _add_debug(sp, argparse.SUPPRESS)  # so `immunav run ... --debug` works too, without hiding `immunav --debug`
+
+
+_TOP_FLAGS = ("--verbose", "--debug")  # the top-level options besides --help; none takes a value
+
+
+def _chosen(argv: Sequence[str], names: Sequence[str]) -> str | None:
+    """The command ``argv`` runs when only top-level flags other than help come before it, else None."""
+    for tok in argv:
+        if tok in names:
+            return tok
+        plain = tok.startswith("-") and not tok.startswith("--") and len(tok) > 1 and set(tok[1:]) == {"v"}
+        if not plain and not (len(tok) > 2 and any(flag.startswith(tok) for flag in _TOP_FLAGS)):
+            return None  # a help request, a typo, "--", an option with "=": let the whole parser decide
+    return None
+
+
+def _parser_for(argv: Sequence[str], found: _Commands) -> argparse.ArgumentParser:
+    """The parser ``main`` needs for ``argv``: only the command it runs is loaded and configured, the others
+    are bare names; without one (``--help``, an error), every command with its one-line help, none configured
+    (argparse reads no more of them), the summaries read without importing the commands (:mod:`.summaries`)."""
+    ap, sub = _top_parser()
+    name = _chosen(argv, found.names)
+    run = found.get_command(name) if name is not None else None
+    for other in found.names:
+        if run is not None:
+            if other == name:
+                _add_command(sub, run)
+            else:
+                sub.add_parser(other, add_help=False)
+            continue
+        text = found.summary(other)
+        if text is not None:
+            sub.add_parser(other, help=text, description=text)
     return ap
 
 
@@ -115,12 +219,13 @@ def main(argv: Sequence[str] | None = None, *, limits: WorkLimits | None = None)
     fuzzing; past its ``runs`` a :class:`~immunav.framework.runner.limits.LimitReached` is raised."""
     from .failures import EXIT_USAGE, Stopped, explain, stop_on_signals
 
-    found = commands()
+    found = _Commands()
+    args = list(sys.argv[1:] if argv is None else argv)
     try:
-        a = build_parser(found).parse_args(argv)
+        a = _parser_for(args, found).parse_args(args)
     except SystemExit as exc:  # argparse has printed its one line (or the help)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_USAGE)
-    a.argv = list(sys.argv[1:] if argv is None else argv)  # what was typed, for provenance records
+    a.argv = args  # what was typed, for provenance records
     a.commands = found
     logging.basicConfig(
         level=[logging.WARNING, logging.INFO, logging.DEBUG][min(a.verbose, 2)],
