@@ -9,6 +9,8 @@
 - Files: :func:`atomic_write` writes to a temporary file next to the target and renames it over the target only
   when everything was written and flushed, so a full disk leaves the old file (or none) and one
   :class:`InputError` naming the file; a device or FIFO (``/dev/stdout``) is written directly.
+  :func:`check_writable` checks an output (a file, or a folder of files) before any work that would end in
+  writing it, so a path that cannot be written is refused at once, not after a simulation.
 
 Every error is an :class:`InputError` (a ``ValueError``), which the command line reports as one line, exit 2.
 This module imports only :mod:`.errors`, so every layer may use it.
@@ -21,6 +23,7 @@ import json
 import math
 import os
 import reprlib
+import stat
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -53,6 +56,7 @@ __all__ = [
     "parse_json",
     "read_json_file",
     "atomic_write",
+    "check_writable",
     "describe",
 ]
 
@@ -366,3 +370,105 @@ def _mode_for(target: Path) -> int:
         umask = os.umask(0)
         os.umask(umask)
         return 0o666 & ~umask
+
+
+def check_writable(
+    path: str | os.PathLike[str], what: str, *, folder: bool = False, makes_folders: bool = False
+) -> None:
+    """Refuse, with an :class:`InputError` naming ``what`` and the path, an output that cannot be written, before
+    any work: nothing is created or changed.
+
+    A file (``folder=False``): not a folder; if it exists and is not a regular file, only a pipe or FIFO with a
+    reader, a socket, a terminal or the null device is taken (they are written directly, as
+    :func:`atomic_write` does; ``/dev/full`` and other devices are refused); otherwise its folder must exist
+    (or, with ``makes_folders``, its nearest existing parent) and a file must be creatable in it, which is
+    tried. A folder (``folder=True``): if it exists, a folder where a file can be created, else its nearest
+    existing parent (the writers make the missing folders)."""
+    target = Path(path)
+    name = _path_text(target)
+    if "\0" in str(target):
+        raise InputError(f"{what} {name} cannot be a path: it holds a NUL character")
+    try:
+        if folder:
+            if target.exists() and not target.is_dir():
+                raise InputError(f"{what} {name} is not a folder")
+            _probe_folder(target if target.is_dir() else _nearest_parent(target, what, name), what, name)
+            return
+        if target.is_dir():
+            raise InputError(f"{what} {name} is a folder; give a file name")
+        if target.exists() and not target.is_file():
+            _check_stream(target, what, name)
+            return
+        parent = target.parent
+        if not parent.is_dir():
+            if not makes_folders:
+                raise InputError(f"{what} {name}: folder {_path_text(parent)} does not exist")
+            parent = _nearest_parent(parent, what, name)
+        _probe_folder(parent, what, name)
+    except ValueError as exc:  # an embedded NUL, a name too long for the OS
+        if isinstance(exc, InputError):
+            raise
+        raise InputError(f"{what} {name} cannot be a path: {exc}") from None
+    except OSError as exc:
+        raise InputError(f"cannot write {what} {name}: {exc.strerror or exc}") from None
+
+
+def _nearest_parent(path: Path, what: str, name: str) -> Path:
+    """The nearest folder at or above ``path`` that exists (a file there is an error)."""
+    here = path
+    while not here.exists():
+        if here.parent == here:
+            break
+        here = here.parent
+    if here.exists() and not here.is_dir():
+        raise InputError(f"cannot write {what} {name}: {_path_text(here)} is a file, not a folder")
+    return here
+
+
+def _probe_folder(folder: Path, what: str, name: str) -> None:
+    """Create and remove a file in ``folder``: permissions, a read-only file system, a place such as /proc."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".immunav-check-", suffix=".tmp", dir=str(folder) or ".")
+    except OSError as exc:
+        raise InputError(
+            f"cannot write {what} {name}: folder {_path_text(folder)} is not writable ({exc.strerror or exc})"
+        ) from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+
+
+def _check_stream(target: Path, what: str, name: str) -> None:
+    """An existing output that is not a regular file: a pipe or FIFO with a reader, a socket, a terminal or the
+    null device is written directly; anything else (``/dev/full``, a disk, a FIFO nobody reads) is refused."""
+    mode = target.stat().st_mode
+    if stat.S_ISFIFO(mode):
+        try:  # without a reader, opening a FIFO to write would block forever: non-blocking, it fails at once
+            fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError as exc:
+            raise InputError(f"cannot write {what} {name}: a FIFO that nobody reads ({exc.strerror or exc})") from None
+        os.close(fd)
+        return
+    if stat.S_ISSOCK(mode):
+        return
+    if stat.S_ISCHR(mode):
+        if target.stat().st_rdev == os.stat(os.devnull).st_rdev:
+            return
+        try:
+            fd = os.open(target, os.O_WRONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+        except OSError as exc:
+            raise InputError(f"cannot write {what} {name}: {exc.strerror or exc}") from None
+        try:
+            if os.isatty(fd):
+                return
+        finally:
+            os.close(fd)
+    raise InputError(
+        f"{what} {name} is a device, not a regular file (a file, a pipe, a terminal or {os.devnull} can be written)"
+    )
+
+
+def _path_text(path: Path) -> str:
+    """A path quoted whole, as ``repr(str(path))`` (shortened only past 1000 characters, what no OS path needs)."""
+    text = repr(str(path))
+    return text if len(text) <= 1000 else text[:995] + "…" + text[-4:]

@@ -224,7 +224,14 @@ def test_a_ray_started_by_the_batch_goes_with_it_when_the_batch_is_killed(tmp_pa
 
 # ---------------------------------------------------------------------------------------------- writes
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
-def test_a_failing_write_is_one_line_exit_2_before_any_result_is_claimed(tmp_path, capsys):
+def test_a_failing_write_is_one_line_exit_2_before_any_result_is_claimed(tmp_path, capsys, monkeypatch):
+    # /dev/full is refused before anything runs (tests/test_outputs_checked.py); here the up-front check is
+    # skipped, as for a disk that fills during the run, so that the write itself fails
+    import immunav.framework.cli.bench as bench_cli
+    import immunav.framework.cli.run as run_cli
+
+    monkeypatch.setattr(run_cli, "check_writable", lambda *a, **k: None)
+    monkeypatch.setattr(bench_cli, "check_writable", lambda *a, **k: None)
     full = tmp_path / "full.jsonl"
     full.symlink_to("/dev/full")
     assert main(["run", "--trace", str(full), *FAST[:4]]) == 2

@@ -145,4 +145,8 @@ def test_a_video_path_that_cannot_be_written_fails_before_the_run(tmp_path, caps
     blocker.write_text("not a folder")
     assert main(["run", "--time-limit", "1", "--record", str(blocker / "x.mp4")]) == 2
     err = capsys.readouterr()
-    assert "cannot write a video in" in err.err and len(err.err.strip().splitlines()) == 1 and err.out == ""
+    assert err.err.strip() == (
+        f"immunav run: error: cannot write --record file {str(blocker / 'x.mp4')!r}: {str(blocker)!r} is a file, "
+        "not a folder"
+    )
+    assert err.out == ""

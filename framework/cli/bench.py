@@ -25,7 +25,7 @@ from typing import Any
 
 from ..plugins.config import ConfigError
 from ..plugins.registry import scenarios
-from ..validation import MAX_SEED
+from ..validation import MAX_SEED, check_writable
 from . import Command, UsageError
 from .failures import Stopped
 from .options import (
@@ -148,11 +148,23 @@ def _configure(ap: argparse.ArgumentParser) -> None:
 
 
 def _bench(a: argparse.Namespace) -> int:
+    _check_outputs(a)
     if a.replay is not None:
         return _replay(a)
     if a.summary_only:
         return _summary_only(a)
     return _run(a)
+
+
+def _check_outputs(a: argparse.Namespace) -> None:
+    """--db (when runs will be stored), --csv and its pairwise file, and --plots can be written, before any run."""
+    if a.replay is None and not a.summary_only:
+        check_writable(a.db, "--db file")
+    if a.csv is not None:
+        check_writable(a.csv, "--csv file")
+        check_writable(a.csv.with_name(a.csv.stem + "_pairwise.csv"), "--csv pairwise file")
+    if a.plots is not None:
+        check_writable(a.plots, "--plots folder", folder=True)
 
 
 def _check_backend(a: argparse.Namespace) -> None:

@@ -17,6 +17,7 @@ from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
+from ..validation import check_writable
 from . import Command, UsageError
 from .options import file_path, int_option
 
@@ -56,6 +57,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
 def _graph(a: argparse.Namespace) -> int:
     if a.out.suffix not in (".graphml", ".gexf"):
         raise UsageError(f"--out must end in .graphml or .gexf, got {a.out.name!r}")
+    check_writable(a.out, "--out file")
     opts = parse_options(a.arbiter_opt)
     if a.mapping is not None:
         opts["mapping"] = str(a.mapping)

@@ -21,6 +21,7 @@ from ..nav.behaviours import BEHAVIOUR_SETS
 from ..plugins.arbiter import ArbiterContext
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters, scenarios
+from ..validation import check_writable
 from . import Command, UsageError
 from .options import seed_number
 
@@ -56,6 +57,7 @@ def _network(arbiter: str | None, options: dict[str, Any], behaviour_set: str) -
 def _plot(a: argparse.Namespace) -> int:
     from ..viz.plots import arena_for, read_trace, write_trace_plots
 
+    check_writable(a.out, "--out folder", folder=True)  # before the trace is read
     tr = read_trace(a.trace)
     head = tr.header or {}
     scen_id = a.scenario or head.get("scenario")

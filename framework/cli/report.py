@@ -15,6 +15,7 @@ import json
 import sys
 from pathlib import Path
 
+from ..validation import check_writable
 from . import Command, UsageError
 
 __all__ = ["COMMAND"]
@@ -44,8 +45,7 @@ def _report(a: argparse.Namespace) -> int:
 
     if a.out.suffix.lower() not in (".html", ".htm"):
         raise UsageError(f"--out must end in .html, got {a.out.name!r}")
-    if not a.out.parent.is_dir():
-        raise UsageError(f"--out: folder {str(a.out.parent)!r} does not exist")
+    check_writable(a.out, "--out file")  # before the database is read
     for h in a.history:
         if not h.is_file():
             raise UsageError(f"--history file {str(h)!r} does not exist")

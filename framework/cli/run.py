@@ -15,7 +15,7 @@ from typing import Any
 
 from ..plugins.config import parse_options
 from ..plugins.registry import arbiters
-from ..validation import MAX_SEED
+from ..validation import MAX_SEED, check_writable
 from . import Command, UsageError
 from .options import (
     add_sim_arguments,
@@ -114,6 +114,16 @@ def _check_watching(a: argparse.Namespace) -> None:
         raise UsageError("--speed paces --gui or --record; give one of them")
 
 
+def _check_outputs(a: argparse.Namespace) -> None:
+    """--trace, --record and --plots can be written, before anything is built or run."""
+    if a.trace is not None:
+        check_writable(a.trace, "--trace file")
+    if a.record is not None:
+        check_writable(a.record, "--record file", makes_folders=True)
+    if a.plots is not None:
+        check_writable(a.plots, "--plots folder", folder=True)
+
+
 def _observers(a: argparse.Namespace) -> tuple[Callable[[Any], None] | None, Any]:
     """The ``on_step`` function of --gui and --record, and the recorder to close (or None)."""
     from ..viz.live import LiveView
@@ -147,6 +157,7 @@ def _run(a: argparse.Namespace) -> int:
     if a.seed + a.episodes - 1 > MAX_SEED:
         raise UsageError(f"--seed {a.seed} with --episodes {a.episodes} goes beyond the largest seed, {MAX_SEED}")
     _check_watching(a)
+    _check_outputs(a)
     if team_requested(a):
         if a.record or a.gui or a.plots:
             raise UsageError(
