@@ -111,7 +111,7 @@ class OptionSpec:
 
 def option(default: Any, name: str, help: str, **spec: Any) -> Any:
     """A dataclass field with ``default`` that a command-line flag and a flat keyword set (:class:`OptionSpec`:
-    ``name``, ``help`` and the bounds); ``immunav run --help`` and ``docs/batch.md`` list them."""
+    ``name``, ``help`` and the bounds); ``immunav run --help`` and ``docs/cli.md`` (Bounds) list them."""
     return field(default=default, metadata={"option": OptionSpec(name, help, **spec)})
 
 

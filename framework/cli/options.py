@@ -3,7 +3,7 @@
 Every number is parsed with its bounds (:func:`int_option`, :func:`float_option`, built on
 :mod:`immunav.framework.validation`), so a bad value is one line and exit code 2. The upper bounds are there so
 that a typo cannot ask for years of work or all the memory (:mod:`immunav.framework.validation`); they are
-listed in ``docs/batch.md``. The simulation settings' flags are generated from :class:`SimConfig`'s fields
+listed in ``docs/cli.md`` (Bounds), which a test checks against the parsers. The simulation settings' flags are generated from :class:`SimConfig`'s fields
 (:func:`add_world_arguments`).
 """
 
