@@ -9,12 +9,12 @@ from .executor import (
     InProcessExecutor,
     Outcome,
     ProcessExecutor,
-    RayExecutor,
     default_workers,
     make_executor,
 )
 from .jobs import Job, JobConfig, Member, parse_spec
 from .planning import plan_jobs
+from .ray_executor import RayExecutor
 from .runner import BatchReport, git_commit, progress_bar, replay, run_batch, run_jobs
 from .sim_cache import cached_simulation
 from .sim_json import sim_config_from_dict, sim_config_to_dict
