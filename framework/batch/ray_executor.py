@@ -16,7 +16,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
-from .executor import BackendError, Executor, _error_text, default_workers
+from .executor_base import BackendError, Executor, _error_text, default_workers
 
 __all__ = ["RayExecutor", "check_reachable"]
 

@@ -29,7 +29,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from ..validation import MAX_COUNT, InputError, bounded_int
+from ..validation import MAX_COUNT, bounded_int
 from . import Command, UsageError
 
 __all__ = ["COMMAND", "GROUP", "DEFAULT_METHOD", "TrainMethod", "train_methods", "check_out", "state_path"]
@@ -113,26 +113,8 @@ def check_out(out: Path, resume: bool) -> None:
         raise UsageError(f"{state} holds an unfinished training: add --resume to go on with it, or remove it")
 
 
-def _whole(text: str) -> int:
-    """A whole number; its range is the chosen method's (:attr:`TrainMethod.budget_max`), checked once it is known."""
-    try:
-        return bounded_int(text, "")
-    except InputError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-
-
-def _holdout(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if not 0 <= n <= MAX_HOLDOUT_SEEDS:
-        raise argparse.ArgumentTypeError(f"must be 0..{MAX_HOLDOUT_SEEDS}, got {n}")
-    return n
-
-
 def _configure(ap: argparse.ArgumentParser) -> None:
-    from .options import seed_number
+    from .options import int_option, seed_number
 
     methods = train_methods()
     listed = "; ".join(f"{m.name}: {m.help} ({m.origin})" for m in methods.values())
@@ -158,7 +140,8 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     )
     ap.add_argument(
         "--budget",
-        type=_whole,
+        # the largest any installed method takes; the chosen method's own range is checked once it is known
+        type=int_option(1, max((m.budget_max for m in methods.values()), default=MAX_COUNT)),
         default=None,
         metavar="N",
         help="how much to train, in the method's unit: "
@@ -167,7 +150,7 @@ def _configure(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--seed", type=seed_number, default=0, help="the method's seed (default: 0)")
     ap.add_argument(
         "--holdout-seeds",
-        type=_holdout,
+        type=int_option(0, MAX_HOLDOUT_SEEDS),
         default=20,
         metavar="N",
         help=f"judge the result on held-out seeds 0..N-1, disjoint from the training seeds (0: skip; at most "
