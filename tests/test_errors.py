@@ -68,8 +68,12 @@ def test_main_prints_one_line_and_exits_with_the_kind_s_code(monkeypatch, capsys
     def handler(a):
         raise exc
 
-    fake = {"boom": Command("boom", "raises", lambda ap: None, handler)}
-    monkeypatch.setattr(cli, "commands", lambda: fake)
+    class Installed(cli._Commands):  # only the command "boom", as if it were the one installed
+        def __init__(self) -> None:
+            self.entry_points, self.names = [], ["boom"]
+            self._loaded = {"boom": Command("boom", "raises", lambda ap: None, handler)}
+
+    monkeypatch.setattr(cli, "_Commands", Installed)
     assert cli.main(["boom"]) == code
     err = capsys.readouterr().err
     assert err == f"immunav boom: error: {exc}\n"
