@@ -464,7 +464,7 @@ def plot_sweep(res: dict[str, Any], path: str | Path) -> Path:
     cell = {(c["time_scale"], c["learning_rate"]): c for c in res["cells"]}
     panels = (
         ("pass_rate", "cycles passed (%)", 100.0, "{:.0f}"),
-        ("mean_time_s", "mean time per cycle (s)", 1.0, "{:.0f}"),
+        ("mean_time_s", "mean time per cycle (s)", 1.0, "{:.1f}"),
         ("collisions_per_run", "collisions per run", 1.0, "{:.1f}"),
     )
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
