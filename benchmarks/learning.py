@@ -159,6 +159,18 @@ def long_run(cycles: int, seed: int = 0) -> dict[str, Any]:
     return out
 
 
+def plan(
+    conds: dict[str, tuple[str, bool, list[str]]], cycles: int, first_seed: int, time_limit: float | None = None
+) -> dict[str, list[Any]]:
+    """Condition name -> its batch jobs, run k on seed ``first_seed + k`` (a learning run and its control share
+    the seed, and so the arena, start poses and noise)."""
+    cfg = SimConfig(protocol=Protocol(cycles=cycles, time_limit=time_limit))
+    return {
+        name: [plan_jobs([spec], [SCENARIO], [first_seed + k], cfg)[0] for k, spec in enumerate(specs)]
+        for name, (_, _, specs) in conds.items()
+    }
+
+
 def _summary(on: dict[str, Any], off: dict[str, Any]) -> dict[str, Any]:
     """The issue's per-start object: the learning arm's window figures and the control's under ``control``."""
     return {**{k: on[k] for k in KEYS}, "control": {k: off[k] for k in KEYS}}
@@ -178,14 +190,10 @@ def run(
     starts: tuple[str, ...] = STARTS,
     time_limit: float | None = None,
 ) -> dict[str, Any]:
-    cfg = SimConfig(protocol=Protocol(cycles=cycles, time_limit=time_limit))
     limit = time_limit or scenarios().create(SCENARIO).time_limit
     n_runs = {s: (naive_runs or runs) if s == "naive" else runs for s in starts}
     conds = conditions(n_runs, first_seed, options)
-    jobs = {
-        name: [plan_jobs([spec], [SCENARIO], [first_seed + k], cfg)[0] for k, spec in enumerate(specs)]
-        for name, (_, _, specs) in conds.items()
-    }
+    jobs = plan(conds, cycles, first_seed, time_limit)
     stored = run_jobs([j for js in jobs.values() for j in js], db, workers, progress=progress)
     blocks, at = {}, 0
     for name, js in jobs.items():
