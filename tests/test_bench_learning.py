@@ -64,7 +64,7 @@ def test_learning_specs_add_learn_and_the_options_to_the_control(learning):
     assert learning.learning_spec("naive", 5) == "idiotypic:mapping=naive,naive_seed=5,learn=true"
     assert learning.sweep_spec("naive", 5, 0.0, 3) == "idiotypic:mapping=naive,naive_seed=5,time_scale=3"
     assert learning.sweep_spec("hand", 5, 0.04, 0.5) == "idiotypic:time_scale=0.5,learn=true,learning_rate=0.04"
-    with pytest.raises(ValueError, match="'tabula'.*hand, naive"):
+    with pytest.raises(ValueError, match=r"'tabula'.*hand, naive"):
         learning.control_spec("tabula", 0)
     with pytest.raises(ValueError, match="--sweep-rates 'a,b'"):
         learning.parse_floats("a,b", "--sweep-rates")
@@ -88,7 +88,12 @@ def test_a_tiny_run_reports_every_start_with_its_control_and_the_sweep(learning,
     assert "targets:" in learning.format_result(res)
     assert learning.plot(res, tmp_path / "curves.png").stat().st_size > 1000
     sw = learning.sweep([0.0, 0.04], [0.5, 3.0], runs=1, cycles=10, workers=1, time_limit=6.0)
-    assert [(c["time_scale"], c["learning_rate"]) for c in sw["cells"]] == [(0.5, 0.0), (0.5, 0.04), (3.0, 0.0), (3.0, 0.04)]
+    assert [(c["time_scale"], c["learning_rate"]) for c in sw["cells"]] == [
+        (0.5, 0.0),
+        (0.5, 0.04),
+        (3.0, 0.0),
+        (3.0, 0.04),
+    ]
     assert all(0 <= c["pass_rate"] <= 1 and c["runs"] == 1 for c in sw["cells"])
     assert "learning rate" in learning.format_sweep(sw)
     assert learning.plot_sweep(sw, tmp_path / "sweep.png").stat().st_size > 1000

@@ -3,6 +3,8 @@ a hit is never an improvement, bounded by decay towards the starting mapping."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from stall_helpers import observation
@@ -132,3 +134,48 @@ def test_learning_with_door_confirm_1_runs_seed_2():
     arb = arbiters().create("idiotypic", {"learn": True})
     res = run_episode(scenarios().create("one-door-v0", {}), arb, 2, SimConfig(door_confirm=1))
     assert res.metrics.passed and res.metrics.collisions == 0
+
+
+def _stuck_obs(t: float, running: Behaviour | None, since: float, stuck: bool) -> Observation:
+    a = np.zeros(9, dtype=bool)
+    a[A.TARGET_UNKNOWN] = True
+    a[A.STUCK] = stuck
+    return dataclasses.replace(observation(np.full(181, 0.3), a, t, running, since), stuck=stuck)
+
+
+@pytest.mark.parametrize("on", [False, True])
+def test_stuck_tie_penalty_penalises_a_behaviour_that_leaves_the_robot_stopped(on):
+    """Ours: "stopped" at both measures earns nothing by the paper's rule, a penalty with the option."""
+    r, P = _reinforcer(stuck_tie_penalty=on)
+    r.update(_stuck_obs(0.0, None, 0.0, True), A.STUCK)
+    r.update(_stuck_obs(0.1, B.FORWARD_LEFT_25, 0.0, True), A.STUCK)
+    r.update(_stuck_obs(0.8, B.REVERSE, 0.8, True), A.STUCK)  # it ended, the robot still stopped
+    assert P[B.FORWARD_LEFT_25, A.STUCK] == pytest.approx(-0.02 if on else 0.0)
+    assert r.counts["penalties" if on else "ties"] == 1
+    r, P = _reinforcer(stuck_tie_penalty=on)  # freed: a reward either way
+    r.update(_stuck_obs(0.0, None, 0.0, True), A.STUCK)
+    r.update(_stuck_obs(0.1, B.REVERSE, 0.0, True), A.STUCK)
+    r.update(_stuck_obs(0.8, B.FORWARD, 0.8, False), A.TARGET_UNKNOWN)
+    assert P[B.REVERSE, A.STUCK] == pytest.approx(0.02) and np.count_nonzero(P) == 1
+
+
+@pytest.mark.parametrize("interval", [0.0, 1.0])
+def test_credit_interval_credits_a_behaviour_that_keeps_running(interval):
+    """Ours: FORWARD keeps running towards the object ahead for 2.5 s without ending. The paper's rule judges it
+    only when it ends (never, here); with credit_interval_s=1 it is penalised at 1 s and 2 s, measured afresh."""
+    r, P = _reinforcer(credit_interval_s=interval)
+    r.update(_obs(0.0, None, 0.0, 0.20), A.OBJECT_CENTRE)
+    for k in range(1, 26):
+        r.update(_obs(0.1 * k, B.FORWARD, 0.0, 0.20 - 0.005 * k), A.OBJECT_CENTRE)
+    if interval:
+        assert r.counts["penalties"] == 2 and P[B.FORWARD, A.OBJECT_CENTRE] == pytest.approx(-0.02 * 0.99 - 0.02)
+        assert np.count_nonzero(P) == 1
+    else:
+        assert not P.any() and r.counts == {"rewards": 0, "penalties": 0, "ties": 0, "door_rewards": 0}
+
+
+def test_the_new_reinforcement_options_are_checked():
+    with pytest.raises(ValueError, match=r"credit_interval_s.*-1"):
+        ReinforcementParams(credit_interval_s=-1)
+    with pytest.raises(ValueError, match=r"stuck_tie_penalty.*'yes'"):
+        ReinforcementParams(stuck_tie_penalty="yes")  # type: ignore[arg-type]

@@ -32,7 +32,10 @@ class IdiotypicConfig:
       (:class:`~.network.Dynamics`).
     - ``learn``: reinforce the paratope mapping on line (paper §2.2; off by default: see docs/idiotypic.md §5);
       ``learning_rate``, ``learning_decay``, ``tie_tol``, ``affinity_limit``:
-      :class:`~.reinforcement.ReinforcementParams`.
+      :class:`~.reinforcement.ReinforcementParams`. Ours, each off by default (docs/idiotypic.md §5.1):
+      ``credit_interval_s`` (> 0: a behaviour still running after this many seconds is credited by rule 1 as if
+      it had ended, and measured afresh) and ``stuck_tie_penalty`` (a behaviour that starts and ends "stopped" is
+      penalised instead of earning nothing).
     - ``measure_influence``: at each decision also integrate without the idiotope terms from the same
       concentrations, to count the decisions in which the antibody–antibody interaction changed the winner.
     - ``memory``: False resets the concentrations before every decision (no state carried from one decision
@@ -61,6 +64,8 @@ class IdiotypicConfig:
     learning_decay: float = 0.01
     tie_tol: float = 0.005
     affinity_limit: float = 20.0
+    credit_interval_s: float = 0.0
+    stuck_tie_penalty: bool = False
     measure_influence: bool = True
     memory: bool = True
     stall: bool = True
@@ -86,7 +91,14 @@ class IdiotypicConfig:
         return Dynamics(self.b, self.k1, self.k2, self.time_scale, self.substeps, self.c_min, self.c_total)
 
     def reinforcement(self) -> ReinforcementParams:
-        return ReinforcementParams(self.learning_rate, self.learning_decay, self.tie_tol, self.affinity_limit)
+        return ReinforcementParams(
+            self.learning_rate,
+            self.learning_decay,
+            self.tie_tol,
+            self.affinity_limit,
+            self.credit_interval_s,
+            self.stuck_tie_penalty,
+        )
 
 
 class IdiotypicArbiter(Arbiter):

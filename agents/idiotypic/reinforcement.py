@@ -44,6 +44,8 @@ class ReinforcementParams:
     decay: float = 0.01
     tie_tol: float = 0.005  # m: the laser's noise; smaller changes are not evidence either way
     limit: float = 20.0
+    credit_interval_s: float = 0.0  # ours: credit a behaviour still running after this long (0: only at its end)
+    stuck_tie_penalty: bool = False  # ours: "stopped" at both measures is a penalty, not a tie
 
     def __post_init__(self) -> None:
         for name in ("rate", "decay", "limit"):
@@ -54,6 +56,11 @@ class ReinforcementParams:
             raise ValueError(f"reinforcement decay is a fraction, must be in (0, 1], got {self.decay!r}")
         if not (math.isfinite(self.tie_tol) and self.tie_tol >= 0):
             raise ValueError(f"reinforcement tie_tol must be a finite number >= 0, got {self.tie_tol!r}")
+        c = self.credit_interval_s
+        if not (isinstance(c, (int, float)) and math.isfinite(c) and 0 <= c <= 600):
+            raise ValueError(f"reinforcement credit_interval_s must be seconds in [0, 600] (0: off), got {c!r}")
+        if not isinstance(self.stuck_tie_penalty, bool):
+            raise ValueError(f"reinforcement stuck_tie_penalty must be true or false, got {self.stuck_tie_penalty!r}")
 
     @property
     def bound(self) -> float:
@@ -113,6 +120,7 @@ class Reinforcer:
         self._decision: tuple[float, int, float | None, int] | None = None  # (time, dominant, measure, collisions)
         self._latest: tuple[float, float | None, int] | None = None  # the pending antigen at the last decision
         self._door_known = False  # whether "target known" was present at the last decision (rule 2's edge)
+        self._opened = 0.0  # when the pending measure was taken (credit_interval_s)
 
     def _end_measure(self, p: int, obs: Observation, started: float) -> tuple[float | None, int]:
         """The pending behaviour's situation when it ended: at the decision that started the next one."""
@@ -135,25 +143,17 @@ class Reinforcer:
             # The previous behaviour has ended: rule 1's second measure.
             if self._pending is not None:
                 i, p, first, hits = self._pending
-                second, hits_then = self._end_measure(p, obs, instance[1])
-                if hits_then > hits:
-                    self._credit(i, p, -P.rate)
-                    self.counts["penalties"] += 1
-                elif second is not None:
-                    if first - second > P.tie_tol:
-                        self._credit(i, p, P.rate)
-                        self.counts["rewards"] += 1
-                    elif second - first > P.tie_tol:
-                        self._credit(i, p, -P.rate)
-                        self.counts["penalties"] += 1
-                    else:
-                        self.counts["ties"] += 1
+                self._judge(i, p, first, hits, *self._end_measure(p, obs, instance[1]))
             self._pending = None
             # A new one started from the last decision's situation: rule 1's first measure.
             d = self._decision
             if running is not None and d is not None and abs(d[0] - instance[1]) < 1e-9 and d[2] is not None:
                 self._pending = (running, d[1], d[2], d[3])
             self._instance = instance
+            self._opened = instance[1]
+            reopen = False
+        else:
+            reopen = self._interval_credit(obs, running)
         known = bool(obs.antigens[Antigen.TARGET_KNOWN])
         if known and not self._door_known and running is not None:  # rule 2
             n = self.paratope.shape[0]
@@ -164,6 +164,9 @@ class Reinforcer:
         self._door_known = known
         measure = situation_measure(dominant, obs, self.side_deg)
         self._decision = (obs.time, dominant, measure, obs.collisions)
+        if reopen and running is not None and measure is not None:  # credit_interval_s: measured afresh from now
+            self._pending = (running, dominant, measure, obs.collisions)
+            self._opened = obs.time
         if self._pending is not None:
             p = self._pending[1]
             self._latest = (
@@ -171,6 +174,35 @@ class Reinforcer:
                 measure if p == dominant else situation_measure(p, obs, self.side_deg),
                 obs.collisions,
             )
+
+    def _judge(self, i: int, p: int, first: float, hits: int, second: float | None, hits_then: int) -> None:
+        """Rule 1's verdict on behaviour ``i`` for antigen ``p`` from its two measures and collision counts."""
+        P = self.params
+        if hits_then > hits:
+            self._credit(i, p, -P.rate)
+            self.counts["penalties"] += 1
+        elif second is not None:
+            if first - second > P.tie_tol:
+                self._credit(i, p, P.rate)
+                self.counts["rewards"] += 1
+            elif second - first > P.tie_tol or (P.stuck_tie_penalty and p == Antigen.STUCK and second > 0):
+                self._credit(i, p, -P.rate)
+                self.counts["penalties"] += 1
+            else:
+                self.counts["ties"] += 1
+
+    def _interval_credit(self, obs: Observation, running: int | None) -> bool:
+        """``credit_interval_s``: the same behaviour has run that long since its pending measure was taken (or,
+        with none pending, since the last reopening): judge it now as if it had ended, and say to measure afresh."""
+        P = self.params
+        if P.credit_interval_s <= 0 or running is None or obs.time - self._opened < P.credit_interval_s - 1e-9:
+            return False
+        if self._pending is not None:
+            i, p, first, hits = self._pending
+            self._judge(i, p, first, hits, situation_measure(p, obs, self.side_deg), obs.collisions)
+            self._pending = None
+        self._opened = obs.time
+        return True
 
     @property
     def drift(self) -> float:
