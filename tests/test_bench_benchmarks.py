@@ -50,16 +50,17 @@ def test_paper_table_puts_the_paper_beside_ours(tmp_path):
 @pytest.mark.slow
 def test_learning_benchmark_reports_curves_and_targets(tmp_path):
     mod = _load("learning")
-    res = mod.run(runs=2, cycles=2, long_cycles=3)
-    assert set(res["conditions"]) == {"hand, learning", "hand, no learning", "naive, learning"}
+    res = mod.run(runs=2, cycles=10, long_cycles=3, time_limit=20.0)
+    assert set(res["conditions"]) == {"hand, learning", "hand, no learning", "naive, learning", "naive, no learning"}
     for key in ("hand", "naive"):
-        assert {"early_time_s", "late_time_s", "early_pass_rate", "late_pass_rate"} <= set(res[key])
-    assert len(res["conditions"]["hand, learning"]["curve_time_s"]) == 2
+        assert set(mod.KEYS) <= set(res[key]) and set(res[key]["control"]) == set(mod.KEYS)
+    assert len(res["conditions"]["hand, learning"]["curve_time_s"]) == 10
     assert res["long"]["cycles"] == 3 and res["long"]["at_limit"] == 0
     assert res["long"]["max_drift"] <= res["long"]["bound"] + 1e-9
     assert set(res["targets"]) >= {
         "a_hand_learning_no_worse",
         "b_naive_late_half_of_early",
+        "b_naive_collisions_falling",
         "c_no_affinity_at_clip",
         "c_first_cycle_still_passes",
     }
