@@ -179,3 +179,23 @@ def test_the_new_reinforcement_options_are_checked():
         ReinforcementParams(credit_interval_s=-1)
     with pytest.raises(ValueError, match=r"stuck_tie_penalty.*'yes'"):
         ReinforcementParams(stuck_tie_penalty="yes")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("stalled", [False, True])
+def test_progress_credit_turns_a_reward_earned_while_stalled_into_a_penalty(stalled):
+    """Ours: a turn in place that clears the object ahead improves its measure, but if the stall signal holds
+    when it is judged (the robot has not got anywhere) it is penalised; without the signal it is rewarded."""
+    P = np.zeros((12, 9))
+    r = Reinforcer(P, ReinforcementParams(progress_credit=True))
+    r.update(_obs(0.0, None, 0.0, 0.15), A.OBJECT_CENTRE, stalled)
+    r.update(_obs(0.1, B.TURN_LEFT_45, 0.0, 0.15), A.OBJECT_CENTRE, stalled)
+    r.update(_obs(0.6, B.FORWARD, 0.6, 0.40), A.OBJECT_CENTRE, stalled)  # it ended, the object cleared
+    assert P[B.TURN_LEFT_45, A.OBJECT_CENTRE] == pytest.approx(-0.02 if stalled else 0.02)
+    assert np.count_nonzero(P) == 1
+
+
+def test_progress_credit_needs_the_stall_signal():
+    from immunav.framework import ConfigError, arbiters
+
+    with pytest.raises((ConfigError, ValueError), match=r"progress_credit.*stall=true"):
+        arbiters().create("idiotypic", {"learn": True, "progress_credit": True, "stall": False})

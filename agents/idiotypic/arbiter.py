@@ -35,7 +35,8 @@ class IdiotypicConfig:
       :class:`~.reinforcement.ReinforcementParams`. Ours, each off by default (docs/idiotypic.md §5.1):
       ``credit_interval_s`` (> 0: a behaviour still running after this many seconds is credited by rule 1 as if
       it had ended, and measured afresh) and ``stuck_tie_penalty`` (a behaviour that starts and ends "stopped" is
-      penalised instead of earning nothing).
+      penalised instead of earning nothing) and ``progress_credit`` (with ``stall``: an improvement of the
+      dominant antigen's measure judged while the stall signal holds is a penalty, not a reward).
     - ``measure_influence``: at each decision also integrate without the idiotope terms from the same
       concentrations, to count the decisions in which the antibody–antibody interaction changed the winner.
     - ``memory``: False resets the concentrations before every decision (no state carried from one decision
@@ -66,6 +67,7 @@ class IdiotypicConfig:
     affinity_limit: float = 20.0
     credit_interval_s: float = 0.0
     stuck_tie_penalty: bool = False
+    progress_credit: bool = False
     measure_influence: bool = True
     memory: bool = True
     stall: bool = True
@@ -78,6 +80,8 @@ class IdiotypicConfig:
         self.dynamics()  # validate early
         self.reinforcement()
         self.stall_params()
+        if self.progress_credit and not self.stall:
+            raise ValueError("progress_credit reads the stall signal: it needs stall=true")
         if not (isinstance(self.stall_penalty, (int, float)) and 0 <= self.stall_penalty <= 100):
             raise ValueError(f"stall_penalty must be a number in [0, 100], got {self.stall_penalty!r}")
         m = self.stall_memory_s
@@ -98,6 +102,7 @@ class IdiotypicConfig:
             self.affinity_limit,
             self.credit_interval_s,
             self.stuck_tie_penalty,
+            self.progress_credit,
         )
 
 
@@ -179,12 +184,13 @@ class IdiotypicArbiter(Arbiter):
 
     def decide(self, obs: Observation) -> int:
         cfg, net = self.config, self.network
+        bias = self._stall_bias(obs)  # first: the reinforcer may read the stall signal (it changes no affinity)
         if self.reinforcer is not None:
-            self.reinforcer.update(obs, dominant(obs.antigens))
+            stalled = self._stall is not None and self._stall.stalled
+            self.reinforcer.update(obs, dominant(obs.antigens), stalled)
         y = obs.antigens.astype(float)
         if not cfg.memory:
             net.reset()
-        bias = self._stall_bias(obs)
         changed = False
         s = self._counts
         if cfg.measure_influence and cfg.idiotope:

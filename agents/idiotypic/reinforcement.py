@@ -46,6 +46,7 @@ class ReinforcementParams:
     limit: float = 20.0
     credit_interval_s: float = 0.0  # ours: credit a behaviour still running after this long (0: only at its end)
     stuck_tie_penalty: bool = False  # ours: "stopped" at both measures is a penalty, not a tie
+    progress_credit: bool = False  # ours: an improvement judged while the stall signal holds is a penalty
 
     def __post_init__(self) -> None:
         for name in ("rate", "decay", "limit"):
@@ -59,8 +60,9 @@ class ReinforcementParams:
         c = self.credit_interval_s
         if not (isinstance(c, (int, float)) and math.isfinite(c) and 0 <= c <= 600):
             raise ValueError(f"reinforcement credit_interval_s must be seconds in [0, 600] (0: off), got {c!r}")
-        if not isinstance(self.stuck_tie_penalty, bool):
-            raise ValueError(f"reinforcement stuck_tie_penalty must be true or false, got {self.stuck_tie_penalty!r}")
+        for flag in ("stuck_tie_penalty", "progress_credit"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"reinforcement {flag} must be true or false, got {getattr(self, flag)!r}")
 
     @property
     def bound(self) -> float:
@@ -121,6 +123,7 @@ class Reinforcer:
         self._latest: tuple[float, float | None, int] | None = None  # the pending antigen at the last decision
         self._door_known = False  # whether "target known" was present at the last decision (rule 2's edge)
         self._opened = 0.0  # when the pending measure was taken (credit_interval_s)
+        self._stalled = False  # the stall signal at this decision (progress_credit)
 
     def _end_measure(self, p: int, obs: Observation, started: float) -> tuple[float | None, int]:
         """The pending behaviour's situation when it ended: at the decision that started the next one."""
@@ -134,9 +137,11 @@ class Reinforcer:
         value = m0 + (1.0 - self.params.decay) * (self.paratope[i, p] - m0) + delta
         self.paratope[i, p] = min(self.params.limit, max(-self.params.limit, value))
 
-    def update(self, obs: Observation, dominant: int) -> None:
-        """Call at every decision, before the arbiter chooses, with the observation and its dominant antigen."""
+    def update(self, obs: Observation, dominant: int, stalled: bool = False) -> None:
+        """Call at every decision, before the arbiter chooses, with the observation, its dominant antigen and
+        whether the stall signal holds now (read only with ``progress_credit``)."""
         P = self.params
+        self._stalled = stalled
         running = None if obs.running is None else int(obs.running)
         instance = (running, float(obs.running_since))
         if instance != self._instance:
@@ -182,10 +187,14 @@ class Reinforcer:
             self._credit(i, p, -P.rate)
             self.counts["penalties"] += 1
         elif second is not None:
-            if first - second > P.tie_tol:
+            if first - second > P.tie_tol and not (P.progress_credit and self._stalled):
                 self._credit(i, p, P.rate)
                 self.counts["rewards"] += 1
-            elif second - first > P.tie_tol or (P.stuck_tie_penalty and p == Antigen.STUCK and second > 0):
+            elif (
+                first - second > P.tie_tol
+                or second - first > P.tie_tol
+                or (P.stuck_tie_penalty and p == Antigen.STUCK and second > 0)
+            ):
                 self._credit(i, p, -P.rate)
                 self.counts["penalties"] += 1
             else:
