@@ -26,7 +26,12 @@ the network's ``time_scale``, ``--sweep-runs`` runs of ``--cycles`` cycles per c
 (:func:`sweep`).
 
     python benchmarks/learning.py [--runs 30] [--naive-runs N] [--cycles 20] [--first-seed 0] [--options k=v,...]
-        [--long-cycles 1000] [--plot curves.png] [--json] [--sweep ...]
+        [--starts hand,naive] [--long-cycles 1000] [--db runs.sqlite] [--plot curves.png] [--json] [--sweep ...]
+
+The table of docs/idiotypic.md §8.4 (the options fixed on seeds >= 1000 first, §5.1):
+
+    python benchmarks/learning.py --runs 30 --naive-runs 8 --long-cycles 0 --workers 2 \
+        --options credit_interval_s=1,stuck_tie_penalty=true,progress_credit=true --plot curves.png
 """
 
 from __future__ import annotations
