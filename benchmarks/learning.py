@@ -45,7 +45,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from immunav.framework import Protocol, SimConfig, arbiters, run_cycles, run_episode, scenarios
+from immunav.framework import ConfigError, Protocol, SimConfig, arbiters, run_cycles, run_episode, scenarios
 from immunav.framework.batch import plan_jobs, run_jobs, wilson_interval
 from immunav.framework.batch.summary import cycles_of, markdown_table, paired_wilcoxon
 
@@ -552,35 +552,41 @@ def _main() -> None:
             ap.error(str(exc))
         if not 1 <= a.sweep_runs <= 100:
             ap.error(f"--sweep-runs must be in 1..100, got {a.sweep_runs}")
-        res = sweep(
-            rates,
-            scales,
-            a.sweep_runs,
-            a.cycles,
-            a.sweep_start,
-            a.sweep_scenario,
-            a.first_seed,
-            a.workers,
-            a.db,
-            progress=progress,
-            options=a.options,
-        )
+        try:
+            res = sweep(
+                rates,
+                scales,
+                a.sweep_runs,
+                a.cycles,
+                a.sweep_start,
+                a.sweep_scenario,
+                a.first_seed,
+                a.workers,
+                a.db,
+                progress=progress,
+                options=a.options,
+            )
+        except ConfigError as exc:
+            ap.error(str(exc))
         if a.plot:
             print(f"wrote {plot_sweep(res, a.plot)}", file=sys.stderr)
         print(json.dumps(res) if a.json else format_sweep(res))
         return
-    res = run(
-        a.runs,
-        a.cycles,
-        a.long_cycles,
-        a.workers,
-        a.db,
-        progress,
-        first_seed=a.first_seed,
-        naive_runs=a.naive_runs,
-        options=a.options,
-        starts=starts,
-    )
+    try:
+        res = run(
+            a.runs,
+            a.cycles,
+            a.long_cycles,
+            a.workers,
+            a.db,
+            progress,
+            first_seed=a.first_seed,
+            naive_runs=a.naive_runs,
+            options=a.options,
+            starts=starts,
+        )
+    except ConfigError as exc:
+        ap.error(str(exc))
     if a.plot:
         print(f"wrote {plot(res, a.plot)}", file=sys.stderr)
     for b in res["conditions"].values():
