@@ -23,6 +23,11 @@ its starting value by the fraction ``decay``, ``m ← m0 + (1 − decay)(m − m
 robot learns, ``|m − m0| ≤ rate / decay`` (2.0 with the defaults): a consistently rewarded affinity settles at
 that distance instead of growing without end, and one that stops being credited keeps its value. ``limit``
 (an absolute clip, 20) is a safety net this bound never reaches for the shipped mappings.
+
+Three options of ours, each off by default (``docs/idiotypic.md`` §5.1): ``credit_interval_s`` judges a behaviour
+still running after that long as if it had ended and measures it afresh; ``stuck_tie_penalty`` makes "stopped"
+at both measures a penalty instead of a tie; ``progress_credit`` makes an improvement judged while the stall
+signal holds (``update(..., stalled=True)``) a penalty instead of a reward.
 """
 
 from __future__ import annotations
