@@ -32,7 +32,11 @@ class IdiotypicConfig:
       (:class:`~.network.Dynamics`).
     - ``learn``: reinforce the paratope mapping on line (paper §2.2; off by default: see docs/idiotypic.md §5);
       ``learning_rate``, ``learning_decay``, ``tie_tol``, ``affinity_limit``:
-      :class:`~.reinforcement.ReinforcementParams`.
+      :class:`~.reinforcement.ReinforcementParams`. Ours, each off by default (docs/idiotypic.md §5.1):
+      ``credit_interval_s`` (> 0: a behaviour still running after this many seconds is credited by rule 1 as if
+      it had ended, and measured afresh) and ``stuck_tie_penalty`` (a behaviour that starts and ends "stopped" is
+      penalised instead of earning nothing) and ``progress_credit`` (with ``stall``: an improvement of the
+      dominant antigen's measure judged while the stall signal holds is a penalty, not a reward).
     - ``measure_influence``: at each decision also integrate without the idiotope terms from the same
       concentrations, to count the decisions in which the antibody–antibody interaction changed the winner.
     - ``memory``: False resets the concentrations before every decision (no state carried from one decision
@@ -61,6 +65,9 @@ class IdiotypicConfig:
     learning_decay: float = 0.01
     tie_tol: float = 0.005
     affinity_limit: float = 20.0
+    credit_interval_s: float = 0.0
+    stuck_tie_penalty: bool = False
+    progress_credit: bool = False
     measure_influence: bool = True
     memory: bool = True
     stall: bool = True
@@ -73,6 +80,8 @@ class IdiotypicConfig:
         self.dynamics()  # validate early
         self.reinforcement()
         self.stall_params()
+        if self.progress_credit and not self.stall:
+            raise ValueError("progress_credit reads the stall signal: it needs stall=true")
         if not (isinstance(self.stall_penalty, (int, float)) and 0 <= self.stall_penalty <= 100):
             raise ValueError(f"stall_penalty must be a number in [0, 100], got {self.stall_penalty!r}")
         m = self.stall_memory_s
@@ -86,7 +95,15 @@ class IdiotypicConfig:
         return Dynamics(self.b, self.k1, self.k2, self.time_scale, self.substeps, self.c_min, self.c_total)
 
     def reinforcement(self) -> ReinforcementParams:
-        return ReinforcementParams(self.learning_rate, self.learning_decay, self.tie_tol, self.affinity_limit)
+        return ReinforcementParams(
+            self.learning_rate,
+            self.learning_decay,
+            self.tie_tol,
+            self.affinity_limit,
+            self.credit_interval_s,
+            self.stuck_tie_penalty,
+            self.progress_credit,
+        )
 
 
 class IdiotypicArbiter(Arbiter):
@@ -167,12 +184,13 @@ class IdiotypicArbiter(Arbiter):
 
     def decide(self, obs: Observation) -> int:
         cfg, net = self.config, self.network
+        bias = self._stall_bias(obs)  # first: the reinforcer may read the stall signal (it changes no affinity)
         if self.reinforcer is not None:
-            self.reinforcer.update(obs, dominant(obs.antigens))
+            stalled = self._stall is not None and self._stall.stalled
+            self.reinforcer.update(obs, dominant(obs.antigens), stalled)
         y = obs.antigens.astype(float)
         if not cfg.memory:
             net.reset()
-        bias = self._stall_bias(obs)
         changed = False
         s = self._counts
         if cfg.measure_influence and cfg.idiotope:
