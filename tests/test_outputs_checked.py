@@ -124,6 +124,15 @@ def test_graph_out(tmp_path, capsys, kind):
     _refused(["graph", "--out", str(path)], path, "--out file", capsys)
 
 
+@pytest.mark.parametrize("method,suffix", [("cma", ".json"), ("ppo", ".npz")])
+@pytest.mark.parametrize("kind", ["missing-folder", "dev-full", "proc", "folder"])
+def test_train_out_before_any_training(tmp_path, capsys, kind, method, suffix):
+    path = _bad(tmp_path, kind, suffix)
+    assert main(["train", "--method", method, "--out", str(path), "--holdout-seeds", "0"], limits=NO_RUNS) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--out" in err and str(path) in err, err
+
+
 def test_what_can_be_written_passes_the_check_and_the_run_starts(tmp_path):
     null = tmp_path / "null.jsonl"
     null.symlink_to(os.devnull)  # written directly, as a pipe or a terminal would be

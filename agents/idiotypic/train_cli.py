@@ -42,6 +42,7 @@ from immunav.framework.validation import (
     MAX_BOUND,
     MAX_POPSIZE,
     MAX_SEED,
+    MAX_SIM_S,
     InputError,
     atomic_write,
     describe,
@@ -145,7 +146,7 @@ def _configure(ap: Any) -> None:
     )
     data.add_argument(
         "--train-time-limit",
-        type=bounded(float, 1e-9),
+        type=bounded(float, 1e-9, maximum=MAX_SIM_S),
         default=None,
         metavar="S",
         help="a cycle's time limit while training (default: the scenario's, 1000 s; failed cycles dominate the cost)",

@@ -21,7 +21,6 @@ documented in ``docs/training.md``.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -29,7 +28,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from ..validation import MAX_COUNT, bounded_int
+from ..validation import MAX_COUNT, bounded_int, check_writable
 from . import Command, UsageError
 
 __all__ = ["COMMAND", "GROUP", "DEFAULT_METHOD", "TrainMethod", "train_methods", "check_out", "state_path"]
@@ -105,8 +104,7 @@ def check_out(out: Path, resume: bool) -> None:
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
         raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise UsageError(f"--out {str(out)!r}: folder {str(parent)!r} is not writable")
+    check_writable(out, "--out")  # a file can be made there (tried: as root, access() says yes to /proc)
     if resume and not state.exists():
         raise UsageError(f"nothing to resume: no {state.name} next to {out}")
     if not resume and state.exists():
