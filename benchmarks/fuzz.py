@@ -128,11 +128,24 @@ def run(
         "wrong_exit_codes": overall["internal"] + overall["wrong-code"],
         "loader_crashes": overall["crash"],
         "markers": sum("MARKER" in w for w in wrong),
+        # every input runs in this process (cli.main under work limits), so its peak bounds each input's
+        "peak_rss_mb": round(_peak_rss_mb(), 1),
+        "rss_target_mb": RSS_TARGET_MB,
         "outcomes": dict(overall),
         "by_target": {k: dict(v) for k, v in sorted(counts.items())},
         "seconds_by_target": {k: round(v, 1) for k, v in sorted(seconds.items())},
         "wrong": wrong,
     }
+
+
+RSS_TARGET_MB = 500.0
+
+
+def _peak_rss_mb() -> float:
+    """The largest resident set this process, or any child it waited for, has had (Linux: ru_maxrss in KiB)."""
+    import resource
+
+    return max(resource.getrusage(w).ru_maxrss for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024
 
 
 def _table(res: dict[str, Any]) -> str:
@@ -165,11 +178,13 @@ def main(argv: list[str] | None = None) -> int:
         print(_table(res))
         print(
             f"\n{res['examples']} inputs in {res['seconds']} s (seed {res['seed']}): {res['tracebacks']} tracebacks, "
-            f"{res['hangs']} hangs, {res['wrong_exit_codes']} wrong exit codes, {res['loader_crashes']} loader crashes"
+            f"{res['hangs']} hangs, {res['wrong_exit_codes']} wrong exit codes, {res['loader_crashes']} loader crashes, "
+            f"{res['markers']} markers; peak RSS {res['peak_rss_mb']:.0f} MB (target <= {res['rss_target_mb']:.0f} MB)"
         )
         for w in res["wrong"]:
             print("WRONG", w)
-    return 1 if any(res[k] for k in ("tracebacks", "hangs", "wrong_exit_codes", "loader_crashes")) else 0
+    bad = any(res[k] for k in ("tracebacks", "hangs", "wrong_exit_codes", "loader_crashes", "markers"))
+    return 1 if bad or res["peak_rss_mb"] > res["rss_target_mb"] else 0
 
 
 if __name__ == "__main__":
