@@ -67,6 +67,7 @@ def run(
     counts: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     wrong: list[str] = []
     seconds: collections.Counter = collections.Counter()
+    growth: dict[str, Any] = {"mb": 0.0, "target": None}  # the most RSS one input added above what was held before
     total = 0
     rounds = 0
     t0 = time.perf_counter()
@@ -86,7 +87,11 @@ def run(
         def body(value: Any) -> None:
             nonlocal total
             t = time.perf_counter()
+            before = _reset_peak_rss()
             outcome, detail = one(value)
+            grown = _peak_rss_now() - before
+            if grown > growth["mb"]:
+                growth.update(mb=grown, target=name)
             seconds[name] += time.perf_counter() - t
             counts[name][outcome] += 1
             total += 1
@@ -128,8 +133,11 @@ def run(
         "wrong_exit_codes": overall["internal"] + overall["wrong-code"],
         "loader_crashes": overall["crash"],
         "markers": sum("MARKER" in w for w in wrong),
-        # every input runs in this process (cli.main under work limits), so its peak bounds each input's
+        # every input runs in this process (cli.main under work limits): the process's peak holds every library
+        # any input imported (torch, matplotlib, PyBullet, ...) at once; what one input adds is the growth
         "peak_rss_mb": round(_peak_rss_mb(), 1),
+        "max_input_rss_growth_mb": round(growth["mb"], 1),
+        "max_input_rss_growth_target": growth["target"],
         "rss_target_mb": RSS_TARGET_MB,
         "outcomes": dict(overall),
         "by_target": {k: dict(v) for k, v in sorted(counts.items())},
@@ -146,6 +154,28 @@ def _peak_rss_mb() -> float:
     import resource
 
     return max(resource.getrusage(w).ru_maxrss for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024
+
+
+def _status_mb(field: str) -> float:
+    try:
+        with open("/proc/self/status") as fh:
+            return next(int(ln.split()[1]) for ln in fh if ln.startswith(field + ":")) / 1024
+    except (OSError, StopIteration, ValueError):  # not Linux
+        return 0.0
+
+
+def _reset_peak_rss() -> float:
+    """Reset the kernel's high-water mark of this process's RSS (Linux ``clear_refs``); returns the RSS now."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+    except OSError:
+        pass
+    return _status_mb("VmRSS")
+
+
+def _peak_rss_now() -> float:
+    return _status_mb("VmHWM")
 
 
 def _table(res: dict[str, Any]) -> str:
@@ -179,12 +209,14 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"\n{res['examples']} inputs in {res['seconds']} s (seed {res['seed']}): {res['tracebacks']} tracebacks, "
             f"{res['hangs']} hangs, {res['wrong_exit_codes']} wrong exit codes, {res['loader_crashes']} loader crashes, "
-            f"{res['markers']} markers; peak RSS {res['peak_rss_mb']:.0f} MB (target <= {res['rss_target_mb']:.0f} MB)"
+            f"{res['markers']} markers; the most RSS one input added: {res['max_input_rss_growth_mb']:.0f} MB "
+            f"({res['max_input_rss_growth_target']}; target <= {res['rss_target_mb']:.0f} MB), the process's peak "
+            f"with every library any input loaded: {res['peak_rss_mb']:.0f} MB"
         )
         for w in res["wrong"]:
             print("WRONG", w)
     bad = any(res[k] for k in ("tracebacks", "hangs", "wrong_exit_codes", "loader_crashes", "markers"))
-    return 1 if bad or res["peak_rss_mb"] > res["rss_target_mb"] else 0
+    return 1 if bad or res["max_input_rss_growth_mb"] > res["rss_target_mb"] else 0
 
 
 if __name__ == "__main__":
