@@ -51,7 +51,7 @@ class BackendError(InputError, RuntimeError):
 
 
 class TaskTimeout(BaseException):
-    """Raised inside a worker when its task overruns its wall-clock limit (a ``BaseException``, so a task's own
+    """Raised inside a worker when its task overruns its limit (CPU time, or the wall-clock backstop) (a ``BaseException``, so a task's own
     ``except Exception`` cannot swallow it; it is re-raised every second until the task gives up)."""
 
 

@@ -40,7 +40,7 @@ _HELD = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getat
 
 
 def default_timeout(config: dict[str, Any]) -> float:
-    """A run's default wall-clock limit: 10 × its longest simulated time / 50, at least 60 s.
+    """A run's default limit in seconds of CPU time: 10 × its longest simulated time / 50, at least 60 s.
 
     The longest simulated time is ``budget_s`` if set, else cycles × the cycle's time limit (the scenario's
     when ``time_limit`` is unset).
