@@ -7,7 +7,7 @@ the same laser, sonar, antigens, door and contact values, the same action mask),
 
 Options:
 
-- ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``examples/train_ppo.py``; its
+- ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``immunav train --method ppo``; its
   budget and provenance are in the file's ``meta`` and in docs/envs.md); a ``.npz`` exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
   whose actor's weights are read into numpy at load without unpickling anything (:mod:`.sb3_zip`; see
