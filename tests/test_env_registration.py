@@ -110,7 +110,10 @@ def test_check_env_sees_a_spec(recwarn):
     env = gymnasium.make("immunav/OneDoor-v0", motion="kinematic")
     check_env(env.unwrapped, skip_render_check=True)
     assert env.unwrapped.spec is not None and env.unwrapped.spec.id == "immunav/OneDoor-v0"
-    assert not [w for w in recwarn if "spec" in str(w.message)]
+    # check_env's own complaint when an env has no spec (another warning naming "spec", e.g. an ImportWarning
+    # about find_spec() from a library first imported by this test in its worker, is not about the env)
+    about_spec = [str(w.message) for w in recwarn if "not having a spec" in str(w.message)]
+    assert not about_spec, about_spec
     env.close()
 
 
