@@ -164,15 +164,14 @@ def twotimescale_study(offline: Any, runs: int, cycles: int, workers: int | None
         "hand, learning": (hand, True),
     }
     rows: dict[str, Any] = {}
-    for name, (mapping, learn) in plan.items():
-        if mapping is None:  # a naive mapping per run, drawn from the run's seed, as benchmarks/learning.py does
-            per = [
-                _judge(naive_mapping(seed), s, ("one-door-v0",), [seed], workers, learn=True, sim=judge)
-                for seed in seeds
-            ]
-            rows[name] = _merge([p["one-door-v0"] for p in per])
-        else:
-            rows[name] = _judge(mapping, s, ("one-door-v0",), seeds, workers, learn=learn, sim=judge)["one-door-v0"]
+    room = ("one-door-v0",)
+    with make_executor("process", workers) as ex:  # one pool for every row (not one per naive run)
+        for name, (mapping, learn) in plan.items():
+            if mapping is None:  # a naive mapping per run, drawn from the run's seed, as benchmarks/learning.py does
+                per = [evaluate_mapping(naive_mapping(k), s, room, [k], ex, learn=True, sim=judge) for k in seeds]
+                rows[name] = _merge([p["one-door-v0"] for p in per])
+            else:
+                rows[name] = evaluate_mapping(mapping, s, room, seeds, ex, learn=learn, sim=judge)["one-door-v0"]
     ref = rows["both (optimised, learning)"]["fitness"]
     for b in rows.values():
         b["mann_whitney_p_vs_both"] = _mw(b["fitness"], ref)
