@@ -22,6 +22,7 @@ __all__ = [
     "door_sightings",
     "wheel_commands",
     "static_clearance",
+    "disc_overlaps",
     "antigen_flags",
     "mean_abs_diff",
 ]
@@ -153,6 +154,52 @@ def static_clearance(x, y, boxes, circles, robot_radius):
         if d < best:
             best = d
     return best - robot_radius
+
+
+@njit(cache=True, nogil=True)
+def disc_overlaps(x, y, radius, boxes, circles, poses, active, skip, out):
+    """The elements a disc of ``radius`` at (x, y) penetrates: boxes (B, 4), circles (C, 3) and the discs of the
+    same radius at ``poses[j]`` for every ``active[j]``, ``j != skip``. Writes one row per element into ``out``
+    ((B + C + N, 4) or more): kind (0 box, 1 circle, 2 robot), its index, and the point of the element nearest
+    the disc's centre (a contact point on the other element); returns the number of rows. Touching is not
+    penetrating: a gap of exactly zero is no overlap."""
+    k = 0
+    for b in range(boxes.shape[0]):
+        x0, y0, x1, y1 = boxes[b, 0], boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        px, py = min(max(x, x0), x1), min(max(y, y0), y1)
+        dx, dy = x - px, y - py
+        if dx == 0.0 and dy == 0.0:  # the centre is inside: the nearest side's point
+            sides = (x - x0, x1 - x, y - y0, y1 - y)
+            m = min(sides)
+            if m == sides[0]:
+                px = x0
+            elif m == sides[1]:
+                px = x1
+            elif m == sides[2]:
+                py = y0
+            else:
+                py = y1
+        elif dx * dx + dy * dy >= radius * radius:
+            continue
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = 0.0, b, px, py
+        k += 1
+    for c in range(circles.shape[0]):
+        cx, cy, cr = circles[c, 0], circles[c, 1], circles[c, 2]
+        d = math.hypot(x - cx, y - cy)
+        if d - cr < radius:
+            ux, uy = ((x - cx) / d, (y - cy) / d) if d > 0.0 else (1.0, 0.0)
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = 1.0, c, cx + cr * ux, cy + cr * uy
+            k += 1
+    for j in range(poses.shape[0]):
+        if j == skip or not active[j]:
+            continue
+        jx, jy = poses[j, 0], poses[j, 1]
+        d = math.hypot(x - jx, y - jy)
+        if d < 2.0 * radius:
+            ux, uy = ((x - jx) / d, (y - jy) / d) if d > 0.0 else (1.0, 0.0)
+            out[k, 0], out[k, 1], out[k, 2], out[k, 3] = 2.0, j, jx + radius * ux, jy + radius * uy
+            k += 1
+    return k
 
 
 @njit(cache=True, nogil=True)

@@ -81,6 +81,9 @@ class World:
         self._stale: set[int] = set()
         self._boxes = np.zeros((0, 4))
         self._circles = np.zeros((0, 3))
+        self._active_mask = np.ones(n_robots, dtype=bool)
+        self._hit_buf = np.zeros((n_robots, 4))
+        self._element_names: tuple[list[str], ...] = ([], [], [f"robot_{j}" for j in range(n_robots)])
         self._steps = 0
         self._force = [self.config.robot.motor_force] * 2  # both wheels' motors, for every command
         self._reach_m = self._reach()
@@ -102,6 +105,9 @@ class World:
             self.arena = arena
             self._boxes = arena.box_arrays()
             self._circles = arena.circle_arrays()
+            self._hit_buf = np.zeros((len(self._boxes) + len(self._circles) + self.n_robots, 4))
+            robot_names = self._element_names[2]
+            self._element_names = ([b.name for b in arena.boxes], [c.name for c in arena.cylinders], robot_names)
         self._built = self.physics.rebuild(arena, poses)
         self._bodies = self._built.robots
         # Poses live in two (N, 3) arrays; each RobotState's pose and odom are views of one row.
@@ -109,6 +115,7 @@ class World:
         self._odoms = poses.copy()
         self.robots = [RobotState(pose=self._poses[i], odom=self._odoms[i]) for i in range(self.n_robots)]
         self._active = list(range(self.n_robots))
+        self._active_mask[:] = True
         self._clear = np.zeros(self.n_robots)  # unknown until the first sensing: assume contact is possible
         self._stale = set()
         self.time = 0.0
@@ -259,12 +266,16 @@ class World:
             )
 
     def _step_kinematic(self, idx: list[int], cmd: np.ndarray) -> None:
-        """Unicycle motion. A move is checked with PyBullet only when the exact planar clearance at the last
-        sensing says a contact is possible; then the largest free fraction of it (1, 1/2, 1/4) is taken."""
+        """Unicycle motion. A move is checked only when the exact planar clearance at the last sensing says a
+        contact is possible; then the largest free fraction of it (1, 1/2, 1/4) is taken. Contacts are found
+        in the plane (:func:`~.kernels.disc_overlaps`: the robot's disc against the arena's boxes, cylinders and
+        the other robots' discs at their current poses), exactly the geometry PyBullet holds, without asking it;
+        the robots' PyBullet bodies are moved only when something reads them (:meth:`sync_bodies`)."""
         cfg = self.config
         r, track, T = cfg.robot.wheel_radius, cfg.robot.track, cfg.control_dt
         reach = self._reach_m
         t_end = self.time + T
+        rad, boxes, circles, poses, buf = cfg.robot.radius, self._boxes, self._circles, self._poses, self._hit_buf
         for i in idx:
             st = self.robots[i]
             v = r * (cmd[i, 0] + cmd[i, 1]) * 0.5
@@ -273,29 +284,26 @@ class World:
             if self._clear[i] >= reach:
                 nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T)
             else:
-                self.sync_bodies()
                 for frac in (1.0, 0.5, 0.25):
                     nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T * frac)
-                    self._place(i, nx, ny, nyaw)
-                    hits = self._overlaps(i)
-                    if not hits:
+                    k = _k.disc_overlaps(nx, ny, rad, boxes, circles, poses, self._active_mask, i, buf)
+                    if not k:
                         break
-                    self._touch(i, hits, self.time + T * frac)
+                    self._touch(i, self._hits(buf, k), self.time + T * frac)
                 else:  # not even a quarter of the move is free: turn on the spot (a disc always can)
                     nx, ny, nyaw = x, y, yaw + w * T
-                    self._place(i, nx, ny, nyaw)
             self._stale.add(i)
             if st._touching:
                 self._release(i, t_end)
             self._advance(st, nx, ny, nyaw, v)
 
-    def _place(self, i: int, x: float, y: float, yaw: float) -> None:
-        p.resetBasePositionAndOrientation(
-            self._bodies[i],
-            [x, y, self.config.robot.base_z],
-            p.getQuaternionFromEuler([0, 0, yaw]),
-            physicsClientId=self.client,
-        )
+    def _hits(self, buf: np.ndarray, k: int) -> list[tuple[str, float, float]]:
+        """The first ``k`` rows of :func:`~.kernels.disc_overlaps`' output as (element name, x, y)."""
+        names = self._element_names
+        out = []
+        for kind, j, x, y in buf[:k].tolist():
+            out.append((names[int(kind)][int(j)], x, y))
+        return out
 
     def _advance(self, st: RobotState, x: float, y: float, yaw: float, v_enc: float) -> None:
         """Record the new true pose and integrate odometry (encoder speed along the gyro heading)."""
@@ -312,26 +320,6 @@ class World:
         pose[0], pose[1], pose[2] = x, y, yaw
 
     # ----------------------------------------------------------------- contacts
-    def _overlaps(self, i: int) -> list[tuple[str, float, float]]:
-        """Elements robot i's body penetrates at its current (reset) pose, with a contact point each."""
-        cid, bid = self.client, self._bodies[i]
-        lo, hi = p.getAABB(bid, physicsClientId=cid)
-        hits: list[tuple[str, float, float]] = []
-        seen: set[int] = set()
-        for other, _link in p.getOverlappingObjects(lo, hi, physicsClientId=cid) or ():
-            if other in (bid, self._built.floor) or other in seen:
-                continue
-            seen.add(other)
-            j = self._built.robot_index.get(other)
-            if j is not None and not self.robots[j].active:
-                continue
-            pts = p.getClosestPoints(bid, other, 0.0, physicsClientId=cid)
-            for pt in pts:
-                if pt[8] < 0.0:
-                    hits.append((self._built.names.get(other, str(other)), pt[6][0], pt[6][1]))
-                    break
-        return hits
-
     def _check_contacts(self, i: int, t: float) -> None:
         cid, bid = self.client, self._bodies[i]
         hits = []
@@ -368,6 +356,7 @@ class World:
         if st.active:
             st.active = False
             self._active.remove(i)
+            self._active_mask[i] = False
             self._stale.discard(i)
             self.physics.remove_robot(i)
 

@@ -27,7 +27,7 @@ class WorldConfig:
       indistinguishable for a two-wheeled robot on a flat floor).
     - ``motion``: ``"dynamic"`` drives the wheel joints under PyBullet dynamics; ``"kinematic"`` integrates
       the unicycle model and moves the body by pose resets, rejecting moves that would overlap a body
-      (found with PyBullet's ``getOverlappingObjects`` and ``getClosestPoints``).
+      (found in the plane: the robot's disc against the arena's boxes, cylinders and the other robots).
     - ``sensing``: ``"planar"`` (compiled planar caster, default) or ``"pybullet"`` (``rayTestBatch``).
     - ``wheel_noise``: each wheel's speed is multiplied by (1 + N(0, wheel_noise)) at every control step.
     - ``contact_release_s``: a contact counts as over only after this long without touching, so a robot
