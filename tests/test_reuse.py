@@ -172,14 +172,16 @@ def test_compiled_cast_equals_the_ray_by_ray_reference_bit_for_bit():
     lay = SensorLayout(LaserSpec(), SonarSpec())
     rng = np.random.default_rng(8)
     hits = 0
-    for trial in range(60):
+    for trial in range(120):
         n = int(rng.integers(1, 4))
         poses = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-4, 4, n)])
         if trial % 5 == 0:
             poses[0, 2] = 0.0
-        lo = rng.uniform(-1.5, 1.5, (int(rng.integers(0, 8)), 2))
+        span = 1.5 if trial % 2 else 4.0  # odd trials: elements out of every ray's reach too (skipped by the cast)
+        lo = rng.uniform(-span, span, (int(rng.integers(0, 8)), 2))
         boxes = np.column_stack([lo, lo + rng.uniform(0.01, 1.0, lo.shape)])
-        circles = np.column_stack([rng.uniform(-1, 1, (3, 2)), rng.uniform(0.02, 0.3, 3)])[: int(rng.integers(0, 4))]
+        circles = np.column_stack([rng.uniform(-span, span, (3, 2)), rng.uniform(0.02, 0.3, 3)])
+        circles = circles[: int(rng.integers(0, 4))]
         for block in (False, True):
             args = (poses, lay.cos_off, lay.sin_off, lay.max_ranges, boxes, circles, 0.1, block)
             got = kernels.cast_rays(*args)

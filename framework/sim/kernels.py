@@ -34,10 +34,16 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
     (C, 3: cx, cy, r) and, when ``robots_block``, the other robots' discs. No hit reads ``ray_max[k]``.
 
     Elements in the outer loop and rays in the inner one, so the compiler vectorises over rays; every ray still
-    meets the elements in the same order, with the same operations, as ray-by-ray (tested bit-identical)."""
+    meets the elements in the same order, with the same operations, as ray-by-ray (tested bit-identical). An
+    element farther from the robot than the longest ray is skipped: no ray can reach it, so the ranges are the
+    same bit for bit (in a large arena most walls are out of reach)."""
     n, K, B, C = poses.shape[0], cos_off.shape[0], boxes.shape[0], circles.shape[0]
     out = np.empty((n, K))
     r2 = robot_radius * robot_radius
+    reach = 0.0
+    for k in range(K):
+        reach = max(reach, ray_max[k])
+    reach2 = (reach + 1e-9) * (reach + 1e-9)  # a hit's distance along a unit ray is at least the element's
     dxs, dys, ixs, iys = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
     for i in range(n):
         ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
@@ -52,6 +58,9 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
             best[k] = ray_max[k]
         for b in range(B):  # slab test
             x0, x1, y0, y1 = boxes[b, 0] - ox, boxes[b, 2] - ox, boxes[b, 1] - oy, boxes[b, 3] - oy
+            gx, gy = max(x0, 0.0, -x1), max(y0, 0.0, -y1)
+            if gx * gx + gy * gy > reach2:
+                continue
             for k in range(K):
                 t1 = x0 * ixs[k]
                 t2 = x1 * ixs[k]
@@ -64,7 +73,10 @@ def cast_rays(poses, cos_off, sin_off, ray_max, boxes, circles, robot_radius, ro
                     bk = tnear
                 best[k] = bk
         for c in range(C):
-            _disc_hits(best, dxs, dys, ox - circles[c, 0], oy - circles[c, 1], circles[c, 2] * circles[c, 2])
+            fx, fy = ox - circles[c, 0], oy - circles[c, 1]
+            if math.sqrt(fx * fx + fy * fy) - circles[c, 2] > reach + 1e-9:
+                continue
+            _disc_hits(best, dxs, dys, fx, fy, circles[c, 2] * circles[c, 2])
         if robots_block:
             for j in range(n):
                 if j != i:
