@@ -66,6 +66,7 @@ ARBITERS = (
     "idiotypic:stall=false",
     "idiotypic:learn=true",
     "policy",
+    "policy:model=random-room",
 )
 BOOTSTRAP = 2000
 

@@ -148,3 +148,15 @@ def test_immunav_bench_runs_the_shipped_policy_on_workers(tmp_path, capsys):
     assert cli.main(["bench", "--summary-only", "--db", db, "--json"]) == 0
     summary = {g["arbiter"]: g for g in json.loads(capsys.readouterr().out)["summary"]}
     assert summary["policy-v0"]["runs"] == 2 and summary["subsumption-v0"]["runs"] == 2
+
+
+def test_the_shipped_models_by_name():
+    """``model=one-door`` is the default model, ``model=random-room`` the one trained in the random-room family;
+    an unknown name is an error that lists the shipped ones."""
+    assert arbiters().create("policy", {"model": "one-door"}).net.meta == arbiters().create("policy").net.meta
+    arb = arbiters().create("policy", {"model": "random-room"})
+    assert arb.net.meta["training"]["scenario"] == "random-room-v0"
+    res = run_episode(scenarios().create("random-room-v0"), arb, 0, SimConfig(time_limit=100.0))
+    assert res.metrics.passed
+    with pytest.raises(ConfigError, match="a shipped one: one-door, random-room"):
+        arbiters().create("policy", {"model": "no-such-model"})

@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from .arbiter import SHIPPED_MODEL, PolicyArbiter, PolicyConfig, load_policy
+from .arbiter import SHIPPED_MODEL, SHIPPED_MODELS, PolicyArbiter, PolicyConfig, load_policy
 from .mlp import FORMAT, MlpPolicy, PolicyFileError
 
-__all__ = ["FORMAT", "SHIPPED_MODEL", "MlpPolicy", "PolicyArbiter", "PolicyConfig", "PolicyFileError", "load_policy"]
+__all__ = [
+    "FORMAT",
+    "SHIPPED_MODEL",
+    "SHIPPED_MODELS",
+    "MlpPolicy",
+    "PolicyArbiter",
+    "PolicyConfig",
+    "PolicyFileError",
+    "load_policy",
+]

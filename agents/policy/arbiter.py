@@ -7,8 +7,10 @@ the same laser, sonar, antigens, door and contact values, the same action mask),
 
 Options:
 
-- ``model``: empty: the shipped PPO policy (``ppo_one_door.npz``, trained by ``immunav train --method ppo``; its
-  budget and provenance are in the file's ``meta`` and in docs/envs.md); a ``.npz`` exported by
+- ``model``: empty or ``one-door``: the shipped PPO policy (``ppo_one_door.npz``, trained by ``immunav train
+  --method ppo`` in ``one-door-v0``; its budget and provenance are in the file's ``meta`` and in docs/envs.md);
+  ``random-room``: the shipped PPO policy trained the same way in the ``random-room-v0`` family
+  (``ppo_random_room.npz``; docs/training.md); a ``.npz`` exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
   whose actor's weights are read into numpy at load without unpickling anything (:mod:`.sb3_zip`; see
   docs/security.md).
@@ -47,9 +49,13 @@ from immunav.framework import (
 
 from .mlp import MlpPolicy, PolicyFileError
 
-__all__ = ["PolicyArbiter", "PolicyConfig", "SHIPPED_MODEL", "load_policy"]
+__all__ = ["PolicyArbiter", "PolicyConfig", "SHIPPED_MODEL", "SHIPPED_MODELS", "load_policy"]
 
 SHIPPED_MODEL = Path(__file__).with_name("ppo_one_door.npz")
+SHIPPED_MODELS = {  # model=NAME: the models shipped with the package (a file needs .npz or .zip, so no clash)
+    "one-door": SHIPPED_MODEL,
+    "random-room": Path(__file__).with_name("ppo_random_room.npz"),
+}
 
 
 @dataclass(frozen=True)
@@ -81,7 +87,10 @@ def load_policy(path: str | Path, algo: str = "PPO") -> MlpPolicy:
             f"cannot read policy file {str(path)[:200]!r}: {getattr(exc, 'strerror', None) or exc}"
         ) from None
     if not is_file:
-        raise PolicyFileError(f"no policy file {str(path)[:200]!r}")
+        raise PolicyFileError(
+            f"no policy file {str(path)[:200]!r} (a model is a .npz or .zip file, or a shipped one: "
+            f"{', '.join(SHIPPED_MODELS)})"
+        )
     if path.suffix == ".npz":
         return MlpPolicy.load(path)
     if path.suffix != ".zip":
@@ -109,7 +118,7 @@ class PolicyArbiter(Arbiter):
                 mod, _, attr = cfg.policy.partition(":")
                 policy = getattr(importlib.import_module(mod), attr)
             if policy is None:
-                policy = load_policy(cfg.model or SHIPPED_MODEL, cfg.algo)
+                policy = load_policy(SHIPPED_MODELS.get(cfg.model, cfg.model) or SHIPPED_MODEL, cfg.algo)
         except (ImportError, AttributeError) as exc:
             raise ConfigError(f"policy-v0: cannot load policy {cfg.policy!r}: {exc}") from None
         except PolicyFileError as exc:
