@@ -204,3 +204,49 @@ def test_envs_benchmark_reports_its_figures():
     res = mod.run(seeds=1, repeats=1, vector_steps=4, n_envs=2)
     for key in ("env_ratio_kinematic", "env_ratio_dynamic", "pz4_ratio_kinematic", "vector_speedup_2"):
         assert res[key] > 0
+
+
+def _same_batch(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key, x in a.items():
+        y = b[key]
+        if isinstance(x, dict):
+            _same_batch(x, y)
+            continue
+        assert type(x) is type(y) and x.dtype == y.dtype and x.shape == y.shape, key
+        for u, v in zip(x.ravel(), y.ravel()):
+            assert np.array_equal(u, v) if isinstance(u, np.ndarray) else u == v, key
+
+
+def test_batched_infos_fast_path_equals_the_general_one(monkeypatch):
+    """Infos whose sub-envs share their keys are batched at once; the arrays, types and masks are the general
+    path's (Gymnasium's layout), for real steps and for values of mixed types, shapes and nesting."""
+    from immunav.framework.envs import vector
+
+    def general(infos, n):
+        with monkeypatch.context() as m:
+            m.setattr(vector, "_batch_same_keys", lambda infos, n: None)
+            return vector._batch_infos(infos, n)
+
+    vec = ImmunavVectorEnv(4, motion="kinematic")
+    try:
+        vec.reset(seed=0)
+        rng = np.random.default_rng(1000)
+        for _ in range(60):
+            vec.step(rng.integers(0, 12, 4))
+            infos = [env.parallel._info(0) | {"reward_parts": {"time": -0.1, "collision": -1.0}} for env in vec.envs]
+            _same_batch(vector._batch_infos(infos, 4), general(infos, 4))
+    finally:
+        vec.close()
+    cases = [
+        [{"a": 1, "b": [1, 2], "c": np.zeros(3, np.float32), "d": {"x": 1.0}}, {"a": 2, "b": [], "c": np.ones(3, np.float32), "d": {"x": 2.0}}],
+        [{"a": 1}, {"a": 2.5}],  # int then float: the general path's int array
+        [{"c": np.zeros(2)}, {"c": np.zeros(3)}],
+        [{"a": True, "n": np.int64(3)}, {"a": False, "n": np.int64(4)}],
+    ]  # fmt: skip
+    for infos in cases:
+        try:
+            want = general(infos, 2)
+        except ValueError:  # shapes the general path cannot batch either
+            continue
+        _same_batch(vector._batch_infos(infos, 2), want)

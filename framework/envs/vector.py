@@ -212,6 +212,11 @@ def _unbatch_actions(actions: Any, n: int, space: gymnasium.spaces.Space) -> lis
 def _batch_infos(infos: list[dict[str, Any]], n: int) -> dict[str, Any]:
     """Gymnasium's vector info layout (``VectorEnv._add_info``): per key an array over sub-envs, typed by the
     first sub-env that has it, and a ``_key`` mask; dicts batched recursively; ``final_obs`` an object array."""
+    keys0 = infos[0].keys()
+    if all(info.keys() == keys0 for info in infos):
+        fast = _batch_same_keys(infos, n)
+        if fast is not None:
+            return fast
     out: dict[str, Any] = {}
     keys: dict[str, None] = {}
     for info in infos:
@@ -239,6 +244,35 @@ def _batch_infos(infos: list[dict[str, Any]], n: int) -> dict[str, Any]:
         mask = np.zeros(n, bool)
         mask[have] = True
         out[key], out[f"_{key}"] = array, mask
+    return out
+
+
+def _batch_same_keys(infos: list[dict[str, Any]], n: int) -> dict[str, Any] | None:
+    """:func:`_batch_infos` when every sub-env has the same keys (every step but those that end an episode):
+    the same arrays, built from each key's values at once; None where a key's values differ in type or shape,
+    which the general path handles."""
+    out: dict[str, Any] = {}
+    for key in infos[0]:
+        values = [info[key] for info in infos]
+        first = values[0]
+        kind = type(first)
+        if key == "final_obs":
+            return None
+        if kind is dict:
+            array: Any = _batch_infos(values, n)
+        elif kind in (int, float, bool) or isinstance(first, np.number):
+            if not all(type(v) is kind for v in values):
+                return None
+            array = np.array(values, dtype=kind)
+        elif kind is np.ndarray:
+            if not all(type(v) is np.ndarray and v.shape == first.shape and v.dtype == first.dtype for v in values):
+                return None
+            array = np.stack(values)
+        else:
+            array = np.empty(n, dtype=object)
+            for k, v in enumerate(values):
+                array[k] = v
+        out[key], out[f"_{key}"] = array, np.ones(n, bool)
     return out
 
 
