@@ -175,9 +175,11 @@ class ObservationEncoder:
         out = np.empty(self.size, np.float32)
         np.concatenate((laser, sonar, o.antigens, _NO_DOOR, _CONTACT[bool(o.in_contact)]), out=out, casting="same_kind")
         if o.door is not None:  # the door part, each value rounded to float32 once as above
-            bearing, dist = o.door.bearing_distance(o.odom)
+            bearing, dist = o.door.bearing_distance(o.odom.tolist())  # Python floats: the same values, faster
             k = self._door_at
-            out[k : k + 3] = (1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / self._door_scale)
+            out[k] = 1.0
+            out[k + 1] = bearing / math.pi
+            out[k + 2] = min(dist, DOOR_MAX_M) / self._door_scale
         return out
 
     def _door_values(self, bearing: float, dist: float) -> np.ndarray:
