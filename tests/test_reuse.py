@@ -203,3 +203,40 @@ def test_start_region_draw_is_generator_choice_bit_for_bit():
         a, b = np.random.default_rng(seed), np.random.default_rng(seed)
         assert int(cdf.searchsorted(b.random(), side="right")) == int(a.choice(k, p=areas / areas.sum()))
         assert a.bit_generator.state == b.bit_generator.state
+
+
+def test_clearances_equal_the_plain_loop_bit_for_bit():
+    """The robots' clearances skip far pairs by a squared-distance bound: the same values as hypot over every
+    pair (compiled alike: numba's hypot is not CPython's to the last bit), for crowds, overlaps, lone robots and
+    rooms without elements."""
+    import math
+
+    from numba import njit
+
+    from immunav.framework.sim import kernels
+
+    @njit
+    def plain(poses, boxes, circles, robot_radius, active):
+        n = poses.shape[0]
+        out = np.empty(n)
+        for i in range(n):
+            best = kernels.static_clearance(poses[i, 0], poses[i, 1], boxes, circles, 0.0)
+            for j in range(n):
+                if j != i and active[j]:
+                    d = math.hypot(poses[i, 0] - poses[j, 0], poses[i, 1] - poses[j, 1]) - robot_radius
+                    if d < best:
+                        best = d
+            out[i] = best - robot_radius
+        return out
+
+    rng = np.random.default_rng(9)
+    for trial in range(200):
+        n = int(rng.integers(1, 40))
+        span = (0.2, 1.0, 5.0)[trial % 3]
+        poses = np.column_stack([rng.uniform(-span, span, (n, 2)), np.zeros(n)])
+        lo = rng.uniform(-2, 2, (int(rng.integers(0, 5)), 2))
+        boxes = np.column_stack([lo, lo + rng.uniform(0.01, 1.0, lo.shape)])
+        circles = np.column_stack([rng.uniform(-2, 2, (2, 2)), rng.uniform(0.02, 0.3, 2)])[: int(rng.integers(0, 3))]
+        active = rng.random(n) < 0.8
+        args = (poses, boxes, circles, 0.06, active)
+        np.testing.assert_array_equal(kernels.clearances(*args), plain(*args))

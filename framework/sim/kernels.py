@@ -98,19 +98,50 @@ def _disc_hits(best, dxs, dys, fx, fy, r2):
                 best[k] = t
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _first_at_least(a, x):
+    """The first index of sorted ``a`` whose value is >= x (``np.searchsorted(a, x)``)."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _first_above(a, x):
+    """The first index of sorted ``a`` whose value is > x (``np.searchsorted(a, x, side="right")``)."""
+    lo, hi = 0, a.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if a[mid] <= x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 @njit(cache=True, nogil=True)
 def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_radius, reach):
     """Shorten ``out`` (n, K), rays cast against the static elements only, where another robot's disc is hit
     first: the same ranges as :func:`cast_rays` with ``robots_block`` (bit for bit), without its n² × K loop.
 
     For each pair (i, j) within ``reach`` (the longest ray) of each other, only the rays whose angle lies within
-    the disc's angular radius asin(r/d) (plus 1 mrad, far beyond rounding) of the bearing can touch it; they are
-    found by binary search in ``sorted_off`` (the ray offsets in increasing order, ``order`` their indices). The
-    cost is n² distance tests plus the rays that can hit: ~1,000 of 64 × 64 × 221 at 64 robots.
+    the disc's angular radius of the bearing (bounded above by r/√(d² − r²) = tan(asin(r/d)), plus 1 mrad, far
+    beyond rounding) can touch it; they are found by binary search in ``sorted_off`` (the ray offsets in
+    increasing order, ``order`` their indices). Every ray tested meets the disc with the same operations as in
+    :func:`cast_rays`, so a wider window tests more rays but changes no range. The cost is n² squared-distance
+    tests plus the rays that can hit: ~1,000 of 64 × 64 × 221 at 64 robots.
     """
     n, K = poses.shape[0], sorted_off.shape[0]
     r2 = robot_radius * robot_radius
     two_pi = 2.0 * math.pi
+    far = reach + 1e-6 + robot_radius
+    far2 = far * far * (1.0 + 1e-9)  # squared: a pair beyond it is beyond the exact test below too
+    first, last = sorted_off[0], sorted_off[K - 1]
     for i in range(n):
         ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
         ch, sh = math.cos(yaw), math.sin(yaw)
@@ -118,21 +149,24 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
             if j == i:
                 continue
             fx, fy = ox - poses[j, 0], oy - poses[j, 1]
-            d = math.sqrt(fx * fx + fy * fy)
+            q = fx * fx + fy * fy
+            if q > far2:
+                continue
+            d = math.sqrt(q)
             if d - robot_radius > reach + 1e-6:
                 continue  # every hit would be beyond the longest ray
             if d <= robot_radius * 1.001:
-                lo, hi = sorted_off[0] - 1.0, sorted_off[K - 1] + 1.0  # touching or overlapping: every ray
+                lo, hi = first - 1.0, last + 1.0  # touching or overlapping: every ray
             else:
                 bearing = math.atan2(-fy, -fx) - yaw
                 bearing -= two_pi * math.floor((bearing + math.pi) / two_pi)  # into [-pi, pi)
-                half = math.asin(robot_radius / d) + 1e-3
+                half = robot_radius / math.sqrt(q - r2) + 1e-3
                 lo, hi = bearing - half, bearing + half
             for shift in (0.0, two_pi, -two_pi):  # the window may wrap across ±pi
-                if (shift > 0.0 and lo + two_pi > sorted_off[K - 1]) or (shift < 0.0 and hi - two_pi < sorted_off[0]):
+                if (shift > 0.0 and lo + two_pi > last) or (shift < 0.0 and hi - two_pi < first):
                     continue  # no ray that far round
-                a = np.searchsorted(sorted_off, lo + shift)
-                b = np.searchsorted(sorted_off, hi + shift, side="right")
+                a = _first_at_least(sorted_off, lo + shift)
+                b = _first_above(sorted_off, hi + shift)
                 for m in range(a, b):
                     k = order[m]
                     dx = ch * cos_off[k] - sh * sin_off[k]
@@ -234,7 +268,11 @@ def clearances(poses, boxes, circles, robot_radius, active):
         best = static_clearance(x, y, boxes, circles, 0.0)
         for j in range(n):
             if j != i and active[j]:
-                d = math.hypot(x - poses[j, 0], y - poses[j, 1]) - robot_radius
+                dx, dy = x - poses[j, 0], y - poses[j, 1]
+                bound = best + robot_radius  # a centre farther than this cannot be nearer than best
+                if bound <= 0.0 or dx * dx + dy * dy > bound * bound * (1.0 + 1e-9):
+                    continue  # (squared, with a margin far beyond rounding: the same result as hypot's)
+                d = math.hypot(dx, dy) - robot_radius
                 if d < best:
                     best = d
         out[i] = best - robot_radius
