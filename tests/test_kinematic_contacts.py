@@ -50,7 +50,7 @@ def test_planar_overlaps_are_pybullets(scenario) -> None:
             gaps += [float(np.hypot(*(poses[0, :2] - poses[j, :2]))) - 2 * rad for j in (1, 2)]
             if min(abs(g) for g in gaps) < MARGIN:
                 continue
-            planar = {name for name, _, _ in w._hits(buf, n)}
+            planar = {w._element_names[int(kind)][int(j)] for kind, j, _, _ in buf[:n]}
             assert planar == _pybullet_overlaps(w, 0)
             for kind, j, x, y in buf[:n]:
                 if kind == 0:  # on the box's boundary

@@ -23,6 +23,7 @@ __all__ = [
     "wheel_commands",
     "static_clearance",
     "disc_overlaps",
+    "kinematic_moves",
     "antigen_flags",
     "mean_abs_diff",
 ]
@@ -246,6 +247,68 @@ def disc_overlaps(x, y, radius, boxes, circles, poses, active, skip, out):
             out[k, 0], out[k, 1], out[k, 2], out[k, 3] = 2.0, j, jx + radius * ux, jy + radius * uy
             k += 1
     return k
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _unicycle(x, y, yaw, v, w, t):
+    """Exact unicycle motion for time t at forward speed v and turn rate w."""
+    if abs(w) < 1e-9:
+        return x + v * t * math.cos(yaw), y + v * t * math.sin(yaw), yaw
+    nyaw = yaw + w * t
+    rad = v / w
+    return x + rad * (math.sin(nyaw) - math.sin(yaw)), y - rad * (math.cos(nyaw) - math.cos(yaw)), nyaw
+
+
+@njit(cache=True, nogil=True)
+def kinematic_moves(idx, poses, odoms, path, cmd, clear, reach, wheel_radius, track, T, radius, boxes, circles, active):
+    """One control period of kinematic motion for the robots ``idx``, in order, in place: the unicycle move of
+    each robot's wheel command (N, 2); where its clearance ``clear[i]`` at the last sensing is below ``reach``,
+    the largest free fraction of it (1, 1/2, 1/4; free: :func:`disc_overlaps` finds nothing, the robots before
+    it in ``idx`` already at their new poses), else a turn on the spot. Then the pose (yaw wrapped), the
+    odometry (encoder speed along the mean gyro heading) and ``path[i]`` (the distance moved).
+
+    Returns the contacts met on the way, one row each: (robot, fraction tried, kind, element, x, y), in order
+    (:func:`disc_overlaps`' kinds and points)."""
+    B, C, n = boxes.shape[0], circles.shape[0], poses.shape[0]
+    buf = np.empty((B + C + n, 4))
+    hits = np.empty((16, 6))
+    nh = 0
+    for ii in range(idx.shape[0]):
+        i = idx[ii]
+        v = wheel_radius * (cmd[i, 0] + cmd[i, 1]) * 0.5
+        w = wheel_radius * (cmd[i, 1] - cmd[i, 0]) / track
+        x, y, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
+        if clear[i] >= reach:
+            nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T)
+        else:
+            free = False
+            nx, ny, nyaw = x, y, yaw
+            for f in range(3):
+                frac = 1.0 if f == 0 else (0.5 if f == 1 else 0.25)
+                nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T * frac)
+                k = disc_overlaps(nx, ny, radius, boxes, circles, poses, active, i, buf)
+                if k == 0:
+                    free = True
+                    break
+                if nh + k > hits.shape[0]:
+                    grown = np.empty((2 * (nh + k), 6))
+                    grown[:nh] = hits[:nh]
+                    hits = grown
+                for r in range(k):
+                    hits[nh, 0], hits[nh, 1] = i, frac
+                    hits[nh, 2], hits[nh, 3], hits[nh, 4], hits[nh, 5] = buf[r, 0], buf[r, 1], buf[r, 2], buf[r, 3]
+                    nh += 1
+            if not free:  # not even a quarter of the move is free: turn on the spot (a disc always can)
+                nx, ny, nyaw = x, y, yaw + w * T
+        path[i] += math.hypot(nx - x, ny - y)
+        nyaw = math.atan2(math.sin(nyaw), math.cos(nyaw))
+        oyaw = odoms[i, 2]
+        mid = (oyaw + nyaw) / 2 if abs(nyaw - oyaw) < math.pi else nyaw
+        odoms[i, 0] += v * T * math.cos(mid)
+        odoms[i, 1] += v * T * math.sin(mid)
+        odoms[i, 2] = nyaw
+        poses[i, 0], poses[i, 1], poses[i, 2] = nx, ny, nyaw
+    return hits[:nh]
 
 
 @njit(cache=True, nogil=True)

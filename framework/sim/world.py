@@ -82,7 +82,6 @@ class World:
         self._boxes = np.zeros((0, 4))
         self._circles = np.zeros((0, 3))
         self._active_mask = np.ones(n_robots, dtype=bool)
-        self._hit_buf = np.zeros((n_robots, 4))
         self._element_names: tuple[list[str], ...] = ([], [], [f"robot_{j}" for j in range(n_robots)])
         self._steps = 0
         self._force = [self.config.robot.motor_force] * 2  # both wheels' motors, for every command
@@ -105,7 +104,6 @@ class World:
             self.arena = arena
             self._boxes = arena.box_arrays()
             self._circles = arena.circle_arrays()
-            self._hit_buf = np.zeros((len(self._boxes) + len(self._circles) + self.n_robots, 4))
             robot_names = self._element_names[2]
             self._element_names = ([b.name for b in arena.boxes], [c.name for c in arena.cylinders], robot_names)
         self._built = self.physics.rebuild(arena, poses)
@@ -266,44 +264,44 @@ class World:
             )
 
     def _step_kinematic(self, idx: list[int], cmd: np.ndarray) -> None:
-        """Unicycle motion. A move is checked only when the exact planar clearance at the last sensing says a
-        contact is possible; then the largest free fraction of it (1, 1/2, 1/4) is taken. Contacts are found
-        in the plane (:func:`~.kernels.disc_overlaps`: the robot's disc against the arena's boxes, cylinders and
-        the other robots' discs at their current poses), exactly the geometry PyBullet holds, without asking it;
-        the robots' PyBullet bodies are moved only when something reads them (:meth:`sync_bodies`)."""
+        """Unicycle motion, every robot in one compiled call (:func:`~.kernels.kinematic_moves`). A move is
+        checked only when the exact planar clearance at the last sensing says a contact is possible; then the
+        largest free fraction of it (1, 1/2, 1/4) is taken. Contacts are found in the plane
+        (:func:`~.kernels.disc_overlaps`: the robot's disc against the arena's boxes, cylinders and the other
+        robots' discs at their current poses), exactly the geometry PyBullet holds, without asking it; the
+        robots' PyBullet bodies are moved only when something reads them (:meth:`sync_bodies`)."""
         cfg = self.config
-        r, track, T = cfg.robot.wheel_radius, cfg.robot.track, cfg.control_dt
-        reach = self._reach_m
-        t_end = self.time + T
-        rad, boxes, circles, poses, buf = cfg.robot.radius, self._boxes, self._circles, self._poses, self._hit_buf
+        T = cfg.control_dt
+        paths = np.zeros(self.n_robots)  # each robot's distance moved, added to its path_m below
+        hits = _k.kinematic_moves(
+            np.asarray(idx, np.int64),
+            self._poses,
+            self._odoms,
+            paths,
+            cmd,
+            self._clear,
+            self._reach_m,
+            cfg.robot.wheel_radius,
+            cfg.robot.track,
+            T,
+            cfg.robot.radius,
+            self._boxes,
+            self._circles,
+            self._active_mask,
+        )
+        names = self._element_names
+        rows = hits.tolist()
+        r, t_end = 0, self.time + T
         for i in idx:
             st = self.robots[i]
-            v = r * (cmd[i, 0] + cmd[i, 1]) * 0.5
-            w = r * (cmd[i, 1] - cmd[i, 0]) / track
-            x, y, yaw = st.pose
-            if self._clear[i] >= reach:
-                nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T)
-            else:
-                for frac in (1.0, 0.5, 0.25):
-                    nx, ny, nyaw = _unicycle(x, y, yaw, v, w, T * frac)
-                    k = _k.disc_overlaps(nx, ny, rad, boxes, circles, poses, self._active_mask, i, buf)
-                    if not k:
-                        break
-                    self._touch(i, self._hits(buf, k), self.time + T * frac)
-                else:  # not even a quarter of the move is free: turn on the spot (a disc always can)
-                    nx, ny, nyaw = x, y, yaw + w * T
-            self._stale.add(i)
+            st.path_m += float(paths[i])
+            while r < len(rows) and rows[r][0] == i:  # its contacts, in the order met, per fraction tried
+                frac, kind, j, x, y = rows[r][1:]
+                self._touch(i, [(names[int(kind)][int(j)], x, y)], self.time + T * frac)
+                r += 1
             if st._touching:
                 self._release(i, t_end)
-            self._advance(st, nx, ny, nyaw, v)
-
-    def _hits(self, buf: np.ndarray, k: int) -> list[tuple[str, float, float]]:
-        """The first ``k`` rows of :func:`~.kernels.disc_overlaps`' output as (element name, x, y)."""
-        names = self._element_names
-        out = []
-        for kind, j, x, y in buf[:k].tolist():
-            out.append((names[int(kind)][int(j)], x, y))
-        return out
+        self._stale.update(idx)
 
     def _advance(self, st: RobotState, x: float, y: float, yaw: float, v_enc: float) -> None:
         """Record the new true pose and integrate odometry (encoder speed along the gyro heading)."""
@@ -359,15 +357,6 @@ class World:
             self._active_mask[i] = False
             self._stale.discard(i)
             self.physics.remove_robot(i)
-
-
-def _unicycle(x: float, y: float, yaw: float, v: float, w: float, t: float) -> tuple[float, float, float]:
-    """Exact unicycle motion for time t at forward speed v and turn rate w."""
-    if abs(w) < 1e-9:
-        return x + v * t * math.cos(yaw), y + v * t * math.sin(yaw), yaw
-    nyaw = yaw + w * t
-    rad = v / w
-    return x + rad * (math.sin(nyaw) - math.sin(yaw)), y - rad * (math.cos(nyaw) - math.cos(yaw)), nyaw
 
 
 _CONTACT_SLOP = 0.002  # m: planar gaps above this cannot be a contact (PyBullet's margins are smaller)
