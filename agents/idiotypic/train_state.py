@@ -8,14 +8,11 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from immunav.framework import InputError
 from immunav.framework.errors import DataError
 from immunav.framework.validation import atomic_write, describe, read_json_file
-
-if TYPE_CHECKING:
-    from .training import TrainSettings
 
 __all__ = [
     "MAX_STATE_BYTES",
@@ -89,8 +86,9 @@ def _load(path: Path) -> dict[str, Any]:
     return state
 
 
-def _check_generations(path: Path, state: dict[str, Any], settings: TrainSettings) -> None:
-    """Each stored generation holds ``popsize`` candidates of the right length with finite scores."""
+def _check_generations(path: Path, state: dict[str, Any], settings: Any) -> None:
+    """Each stored generation holds ``popsize`` candidates of the right length with finite scores (``settings``:
+    the run's :class:`~.training.TrainSettings`)."""
     n, dims = settings.popsize, settings.dimensions
     if len(state["generations"]) != len(state["history"]) or len(state["history"]) > settings.generations:
         raise TrainStateError(
