@@ -28,6 +28,8 @@ def _poses(sim: Simulation, arbiter: str, seed: int, n: int) -> tuple[np.ndarray
         ("one-door", "kinematic", "idiotypic", 1),  # passes: its body was parked and is moved back
         ("cluttered", "dynamic", "random", 1),  # a new layout per seed: the client is cleared and rebuilt
         ("arena-v0", "dynamic", "random", 3),
+        ("one-door", "dynamic", "random", 4),  # four in 1 m x 1 m: they bump into each other
+        ("one-door", "dynamic", "idiotypic-12s", 4),  # they pass, one after another, and leave
         ("arena-v0", "kinematic", "random", 3),
         ("one-door", "dynamic", "random-clear-7", 1),  # the client cleared every 7 wheeled rebuilds
     ],
@@ -40,7 +42,10 @@ def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion
 
         monkeypatch.setattr(PhysicsClient, "clear_every", 7)
         arbiter = "random"
-    cfg = SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=6.0)
+    limit = 6.0
+    if arbiter.endswith("-12s"):
+        arbiter, limit = arbiter.removesuffix("-12s"), 12.0
+    cfg = SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=limit)
     sc = scenarios().create(scenario)
     seeds = (3, 7)
     fresh = {}
@@ -60,6 +65,8 @@ def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion
         assert again[s][1] == fresh[s][1]
     if arbiter == "random":
         assert sum(fresh[s][1] for s in seeds) > 0  # the replays did include collisions
+    if robots == 4 and arbiter == "random":  # ... between robots too
+        assert any(c.other.startswith("robot_") for st in sim.world.robots for c in st.collisions)
 
 
 def _random_network(rng: np.random.Generator, idiotope_scale: float) -> Network:

@@ -108,14 +108,18 @@ class PhysicsClient:
         reset: wheeled bodies are removed and built again (~1.3 ms instead of ~4–5 ms for one-door-v0),
         kinematic bodies are moved to their new poses; otherwise the client is cleared (``resetSimulation``) and
         everything is built. All give bit-identical runs: a wheeled body built anew has fresh contact caches, and
-        a kinematic body is only ever read by geometric queries. (Resetting a wheeled body's pose, velocities
+        a kinematic body is only ever read by geometric queries. Several wheeled robots are always built from
+        nothing: removed and built again, their contacts with each other are solved in another order than in a
+        fresh client (PyBullet's broadphase keeps counting its proxies; a team replayed after another seed
+        diverged within 3 s), so their runs would depend on the episodes before. (Resetting a wheeled body's pose, velocities
         and joints in place does not: some of PyBullet's state survives, e.g. contact manifolds with warm-start
         impulses; replays diverged in 5 of 12 seeds with contacts, and in 7 of 12 without, even with its
         collision filters reset and its links put to sleep while waiting.)
         """
         poses = np.asarray(poses, dtype=float)
         key = (arena.boxes, arena.cylinders, len(poses))
-        fresh_due = self.config.motion == "dynamic" and self._respawns >= self.clear_every
+        dynamic = self.config.motion == "dynamic"
+        fresh_due = dynamic and (self._respawns >= self.clear_every or len(poses) > 1)
         if self.reuse_bodies and self._bodies is not None and key == self._static and not fresh_due:
             if self.config.motion == "dynamic":
                 self._respawns += len(self._present)
