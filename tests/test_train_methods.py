@@ -245,3 +245,87 @@ def test_the_example_script_trains_the_same_model_as_the_method(sb3, tmp_path):
     assert main(argv) == 0
     for a, b in zip(_weights(tmp_path / "ex.npz"), _weights(tmp_path / "cli.npz"), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+# PPO shared by the 4 robots of one arena (SuperSuit): 4 rollouts of 4 robots x 16 decisions
+PPO_SHARED = [
+    *PPO_TINY[:5],
+    *("--method-opt", "robots=4", "--method-opt", "envs=1", "--method-opt", "n_steps=16"),
+    *PPO_TINY[7:],
+]
+
+
+def test_a_tiny_shared_ppo_run_writes_a_policy_with_provenance_that_four_robots_play(sb3, tmp_path, capsys):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    out = tmp_path / "p4.npz"
+    assert main(["train", "--out", str(out), "--holdout-seeds", "2", "--json", *PPO_SHARED]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["via"] == "supersuit" and rep["robots_per_arena"] == 4 and rep["steps"] == 256
+    assert rep["train_seeds_from"] == 1000 and rep["train_episodes_on_seeds_0_999"] == 0
+    assert rep["episodes_passed"] + rep["episodes_truncated"] >= 4  # robot-episodes ended by the 40-decision limit
+    held = rep["holdout"]
+    assert held["robots"] == 4 and held["robot_episodes"] == 8 and 0 <= held["success_rate"] <= 1
+    assert "collisions_per_robot_episode" in held and 0 <= held["all_passed"] <= 2
+    arb = arbiters().create("policy", {"model": str(out)})
+    prov = arb.net.meta["provenance"]
+    assert prov["settings"]["robots"] == 4 and prov["holdout"]["robots"] == 4 and len(prov["history"]) == 4
+    team = [arbiters().create("policy", {"model": str(out)}) for _ in range(4)]
+    res = run_episode(
+        scenarios().create("one-door-v0"), team, 0, SimConfig(world=WorldConfig(motion="kinematic"), time_limit=10.0)
+    )
+    assert len(res.robots) == 4 and all(0 < m.time_s <= 10.0 for m in res.robots)
+
+
+def test_a_shared_ppo_run_stopped_and_resumed_gives_the_same_weights(sb3, tmp_path, monkeypatch):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    from immunav.agents.policy import train_method
+
+    ref, out = tmp_path / "ref.npz", tmp_path / "out.npz"
+    argv = ["train", *PPO_SHARED, "--holdout-seeds", "0"]
+    assert main([*argv, "--out", str(ref)]) == 0
+    with monkeypatch.context() as m:
+        _interrupt_after(train_method, m, 128)
+        assert main([*argv, "--out", str(out)]) == 130
+    state = tmp_path / "out.npz.state"
+    with np.load(state, allow_pickle=False) as f:
+        meta = json.loads(str(f["meta"]))
+    assert meta["settings"]["robots"] == 4 and len(meta["envs"]) == 1
+    assert all(len(step) == 4 for step in meta["envs"][0]["actions"])  # one action per robot per decision
+    seen: list[int] = []
+    with monkeypatch.context() as m:
+        _interrupt_after(train_method, m, None, seen)
+        assert main([*argv, "--out", str(out), "--resume"]) == 0
+    assert seen == [192, 256]
+    for a, b in zip(_weights(ref), _weights(out), strict=True):
+        np.testing.assert_array_equal(a, b)
+    prov_ref = _provenance(ref)
+    prov_out = _provenance(out)
+    assert prov_ref["history"] == prov_out["history"] and prov_ref["episodes_passed"] == prov_out["episodes_passed"]
+
+
+def _provenance(path: Path) -> dict:
+    from immunav.agents.policy import MlpPolicy
+
+    return MlpPolicy.load(path).meta["provenance"]
+
+
+@pytest.mark.parametrize(
+    ("value", "needle"),
+    [
+        ("0", "robots must be a whole number 1..16, got 0"),
+        ("17", "robots must be a whole number 1..16, got 17"),
+        ("5", "robots must be 1..4 for one-door-v0 (it holds at most 4), got 5"),
+        ("two", "option robots='two' for --method ppo must be a whole number"),
+    ],
+)
+def test_a_bad_number_of_robots_names_the_value_and_the_range(sb3, tmp_path, capsys, value, needle):
+    out = tmp_path / "p.npz"
+    assert main(["train", "--out", str(out), *PPO_TINY, "--method-opt", f"robots={value}"]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists() and not (tmp_path / "p.npz.state").exists()
+
+
+def test_one_robot_settings_keep_their_keys(sb3):
+    from immunav.agents.policy.ppo import PPOSettings
+
+    assert "robots" not in PPOSettings().to_dict() and PPOSettings(robots=4).to_dict()["robots"] == 4

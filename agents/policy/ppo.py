@@ -55,6 +55,7 @@ STATE_FORMAT = "immunav-ppo-state-v1"
 MAX_STATE_BYTES = 512 * 1024 * 1024
 MAX_REPLAY = 1_000_000  # actions replayed per sub-env (an episode is at most a few thousand decisions)
 MAX_ENVS = 256
+MAX_ROBOTS = 16  # robots per arena sharing one policy (``robots``); a scenario may hold fewer
 #: SB3 PPO keywords that ``ppo`` may override: (type, minimum, maximum); numbers only, nothing that runs code.
 PPO_OPTIONS: dict[str, tuple[type, float, float]] = {
     "n_steps": (int, 2, 1 << 20),
@@ -101,9 +102,11 @@ class PPOSettings:
     ppo: dict[str, Any] = field(default_factory=dict)
     env_options: dict[str, Any] = field(default_factory=dict)
     threads: int = 1
+    robots: int = 1
 
     def __post_init__(self) -> None:
-        for name, lo, hi in (("steps", 1, 10**10), ("envs", 1, MAX_ENVS), ("threads", 1, 256)):
+        limits = (("steps", 1, 10**10), ("envs", 1, MAX_ENVS), ("threads", 1, 256), ("robots", 1, MAX_ROBOTS))
+        for name, lo, hi in limits:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 raise InputError(f"{name} must be a whole number {lo}..{hi}, got {v!r}")
@@ -143,7 +146,12 @@ class PPOSettings:
         return kwargs
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The settings as plain data; ``robots`` is left out when it is 1, so a one-robot training's settings
+        have the same keys in every version (its states resume, its files compare)."""
+        out = asdict(self)
+        if out["robots"] == 1:
+            del out["robots"]
+        return out
 
 
 def make_counter() -> Any:
@@ -272,7 +280,12 @@ def train_ppo(
 
     torch.set_num_threads(settings.threads)
     s = settings
-    venv = _recorder(make_sb3_vec(env_id(s.scenario, "RL"), s.envs, **s.env_kwargs()), holdout_below)
+    if s.robots > 1:  # one policy shared by the robots of each arena, through SuperSuit (.ppo_shared)
+        from .ppo_shared import shared_recorder
+
+        venv = shared_recorder(s, holdout_below)
+    else:
+        venv = _recorder(make_sb3_vec(env_id(s.scenario, "RL"), s.envs, **s.env_kwargs()), holdout_below)
     kind = "MultiInputPolicy" if hasattr(venv.observation_space, "spaces") else "MlpPolicy"  # obs_type="dict"
     model = PPO(kind, venv, verbose=0, seed=s.seed, device="cpu", **s.ppo)
     venv.seed(s.first_seed)  # PPO(seed=) seeds the sub-envs with `seed` itself: the arenas must stay >= 1000
@@ -309,13 +322,13 @@ def _result(model: Any, counter: Any, venv: Any, s: PPOSettings, wall: float, co
 
     period = venv.decision_s
     return {
-        "via": "gym",
+        "via": "gym" if s.robots == 1 else "supersuit",
         "scenario": s.scenario,
         "env_id": env_id(s.scenario, "RL"),
         "env_options": {k: v for k, v in {**RL_DEFAULTS, **s.env_kwargs()}.items() if k != "motion"},
         "steps": int(model.num_timesteps),
         "envs": s.envs,
-        "robots_per_arena": 1,
+        "robots_per_arena": s.robots,
         "seed": s.seed,
         "train_seeds_from": s.first_seed,
         "train_episodes_on_seeds_0_999": venv.overlap,
@@ -347,6 +360,9 @@ def _recorder(venv: Any, holdout_below: int) -> Any:
             self.overlap = 0
             first = self.vec.envs[0].parallel
             self.decision_s = first.sim.config.world.control_dt * first.action_repeat
+
+        def rebuild(self, envs: list[dict[str, Any]], last_obs: dict[str, np.ndarray]) -> Any:
+            return _rebuild_envs(self, envs, last_obs)
 
         def _begin(self, k: int) -> None:
             self.episodes[k] = self.vec.episode_of(k)
@@ -401,7 +417,7 @@ def _snapshot(model: Any, venv: Any, counter: Any, s: PPOSettings, extra: dict[s
         "numpy_rng": [kind, int(pos), int(has_gauss), float(gauss)],
         "python_rng": [py[0], list(py[1]), py[2]],
         "action_space_rng": dict(model.action_space.np_random.bit_generator.state),
-        "envs": [{**venv.episodes[k], "actions": venv.actions[k]} for k in range(venv.num_envs)],
+        "envs": [{**venv.episodes[k], "actions": venv.actions[k]} for k in range(len(venv.episodes))],
         "overlap": venv.overlap,
         "counter": {"passed": counter.passed, "truncated": counter.truncated, "curve": counter.curve},
         "extra": extra,
@@ -450,9 +466,9 @@ def _restore(model: Any, venv: Any, counter: Any, s: PPOSettings, st: dict[str, 
         _restore_tensors(model, arrays)
         _restore_rngs(model, meta, arrays)
         saved = {k.removeprefix("last_obs/"): v for k, v in arrays.items() if k.startswith("last_obs/")}
-        obs = _rebuild_envs(venv, meta["envs"], saved)
+        obs = venv.rebuild(meta["envs"], saved)
         n = int(meta["num_timesteps"])
-        if not 0 < n < s.steps + 2 * s.envs * model.n_steps:
+        if not 0 < n < s.steps + 2 * venv.num_envs * model.n_steps:
             raise ValueError(f"num_timesteps {n} does not fit a budget of {s.steps}")
         starts = np.asarray(meta["last_episode_starts"], bool)
         if starts.shape != (venv.num_envs,):

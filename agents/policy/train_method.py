@@ -10,6 +10,11 @@ the settings, the held-out judgement, the versions) and the training's figures (
 judgement plays the policy as the ``policy`` arbiter (``immunav run``'s code path) on seeds ``0..N-1`` of the
 plain scenario (its own time limit, the training's motion model, the default noise): the share of episodes
 passed with its 95 % Wilson interval, the mean time of the passes, the collisions per episode.
+
+``--method-opt robots=N`` (N > 1) trains one policy shared by the N robots of each arena through SuperSuit
+(:mod:`.ppo_shared`); the held-out judgement then plays it as the arbiter of each of N robots in one arena
+(``immunav run --robots N``) and judges per robot: the share of robots that passed, the mean time of their
+passes, the collisions per robot-episode.
 """
 
 from __future__ import annotations
@@ -27,16 +32,19 @@ import numpy as np
 from immunav.framework.cli import UsageError
 from immunav.framework.cli.train import TrainMethod, check_out, state_path
 from immunav.framework.plugins.config import coerce_field
+from immunav.framework.validation import InputError
 
-from .ppo import PPO_OPTIONS, PPOSettings, describe_range, require_sb3, train_ppo
+from .ppo import MAX_ROBOTS, PPO_OPTIONS, PPOSettings, describe_range, require_sb3, train_ppo
 
-__all__ = ["METHOD", "judge", "wilson"]
+__all__ = ["METHOD", "judge", "play", "wilson"]
 
 DEFAULT_BUDGET = 500_000
 _SETTING_OPTIONS = {
     "scenario": "the training scenario (default: one-door-v0; the held-out runs are in it too)",
     "reward": "the env's reward: progress, fitness or success (default: progress)",
     "envs": "arenas side by side (default: 2)",
+    "robots": f"robots per arena sharing the policy, through SuperSuit (1..{MAX_ROBOTS}, at most the scenario's; "
+    "default: 1)",
     "max_cycles": "end training episodes after N decisions (default: the RL id's 100 s)",
     "motion": "dynamic or kinematic, in training and the held-out runs (default: the world's, dynamic)",
     "threads": "torch threads (default: 1)",
@@ -59,10 +67,47 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 def judge(
-    policy: Any, scenario: str, seeds: int, motion: str | None = None, time_limit: float | None = None
+    policy: Any,
+    scenario: str,
+    seeds: int,
+    motion: str | None = None,
+    time_limit: float | None = None,
+    robots: int = 1,
 ) -> dict[str, Any]:
     """``policy`` (an :class:`~.mlp.MlpPolicy` or a model file) as the ``policy`` arbiter on seeds
-    ``0..seeds-1`` of ``scenario`` as shipped (with ``motion`` and ``time_limit`` if given)."""
+    ``0..seeds-1`` of ``scenario`` as shipped (with ``motion`` and ``time_limit`` if given); with ``robots`` > 1,
+    as the arbiter of each of that many robots in one arena (``immunav run --robots N``'s code path), judged per
+    robot: the share of robots that passed, the mean time of their passes, the collisions per robot-episode."""
+    per = play(policy, scenario, seeds, motion, time_limit, robots)
+    passed = sum(m.passed for ms in per for m in ms)
+    n = seeds * robots
+    times = [m.time_s for ms in per for m in ms if m.passed]
+    collisions = [m.collisions for ms in per for m in ms]
+    lo, hi = wilson(passed, n)
+    out: dict[str, Any] = {"eval_seeds": f"0-{seeds - 1}"}
+    if robots > 1:
+        out.update(robots=robots, robot_episodes=n, all_passed=sum(all(m.passed for m in ms) for ms in per))
+    out.update(
+        success_rate=passed / n,
+        success_ci95=[round(lo, 3), round(hi, 3)],
+        mean_time_s=round(float(np.mean(times)), 2) if times else None,
+    )
+    out["collisions_per_episode" if robots == 1 else "collisions_per_robot_episode"] = round(
+        float(np.mean(collisions)), 3
+    )
+    return out
+
+
+def play(
+    policy: Any,
+    scenario: str,
+    seeds: int,
+    motion: str | None = None,
+    time_limit: float | None = None,
+    robots: int = 1,
+) -> list[list[Any]]:
+    """Per seed ``0..seeds-1``, the :class:`~immunav.framework.RobotMetrics` of each of ``robots`` robots, each
+    played by ``policy`` as its own ``policy`` arbiter in one arena of ``scenario``."""
     from immunav.framework import SimConfig, WorldConfig, run_episode, scenarios
 
     from .arbiter import PolicyArbiter, PolicyConfig
@@ -70,26 +115,14 @@ def judge(
     base = SimConfig() if motion is None else SimConfig(world=WorldConfig(motion=motion))
     cfg = base if time_limit is None else replace(base, protocol=replace(base.protocol, time_limit=time_limit))
     scen = scenarios().create(scenario)
-    arb = (
-        PolicyArbiter(PolicyConfig(model=str(policy)))
-        if not hasattr(policy, "logits")
-        else PolicyArbiter(policy=policy)
-    )
-    passed, times, collisions = 0, [], []
-    for seed in range(seeds):
-        m = run_episode(scen, arb, seed, cfg).metrics
-        passed += bool(m.passed)
-        collisions.append(m.collisions)
-        if m.passed:
-            times.append(m.time_s)
-    lo, hi = wilson(passed, seeds)
-    return {
-        "eval_seeds": f"0-{seeds - 1}",
-        "success_rate": passed / seeds,
-        "success_ci95": [round(lo, 3), round(hi, 3)],
-        "mean_time_s": round(float(np.mean(times)), 2) if times else None,
-        "collisions_per_episode": round(float(np.mean(collisions)), 3),
-    }
+
+    def arbiter() -> PolicyArbiter:
+        if hasattr(policy, "logits"):
+            return PolicyArbiter(policy=policy)
+        return PolicyArbiter(PolicyConfig(model=str(policy)))
+
+    team = [arbiter() for _ in range(robots)]
+    return [run_episode(scen, team if robots > 1 else team[0], seed, cfg).robots for seed in range(seeds)]
 
 
 def settings_from(a: argparse.Namespace, options: dict[str, str]) -> tuple[PPOSettings, float | None]:
@@ -98,7 +131,7 @@ def settings_from(a: argparse.Namespace, options: dict[str, str]) -> tuple[PPOSe
     if unknown:
         raise UsageError(f"unknown --method-opt {', '.join(unknown)} for --method ppo; valid: {', '.join(OPTIONS)}")
     kinds: dict[str, Any] = {"scenario": str, "reward": str, "envs": int, "max_cycles": int | None,
-                             "motion": str | None, "threads": int}  # fmt: skip
+                             "motion": str | None, "threads": int, "robots": int}  # fmt: skip
     values: dict[str, Any] = {}
     ppo: dict[str, Any] = {}
     limit: float | None = None
@@ -115,7 +148,10 @@ def settings_from(a: argparse.Namespace, options: dict[str, str]) -> tuple[PPOSe
         s = PPOSettings(steps=a.budget or DEFAULT_BUDGET, seed=a.seed, ppo=ppo, **values)
         from immunav.framework.plugins.registry import scenarios
 
-        scenarios().create(s.scenario)  # an unknown scenario is an error before anything runs
+        scen = scenarios().create(s.scenario)  # an unknown scenario is an error before anything runs
+        if s.robots > scen.max_robots:
+            raise InputError(f"robots must be 1..{scen.max_robots} for {s.scenario} (it holds at most "
+                             f"{scen.max_robots}), got {s.robots}")  # fmt: skip
     except ValueError as exc:
         raise UsageError(f"--method ppo: {exc}") from None
     return s, limit
@@ -152,7 +188,7 @@ def _train(a: argparse.Namespace, options: dict[str, str]) -> int:
             bar.close()
     training = {k: v for k, v in run.result.items() if k != "curve"}
     net = run.policy(training=training)
-    held = judge(net, s.scenario, a.holdout_seeds, s.motion, limit) if a.holdout_seeds else {}
+    held = judge(net, s.scenario, a.holdout_seeds, s.motion, limit, s.robots) if a.holdout_seeds else {}
     net.meta["provenance"] = _provenance(a, s, run.result, held, limit)
     try:
         net.save(a.out)
@@ -192,8 +228,10 @@ def _provenance(
 
 
 def _format(rep: dict[str, Any]) -> str:
+    robots = rep.get("robots_per_arena", 1)
+    shared = f" ({robots} robots per arena, one shared policy)" if robots > 1 else ""
     line = (
-        f"wrote {rep['out']}: PPO on {rep['env_id']}, {rep['steps']} simulated decisions "
+        f"wrote {rep['out']}: PPO on {rep['env_id']}{shared}, {rep['steps']} simulated decisions "
         f"({rep['simulated_robot_s']:.0f} robot-seconds) in {rep['wall_s']:.1f} s wall; training episodes ended: "
         f"{rep['episodes_passed']} passed, {rep['episodes_truncated']} truncated"
     )
@@ -201,6 +239,13 @@ def _format(rep: dict[str, Any]) -> str:
     if h:
         lo, hi = h["success_ci95"]
         mean = "-" if h["mean_time_s"] is None else f"{h['mean_time_s']:.1f} s"
+        if robots > 1:
+            line += (
+                f"\nheld out ({rep['scenario']}, {robots} robots, seeds {h['eval_seeds']}): robots passed "
+                f"{h['success_rate']:.0%} (95 % CI {lo:.0%}–{hi:.0%}; all {robots} in {h['all_passed']} arenas), "
+                f"mean time of the passes {mean}, collisions per robot-episode {h['collisions_per_robot_episode']:.2f}"
+            )
+            return line
         line += (
             f"\nheld out ({rep['scenario']}, seeds {h['eval_seeds']}): passed {h['success_rate']:.0%} "
             f"(95 % CI {lo:.0%}–{hi:.0%}), mean time of the passes "
