@@ -12,7 +12,8 @@ for the same seed: :mod:`immunav.agents.policy.ppo`): ``gymnasium.make_vec("immu
 learner's defaults: 100 s episodes, normalised flat observations; ``--reward`` picks the reward option) through
 the package's Stable-Baselines3 adapter (:func:`immunav.framework.envs.make_sb3_vec`), with ``MlpPolicy`` and
 SB3's default PPO hyperparameters: the script sets only the seed, the device (CPU) and torch's threads. ``--via
-supersuit`` trains several robots of one arena through SuperSuit (``finished="keep"``) instead (not resumable).
+supersuit --robots N`` is ``immunav train --method ppo --method-opt robots=N``: one policy shared by the N robots
+of each arena, through SuperSuit (:mod:`immunav.agents.policy.ppo_shared`).
 
 Seeds: training arenas come from seeds ``1000 + 1000·seed`` onwards (one stream per sub-env), never from the
 evaluation seeds. ``--eval-seeds N`` plays the exported policy as the ``policy`` arbiter (``immunav run``'s
@@ -29,13 +30,10 @@ import json
 import logging
 import sys
 import time
-from importlib import metadata as md
 from typing import Any
 
-from immunav.agents.policy.ppo import TRAIN_SEED_BASE, PPORun, PPOSettings, make_counter, train_ppo
+from immunav.agents.policy.ppo import PPORun, PPOSettings, make_counter, train_ppo
 from immunav.agents.policy.train_method import judge, wilson
-from immunav.framework.batch import git_commit
-from immunav.framework.envs import RL_DEFAULTS, env_id, parallel_env
 from immunav.framework.envs.sb3 import SB3VecEnv as GymVecEnv
 
 __all__ = ["run", "evaluate", "wilson", "GymVecEnv"]  # and EpisodeCounter, made on first use
@@ -49,10 +47,12 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(name)
 
 
-def evaluate(model_path: str, scenario: str = "one-door-v0", seeds: int = 100, motion: str | None = None) -> dict:
-    """The exported policy as the ``policy`` arbiter on seeds 0 … seeds−1 of ``scenario`` as shipped (the held-out
-    judgement of ``immunav train --method ppo``)."""
-    return judge(model_path, scenario, seeds, motion)
+def evaluate(
+    model_path: str, scenario: str = "one-door-v0", seeds: int = 100, motion: str | None = None, robots: int = 1
+) -> dict:
+    """The exported policy as the ``policy`` arbiter (of each of ``robots`` robots in one arena) on seeds
+    0 … seeds−1 of ``scenario`` as shipped (the held-out judgement of ``immunav train --method ppo``)."""
+    return judge(model_path, scenario, seeds, motion, robots=robots)
 
 
 def run(
@@ -74,12 +74,12 @@ def run(
 ) -> dict[str, Any]:
     """Train PPO for ``steps`` agent steps on ``scenario``'s RL id; save to ``out`` (SB3 ``.zip``) and
     ``export`` (``.npz`` for ``policy-v0``). ``env_options`` override the RL id's defaults. ``via="gym"`` is
-    ``immunav train --method ppo`` (:func:`immunav.agents.policy.ppo.train_ppo`) with these settings."""
-    if via == "supersuit":
-        return _run_supersuit(steps, scenario, reward, envs, robots, seed, max_cycles, motion, ppo, out, export,
-                              threads, env_options)  # fmt: skip
-    if via != "gym":
+    ``immunav train --method ppo`` (:func:`immunav.agents.policy.ppo.train_ppo`) with these settings, and
+    ``via="supersuit"`` is the same with ``--method-opt robots=N`` (``robots`` robots per arena, one policy)."""
+    if via not in ("gym", "supersuit"):
         raise ValueError(f"via must be 'gym' or 'supersuit', got {via!r}")
+    if via == "supersuit" and robots < 2:
+        raise ValueError(f"via='supersuit' shares the policy between the robots of an arena: robots >= 2, got {robots}")
     settings = PPOSettings(
         scenario=scenario,
         reward=reward,
@@ -91,6 +91,7 @@ def run(
         ppo=dict(ppo or {}),
         env_options=dict(env_options or {}),
         threads=threads,
+        robots=robots if via == "supersuit" else 1,
     )
     trained = train_ppo(settings)
     result = dict(trained.result)
@@ -105,77 +106,6 @@ def _save(trained: PPORun, result: dict[str, Any], out: str | None, export: str 
     if export:
         trained.export(export, training={k: v for k, v in result.items() if k not in ("out", "curve")})
         result["export"] = export
-
-
-def _run_supersuit(
-    steps: int,
-    scenario: str,
-    reward: str,
-    envs: int,
-    robots: int,
-    seed: int,
-    max_cycles: int | None,
-    motion: str | None,
-    ppo: dict[str, Any] | None,
-    out: str | None,
-    export: str | None,
-    threads: int,
-    env_options: dict[str, Any] | None,
-) -> dict[str, Any]:
-    """Several robots of one arena, parameter-shared, through SuperSuit (``finished="keep"``)."""
-    import supersuit as ss
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.utils import set_random_seed
-
-    torch.set_num_threads(threads)
-    kwargs: dict[str, Any] = {"reward": reward, **(env_options or {})}
-    if max_cycles is not None:
-        kwargs["max_cycles"] = max_cycles
-    if motion is not None:
-        kwargs["motion"] = motion
-    first = TRAIN_SEED_BASE + 1000 * seed
-    penv = parallel_env(scenario, n_robots=robots, finished="keep", **{**RL_DEFAULTS, **kwargs})
-    venv = ss.concat_vec_envs_v1(
-        ss.pettingzoo_env_to_vec_env_v1(penv), envs, num_cpus=0, base_class="stable_baselines3"
-    )
-    venv.venv.reset(seed=first)  # seeds every arena; SB3's own resets continue each one's seeded stream
-    penv.close()
-    params = {"verbose": 0, "device": "cpu", **(ppo or {})}
-    set_random_seed(seed)  # SuperSuit's ConcatVecEnv has no seed(), which PPO(seed=...) calls: seed torch here
-    keys = list(getattr(venv.observation_space, "spaces", {}))
-    model = PPO("MultiInputPolicy" if keys else "MlpPolicy", venv, **params)
-    counter = make_counter()
-    code = git_commit()  # the tree trained from, read before a long run lets it change
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=counter)
-    wall = time.perf_counter() - t0
-    probe = parallel_env(scenario, n_robots=1, **{**RL_DEFAULTS, **kwargs})  # what the policy sees
-    result = {
-        "via": "supersuit",
-        "scenario": scenario,
-        "env_id": env_id(scenario, "RL"),
-        "env_options": {k: v for k, v in {**RL_DEFAULTS, **kwargs}.items() if k != "motion"},
-        "steps": int(model.num_timesteps),
-        "envs": envs,
-        "robots_per_arena": robots,
-        "seed": seed,
-        "train_seeds_from": first,
-        "episodes_passed": counter.passed,
-        "episodes_truncated": counter.truncated,
-        "simulated_robot_s": round(model.num_timesteps * probe.sim.config.world.control_dt * probe.action_repeat, 1),
-        "wall_s": round(wall, 1),
-        "ppo": {"seed": seed, **(ppo or {})},
-        "curve": counter.curve,
-        "code": code,
-        "versions": {name: md.version(name) for name in ("immunav", "stable_baselines3", "torch", "gymnasium")},
-    }
-    probe.close()
-    trained = PPORun(model, result, PPOSettings(scenario=scenario, reward=reward, steps=steps, envs=envs, seed=seed,
-                                                max_cycles=max_cycles, motion=motion, env_options=dict(env_options or {})))  # fmt: skip
-    _save(trained, result, out, export)
-    venv.close()
-    return result
 
 
 def plot_curve(curve: list[dict[str, int]], path: str, title: str) -> None:
@@ -259,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     if a.eval_seeds:
         t0 = time.perf_counter()
-        ev = evaluate(a.export, a.scenario, a.eval_seeds, a.motion)
+        ev = evaluate(a.export, a.scenario, a.eval_seeds, a.motion, a.robots if a.via == "supersuit" else 1)
         ev["eval_wall_s"] = round(time.perf_counter() - t0, 1)
         print(json.dumps({**ev, "steps": res["steps"], "train_wall_s": res["wall_s"]}))
     return 0

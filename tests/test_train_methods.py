@@ -14,6 +14,7 @@ import pytest
 from immunav.framework import SimConfig, WorldConfig, arbiters, run_episode, scenarios
 from immunav.framework.cli import main
 from immunav.framework.cli import train as train_command
+from immunav.framework.runner.simulation import Protocol
 
 # a few seconds of PPO: 4 rollouts of 2 arenas x 32 decisions, kinematic motion, 4 s training episodes
 PPO_TINY = [
@@ -271,7 +272,10 @@ def test_a_tiny_shared_ppo_run_writes_a_policy_with_provenance_that_four_robots_
     assert prov["settings"]["robots"] == 4 and prov["holdout"]["robots"] == 4 and len(prov["history"]) == 4
     team = [arbiters().create("policy", {"model": str(out)}) for _ in range(4)]
     res = run_episode(
-        scenarios().create("one-door-v0"), team, 0, SimConfig(world=WorldConfig(motion="kinematic"), time_limit=10.0)
+        scenarios().create("one-door-v0"),
+        team,
+        0,
+        SimConfig(world=WorldConfig(motion="kinematic"), protocol=Protocol(time_limit=10.0)),
     )
     assert len(res.robots) == 4 and all(0 < m.time_s <= 10.0 for m in res.robots)
 
@@ -329,3 +333,21 @@ def test_one_robot_settings_keep_their_keys(sb3):
     from immunav.agents.policy.ppo import PPOSettings
 
     assert "robots" not in PPOSettings().to_dict() and PPOSettings(robots=4).to_dict()["robots"] == 4
+
+
+def test_the_example_via_supersuit_trains_the_same_model_as_the_method_with_robots(sb3, tmp_path):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+    spec = importlib.util.spec_from_file_location("train_ppo_example_ss", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    short = {"n_steps": 16, "batch_size": 32, "n_epochs": 2}
+    res = example.run(128, "supersuit", envs=1, robots=4, max_cycles=40, motion="kinematic", ppo=short,
+                      export=str(tmp_path / "ex.npz"))  # fmt: skip
+    assert res["via"] == "supersuit" and res["robots_per_arena"] == 4
+    argv = ["train", *PPO_SHARED, "--budget", "128", "--holdout-seeds", "0", "--out", str(tmp_path / "cli.npz")]
+    assert main(argv) == 0
+    for a, b in zip(_weights(tmp_path / "ex.npz"), _weights(tmp_path / "cli.npz"), strict=True):
+        np.testing.assert_array_equal(a, b)
