@@ -37,6 +37,9 @@ import numpy as np
 from immunav.framework.errors import DataError
 from immunav.framework.validation import MAX_COUNT, MAX_SEED, InputError, atomic_write
 
+from ._replay import MAX_REPLAY
+from ._replay import obs_parts as _obs_parts
+
 __all__ = [
     "PPOSettings",
     "PPORun",
@@ -53,7 +56,6 @@ log = logging.getLogger(__name__)
 TRAIN_SEED_BASE = 1000  # training arenas: seeds >= 1000; held-out judgement: 0 .. N-1 (N <= 1000)
 STATE_FORMAT = "immunav-ppo-state-v1"
 MAX_STATE_BYTES = 512 * 1024 * 1024
-MAX_REPLAY = 1_000_000  # actions replayed per sub-env (an episode is at most a few thousand decisions)
 MAX_ENVS = 256
 MAX_ROBOTS = 16  # robots per arena sharing one policy (``robots``); a scenario may hold fewer
 #: SB3 PPO keywords that ``ppo`` may override: (type, minimum, maximum); numbers only, nothing that runs code.
@@ -535,16 +537,6 @@ def _restore_rngs(model: Any, meta: dict[str, Any], arrays: dict[str, np.ndarray
     np.random.set_state((kind, mt, int(pos), int(has_gauss), float(gauss)))
     random.setstate((int(version), tuple(words), None if py_gauss is None else float(py_gauss)))
     model.action_space.np_random.bit_generator.state = meta["action_space_rng"]
-
-
-def _obs_parts(obs: Any, prefix: str = "") -> dict[str, np.ndarray]:
-    """A batched observation (an array, or a dict of them for ``obs_type="dict"``) as named arrays."""
-    if not isinstance(obs, dict):
-        return {prefix or "obs": np.asarray(obs)}
-    out: dict[str, np.ndarray] = {}
-    for k, v in obs.items():
-        out.update(_obs_parts(v, f"{prefix}{k}/"))
-    return {k.rstrip("/"): v for k, v in out.items()}
 
 
 def _rebuild_envs(venv: Any, envs: list[dict[str, Any]], last_obs: dict[str, np.ndarray]) -> Any:

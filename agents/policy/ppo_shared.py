@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from .ppo import MAX_REPLAY, PPOSettings, _obs_parts
+from ._replay import MAX_REPLAY, obs_parts
 
 __all__ = ["shared_recorder"]
 
@@ -80,8 +80,9 @@ class _EndInfo(ParallelEnv):
         self.env.close()
 
 
-def _make_vec(s: PPOSettings) -> Any:
-    """SuperSuit's SB3 ``VecEnv`` over ``s.envs`` arenas of ``s.robots`` robots each."""
+def _make_vec(s: Any) -> Any:
+    """SuperSuit's SB3 ``VecEnv`` over ``s.envs`` arenas of ``s.robots`` robots each (``s``: a
+    :class:`~.ppo.PPOSettings`)."""
     import supersuit as ss
 
     from immunav.framework import parallel_env
@@ -95,17 +96,25 @@ def _make_vec(s: PPOSettings) -> Any:
         penv.close()  # every arena is a copy rebuilt from its constructor's arguments, with a client of its own
 
 
-def shared_recorder(s: PPOSettings, holdout_below: int) -> Any:
-    """SuperSuit's vector env of ``s`` wrapped so that it keeps, per arena, the current episode (seed and seed
-    stream) and every robot's actions since it began, and restores the ending step's ``passed`` and
-    ``TimeLimit.truncated`` per robot; ``seed(n)`` sets arena k's first episode to ``n + k``."""
+def shared_recorder(s: Any, holdout_below: int) -> Any:
+    """SuperSuit's vector env of ``s`` (a :class:`~.ppo.PPOSettings`) wrapped so that it keeps, per arena, the
+    current episode (seed and seed stream) and every robot's actions since it began, and restores the ending
+    step's ``passed`` and ``TimeLimit.truncated`` per robot; ``seed(n)`` sets arena k's first episode to
+    ``n + k``."""
+    inner = _make_vec(s)
+    with warnings.catch_warnings():  # SB3 asks SuperSuit's env for render_mode, which it does not pass on
+        warnings.filterwarnings("ignore", message="The `render_mode` attribute is not defined")
+        return _recorder_class()(inner, s.robots, holdout_below)
+
+
+def _recorder_class() -> type:
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
     class SharedRecorder(VecEnvWrapper):
-        def __init__(self, inner: Any) -> None:
+        def __init__(self, inner: Any, robots: int, holdout_below: int) -> None:
             super().__init__(inner)
             self.concat = inner.venv  # SuperSuit's ConcatVecEnv of one MarkovVectorEnv per arena
-            self.robots, self.arenas = s.robots, len(self.concat.vec_envs)
+            self.robots, self.arenas, self.holdout_below = robots, len(self.concat.vec_envs), holdout_below
             self.episodes: list[dict[str, Any]] = [{} for _ in range(self.arenas)]
             self.actions: list[list[list[int]]] = [[] for _ in range(self.arenas)]
             self.overlap = 0
@@ -125,7 +134,7 @@ def shared_recorder(s: PPOSettings, holdout_below: int) -> Any:
             env = self.parallel(k)
             self.episodes[k] = {"seed": env.episode_seed, "stream": env.seed_stream_state()}
             self.actions[k] = []
-            self.overlap += int(env.episode_seed < holdout_below)
+            self.overlap += int(env.episode_seed < self.holdout_below)
 
         def reset(self) -> Any:
             obs, self.venv.reset_infos = self.concat.reset(seed=self.first_seed)
@@ -146,11 +155,7 @@ def shared_recorder(s: PPOSettings, holdout_below: int) -> Any:
                 if not dones[part].any():
                     self.actions[k].append(self._sent[part])
                     continue
-                if not dones[part].all():
-                    raise RuntimeError(f"arena {k}: some robots' episodes ended and not others' (finished='keep')")
-                for i in range(k * r, (k + 1) * r):
-                    end = infos[i].pop("end")
-                    infos[i]["passed"], infos[i]["TimeLimit.truncated"] = end["passed"], end["truncated"]
+                _restore_end(k, dones[part], infos[part])
                 self._begin(k)
             return obs, rew, dones, infos
 
@@ -158,10 +163,16 @@ def shared_recorder(s: PPOSettings, holdout_below: int) -> Any:
             """Each arena replayed to where the checkpoint left it; the observation must be the one saved."""
             return _rebuild(self, envs, last_obs)
 
-    inner = _make_vec(s)
-    with warnings.catch_warnings():  # SB3 asks SuperSuit's env for render_mode, which it does not pass on
-        warnings.filterwarnings("ignore", message="The `render_mode` attribute is not defined")
-        return SharedRecorder(inner)
+    return SharedRecorder
+
+
+def _restore_end(k: int, dones: np.ndarray, infos: list[dict[str, Any]]) -> None:
+    """The ending step's ``passed`` and ``TimeLimit.truncated`` of each robot of arena k, from ``infos[i]["end"]``."""
+    if not dones.all():
+        raise RuntimeError(f"arena {k}: some robots' episodes ended and not others' (finished='keep')")
+    for info in infos:
+        end = info.pop("end")
+        info["passed"], info["TimeLimit.truncated"] = end["passed"], end["truncated"]
 
 
 def _checked_actions(k: int, acts: Any, robots: int, n_actions: int) -> list[dict[str, int]]:
@@ -200,7 +211,7 @@ def _rebuild(venv: Any, envs: Any, last_obs: dict[str, np.ndarray]) -> Any:
         venv.episodes[k] = {"seed": seed, "stream": e["stream"]}
         venv.actions[k] = [list(step) for step in e["actions"]]
     out = venv.concat.concat_obs(per_arena)
-    rebuilt = _obs_parts(out)
+    rebuilt = obs_parts(out)
     if set(rebuilt) != set(last_obs) or not all(np.array_equal(rebuilt[k], last_obs[k]) for k in rebuilt):
         raise ValueError("the rebuilt arenas do not reach the saved observations (another immunav version?)")
     return out
