@@ -269,3 +269,18 @@ def test_rooms_statistics_are_the_textbook_ones():
     assert mod.mcnemar([True, False], [True, False]) == 1.0
     point, lo, hi = mod.stratified_iqm([np.full(5, 2.0), np.full(5, 4.0)])
     assert point == lo == hi == 3.0
+
+
+def test_shared_policy_benchmark_pairs_the_robots_of_each_team():
+    mod = _load("shared_policy")
+    res = mod.run(arbiters=("idiotypic", "random"), robots=2, seeds=2, time_limit=5.0)
+    hand, rand = res["teams"]
+    assert (hand["robot_episodes"], rand["robot_episodes"]) == (4, 4) and hand["arenas"] == 2
+    assert hand["robots_passed"] == sum(hand["passed"]) and len(rand["fitness"]) == 4
+    lo, hi = rand["ci95"]
+    assert lo <= rand["pass_rate"] <= hi and 0 <= rand["vs_first"]["mcnemar_p"] <= 1
+    assert res["pairs"] == [{"a": "idiotypic", "b": "random", **rand["vs_first"]}]
+    assert mod.mcnemar([True] * 8, [False] * 8) == pytest.approx(2 / 256)  # all 8 discordant one way
+    assert "robots passed (95 % CI)" in mod.format_table(res)
+    with pytest.raises(ValueError, match="holds at most 4 robots"):
+        mod.run(arbiters=("idiotypic",), robots=5, seeds=1)
