@@ -280,7 +280,7 @@ def test_a_tiny_shared_ppo_run_writes_a_policy_with_provenance_that_four_robots_
     assert len(res.robots) == 4 and all(0 < m.time_s <= 10.0 for m in res.robots)
 
 
-def test_a_shared_ppo_run_stopped_and_resumed_gives_the_same_weights(sb3, tmp_path, monkeypatch):
+def test_a_shared_ppo_run_stopped_and_resumed_gives_the_same_weights(sb3, tmp_path, monkeypatch, capsys):
     pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
     from immunav.agents.policy import train_method
 
@@ -294,7 +294,18 @@ def test_a_shared_ppo_run_stopped_and_resumed_gives_the_same_weights(sb3, tmp_pa
     with np.load(state, allow_pickle=False) as f:
         meta = json.loads(str(f["meta"]))
     assert meta["settings"]["robots"] == 4 and len(meta["envs"]) == 1
-    assert all(len(step) == 4 for step in meta["envs"][0]["actions"])  # one action per robot per decision
+    acts = meta["envs"][0]["actions"]
+    assert len(acts) == 32 and all(len(step) == 4 for step in acts)  # mid-episode: one action per robot per decision
+    saved = state.read_bytes()
+    with np.load(state, allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files}
+    acts[5][2] = 99  # not a behaviour
+    with open(state, "wb") as fh:
+        np.savez(fh, **{**arrays, "meta": np.array(json.dumps(meta))})
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out), "--resume"]) == 2
+    assert "arena 0: an action is not a behaviour 0..11" in capsys.readouterr().err
+    state.write_bytes(saved)
     seen: list[int] = []
     with monkeypatch.context() as m:
         _interrupt_after(train_method, m, None, seen)
