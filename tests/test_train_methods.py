@@ -14,6 +14,7 @@ import pytest
 from immunav.framework import SimConfig, WorldConfig, arbiters, run_episode, scenarios
 from immunav.framework.cli import main
 from immunav.framework.cli import train as train_command
+from immunav.framework.runner.simulation import Protocol
 
 # a few seconds of PPO: 4 rollouts of 2 arenas x 32 decisions, kinematic motion, 4 s training episodes
 PPO_TINY = [
@@ -242,6 +243,122 @@ def test_the_example_script_trains_the_same_model_as_the_method(sb3, tmp_path):
     res = example.run(256, max_cycles=40, motion="kinematic", ppo=short, seed=1, export=str(tmp_path / "ex.npz"))
     assert res["train_seeds_from"] == 2000 and res["train_episodes_on_seeds_0_999"] == 0
     argv = ["train", *PPO_TINY, "--seed", "1", "--holdout-seeds", "0", "--out", str(tmp_path / "cli.npz")]
+    assert main(argv) == 0
+    for a, b in zip(_weights(tmp_path / "ex.npz"), _weights(tmp_path / "cli.npz"), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+# PPO shared by the 4 robots of one arena (SuperSuit): 4 rollouts of 4 robots x 16 decisions
+PPO_SHARED = [
+    *PPO_TINY[:5],
+    *("--method-opt", "robots=4", "--method-opt", "envs=1", "--method-opt", "n_steps=16"),
+    *PPO_TINY[7:],
+]
+
+
+def test_a_tiny_shared_ppo_run_writes_a_policy_with_provenance_that_four_robots_play(sb3, tmp_path, capsys):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    out = tmp_path / "p4.npz"
+    assert main(["train", "--out", str(out), "--holdout-seeds", "2", "--json", *PPO_SHARED]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["via"] == "supersuit" and rep["robots_per_arena"] == 4 and rep["steps"] == 256
+    assert rep["train_seeds_from"] == 1000 and rep["train_episodes_on_seeds_0_999"] == 0
+    assert rep["episodes_passed"] + rep["episodes_truncated"] >= 4  # robot-episodes ended by the 40-decision limit
+    held = rep["holdout"]
+    assert held["robots"] == 4 and held["robot_episodes"] == 8 and 0 <= held["success_rate"] <= 1
+    assert "collisions_per_robot_episode" in held and 0 <= held["all_passed"] <= 2
+    arb = arbiters().create("policy", {"model": str(out)})
+    prov = arb.net.meta["provenance"]
+    assert prov["settings"]["robots"] == 4 and prov["holdout"]["robots"] == 4 and len(prov["history"]) == 4
+    team = [arbiters().create("policy", {"model": str(out)}) for _ in range(4)]
+    res = run_episode(
+        scenarios().create("one-door-v0"),
+        team,
+        0,
+        SimConfig(world=WorldConfig(motion="kinematic"), protocol=Protocol(time_limit=10.0)),
+    )
+    assert len(res.robots) == 4 and all(0 < m.time_s <= 10.0 for m in res.robots)
+
+
+def test_a_shared_ppo_run_stopped_and_resumed_gives_the_same_weights(sb3, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    from immunav.agents.policy import train_method
+
+    ref, out = tmp_path / "ref.npz", tmp_path / "out.npz"
+    argv = ["train", *PPO_SHARED, "--holdout-seeds", "0"]
+    assert main([*argv, "--out", str(ref)]) == 0
+    with monkeypatch.context() as m:
+        _interrupt_after(train_method, m, 128)
+        assert main([*argv, "--out", str(out)]) == 130
+    state = tmp_path / "out.npz.state"
+    with np.load(state, allow_pickle=False) as f:
+        meta = json.loads(str(f["meta"]))
+    assert meta["settings"]["robots"] == 4 and len(meta["envs"]) == 1
+    acts = meta["envs"][0]["actions"]
+    assert len(acts) == 32 and all(len(step) == 4 for step in acts)  # mid-episode: one action per robot per decision
+    saved = state.read_bytes()
+    with np.load(state, allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files}
+    acts[5][2] = 99  # not a behaviour
+    with open(state, "wb") as fh:
+        np.savez(fh, **{**arrays, "meta": np.array(json.dumps(meta))})
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out), "--resume"]) == 2
+    assert "arena 0: an action is not a behaviour 0..11" in capsys.readouterr().err
+    state.write_bytes(saved)
+    seen: list[int] = []
+    with monkeypatch.context() as m:
+        _interrupt_after(train_method, m, None, seen)
+        assert main([*argv, "--out", str(out), "--resume"]) == 0
+    assert seen == [192, 256]
+    for a, b in zip(_weights(ref), _weights(out), strict=True):
+        np.testing.assert_array_equal(a, b)
+    prov_ref = _provenance(ref)
+    prov_out = _provenance(out)
+    assert prov_ref["history"] == prov_out["history"] and prov_ref["episodes_passed"] == prov_out["episodes_passed"]
+
+
+def _provenance(path: Path) -> dict:
+    from immunav.agents.policy import MlpPolicy
+
+    return MlpPolicy.load(path).meta["provenance"]
+
+
+@pytest.mark.parametrize(
+    ("value", "needle"),
+    [
+        ("0", "robots must be a whole number 1..16, got 0"),
+        ("17", "robots must be a whole number 1..16, got 17"),
+        ("5", "robots must be 1..4 for one-door-v0 (it holds at most 4), got 5"),
+        ("two", "option robots='two' for --method ppo must be a whole number"),
+    ],
+)
+def test_a_bad_number_of_robots_names_the_value_and_the_range(sb3, tmp_path, capsys, value, needle):
+    out = tmp_path / "p.npz"
+    assert main(["train", "--out", str(out), *PPO_TINY, "--method-opt", f"robots={value}"]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists() and not (tmp_path / "p.npz.state").exists()
+
+
+def test_one_robot_settings_keep_their_keys(sb3):
+    from immunav.agents.policy.ppo import PPOSettings
+
+    assert "robots" not in PPOSettings().to_dict() and PPOSettings(robots=4).to_dict()["robots"] == 4
+
+
+def test_the_example_via_supersuit_trains_the_same_model_as_the_method_with_robots(sb3, tmp_path):
+    pytest.importorskip("supersuit", reason="SuperSuit is not installed (the rl extra)")
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
+    spec = importlib.util.spec_from_file_location("train_ppo_example_ss", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    short = {"n_steps": 16, "batch_size": 32, "n_epochs": 2}
+    res = example.run(128, "supersuit", envs=1, robots=4, max_cycles=40, motion="kinematic", ppo=short,
+                      export=str(tmp_path / "ex.npz"))  # fmt: skip
+    assert res["via"] == "supersuit" and res["robots_per_arena"] == 4
+    argv = ["train", *PPO_SHARED, "--budget", "128", "--holdout-seeds", "0", "--out", str(tmp_path / "cli.npz")]
     assert main(argv) == 0
     for a, b in zip(_weights(tmp_path / "ex.npz"), _weights(tmp_path / "cli.npz"), strict=True):
         np.testing.assert_array_equal(a, b)
