@@ -158,5 +158,7 @@ def test_the_shipped_models_by_name():
     assert arb.net.meta["training"]["scenario"] == "random-room-v0"
     res = run_episode(scenarios().create("random-room-v0"), arb, 0, SimConfig(time_limit=100.0))
     assert res.metrics.passed
-    with pytest.raises(ConfigError, match="a shipped one: one-door, random-room"):
+    shared = arbiters().create("policy", {"model": "one-door-4robots"}).net.meta["training"]
+    assert shared["robots_per_arena"] == 4 and shared["via"] == "supersuit"
+    with pytest.raises(ConfigError, match="a shipped one: one-door, random-room, one-door-4robots"):
         arbiters().create("policy", {"model": "no-such-model"})

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from immunav.agents.idiotypic import Dynamics, Network
-from immunav.framework import SimConfig, Simulation, WorldConfig, arbiters, scenarios
+from immunav.framework import Protocol, SimConfig, Simulation, WorldConfig, arbiters, scenarios
 from immunav.framework.runner.episode import run_episode
 
 
@@ -29,7 +29,6 @@ def _poses(sim: Simulation, arbiter: str, seed: int, n: int) -> tuple[np.ndarray
         ("cluttered", "dynamic", "random", 1),  # a new layout per seed: the client is cleared and rebuilt
         ("arena-v0", "dynamic", "random", 3),
         ("one-door", "dynamic", "random", 4),  # four in 1 m x 1 m: they bump into each other
-        ("one-door", "dynamic", "idiotypic-12s", 4),  # they pass, one after another, and leave
         ("arena-v0", "kinematic", "random", 3),
         ("one-door", "dynamic", "random-clear-7", 1),  # the client cleared every 7 wheeled rebuilds
     ],
@@ -42,10 +41,7 @@ def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion
 
         monkeypatch.setattr(PhysicsClient, "clear_every", 7)
         arbiter = "random"
-    limit = 6.0
-    if arbiter.endswith("-12s"):
-        arbiter, limit = arbiter.removesuffix("-12s"), 12.0
-    cfg = SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=limit)
+    cfg = SimConfig(world=replace(WorldConfig(), motion=motion), time_limit=6.0)
     sc = scenarios().create(scenario)
     seeds = (3, 7)
     fresh = {}
@@ -67,6 +63,21 @@ def test_a_seed_replays_bit_identically_after_fifty_other_seeds(scenario, motion
         assert sum(fresh[s][1] for s in seeds) > 0  # the replays did include collisions
     if robots == 4 and arbiter == "random":  # ... between robots too
         assert any(c.other.startswith("robot_") for st in sim.world.robots for c in st.collisions)
+
+
+def test_a_wheeled_team_replays_bit_identically_after_a_team_that_passed():
+    """Four wheeled robots, after four of which two passed and left in the same client: the very poses of a
+    fresh client. (Their bodies removed and built again, they did not: found with this policy's seeds 5 and 4.)"""
+    sc = scenarios().create("one-door-v0")
+    team = [arbiters().create("policy", {"model": "one-door-4robots"}) for _ in range(4)]
+    cfg = SimConfig(protocol=Protocol(time_limit=10.0))
+    with Simulation(sc, 4, cfg, reuse_bodies=False) as sim:
+        fresh = run_episode(sc, team, 4, cfg, sim=sim, record=True).trajectory
+    with Simulation(sc, 4, cfg) as sim:
+        before = run_episode(sc, team, 5, cfg, sim=sim)
+        assert [r.passed for r in before.robots] == [True, False, False, True]
+        again = run_episode(sc, team, 4, cfg, sim=sim, record=True).trajectory
+    np.testing.assert_array_equal(again, fresh)
 
 
 def _random_network(rng: np.random.Generator, idiotope_scale: float) -> Network:

@@ -10,7 +10,9 @@ Options:
 - ``model``: empty or ``one-door``: the shipped PPO policy (``ppo_one_door.npz``, trained by ``immunav train
   --method ppo`` in ``one-door-v0``; its budget and provenance are in the file's ``meta`` and in docs/envs.md);
   ``random-room``: the shipped PPO policy trained the same way in the ``random-room-v0`` family
-  (``ppo_random_room.npz``; docs/training.md); a ``.npz`` exported by
+  (``ppo_random_room.npz``; docs/training.md); ``one-door-4robots``: one policy shared by the 4 robots of
+  ``one-door-v0`` arenas in training (``--method-opt robots=4``; ``ppo_one_door_4robots.npz``); a ``.npz``
+  exported by
   :meth:`~.mlp.MlpPolicy.save`; or a ``.zip`` saved by Stable-Baselines3 (PPO or A2C; needs ``immunav[rl]``),
   whose actor's weights are read into numpy at load without unpickling anything (:mod:`.sb3_zip`; see
   docs/security.md).
@@ -55,6 +57,7 @@ SHIPPED_MODEL = Path(__file__).with_name("ppo_one_door.npz")
 SHIPPED_MODELS = {  # model=NAME: the models shipped with the package (a file needs .npz or .zip, so no clash)
     "one-door": SHIPPED_MODEL,
     "random-room": Path(__file__).with_name("ppo_random_room.npz"),
+    "one-door-4robots": Path(__file__).with_name("ppo_one_door_4robots.npz"),
 }
 
 
