@@ -2,7 +2,8 @@
 multi-robot row of the learners (``docs/training.md``).
 
 For each arbiter spec (default: the hand-designed network ``idiotypic``, the shipped one-robot PPO ``policy``,
-and ``policy:model=FILE`` for every ``--model FILE``, e.g. the policy ``immunav train --method ppo --method-opt
+and ``policy:model=FILE`` for every ``--model FILE`` (a file, or a shipped model's name such as
+``one-door-4robots``), e.g. the policy ``immunav train --method ppo --method-opt
 robots=4`` wrote), N robots of it share one arena of ``--scenario`` on seeds ``0 .. S-1``, one single pass each
 (``immunav run --robots N``'s code path: each run in a simulation of its own, on ``--workers`` processes). Robot i
 of seed s starts from the same pose whatever the arbiter, so robots are paired by (seed, i). Per team: the robots that passed of N·S (95 % Wilson interval),
