@@ -258,3 +258,21 @@ def test_clearances_equal_the_plain_loop_bit_for_bit():
         active = rng.random(n) < 0.8
         args = (poses, boxes, circles, 0.06, active)
         np.testing.assert_array_equal(kernels.clearances(*args), plain(*args))
+
+
+def test_the_window_bearing_is_within_its_stated_error():
+    """The ray windows' bearing (an approximate atan2) is within 2e-6 rad of atan2 everywhere on the circle, at
+    every scale, axes and zero included: far inside the windows' 1 mrad margin."""
+    import math
+
+    from immunav.framework.sim import kernels
+
+    approx = kernels._atan2_approx.py_func
+    worst = 0.0
+    for t in np.linspace(-math.pi, math.pi, 20_001):
+        for r in (1e-6, 0.07, 1.0, 300.0):
+            y, x = r * math.sin(t), r * math.cos(t)
+            worst = max(worst, abs(approx(y, x) - math.atan2(y, x)))
+    for y, x in ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 0.0)):
+        worst = max(worst, abs(approx(y, x) - math.atan2(y, x)))
+    assert worst < 2e-6

@@ -125,6 +125,26 @@ def _first_above(a, x):
     return lo
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _atan2_approx(y, x):
+    """atan2(y, x) within 2e-6 rad (measured over the circle: 1.7e-6), about a third of libm's cost: octant
+    reduction and an odd polynomial for atan on [0, 1]. For ray windows only, whose margin (1 mrad) is far wider."""
+    ax, ay = abs(x), abs(y)
+    if ax == 0.0 and ay == 0.0:
+        return 0.0
+    swap = ay > ax
+    z = ax / ay if swap else ay / ax
+    z2 = z * z
+    a = z * (
+        0.99997726 + z2 * (-0.33262347 + z2 * (0.19354346 + z2 * (-0.11643287 + z2 * (0.05265332 - z2 * 0.01172120))))
+    )
+    if swap:
+        a = 0.5 * math.pi - a
+    if x < 0.0:
+        a = math.pi - a
+    return -a if y < 0.0 else a
+
+
 @njit(cache=True, nogil=True)
 def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_radius, reach):
     """Shorten ``out`` (n, K), rays cast against the static elements only, where another robot's disc is hit
@@ -132,7 +152,7 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
 
     For each pair (i, j) within ``reach`` (the longest ray) of each other, only the rays whose angle lies within
     the disc's angular radius of the bearing (bounded above by r/√(d² − r²) = tan(asin(r/d)), plus 1 mrad, far
-    beyond rounding) can touch it; they are found by binary search in ``sorted_off`` (the ray offsets in
+    beyond rounding and the bearing's approximation, :func:`_atan2_approx`) can touch it; they are found by binary search in ``sorted_off`` (the ray offsets in
     increasing order, ``order`` their indices). Every ray tested meets the disc with the same operations as in
     :func:`cast_rays`, so a wider window tests more rays but changes no range. The cost is n² squared-distance
     tests plus the rays that can hit: ~1,000 of 64 × 64 × 221 at 64 robots.
@@ -159,7 +179,7 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
             if d <= robot_radius * 1.001:
                 lo, hi = first - 1.0, last + 1.0  # touching or overlapping: every ray
             else:
-                bearing = math.atan2(-fy, -fx) - yaw
+                bearing = _atan2_approx(-fy, -fx) - yaw  # within 2e-6 rad: inside the margin below
                 bearing -= two_pi * math.floor((bearing + math.pi) / two_pi)  # into [-pi, pi)
                 half = robot_radius / math.sqrt(q - r2) + 1e-3
                 lo, hi = bearing - half, bearing + half
