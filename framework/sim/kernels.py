@@ -145,6 +145,35 @@ def _atan2_approx(y, x):
     return -a if y < 0.0 else a
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _window_hits(out, i, bearing, half, fx, fy, ch, sh, cos_off, sin_off, sorted_off, order, r2, every):
+    """Shorten robot i's rays (heading cos ``ch``, sin ``sh``) that enter the disc at offset (fx, fy) from its
+    centre, testing the rays within ``half`` of ``bearing`` (relative to the heading; all of them if ``every``)."""
+    K = sorted_off.shape[0]
+    two_pi = 2.0 * math.pi
+    first, last = sorted_off[0], sorted_off[K - 1]
+    if every:
+        lo, hi = first - 1.0, last + 1.0
+    else:
+        bearing -= two_pi * math.floor((bearing + math.pi) / two_pi)  # into [-pi, pi)
+        lo, hi = bearing - half, bearing + half
+    for shift in (0.0, two_pi, -two_pi):  # the window may wrap across ±pi
+        if (shift > 0.0 and lo + two_pi > last) or (shift < 0.0 and hi - two_pi < first):
+            continue  # no ray that far round
+        a = _first_at_least(sorted_off, lo + shift)
+        b = _first_above(sorted_off, hi + shift)
+        for m in range(a, b):
+            k = order[m]
+            dx = ch * cos_off[k] - sh * sin_off[k]
+            dy = sh * cos_off[k] + ch * sin_off[k]
+            bb = dx * fx + dy * fy
+            disc = bb * bb - (fx * fx + fy * fy - r2)
+            if disc >= 0.0:
+                t = -bb - math.sqrt(disc)
+                if 0.0 < t < out[i, k]:
+                    out[i, k] = t
+
+
 @njit(cache=True, nogil=True)
 def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_radius, reach):
     """Shorten ``out`` (n, K), rays cast against the static elements only, where another robot's disc is hit
@@ -152,23 +181,22 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
 
     For each pair (i, j) within ``reach`` (the longest ray) of each other, only the rays whose angle lies within
     the disc's angular radius of the bearing (bounded above by r/√(d² − r²) = tan(asin(r/d)), plus 1 mrad, far
-    beyond rounding and the bearing's approximation, :func:`_atan2_approx`) can touch it; they are found by binary search in ``sorted_off`` (the ray offsets in
-    increasing order, ``order`` their indices). Every ray tested meets the disc with the same operations as in
-    :func:`cast_rays`, so a wider window tests more rays but changes no range. The cost is n² squared-distance
-    tests plus the rays that can hit: ~1,000 of 64 × 64 × 221 at 64 robots.
+    beyond rounding and the bearing's approximation, :func:`_atan2_approx`) can touch it; they are found by
+    binary search in ``sorted_off`` (the ray offsets in increasing order, ``order`` their indices). Every ray
+    tested meets the disc with the same operations as in :func:`cast_rays`, so a wider window tests more rays
+    but changes no range. Each pair is set up once for both robots (j's offset from i is exactly minus i's from
+    j, its bearing the opposite one). The cost is n²/2 squared-distance tests plus the rays that can hit.
     """
-    n, K = poses.shape[0], sorted_off.shape[0]
+    n = poses.shape[0]
     r2 = robot_radius * robot_radius
-    two_pi = 2.0 * math.pi
     far = reach + 1e-6 + robot_radius
     far2 = far * far * (1.0 + 1e-9)  # squared: a pair beyond it is beyond the exact test below too
-    first, last = sorted_off[0], sorted_off[K - 1]
+    ch, sh = np.empty(n), np.empty(n)
     for i in range(n):
-        ox, oy, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
-        ch, sh = math.cos(yaw), math.sin(yaw)
-        for j in range(n):
-            if j == i:
-                continue
+        ch[i], sh[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+    for i in range(n):
+        ox, oy = poses[i, 0], poses[i, 1]
+        for j in range(i + 1, n):
             fx, fy = ox - poses[j, 0], oy - poses[j, 1]
             q = fx * fx + fy * fy
             if q > far2:
@@ -176,28 +204,15 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
             d = math.sqrt(q)
             if d - robot_radius > reach + 1e-6:
                 continue  # every hit would be beyond the longest ray
-            if d <= robot_radius * 1.001:
-                lo, hi = first - 1.0, last + 1.0  # touching or overlapping: every ray
-            else:
-                bearing = _atan2_approx(-fy, -fx) - yaw  # within 2e-6 rad: inside the margin below
-                bearing -= two_pi * math.floor((bearing + math.pi) / two_pi)  # into [-pi, pi)
+            every = d <= robot_radius * 1.001  # touching or overlapping: every ray
+            theta, half = 0.0, 0.0
+            if not every:
+                theta = _atan2_approx(-fy, -fx)  # i to j, within 2e-6 rad: inside the margin
                 half = robot_radius / math.sqrt(q - r2) + 1e-3
-                lo, hi = bearing - half, bearing + half
-            for shift in (0.0, two_pi, -two_pi):  # the window may wrap across ±pi
-                if (shift > 0.0 and lo + two_pi > last) or (shift < 0.0 and hi - two_pi < first):
-                    continue  # no ray that far round
-                a = _first_at_least(sorted_off, lo + shift)
-                b = _first_above(sorted_off, hi + shift)
-                for m in range(a, b):
-                    k = order[m]
-                    dx = ch * cos_off[k] - sh * sin_off[k]
-                    dy = sh * cos_off[k] + ch * sin_off[k]
-                    bb = dx * fx + dy * fy
-                    disc = bb * bb - (fx * fx + fy * fy - r2)
-                    if disc >= 0.0:
-                        t = -bb - math.sqrt(disc)
-                        if 0.0 < t < out[i, k]:
-                            out[i, k] = t
+            _window_hits(out, i, theta - poses[i, 2], half, fx, fy, ch[i], sh[i], cos_off, sin_off, sorted_off,
+                         order, r2, every)  # fmt: skip
+            _window_hits(out, j, theta + math.pi - poses[j, 2], half, -fx, -fy, ch[j], sh[j], cos_off, sin_off,
+                         sorted_off, order, r2, every)  # fmt: skip
     return out
 
 
