@@ -30,7 +30,7 @@ the network's ``time_scale``, ``--sweep-runs`` runs of ``--cycles`` cycles per c
 
 The table of docs/idiotypic.md §8.4 (the options fixed on seeds >= 1000 first, §5.1):
 
-    python benchmarks/learning.py --runs 30 --naive-runs 8 --long-cycles 0 --workers 2 \
+    python benchmarks/learning.py --runs 30 --long-cycles 0 --workers 2 \
         --options credit_interval_s=1,stuck_tie_penalty=true,progress_credit=true --plot curves.png
 """
 
