@@ -27,12 +27,19 @@ dynamics, default noise and the full time limit. The protocol below was fixed be
     python benchmarks/offline_budget.py [--study all|budget|hard|twotimescale] [--budgets 64,128,256]
                                         [--holdout-seeds 100] [--runs 20] [--cycles 10] [--workers N]
                                         [--state-dir DIR] [--json]
+    python benchmarks/offline_budget.py --export DIR/budget256.state cma_naive256.json
+
+Each training writes the mapping it chose beside its state (``DIR/budget256.mapping.json``, ``DIR/hard.mapping.json``
+with ``--state-dir DIR``), and ``--export STATE FILE`` writes it again from a finished state without running
+anything: the state's final choice, at full precision (the affinities the studies judged; ``Mapping.save`` rounds
+them to 6 decimals), for ``--arbiter-opt mapping=FILE``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 import tempfile
@@ -42,11 +49,13 @@ from pathlib import Path
 from typing import Any
 
 from immunav.agents.idiotypic import default_mapping
-from immunav.agents.idiotypic.mappings import naive_mapping
-from immunav.agents.idiotypic.training import TrainSettings, evaluate_mapping, judged_cells, train
+from immunav.agents.idiotypic.mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, naive_mapping
+from immunav.agents.idiotypic.training import TrainSettings, decode, encode, evaluate_mapping, judged_cells, train
 from immunav.framework import Protocol, SimConfig, WorldConfig
 from immunav.framework.batch import make_executor, progress_bar, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
+from immunav.framework.errors import DataError, ImmunavError
+from immunav.framework.validation import atomic_write, read_json_file
 
 POOL = tuple(range(1000, 1100))
 TRAIN_ROOMS = ("one-door-v0", "cluttered-v0")
@@ -83,6 +92,7 @@ def _train(name: str, s: TrainSettings, where: Path, workers: int | None, bar: A
 
     with make_executor("process", workers) as ex:
         res = train(s, state, resume=state.exists(), executor=ex, on_generation=shown)
+    export_mapping(state, where / f"{name}.mapping.json")
     info = {
         "evaluations": s.popsize * s.generations,
         "wall_s": round(time.perf_counter() - t0, 1),
@@ -91,6 +101,40 @@ def _train(name: str, s: TrainSettings, where: Path, workers: int | None, bar: A
         "history": [{k: r[k] for k in ("generation", "best", "mean")} for r in res.history],
     }
     return res, info
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def export_mapping(state_path: str | Path, out: str | Path) -> Mapping:
+    """Write the mapping a finished training state chose (its final pick) to ``out``, at full precision."""
+    state = read_json_file(state_path, "training state")
+    final = state.get("final") if isinstance(state, dict) else None
+    if not isinstance(final, dict) or not isinstance(state.get("settings"), dict) or "start" not in state:
+        raise DataError(f"{state_path}: not a finished training state (no final choice); let the training end first")
+    start = Mapping.from_dict(state["start"], f"{state_path}: start")
+    optimise, vector = state["settings"].get("optimise"), final.get("vector")
+    if optimise not in ("paratope", "idiotope", "both"):
+        raise DataError(f"{state_path}: settings.optimise must be paratope, idiotope or both, got {optimise!r}")
+    dims = len(encode(start, optimise))
+    if not (isinstance(vector, list) and len(vector) == dims and all(_finite(v) for v in vector)):
+        raise DataError(f"{state_path}: final.vector must be {dims} finite numbers")
+    best = decode(vector, start, optimise)
+    d = best.to_dict()
+    d["description"] = f"CMA-ES ({state['settings']['init']} start), the {final['pick']} of {Path(state_path).name}"
+    d["paratope"] = {
+        ab: {ag: float(best.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if best.paratope[i, p]}
+        for i, ab in enumerate(ANTIBODY_NAMES)
+    }
+    for e in d["idiotope"]:
+        i, j = ANTIBODY_NAMES.index(e["recogniser"]), ANTIBODY_NAMES.index(e["recognised"])
+        e["affinity"] = float(best.idiotope[j, i])
+    d["provenance"] = {"made_by": "benchmarks/offline_budget.py", "pick": final["pick"], "scores": final["scores"]}
+    d["provenance"]["settings"] = state["settings"]
+    with atomic_write(Path(out), "w", what="mapping file") as fh:
+        fh.write(json.dumps(d, indent=2) + "\n")
+    return Mapping.from_dict(d, str(out))
 
 
 def _judge(mapping: Any, s: TrainSettings, rooms: tuple[str, ...], seeds: list[int], workers: int | None, **kw: Any):
@@ -293,7 +337,15 @@ def _main(argv: list[str] | None = None) -> None:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--state-dir", type=Path, default=None, help="keep the training states here (resumable)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--export", nargs=2, metavar=("STATE", "FILE"), help="write a finished state's mapping; no run")
     a = ap.parse_args(argv)
+    if a.export:
+        try:
+            m = export_mapping(*a.export)
+        except ImmunavError as exc:
+            ap.exit(2, f"offline_budget.py: {exc}\n")
+        print(f"{a.export[1]}: {m.description}")
+        return
     studies = STUDIES if a.study == "all" else (a.study,)
     if any(s not in STUDIES for s in studies):
         ap.error(f"--study must be all or one of {', '.join(STUDIES)}, got {a.study!r}")

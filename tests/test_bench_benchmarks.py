@@ -269,3 +269,32 @@ def test_rooms_statistics_are_the_textbook_ones():
     assert mod.mcnemar([True, False], [True, False]) == 1.0
     point, lo, hi = mod.stratified_iqm([np.full(5, 2.0), np.full(5, 4.0)])
     assert point == lo == hi == 3.0
+
+
+def test_offline_budget_exports_a_finished_states_mapping_exactly(tmp_path):
+    import json
+
+    from immunav.agents.idiotypic.mappings import Mapping, naive_mapping
+    from immunav.agents.idiotypic.training import decode
+    from immunav.framework.errors import DataError
+
+    mod = _load("offline_budget")
+    start = naive_mapping(0)
+    vector = [float(v) for v in np.random.default_rng(3).uniform(-10, 10, 108)]  # digits Mapping.save would round
+    final = {"pick": "final mean", "scores": {"start": 0.0, "best seen": 0.1, "final mean": 0.2}, "vector": vector}
+    state = {"settings": {"optimise": "paratope", "init": "naive"}, "start": start.to_dict(), "final": final}
+    (tmp_path / "s.state").write_text(json.dumps(state))
+    written = mod.export_mapping(tmp_path / "s.state", tmp_path / "m.json")
+    loaded = Mapping.load(tmp_path / "m.json")
+    want = decode(vector, start, "paratope")
+    assert np.array_equal(loaded.paratope, want.paratope) and np.array_equal(written.paratope, want.paratope)
+    assert np.array_equal(loaded.idiotope, want.idiotope) and loaded.provenance["pick"] == "final mean"
+    del state["final"]
+    (tmp_path / "u.state").write_text(json.dumps(state))
+    with pytest.raises(DataError, match="not a finished training state"):
+        mod.export_mapping(tmp_path / "u.state", tmp_path / "n.json")
+    state["final"] = {**final, "vector": vector[:5]}
+    (tmp_path / "v.state").write_text(json.dumps(state))
+    with pytest.raises(DataError, match="108 finite numbers"):
+        mod.export_mapping(tmp_path / "v.state", tmp_path / "n.json")
+    assert not (tmp_path / "n.json").exists()
