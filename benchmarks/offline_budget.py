@@ -122,7 +122,9 @@ def export_mapping(state_path: str | Path, out: str | Path) -> Mapping:
         raise DataError(f"{state_path}: final.vector must be {dims} finite numbers")
     best = decode(vector, start, optimise)
     d = best.to_dict()
-    d["description"] = f"CMA-ES ({state['settings']['init']} start), the {final['pick']} of {Path(state_path).name}"
+    d["description"] = (
+        f"CMA-ES ({state['settings'].get('init')} start), the {final.get('pick')} of {Path(state_path).name}"
+    )
     d["paratope"] = {
         ab: {ag: float(best.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if best.paratope[i, p]}
         for i, ab in enumerate(ANTIBODY_NAMES)
@@ -130,7 +132,11 @@ def export_mapping(state_path: str | Path, out: str | Path) -> Mapping:
     for e in d["idiotope"]:
         i, j = ANTIBODY_NAMES.index(e["recogniser"]), ANTIBODY_NAMES.index(e["recognised"])
         e["affinity"] = float(best.idiotope[j, i])
-    d["provenance"] = {"made_by": "benchmarks/offline_budget.py", "pick": final["pick"], "scores": final["scores"]}
+    d["provenance"] = {
+        "made_by": "benchmarks/offline_budget.py",
+        "pick": final.get("pick"),
+        "scores": final.get("scores"),
+    }
     d["provenance"]["settings"] = state["settings"]
     with atomic_write(Path(out), "w", what="mapping file") as fh:
         fh.write(json.dumps(d, indent=2) + "\n")
