@@ -31,8 +31,9 @@ dynamics, default noise and the full time limit. The protocol below was fixed be
 
 Each training writes the mapping it chose beside its state (``DIR/budget256.mapping.json``, ``DIR/hard.mapping.json``
 with ``--state-dir DIR``), and ``--export STATE FILE`` writes it again from a finished state without running
-anything: the state's final choice, at full precision (the affinities the studies judged; ``Mapping.save`` rounds
-them to 6 decimals), for ``--arbiter-opt mapping=FILE``.
+anything: the state's final choice as every evaluation of the search and of the judgement played it (its
+affinities at the 6 decimals of a mapping file; the raw vector in the state is not what was measured), for
+``--arbiter-opt mapping=FILE``.
 """
 
 from __future__ import annotations
@@ -49,13 +50,13 @@ from pathlib import Path
 from typing import Any
 
 from immunav.agents.idiotypic import default_mapping
-from immunav.agents.idiotypic.mappings import ANTIBODY_NAMES, ANTIGEN_NAMES, Mapping, naive_mapping
+from immunav.agents.idiotypic.mappings import Mapping, naive_mapping
 from immunav.agents.idiotypic.training import TrainSettings, decode, encode, evaluate_mapping, judged_cells, train
 from immunav.framework import Protocol, SimConfig, WorldConfig
 from immunav.framework.batch import make_executor, progress_bar, sim_config_to_dict
 from immunav.framework.batch.summary import markdown_table
 from immunav.framework.errors import DataError, ImmunavError
-from immunav.framework.validation import atomic_write, read_json_file
+from immunav.framework.validation import read_json_file
 
 POOL = tuple(range(1000, 1100))
 TRAIN_ROOMS = ("one-door-v0", "cluttered-v0")
@@ -108,7 +109,7 @@ def _finite(v: Any) -> bool:
 
 
 def export_mapping(state_path: str | Path, out: str | Path) -> Mapping:
-    """Write the mapping a finished training state chose (its final pick) to ``out``, at full precision."""
+    """Write the mapping a finished training state chose (its final pick) to ``out``, as its evaluations played it."""
     state = read_json_file(state_path, "training state")
     final = state.get("final") if isinstance(state, dict) else None
     if not isinstance(final, dict) or not isinstance(state.get("settings"), dict) or "start" not in state:
@@ -120,27 +121,21 @@ def export_mapping(state_path: str | Path, out: str | Path) -> Mapping:
     dims = len(encode(start, optimise))
     if not (isinstance(vector, list) and len(vector) == dims and all(_finite(v) for v in vector)):
         raise DataError(f"{state_path}: final.vector must be {dims} finite numbers")
-    best = decode(vector, start, optimise)
-    d = best.to_dict()
+    # Every evaluation of the search and of the judgement played ``Mapping.to_dict()`` of its candidate (the
+    # affinities at 6 decimals), so that, not the raw vector, is the mapping that was measured.
+    d = decode(vector, start, optimise).to_dict()
     d["description"] = (
         f"CMA-ES ({state['settings'].get('init')} start), the {final.get('pick')} of {Path(state_path).name}"
     )
-    d["paratope"] = {
-        ab: {ag: float(best.paratope[i, p]) for p, ag in enumerate(ANTIGEN_NAMES) if best.paratope[i, p]}
-        for i, ab in enumerate(ANTIBODY_NAMES)
-    }
-    for e in d["idiotope"]:
-        i, j = ANTIBODY_NAMES.index(e["recogniser"]), ANTIBODY_NAMES.index(e["recognised"])
-        e["affinity"] = float(best.idiotope[j, i])
     d["provenance"] = {
         "made_by": "benchmarks/offline_budget.py",
         "pick": final.get("pick"),
         "scores": final.get("scores"),
     }
     d["provenance"]["settings"] = state["settings"]
-    with atomic_write(Path(out), "w", what="mapping file") as fh:
-        fh.write(json.dumps(d, indent=2) + "\n")
-    return Mapping.from_dict(d, str(out))
+    mapping = Mapping.from_dict(d, str(out))
+    mapping.save(out)
+    return mapping
 
 
 def _judge(mapping: Any, s: TrainSettings, rooms: tuple[str, ...], seeds: list[int], workers: int | None, **kw: Any):

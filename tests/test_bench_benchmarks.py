@@ -271,24 +271,26 @@ def test_rooms_statistics_are_the_textbook_ones():
     assert point == lo == hi == 3.0
 
 
-def test_offline_budget_exports_a_finished_states_mapping_exactly(tmp_path):
+def test_offline_budget_exports_the_mapping_its_evaluations_played(tmp_path):
     import json
 
     from immunav.agents.idiotypic.mappings import Mapping, naive_mapping
-    from immunav.agents.idiotypic.training import decode
+    from immunav.agents.idiotypic.training import _items, decode
     from immunav.framework.errors import DataError
 
     mod = _load("offline_budget")
     start = naive_mapping(0)
-    vector = [float(v) for v in np.random.default_rng(3).uniform(-10, 10, 108)]  # digits Mapping.save would round
+    vector = [float(v) for v in np.random.default_rng(3).uniform(-10, 10, 108)]  # more digits than a file keeps
     final = {"pick": "final mean", "scores": {"start": 0.0, "best seen": 0.1, "final mean": 0.2}, "vector": vector}
     state = {"settings": {"optimise": "paratope", "init": "naive"}, "start": start.to_dict(), "final": final}
     (tmp_path / "s.state").write_text(json.dumps(state))
     written = mod.export_mapping(tmp_path / "s.state", tmp_path / "m.json")
     loaded = Mapping.load(tmp_path / "m.json")
-    want = decode(vector, start, "paratope")
-    assert np.array_equal(loaded.paratope, want.paratope) and np.array_equal(written.paratope, want.paratope)
-    assert np.array_equal(loaded.idiotope, want.idiotope) and loaded.provenance["pick"] == "final mean"
+    settings = mod._settings("naive", 1, ("one-door-v0",), 1, 60.0, "kinematic")
+    played = Mapping.from_dict(_items(decode(vector, start, "paratope"), settings, ["one-door-v0"], [0])[0]["mapping"])
+    assert np.array_equal(loaded.paratope, played.paratope) and np.array_equal(written.paratope, played.paratope)
+    assert np.array_equal(loaded.idiotope, played.idiotope) and loaded.provenance["pick"] == "final mean"
+    assert not np.array_equal(loaded.paratope, decode(vector, start, "paratope").paratope)  # rounded, as played
     del state["final"]
     (tmp_path / "u.state").write_text(json.dumps(state))
     with pytest.raises(DataError, match="not a finished training state"):
