@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shlex
 import sys
 from dataclasses import replace
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from immunav.framework.batch.summary import wilson_interval
 from immunav.framework.cli import UsageError
 from immunav.framework.cli.train import TrainMethod, check_out, state_path
 from immunav.framework.plugins.config import coerce_field
@@ -56,14 +56,7 @@ OPTIONS = {
 }
 
 
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of k successes in n trials (95 % for z = 1.96)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
+wilson = wilson_interval  # the held-out pass rate's 95 % interval (the batch summaries' own)
 
 
 def judge(

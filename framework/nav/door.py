@@ -189,7 +189,6 @@ class DoorTracker:
         self._streak = 0
         self.last_sighting: DoorSighting | None = None
         self.passed: list[TrackedDoor] = []  # doors gone through; seen again from the far side, they are ignored
-        self._angles: np.ndarray | None = None  # beam angles already checked against the ranges' shape
 
     def reset(self) -> None:
         """Forget every door, recognised, candidate and passed."""
@@ -211,20 +210,7 @@ class DoorTracker:
         if new_collision:
             self.forget()
         # One compiled call: the sightings (nearest first) and their posts in the odometry frame.
-        if (
-            angles is self._angles
-            and type(ranges) is np.ndarray
-            and ranges.dtype == np.float64
-            and ranges.shape == angles.shape
-        ):
-            x, y, yaw = pose  # the simulation's own arrays and Python floats: straight to the compiled call
-            rows = _k.door_sightings(
-                ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, x, y, yaw
-            )
-        else:
-            rows = _sightings(ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, pose)
-            if type(angles) is np.ndarray and angles.dtype == np.float64 and angles.shape == np.shape(ranges):
-                self._angles = angles  # checked once: the layout's angles come back at every scan
+        rows = _sightings(ranges, angles, self.width, self.tol, DOOR_JUMP, DOOR_MARGIN, self.bias_k, pose)
         seen = rows.tolist()
         self.last_sighting = _sighting(seen[0]) if seen else None
         if self.passed:
