@@ -46,6 +46,7 @@ __all__ = [
     "detect_doors",
     "DoorTracker",
     "TrackedDoor",
+    "DoorTrackers",
 ]
 
 
@@ -273,3 +274,47 @@ def _blend(old: TrackedDoor, new: TrackedDoor, alpha: float = 0.5) -> TrackedDoo
         (1 - alpha) * old.width + alpha * new.width,
         new.last_seen,
     )
+
+
+class DoorTrackers:
+    """The door trackers of ``n`` robots, each fed its scan in one compiled call per step
+    (:func:`~immunav.framework.sim.kernels.track_doors`); robot i's estimate is exactly the one a
+    :class:`DoorTracker` fed robot i's scans would hold (tested bit for bit). The simulation's own."""
+
+    def __init__(
+        self,
+        n: int,
+        width: float = 0.22,
+        tol: float = DOOR_TOL,
+        confirm: int = 3,
+        agree_m: float = 0.06,
+        forget_s: float = 4.0,
+        passed_m: float = 0.1,
+        bias_k: float = DOOR_BIAS_K,
+    ) -> None:
+        self.params = np.array([width, tol, DOOR_JUMP, DOOR_MARGIN, bias_k, confirm, agree_m, forget_s, passed_m])
+        self.state = np.zeros((n, 5), dtype=np.int64)  # has door, has candidate, streak, passed, has sighting
+        self.door = np.zeros((n, 6))  # cx, cy, nx, ny, width, last seen
+        self.cand = np.zeros((n, 6))
+        self.passed = np.zeros((n, 2, 6))
+        self.sight = np.zeros((n, 10))
+
+    def update(self, idx: np.ndarray, lasers: np.ndarray, angles: np.ndarray, odoms: np.ndarray, t: float,
+               new_collision: np.ndarray) -> None:  # fmt: skip
+        """Feed robot ``idx[a]`` the scan ``lasers[a]`` taken at odometry ``odoms[a]``, for every a."""
+        if self.state[:, 3].max() >= self.passed.shape[1]:  # room for one more door passed by each robot
+            self.passed = np.concatenate([self.passed, np.zeros_like(self.passed)], axis=1)
+        _k.track_doors(idx, lasers, angles, odoms, t, new_collision, self.params, self.state, self.door, self.cand,
+                       self.passed, self.sight)  # fmt: skip
+
+    def door_of(self, i: int) -> TrackedDoor | None:
+        """Robot i's recognised door, if any."""
+        return TrackedDoor(*self.door[i].tolist()) if self.state[i, 0] else None
+
+    def sighting(self, i: int) -> DoorSighting | None:
+        """The nearest door robot i saw in its last scan, if any (:attr:`DoorTracker.last_sighting`)."""
+        return _sighting(self.sight[i].tolist()) if self.state[i, 4] else None
+
+    def passed_doors(self, i: int) -> list[TrackedDoor]:
+        """The doors robot i has gone through, in order (:attr:`DoorTracker.passed`)."""
+        return [TrackedDoor(*row) for row in self.passed[i, : self.state[i, 3]].tolist()]

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sectors
 from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
-from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTracker
+from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
@@ -283,7 +283,6 @@ class _RobotBrain:
     def __init__(self, sim: Simulation) -> None:
         cfg = sim.config
         self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt, cfg.behaviour_set)
-        self.tracker = DoorTracker(sim.scenario.door_width, cfg.door.tol, cfg.door.confirm, bias_k=cfg.door.bias_k)
         self.stuck_s = 0.0
         window = max(1, round(cfg.antigens.stuck_window_s * cfg.world.control_hz))
         self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
@@ -320,6 +319,19 @@ class Simulation:
         self.seed: int | None = None
         self.cycle = 0
         self._door_width = scenario.door_width
+        self._doors = self._trackers()
+        ap = self.config.antigens
+        left, centre, right, rear = self._sectors
+        self._sector_bounds = np.array([left.start, left.stop, centre.start, centre.stop, right.start, right.stop])
+        self._rear = np.asarray(rear, dtype=np.int64)
+        self._dmro = np.array([ap.d_mro_search, ap.d_mro_min, ap.shrink_from_m, ap.shrink_to_m])
+
+    def _trackers(self) -> DoorTrackers:
+        """Every robot's door tracker, fresh (:class:`~.door.DoorTrackers`, one compiled call a step for all)."""
+        cfg = self.config
+        return DoorTrackers(
+            self.n_robots, self.scenario.door_width, cfg.door.tol, cfg.door.confirm, bias_k=cfg.door.bias_k
+        )
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
@@ -362,6 +374,7 @@ class Simulation:
         self.world.reset(self.arena, np.asarray(poses, dtype=float), self.world.rng)
         self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
+        self._doors = self._trackers()
         self._observe()
         return self.observations
 
@@ -374,6 +387,7 @@ class Simulation:
         self._arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
         self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
+        self._doors = self._trackers()
         self._observe()
         return self.observations
 
@@ -456,31 +470,45 @@ class Simulation:
         self._observe()
 
     def _observe(self) -> None:
+        """Every active robot's :class:`Observation`: its door tracker and antigens stepped for all robots at once
+        (compiled), the rest robot by robot."""
         readings = self.world.sense()
-        cfg = self.config
-        t = self.world.time
         out: list[Observation | None] = [None] * self.n_robots
-        for i, rd in enumerate(readings):
-            if rd is None:
-                continue
-            st, brain = self.world.robots[i], self._brains[i]
-            new_collision = len(st.collisions) > brain.seen_collisions
+        self.observations = out
+        idx = self.world.active_indices()
+        if not idx:
+            return
+        cfg, t, robots, brains = self.config, self.world.time, self.world.robots, self._brains
+        nl = self.world.layout.laser.beams
+        block = self.world.sensed
+        lasers, sonars = block[:, :nl], block[:, nl:]
+        odoms = self.world._odoms if len(idx) == self.n_robots else self.world._odoms[idx]
+        new_collision = np.array([len(robots[i].collisions) > brains[i].seen_collisions for i in idx])
+        self._doors.update(np.array(idx), np.ascontiguousarray(lasers), self.world.layout.laser_angles, odoms, t,
+                           new_collision)  # fmt: skip
+        doors = self._doors
+        known = doors.state[idx, 0].astype(bool)
+        dist = np.full(len(idx), np.nan)
+        stuck = np.empty(len(idx), dtype=bool)
+        tracked: list = [None] * len(idx)
+        for a, i in enumerate(idx):
+            st, brain = robots[i], brains[i]
             brain.seen_collisions = len(st.collisions)
-            odom = st.odom.tolist()  # Python floats: the same arithmetic as on the array, at a fraction of its cost
-            door = brain.tracker.update(odom, rd.laser, rd.laser_angles, t, new_collision)
-            stuck = self._stuck(brain, rd, st.in_contact, t)
-            if stuck and t > 0:
+            stuck[a] = s = self._stuck(brain, readings[i], st.in_contact, t)
+            if s and t > 0:
                 brain.stuck_s += cfg.world.control_dt
-            dist = door.distance(odom) if door is not None else None
-            antigens = compute_antigens(
-                rd, cfg.world.robot.radius, cfg.antigens, door is not None, dist, stuck, self._sectors
-            )
-            runner = brain.runner
+            if known[a]:
+                tracked[a] = door = doors.door_of(i)
+                dist[a] = door.distance(st.odom.tolist())
+        flags = _k.antigen_flags_many(lasers, sonars, self._sector_bounds, self._rear, dist, cfg.world.robot.radius,
+                                      self._dmro, cfg.antigens.avtol, known, stuck)  # fmt: skip
+        for a, i in enumerate(idx):
+            st, runner = robots[i], brains[i].runner
             out[i] = Observation(
-                readings=rd,
-                antigens=antigens,
-                door=door,
-                sighting=brain.tracker.last_sighting,
+                readings=readings[i],
+                antigens=flags[a],
+                door=tracked[a],
+                sighting=doors.sighting(i),
                 odom=st.odom.copy(),
                 time=t,
                 running=runner.current,
@@ -488,12 +516,11 @@ class Simulation:
                 running_done=runner.done,
                 preemptible=runner.preemptible,
                 in_contact=st.in_contact,
-                new_collision=new_collision,
+                new_collision=bool(new_collision[a]),
                 collisions=len(st.collisions),
-                stuck=stuck,
+                stuck=bool(stuck[a]),
                 door_width=self._door_width,
             )
-        self.observations = out
 
     def _stuck(self, brain: _RobotBrain, rd, in_contact: bool, t: float) -> bool:
         P = self.config.antigens

@@ -126,6 +126,36 @@ def _first_above(a, x):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def _bucket(x, lo0, scale, nb):
+    """The bucket of ``x`` in :func:`_bucket_starts`' table: monotone in x, clipped to [0, nb]."""
+    v = (x - lo0) * scale
+    if not v > 0.0:
+        return 0
+    if v >= nb:
+        return nb
+    return int(v)
+
+
+@njit(cache=True, nogil=True)
+def _bucket_starts(a, nb):
+    """For sorted ``a``, a table of nb + 1 buckets over [a[0], a[-1]]: ``starts[b]`` is the first index whose
+    bucket is >= b. Every element before ``starts[_bucket(x)]`` is < x (the bucket is monotone), so a search
+    for x starts there and steps forward over the few elements of its own bucket: ``np.searchsorted``'s result
+    in a constant number of steps instead of a binary search's unpredictable branches."""
+    K = a.shape[0]
+    lo0 = a[0]
+    span = a[K - 1] - lo0
+    scale = nb / span if span > 0.0 else 0.0
+    starts = np.empty(nb + 1, dtype=np.int64)
+    m = 0
+    for b in range(nb + 1):
+        while m < K and _bucket(a[m], lo0, scale, nb) < b:
+            m += 1
+        starts[b] = m
+    return starts, lo0, scale
+
+
+@njit(cache=True, nogil=True, inline="always")
 def _atan2_approx(y, x):
     """atan2(y, x) within 2e-6 rad (measured over the circle: 1.7e-6), about a third of libm's cost: octant
     reduction and an odd polynomial for atan on [0, 1]. For ray windows only, whose margin (1 mrad) is far wider."""
@@ -146,9 +176,11 @@ def _atan2_approx(y, x):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _window_hits(out, i, bearing, half, fx, fy, ch, sh, cos_off, sin_off, sorted_off, order, r2, every):
-    """Shorten robot i's rays (heading cos ``ch``, sin ``sh``) that enter the disc at offset (fx, fy) from its
-    centre, testing the rays within ``half`` of ``bearing`` (relative to the heading; all of them if ``every``)."""
+def _window_hits(out, i, bearing, half, fx, fy, dxs, dys, sorted_off, order, q, near, every, starts, lo0, scale):
+    """Shorten robot i's rays (directions ``dxs[i], dys[i]``) that enter the disc at offset (fx, fy) from its
+    centre (``q`` = |f|² − r²), testing the rays within ``half`` of ``bearing`` (relative to the heading; all of
+    them if ``every``). A ray already shorter than ``near`` (the disc's nearest point, less a margin far beyond
+    rounding) cannot be shortened by it and is passed over untested."""
     K = sorted_off.shape[0]
     two_pi = 2.0 * math.pi
     first, last = sorted_off[0], sorted_off[K - 1]
@@ -160,17 +192,25 @@ def _window_hits(out, i, bearing, half, fx, fy, ch, sh, cos_off, sin_off, sorted
     for shift in (0.0, two_pi, -two_pi):  # the window may wrap across ±pi
         if (shift > 0.0 and lo + two_pi > last) or (shift < 0.0 and hi - two_pi < first):
             continue  # no ray that far round
-        a = _first_at_least(sorted_off, lo + shift)
-        b = _first_above(sorted_off, hi + shift)
+        x = lo + shift  # a = np.searchsorted(sorted_off, x), from the bucket table
+        nb = starts.shape[0] - 1
+        a = starts[_bucket(x, lo0, scale, nb)]
+        while a < K and sorted_off[a] < x:
+            a += 1
+        x = hi + shift  # b = np.searchsorted(sorted_off, x, side="right")
+        b = starts[_bucket(x, lo0, scale, nb)]
+        while b < K and sorted_off[b] <= x:
+            b += 1
         for m in range(a, b):
             k = order[m]
-            dx = ch * cos_off[k] - sh * sin_off[k]
-            dy = sh * cos_off[k] + ch * sin_off[k]
-            bb = dx * fx + dy * fy
-            disc = bb * bb - (fx * fx + fy * fy - r2)
+            best = out[i, k]
+            if best <= near:
+                continue
+            bb = dxs[i, k] * fx + dys[i, k] * fy
+            disc = bb * bb - q
             if disc >= 0.0:
                 t = -bb - math.sqrt(disc)
-                if 0.0 < t < out[i, k]:
+                if 0.0 < t < best:
                     out[i, k] = t
 
 
@@ -187,13 +227,17 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
     but changes no range. Each pair is set up once for both robots (j's offset from i is exactly minus i's from
     j, its bearing the opposite one). The cost is n²/2 squared-distance tests plus the rays that can hit.
     """
-    n = poses.shape[0]
+    n, K = poses.shape[0], cos_off.shape[0]
     r2 = robot_radius * robot_radius
     far = reach + 1e-6 + robot_radius
     far2 = far * far * (1.0 + 1e-9)  # squared: a pair beyond it is beyond the exact test below too
-    ch, sh = np.empty(n), np.empty(n)
+    starts, lo0, scale = _bucket_starts(sorted_off, 2 * K)
+    dxs, dys = np.empty((n, K)), np.empty((n, K))  # each robot's ray directions, as cast_rays computes them
     for i in range(n):
-        ch[i], sh[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        ch, sh = math.cos(poses[i, 2]), math.sin(poses[i, 2])
+        for k in range(K):
+            dxs[i, k] = ch * cos_off[k] - sh * sin_off[k]
+            dys[i, k] = sh * cos_off[k] + ch * sin_off[k]
     for i in range(n):
         ox, oy = poses[i, 0], poses[i, 1]
         for j in range(i + 1, n):
@@ -209,10 +253,12 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
             if not every:
                 theta = _atan2_approx(-fy, -fx)  # i to j, within 2e-6 rad: inside the margin
                 half = robot_radius / math.sqrt(q - r2) + 1e-3
-            _window_hits(out, i, theta - poses[i, 2], half, fx, fy, ch[i], sh[i], cos_off, sin_off, sorted_off,
-                         order, r2, every)  # fmt: skip
-            _window_hits(out, j, theta + math.pi - poses[j, 2], half, -fx, -fy, ch[j], sh[j], cos_off, sin_off,
-                         sorted_off, order, r2, every)  # fmt: skip
+            qr = fx * fx + fy * fy - r2
+            near = d - robot_radius - 1e-9  # a hit is never nearer than the disc's nearest point
+            _window_hits(out, i, theta - poses[i, 2], half, fx, fy, dxs, dys, sorted_off, order, qr, near, every,
+                         starts, lo0, scale)  # fmt: skip
+            _window_hits(out, j, theta + math.pi - poses[j, 2], half, -fx, -fy, dxs, dys, sorted_off, order, qr,
+                         near, every, starts, lo0, scale)  # fmt: skip
     return out
 
 
@@ -560,3 +606,180 @@ def mean_abs_diff(a, b):
     for k in range(a.shape[0]):
         s += abs(a[k] - b[k])
     return s / a.shape[0]
+
+
+_DBL_MIN = 2.2250738585072014e-308
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _two_square(x):
+    """x² as an exact double-length (hi, lo) pair (Dekker's product with Veltkamp's split)."""
+    t = x * 134217729.0  # 2**27 + 1
+    hi = t - (t - x)
+    lo = x - hi
+    p = hi * hi
+    q = hi * lo + lo * hi
+    z = p + q
+    return z, p - z + q + lo * lo
+
+
+@njit(cache=True, nogil=True)
+def hypot_py(x, y):
+    """CPython's ``math.hypot(x, y)``, bit for bit: its algorithm (a power-of-two scaling, the squares and their
+    sum in double length, one differential correction after the square root). numba's ``math.hypot`` is libm's,
+    which differs from CPython's in the last bit about once in 200 pairs; compiled code that must equal a Python
+    reference exactly (the door trackers) uses this one. Tested against ``math.hypot`` over normal magnitudes
+    (a subnormal result may differ in its last bit: scaled up and back, not as CPython rounds it)."""
+    ax, ay = abs(x), abs(y)
+    if math.isinf(ax) or math.isinf(ay):
+        return math.inf
+    if math.isnan(ax) or math.isnan(ay):
+        return math.nan
+    mx = max(ax, ay)
+    if mx == 0.0:
+        return mx
+    unit = 1.0
+    if mx < _DBL_MIN:  # subnormal: scaled up to normal first
+        ax, ay, mx, unit = ax / _DBL_MIN, ay / _DBL_MIN, mx / _DBL_MIN, _DBL_MIN
+    scale = math.ldexp(1.0, -math.frexp(mx)[1])
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for v in (ax * scale, ay * scale):
+        hi, lo = _two_square(v)
+        s = csum + hi
+        frac2 += hi - (s - csum)
+        frac1 += lo
+        csum = s
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    hi, lo = _two_square(h)
+    s = csum - hi
+    frac2 += -hi - (s - csum)
+    frac1 -= lo
+    csum = s
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return unit * (h / scale)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _door_from_row(row, ox, oy, t, out):
+    """A sighting's row (posts already in the odometry frame) as a door into ``out`` (6,): centre, the unit normal
+    away from the pose (ox, oy), width, time seen (:meth:`~immunav.framework.nav.door.DoorTracker._to_odom`)."""
+    cx, cy, tx, ty = row[10], row[11], row[12], row[13]
+    norm = max(hypot_py(tx, ty), 1e-9)
+    nx, ny = ty / norm, -tx / norm
+    if nx * (cx - ox) + ny * (cy - oy) < 0:
+        nx, ny = -nx, -ny
+    out[0], out[1], out[2], out[3], out[4], out[5] = cx, cy, nx, ny, row[0], t
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _blend_door(old, new):
+    """Average ``new`` (6,) into the held estimate ``old`` (6,) in place, half and half (``door._blend``)."""
+    alpha = 0.5
+    sign = 1.0 if new[2] * old[2] + new[3] * old[3] >= 0 else -1.0  # seen from the doorway it can flip
+    nx = (1 - alpha) * old[2] + alpha * sign * new[2]
+    ny = (1 - alpha) * old[3] + alpha * sign * new[3]
+    norm = max(hypot_py(nx, ny), 1e-9)
+    old[0] = (1 - alpha) * old[0] + alpha * new[0]
+    old[1] = (1 - alpha) * old[1] + alpha * new[1]
+    old[2], old[3] = nx / norm, ny / norm
+    old[4] = (1 - alpha) * old[4] + alpha * new[4]
+    old[5] = new[5]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _not_passed(rows, passed, agree):
+    """The indices of the sighting ``rows`` whose centre is farther than ``agree`` from every door in ``passed``."""
+    keep = np.empty(rows.shape[0], dtype=np.int64)
+    nk = 0
+    for r in range(rows.shape[0]):
+        ok = True
+        for p in range(passed.shape[0]):
+            if not hypot_py(rows[r, 10] - passed[p, 0], rows[r, 11] - passed[p, 1]) > agree:
+                ok = False
+                break
+        if ok:
+            keep[nk] = r
+            nk += 1
+    return keep[:nk]
+
+
+@njit(cache=True, nogil=True)
+def track_doors(idx, lasers, angles, odoms, t, new_collision, params, state, door, cand, passed, sight):
+    """One scan for each robot ``idx[a]`` (its laser row ``lasers[a]``, odometry ``odoms[a]``, ``new_collision[a]``)
+    through its door tracker, every rule of :meth:`~immunav.framework.nav.door.DoorTracker.update` in the same
+    order with the same arithmetic (its tests compare them bit for bit).
+
+    ``params``: width, tol, jump, margin, bias_k, confirm, agree_m, forget_s, passed_m. Per robot i, updated in
+    place: ``state[i]`` = (has door, has candidate, streak, doors passed, has sighting); ``door[i]``, ``cand[i]``
+    (6,: cx, cy, nx, ny, width, last seen); ``passed[i, :state[i, 3]]`` the doors gone through (room for one more
+    is the caller's); ``sight[i]`` (10,) the nearest sighting's row of :func:`door_sightings`."""
+    width, tol, jump, margin, bias_k = params[0], params[1], params[2], params[3], params[4]
+    confirm, agree, forget_s, passed_m = params[5], params[6], params[7], params[8]
+    match = np.empty(6)
+    for a in range(idx.shape[0]):
+        i = idx[a]
+        ox, oy, oyaw = odoms[a, 0], odoms[a, 1], odoms[a, 2]
+        st = state[i]
+        if new_collision[a]:
+            st[0], st[1], st[2] = 0, 0, 0
+        rows = door_sightings(lasers[a], angles, width, tol, jump, margin, bias_k, ox, oy, oyaw)
+        st[4] = 1 if rows.shape[0] > 0 else 0
+        if st[4]:
+            sight[i, :] = rows[0, :10]
+        keep = _not_passed(rows, passed[i, : st[3]], agree)  # the sightings not of a door already gone through
+        if keep.shape[0] > 0:
+            found = False
+            if st[0] or st[1]:
+                ref = door[i] if st[0] else cand[i]
+                k, best = keep[0], hypot_py(rows[keep[0], 10] - ref[0], rows[keep[0], 11] - ref[1])
+                for q in keep[1:]:
+                    dq = hypot_py(rows[q, 10] - ref[0], rows[q, 11] - ref[1])
+                    if dq < best:  # the first of the nearest
+                        k, best = q, dq
+                if best <= agree:
+                    _door_from_row(rows[k], ox, oy, t, match)
+                    found = True
+            if not found and not st[0]:
+                _door_from_row(rows[keep[0]], ox, oy, t, cand[i])
+                st[1], st[2] = 1, 1
+            elif found:
+                if st[0]:
+                    _blend_door(door[i], match)
+                elif st[1]:
+                    _blend_door(cand[i], match)
+                    st[2] += 1
+        elif not st[0]:
+            st[1], st[2] = 0, 0
+        if not st[0] and st[1] and st[2] >= confirm:
+            door[i, :] = cand[i]
+            st[0] = 1
+        if st[0]:
+            d = door[i]
+            along = (ox - d[0]) * d[2] + (oy - d[1]) * d[3]
+            if along > passed_m:
+                passed[i, st[3], :] = d
+                st[3] += 1
+                st[0], st[1], st[2] = 0, 0, 0
+            elif t - d[5] > forget_s:
+                st[0], st[1], st[2] = 0, 0, 0
+
+
+@njit(cache=True, nogil=True)
+def antigen_flags_many(lasers, sonars, sectors, rear, dist, radius, dmro, avtol, door_known, stuck):
+    """:func:`antigen_flags` of m robots at once (m, 9): robot a's readings ``lasers[a]``, ``sonars[a]``, its
+    distance to its recognised door ``dist[a]`` (NaN: none), ``door_known[a]``, ``stuck[a]``. ``sectors``: the left,
+    centre and right laser sectors' (start, stop) pairs (6,); ``dmro``: d_mro_search, d_mro_min, shrink_from_m,
+    shrink_to_m; the limit is :func:`~immunav.framework.nav.antigens.d_mro` plus ``radius``."""
+    m = lasers.shape[0]
+    out = np.empty((m, 9), dtype=np.bool_)
+    search, least, shrink_from, shrink_to = dmro[0], dmro[1], dmro[2], dmro[3]
+    for a in range(m):
+        if math.isnan(dist[a]):
+            lim = search + radius
+        else:
+            f = (dist[a] - shrink_to) / (shrink_from - shrink_to)
+            f = min(1.0, max(0.0, f))
+            lim = least + f * (search - least) + radius
+        out[a] = antigen_flags(lasers[a], sonars[a], sectors[0], sectors[1], sectors[2], sectors[3], sectors[4],
+                               sectors[5], rear, lim, avtol, door_known[a], stuck[a])  # fmt: skip
+    return out

@@ -129,11 +129,9 @@ class SensorLayout:
         )
         self._noisy = bool(self._noise_std.any())
 
-    def split(self, ranges: np.ndarray, rng: np.random.Generator | None, clearance: np.ndarray) -> list[Readings]:
-        """Turn a raw (N, rays) cast into per-robot readings, adding noise when ``rng`` is given.
-
-        ``clearance`` (N,) is each body's exact distance to the nearest obstacle, kept with the readings.
-        """
+    def split(self, ranges: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Turn a raw (N, rays) cast into the readings (N, laser beams + sonars), adding noise when ``rng`` is
+        given (:meth:`readings` makes each robot's :class:`Readings` of them)."""
         n = len(ranges)
         out = _k.postprocess(
             ranges,
@@ -144,7 +142,7 @@ class SensorLayout:
             self._noise_std,
             self._reading_max,
         )
-        return self.readings(out, clearance)
+        return out
 
     def noise(self, rng: np.random.Generator | None, n: int) -> np.ndarray:
         """Standard normal draws (n, laser beams + sonars) for one sensing of n robots (zeros without noise)."""
@@ -154,9 +152,10 @@ class SensorLayout:
 
     def sense_planar(
         self, poses: np.ndarray, boxes: np.ndarray, circles: np.ndarray, radius: float, rng, clear_out: np.ndarray
-    ) -> list[Readings]:
+    ) -> np.ndarray:
         """The planar cast, robots blocking each other's rays, noise and all, in one compiled call
-        (:func:`~immunav.framework.sim.kernels.sense_planar`); each body's clearance goes into ``clear_out``."""
+        (:func:`~immunav.framework.sim.kernels.sense_planar`): the readings (N, laser beams + sonars), as
+        :meth:`split` gives them; each body's clearance goes into ``clear_out``."""
         out = _k.sense_planar(
             poses,
             self.cos_off,
@@ -176,7 +175,7 @@ class SensorLayout:
             self._reading_max,
             clear_out,
         )
-        return self.readings(out, clear_out)
+        return out
 
     def readings(self, out: np.ndarray, clearance: np.ndarray) -> list[Readings]:
         """Per-robot :class:`Readings` (views of the rows of ``out``: laser first, then sonar)."""

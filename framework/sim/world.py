@@ -70,6 +70,9 @@ class World:
         self.arena: Arena | None = None
         self.rng = np.random.default_rng(0)
         self.time = 0.0
+        #: The last :meth:`sense`'s readings, one row per robot then in the world (in index order): laser beams,
+        #: then sonars. Each robot's :class:`~.sensors.Readings` are views of its row.
+        self.sensed = np.empty((0, 0))
         self.robots: list[RobotState] = []
         self._built = Bodies()
         self._bodies: list[int] = []
@@ -152,7 +155,7 @@ class World:
         lay = self.layout
         if self.config.sensing == "planar":
             clear = self._clear if everyone else np.empty(len(idx))
-            readings = lay.sense_planar(poses, self._boxes, self._circles, rs, self.rng, clear)
+            block = lay.sense_planar(poses, self._boxes, self._circles, rs, self.rng, clear)
             if not everyone:
                 self._clear[idx] = clear
         else:
@@ -163,8 +166,9 @@ class World:
                 self._clear[idx] = clear
             self.sync_bodies()
             ranges = lay.cast_pybullet(self.client, poses, self.config.robot.sensor_height, rs + 1e-3)
-            readings = lay.split(ranges, self.rng, clear)
-        for i, r in zip(idx, readings):
+            block = lay.split(ranges, self.rng)
+        self.sensed = block
+        for i, r in zip(idx, lay.readings(block, clear)):
             out[i] = r
         return out
 
