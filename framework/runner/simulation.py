@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..nav.antigens import Antigen, AntigenParams, compute_antigens, make_sectors
+from ..nav.antigens import Antigen, AntigenParams, make_sectors
 from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
-from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers
+from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers, TrackedDoor
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
@@ -490,22 +490,25 @@ class Simulation:
         known = doors.state[idx, 0].astype(bool)
         dist = np.full(len(idx), np.nan)
         stuck = np.empty(len(idx), dtype=bool)
-        tracked: list = [None] * len(idx)
+        tracked: list[TrackedDoor | None] = [None] * len(idx)
         for a, i in enumerate(idx):
             st, brain = robots[i], brains[i]
             brain.seen_collisions = len(st.collisions)
             stuck[a] = s = self._stuck(brain, readings[i], st.in_contact, t)
             if s and t > 0:
                 brain.stuck_s += cfg.world.control_dt
-            if known[a]:
-                tracked[a] = door = doors.door_of(i)
+            door = doors.door_of(i) if known[a] else None
+            if door is not None:
+                tracked[a] = door
                 dist[a] = door.distance(st.odom.tolist())
         flags = _k.antigen_flags_many(lasers, sonars, self._sector_bounds, self._rear, dist, cfg.world.robot.radius,
                                       self._dmro, cfg.antigens.avtol, known, stuck)  # fmt: skip
         for a, i in enumerate(idx):
             st, runner = robots[i], brains[i].runner
+            rd = readings[i]
+            assert rd is not None  # an active robot's
             out[i] = Observation(
-                readings=readings[i],
+                readings=rd,
                 antigens=flags[a],
                 door=tracked[a],
                 sighting=doors.sighting(i),
