@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections import deque
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -278,17 +277,12 @@ class RobotMetrics:
 
 
 class _RobotBrain:
-    """The per-robot parts shared by all arbiters."""
+    """The per-robot parts shared by all arbiters that stay in Python: the behaviour runner (the door tracker and
+    the stuck detector's windows are the simulation's, in arrays over all robots)."""
 
     def __init__(self, sim: Simulation) -> None:
         cfg = sim.config
         self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt, cfg.behaviour_set)
-        self.stuck_s = 0.0
-        window = max(1, round(cfg.antigens.stuck_window_s * cfg.world.control_hz))
-        self.scans: deque[np.ndarray] = deque(maxlen=window + 1)
-        self.speeds: deque[float] = deque(maxlen=window)
-        self.speed_sum = 0.0
-        self.contact_since: float | None = None
         self.seen_collisions = 0
 
 
@@ -319,19 +313,25 @@ class Simulation:
         self.seed: int | None = None
         self.cycle = 0
         self._door_width = scenario.door_width
-        self._doors = self._trackers()
+        self._fresh_pipeline()
         ap = self.config.antigens
         left, centre, right, rear = self._sectors
         self._sector_bounds = np.array([left.start, left.stop, centre.start, centre.stop, right.start, right.stop])
         self._rear = np.asarray(rear, dtype=np.int64)
         self._dmro = np.array([ap.d_mro_search, ap.d_mro_min, ap.shrink_from_m, ap.shrink_to_m])
 
-    def _trackers(self) -> DoorTrackers:
-        """Every robot's door tracker, fresh (:class:`~.door.DoorTrackers`, one compiled call a step for all)."""
-        cfg = self.config
-        return DoorTrackers(
-            self.n_robots, self.scenario.door_width, cfg.door.tol, cfg.door.confirm, bias_k=cfg.door.bias_k
-        )
+    def _fresh_pipeline(self) -> None:
+        """Every robot's door tracker (:class:`~.door.DoorTrackers`) and stuck detector, fresh: arrays over all
+        robots, each stepped for all of them in one compiled call."""
+        cfg, n = self.config, self.n_robots
+        self._doors = DoorTrackers(n, self.scenario.door_width, cfg.door.tol, cfg.door.confirm, bias_k=cfg.door.bias_k)
+        window = max(1, round(cfg.antigens.stuck_window_s * cfg.world.control_hz))
+        self._scans = np.zeros((n, window + 1, self.world.layout.laser.beams))  # the last window + 1 scans
+        self._speeds = np.zeros((n, window))  # the last window speeds commanded
+        self._counts = np.zeros((4, n), dtype=np.int64)  # scans held, next scan slot, speeds held, next speed slot
+        self._speed_sum = np.zeros(n)
+        self._contact_since = np.full(n, np.nan)
+        self._stuck_s = np.zeros(n)
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
@@ -374,7 +374,7 @@ class Simulation:
         self.world.reset(self.arena, np.asarray(poses, dtype=float), self.world.rng)
         self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
-        self._doors = self._trackers()
+        self._fresh_pipeline()
         self._observe()
         return self.observations
 
@@ -387,7 +387,7 @@ class Simulation:
         self._arbiter_rngs = [np.random.default_rng(s) for s in arb_ss.spawn(self.n_robots)]
         self._door_width = self.scenario.door_width  # what the robots are told, read with their trackers'
         self._brains = [_RobotBrain(self) for _ in range(self.n_robots)]
-        self._doors = self._trackers()
+        self._fresh_pipeline()
         self._observe()
         return self.observations
 
@@ -457,12 +457,10 @@ class Simulation:
                 ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
                 brain.runner.select(behaviours[i], ctx)
                 cmds[i] = brain.runner.command(ctx)
-            left, right = cmds[i].tolist()
-            v = abs(left + right) * 0.5 * self.config.world.robot.wheel_radius
-            if len(brain.speeds) == brain.speeds.maxlen:
-                brain.speed_sum -= brain.speeds[0]
-            brain.speeds.append(v)
-            brain.speed_sum += v
+        act = np.asarray(self.active(), dtype=np.int64)
+        speeds = np.abs(cmds[act, 0] + cmds[act, 1]) * 0.5 * self.config.world.robot.wheel_radius
+        c = self._counts
+        _k.push_speeds(act, speeds, self._speeds, c[2], c[3], self._speed_sum)  # the stuck detector's window
         world.step(cmds, copy=False)  # cmds is this step's own
         for i in self.active():
             if self.passed(i):
@@ -481,22 +479,19 @@ class Simulation:
         cfg, t, robots, brains = self.config, self.world.time, self.world.robots, self._brains
         nl = self.world.layout.laser.beams
         block = self.world.sensed
-        lasers, sonars = block[:, :nl], block[:, nl:]
+        lasers, sonars = np.ascontiguousarray(block[:, :nl]), block[:, nl:]
         odoms = self.world._odoms if len(idx) == self.n_robots else self.world._odoms[idx]
         new_collision = np.array([len(robots[i].collisions) > brains[i].seen_collisions for i in idx])
-        self._doors.update(np.array(idx), np.ascontiguousarray(lasers), self.world.layout.laser_angles, odoms, t,
+        self._doors.update(np.array(idx), lasers, self.world.layout.laser_angles, odoms, t,
                            new_collision)  # fmt: skip
         doors = self._doors
         known = doors.state[idx, 0].astype(bool)
         dist = np.full(len(idx), np.nan)
-        stuck = np.empty(len(idx), dtype=bool)
+        stuck = self._stuck(idx, lasers, t)
         tracked: list[TrackedDoor | None] = [None] * len(idx)
         for a, i in enumerate(idx):
-            st, brain = robots[i], brains[i]
-            brain.seen_collisions = len(st.collisions)
-            stuck[a] = s = self._stuck(brain, readings[i], st.in_contact, t)
-            if s and t > 0:
-                brain.stuck_s += cfg.world.control_dt
+            st = robots[i]
+            brains[i].seen_collisions = len(st.collisions)
             door = doors.door_of(i) if known[a] else None
             if door is not None:
                 tracked[a] = door
@@ -525,19 +520,16 @@ class Simulation:
                 door_width=self._door_width,
             )
 
-    def _stuck(self, brain: _RobotBrain, rd, in_contact: bool, t: float) -> bool:
-        P = self.config.antigens
-        if in_contact:
-            brain.contact_since = t if brain.contact_since is None else brain.contact_since
-        else:
-            brain.contact_since = None
-        brain.scans.append(rd.laser)
-        if brain.contact_since is not None and t - brain.contact_since >= P.stuck_contact_s:
-            return True
-        full = len(brain.scans) == brain.scans.maxlen and len(brain.speeds) == brain.speeds.maxlen
-        if not full or brain.speed_sum / len(brain.speeds) <= 0.05:  # not driven for the whole window
-            return False
-        return _k.mean_abs_diff(brain.scans[-1], brain.scans[0]) < P.stuck_scan_m
+    def _stuck(self, idx: list[int], lasers: np.ndarray, t: float) -> np.ndarray:
+        """The 'stuck' flag of the robots ``idx`` (their scans ``lasers``), and their time stuck counted."""
+        P, c = self.config.antigens, self._counts
+        in_contact = np.array([self.world.robots[i].in_contact for i in idx])
+        act = np.asarray(idx, dtype=np.int64)
+        stuck = _k.stuck_flags(act, lasers, in_contact, t, self._contact_since, self._scans, c[0], c[1], c[2],
+                               self._speed_sum, P.stuck_contact_s, P.stuck_scan_m)  # fmt: skip
+        if t > 0:
+            self._stuck_s[act[stuck]] += self.config.world.control_dt
+        return stuck
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:
@@ -551,7 +543,7 @@ class Simulation:
             n,
             st.path_m,
             fitness(passed, float(time_s), n, self.time_limit),
-            self._brains[i].stuck_s,
+            float(self._stuck_s[i]),
             sum(c.other.startswith("robot_") for c in st.collisions),
         )
 

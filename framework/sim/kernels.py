@@ -783,3 +783,64 @@ def antigen_flags_many(lasers, sonars, sectors, rear, dist, radius, dmro, avtol,
         out[a] = antigen_flags(lasers[a], sonars[a], sectors[0], sectors[1], sectors[2], sectors[3], sectors[4],
                                sectors[5], rear, lim, avtol, door_known[a], stuck[a])  # fmt: skip
     return out
+
+
+@njit(cache=True, nogil=True)
+def goals_reached(idx, poses, goal_index, goals, radius):
+    """Advance ``goal_index[i]`` of each robot ``i`` in ``idx`` whose disc now lies wholly inside its next goal
+    (``goals`` (G, 4): xmin, ymin, xmax, ymax, in order; :meth:`~immunav.framework.sim.geometry.Rect.contains_disc`);
+    returns the robots that advanced."""
+    out = np.empty(idx.shape[0], dtype=np.int64)
+    m = 0
+    for i in idx:
+        g = goal_index[i]
+        if g < goals.shape[0]:
+            x, y = poses[i, 0], poses[i, 1]
+            if goals[g, 0] + radius <= x <= goals[g, 2] - radius and goals[g, 1] + radius <= y <= goals[g, 3] - radius:
+                goal_index[i] = g + 1
+                out[m] = i
+                m += 1
+    return out[:m]
+
+
+@njit(cache=True, nogil=True)
+def push_speeds(idx, v, ring, count, pos, sums):
+    """Append speed ``v[a]`` to robot ``idx[a]``'s window ``ring[i]`` (the oldest dropped once it is full) and keep
+    its running sum ``sums[i]``: minus the dropped speed, plus the new one, in that order."""
+    W = ring.shape[1]
+    for a in range(idx.shape[0]):
+        i = idx[a]
+        if count[i] == W:
+            sums[i] -= ring[i, pos[i]]
+        ring[i, pos[i]] = v[a]
+        pos[i] = (pos[i] + 1) % W
+        count[i] = min(count[i] + 1, W)
+        sums[i] += v[a]
+
+
+@njit(cache=True, nogil=True)
+def stuck_flags(idx, lasers, in_contact, t, since, scans, count, pos, speed_count, speed_sums, contact_s, scan_m):
+    """The 'stuck' antigen of robots ``idx`` (:mod:`~immunav.framework.nav.antigens`): in contact for
+    ``contact_s`` (``since[i]``, NaN when not in contact, kept here), or driven for the whole window (mean speed
+    ``speed_sums[i]`` over a full window of ``speed_count``) with the scan moving less than ``scan_m`` on
+    average from the window's first to its last. Each robot's scan ``lasers[a]`` joins its window ``scans[i]``."""
+    S = scans.shape[1]
+    W = S - 1
+    out = np.zeros(idx.shape[0], dtype=np.bool_)
+    for a in range(idx.shape[0]):
+        i = idx[a]
+        if in_contact[a]:
+            if math.isnan(since[i]):
+                since[i] = t
+        else:
+            since[i] = math.nan
+        scans[i, pos[i]] = lasers[a]
+        pos[i] = (pos[i] + 1) % S
+        count[i] = min(count[i] + 1, S)
+        if not math.isnan(since[i]) and t - since[i] >= contact_s:
+            out[a] = True
+            continue
+        if count[i] < S or speed_count[i] < W or speed_sums[i] / W <= 0.05:  # not driven for the whole window
+            continue
+        out[a] = mean_abs_diff(scans[i, (pos[i] - 1) % S], scans[i, pos[i]]) < scan_m
+    return out

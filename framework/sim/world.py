@@ -117,6 +117,8 @@ class World:
         self.robots = [RobotState(pose=self._poses[i], odom=self._odoms[i]) for i in range(self.n_robots)]
         self._active = list(range(self.n_robots))
         self._active_mask[:] = True
+        self._goals = np.array([[g.xmin, g.ymin, g.xmax, g.ymax] for g in arena.goals], dtype=float).reshape(-1, 4)
+        self._goal_index = np.zeros(self.n_robots, dtype=np.int64)  # each RobotState's goal_index, for the kernel
         self._clear = np.zeros(self.n_robots)  # unknown until the first sensing: assume contact is possible
         self._stale = set()
         self.time = 0.0
@@ -209,14 +211,14 @@ class World:
         self._steps += 1
         self.time = self._steps * cfg.control_dt  # exact multiples, no drift from repeated addition
         assert self.arena is not None, "step() before reset()"
-        goals = self.arena.goals
-        rad = cfg.robot.radius
-        for i in idx:
+        reached = _k.goals_reached(
+            np.asarray(idx, np.int64), self._poses, self._goal_index, self._goals, cfg.robot.radius
+        )
+        for i in reached.tolist():
             st = self.robots[i]
-            if st.goal_index < len(goals) and goals[st.goal_index].contains_disc(st.pose[0], st.pose[1], rad):
-                st.goal_index += 1
-                if st.goal_index == len(goals):
-                    st.passed_time = self.time
+            st.goal_index = int(self._goal_index[i])
+            if st.goal_index == len(self._goals):
+                st.passed_time = self.time
 
     def _reach(self) -> float:
         """How close (m) something must be for a contact to be possible within one control period."""
