@@ -19,7 +19,7 @@ import numpy as np
 
 from ..nav.antigens import Antigen, AntigenParams, make_sectors
 from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
-from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers, TrackedDoor
+from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
@@ -283,7 +283,6 @@ class _RobotBrain:
     def __init__(self, sim: Simulation) -> None:
         cfg = sim.config
         self.runner = BehaviourRunner(cfg.world.robot, cfg.behaviours, cfg.world.control_dt, cfg.behaviour_set)
-        self.seen_collisions = 0
 
 
 class Simulation:
@@ -332,6 +331,9 @@ class Simulation:
         self._speed_sum = np.zeros(n)
         self._contact_since = np.full(n, np.nan)
         self._stuck_s = np.zeros(n)
+        self._seen_collisions = np.zeros(n, dtype=np.int64)  # each robot's collisions already reported
+        P = cfg.antigens
+        self._stuck_params = np.array([P.stuck_contact_s, P.stuck_scan_m, cfg.world.control_dt])
 
     # ------------------------------------------------------------------ lifecycle
     def reset(self, seed: int) -> list[Observation | None]:
@@ -457,10 +459,9 @@ class Simulation:
                 ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
                 brain.runner.select(behaviours[i], ctx)
                 cmds[i] = brain.runner.command(ctx)
-        act = np.asarray(self.active(), dtype=np.int64)
-        speeds = np.abs(cmds[act, 0] + cmds[act, 1]) * 0.5 * self.config.world.robot.wheel_radius
-        c = self._counts
-        _k.push_speeds(act, speeds, self._speeds, c[2], c[3], self._speed_sum)  # the stuck detector's window
+        c = self._counts  # the stuck detector's window of speeds:
+        _k.push_speeds(world.active_ids, cmds, self.config.world.robot.wheel_radius, self._speeds,
+                       c[2], c[3], self._speed_sum)  # fmt: skip
         world.step(cmds, copy=False)  # cmds is this step's own
         for i in self.active():
             if self.passed(i):
@@ -476,28 +477,36 @@ class Simulation:
         idx = self.world.active_indices()
         if not idx:
             return
-        cfg, t, robots, brains = self.config, self.world.time, self.world.robots, self._brains
-        nl = self.world.layout.laser.beams
-        block = self.world.sensed
-        lasers, sonars = np.ascontiguousarray(block[:, :nl]), block[:, nl:]
-        odoms = self.world._odoms if len(idx) == self.n_robots else self.world._odoms[idx]
-        new_collision = np.array([len(robots[i].collisions) > brains[i].seen_collisions for i in idx])
-        self._doors.update(np.array(idx), lasers, self.world.layout.laser_angles, odoms, t,
-                           new_collision)  # fmt: skip
-        doors = self._doors
-        known = doors.state[idx, 0].astype(bool)
-        dist = np.full(len(idx), np.nan)
-        stuck = self._stuck(idx, lasers, t)
-        tracked: list[TrackedDoor | None] = [None] * len(idx)
-        for a, i in enumerate(idx):
-            st = robots[i]
-            brains[i].seen_collisions = len(st.collisions)
-            door = doors.door_of(i) if known[a] else None
-            if door is not None:
-                tracked[a] = door
-                dist[a] = door.distance(st.odom.tolist())
-        flags = _k.antigen_flags_many(lasers, sonars, self._sector_bounds, self._rear, dist, cfg.world.robot.radius,
-                                      self._dmro, cfg.antigens.avtol, known, stuck)  # fmt: skip
+        cfg, t, robots, brains, doors = self.config, self.world.time, self.world.robots, self._brains, self._doors
+        w = self.world
+        flags, stuck, new_collision, doors.passed = _k.observe_robots(
+            w.active_ids,
+            w.sensed,
+            w.layout.laser.beams,
+            w.layout.laser_angles,
+            w._odoms,
+            t,
+            w.collision_counts,
+            self._seen_collisions,
+            w.in_contact,
+            doors.params,
+            doors.state,
+            doors.door,
+            doors.cand,
+            doors.passed,
+            doors.sight,
+            self._stuck_params,
+            self._contact_since,
+            self._scans,
+            self._counts,
+            self._speed_sum,
+            self._stuck_s,
+            self._sector_bounds,
+            self._rear,
+            self._dmro,
+            cfg.world.robot.radius,
+            cfg.antigens.avtol,
+        )
         for a, i in enumerate(idx):
             st, runner = robots[i], brains[i].runner
             rd = readings[i]
@@ -505,7 +514,7 @@ class Simulation:
             out[i] = Observation(
                 readings=rd,
                 antigens=flags[a],
-                door=tracked[a],
+                door=doors.door_of(i),
                 sighting=doors.sighting(i),
                 odom=st.odom.copy(),
                 time=t,
@@ -519,17 +528,6 @@ class Simulation:
                 stuck=bool(stuck[a]),
                 door_width=self._door_width,
             )
-
-    def _stuck(self, idx: list[int], lasers: np.ndarray, t: float) -> np.ndarray:
-        """The 'stuck' flag of the robots ``idx`` (their scans ``lasers``), and their time stuck counted."""
-        P, c = self.config.antigens, self._counts
-        in_contact = np.array([self.world.robots[i].in_contact for i in idx])
-        act = np.asarray(idx, dtype=np.int64)
-        stuck = _k.stuck_flags(act, lasers, in_contact, t, self._contact_since, self._scans, c[0], c[1], c[2],
-                               self._speed_sum, P.stuck_contact_s, P.stuck_scan_m)  # fmt: skip
-        if t > 0:
-            self._stuck_s[act[stuck]] += self.config.world.control_dt
-        return stuck
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:

@@ -705,7 +705,7 @@ def _not_passed(rows, passed, agree):
 
 @njit(cache=True, nogil=True)
 def track_doors(idx, lasers, angles, odoms, t, new_collision, params, state, door, cand, passed, sight):
-    """One scan for each robot ``idx[a]`` (its laser row ``lasers[a]``, odometry ``odoms[a]``, ``new_collision[a]``)
+    """One scan for each robot ``i = idx[a]`` (its laser row ``lasers[a]``, odometry ``odoms[i]``, ``new_collision[a]``)
     through its door tracker, every rule of :meth:`~immunav.framework.nav.door.DoorTracker.update` in the same
     order with the same arithmetic (its tests compare them bit for bit).
 
@@ -718,7 +718,7 @@ def track_doors(idx, lasers, angles, odoms, t, new_collision, params, state, doo
     match = np.empty(6)
     for a in range(idx.shape[0]):
         i = idx[a]
-        ox, oy, oyaw = odoms[a, 0], odoms[a, 1], odoms[a, 2]
+        ox, oy, oyaw = odoms[i, 0], odoms[i, 1], odoms[i, 2]
         st = state[i]
         if new_collision[a]:
             st[0], st[1], st[2] = 0, 0, 0
@@ -804,18 +804,19 @@ def goals_reached(idx, poses, goal_index, goals, radius):
 
 
 @njit(cache=True, nogil=True)
-def push_speeds(idx, v, ring, count, pos, sums):
-    """Append speed ``v[a]`` to robot ``idx[a]``'s window ``ring[i]`` (the oldest dropped once it is full) and keep
-    its running sum ``sums[i]``: minus the dropped speed, plus the new one, in that order."""
+def push_speeds(idx, cmd, wheel_radius, ring, count, pos, sums):
+    """Append the speed commanded to each robot ``i`` in ``idx``, ``|cmd[i, 0] + cmd[i, 1]| · 0.5 · wheel_radius``, to
+    its window ``ring[i]`` (the oldest dropped once it is full) and keep its running sum ``sums[i]``: minus the
+    dropped speed, plus the new one, in that order."""
     W = ring.shape[1]
-    for a in range(idx.shape[0]):
-        i = idx[a]
+    for i in idx:
+        v = abs(cmd[i, 0] + cmd[i, 1]) * 0.5 * wheel_radius
         if count[i] == W:
             sums[i] -= ring[i, pos[i]]
-        ring[i, pos[i]] = v[a]
+        ring[i, pos[i]] = v
         pos[i] = (pos[i] + 1) % W
         count[i] = min(count[i] + 1, W)
-        sums[i] += v[a]
+        sums[i] += v
 
 
 @njit(cache=True, nogil=True)
@@ -844,3 +845,45 @@ def stuck_flags(idx, lasers, in_contact, t, since, scans, count, pos, speed_coun
             continue
         out[a] = mean_abs_diff(scans[i, (pos[i] - 1) % S], scans[i, pos[i]]) < scan_m
     return out
+
+
+@njit(cache=True, nogil=True)
+def observe_robots(idx, block, nl, angles, odoms, t, collisions, seen, in_contact, door_params, door_state, door, cand,
+                   passed, sight, stuck_params, since, scans, counts, speed_sums, stuck_s, sectors, rear, dmro, radius,
+                   avtol):  # fmt: skip
+    """One step of the simulation's per-robot pipeline for the robots ``idx`` (readings ``block[a]``: ``nl`` laser
+    beams, then sonars), in one call. A robot has a new collision when its count ``collisions[i]`` is above the
+    count it has seen, ``seen[i]`` (then updated); then :func:`track_doors` (with room in ``passed`` for one more door
+    each, grown here when full), :func:`stuck_flags` (``in_contact[i]``; ``stuck_params``: contact s, scan m,
+    control period; each stuck robot's ``stuck_s[i]`` counted after t = 0) and :func:`antigen_flags_many` with each
+    robot's distance to its recognised door. Returns the antigen flags (m, 9), the stuck and new-collision flags
+    (m,), and ``passed`` (a new, larger array when it was grown)."""
+    m = idx.shape[0]
+    lasers = block[:, :nl]
+    new_collision = np.empty(m, dtype=np.bool_)
+    contact = np.empty(m, dtype=np.bool_)
+    for a in range(m):
+        i = idx[a]
+        new_collision[a] = collisions[i] > seen[i]
+        seen[i] = collisions[i]
+        contact[a] = in_contact[i]
+    room = passed.shape[1]
+    for a in range(m):
+        if door_state[idx[a], 3] >= room:  # room for one more door passed by every robot
+            grown = np.zeros((passed.shape[0], 2 * room, passed.shape[2]))
+            grown[:, :room] = passed
+            passed = grown
+            break
+    track_doors(idx, lasers, angles, odoms, t, new_collision, door_params, door_state, door, cand, passed, sight)
+    stuck = stuck_flags(idx, lasers, contact, t, since, scans, counts[0], counts[1], counts[2], speed_sums,
+                        stuck_params[0], stuck_params[1])  # fmt: skip
+    known = np.empty(m, dtype=np.bool_)
+    dist = np.empty(m)
+    for a in range(m):
+        i = idx[a]
+        known[a] = door_state[i, 0] == 1
+        dist[a] = hypot_py(door[i, 0] - odoms[i, 0], door[i, 1] - odoms[i, 1]) if known[a] else math.nan
+        if stuck[a] and t > 0:
+            stuck_s[i] += stuck_params[2]
+    flags = antigen_flags_many(lasers, block[:, nl:], sectors, rear, dist, radius, dmro, avtol, known, stuck)
+    return flags, stuck, new_collision, passed

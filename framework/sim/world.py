@@ -77,6 +77,9 @@ class World:
         self._built = Bodies()
         self._bodies: list[int] = []
         self._active: list[int] = []
+        self.active_ids = np.zeros(0, dtype=np.int64)
+        self.collision_counts = np.zeros(n_robots, dtype=np.int64)
+        self.in_contact = np.zeros(n_robots, dtype=bool)
         self._poses = np.zeros((n_robots, 3))
         self._odoms = np.zeros((n_robots, 3))
         self._all_true = np.ones(n_robots, dtype=bool)
@@ -116,6 +119,9 @@ class World:
         self._odoms = poses.copy()
         self.robots = [RobotState(pose=self._poses[i], odom=self._odoms[i]) for i in range(self.n_robots)]
         self._active = list(range(self.n_robots))
+        self.active_ids = np.arange(self.n_robots, dtype=np.int64)  # the same, as an array (for the kernels)
+        self.collision_counts = np.zeros(self.n_robots, dtype=np.int64)  # len(robots[i].collisions), kept here too
+        self.in_contact = np.zeros(self.n_robots, dtype=bool)  # robots[i].in_contact, kept here too
         self._active_mask[:] = True
         self._goals = np.array([[g.xmin, g.ymin, g.xmax, g.ymax] for g in arena.goals], dtype=float).reshape(-1, 4)
         self._goal_index = np.zeros(self.n_robots, dtype=np.int64)  # each RobotState's goal_index, for the kernel
@@ -211,9 +217,7 @@ class World:
         self._steps += 1
         self.time = self._steps * cfg.control_dt  # exact multiples, no drift from repeated addition
         assert self.arena is not None, "step() before reset()"
-        reached = _k.goals_reached(
-            np.asarray(idx, np.int64), self._poses, self._goal_index, self._goals, cfg.robot.radius
-        )
+        reached = _k.goals_reached(self.active_ids, self._poses, self._goal_index, self._goals, cfg.robot.radius)
         for i in reached.tolist():
             st = self.robots[i]
             st.goal_index = int(self._goal_index[i])
@@ -280,7 +284,7 @@ class World:
         T = cfg.control_dt
         paths = np.zeros(self.n_robots)  # each robot's distance moved, added to its path_m below
         hits = _k.kinematic_moves(
-            np.asarray(idx, np.int64),
+            self.active_ids,
             self._poses,
             self._odoms,
             paths,
@@ -342,6 +346,7 @@ class World:
         for name, x, y in hits:
             if name not in st._touching:
                 st.collisions.append(Collision(t, float(x), float(y), name))
+                self.collision_counts[i] += 1
                 log.debug("robot %d collided with %s at t=%.2f s", i, name, t)
             st._touching[name] = t
             st.last_contact_time = t
@@ -352,6 +357,7 @@ class World:
         for name in [n for n, last in st._touching.items() if t - last > rel]:
             del st._touching[name]
         st.in_contact = bool(st._touching) and t - st.last_contact_time <= self.config.control_dt + 1e-9
+        self.in_contact[i] = st.in_contact
 
     # ----------------------------------------------------------------- goals
     def deactivate(self, i: int) -> None:
@@ -360,6 +366,7 @@ class World:
         if st.active:
             st.active = False
             self._active.remove(i)
+            self.active_ids = np.asarray(self._active, dtype=np.int64)
             self._active_mask[i] = False
             self._stale.discard(i)
             self.physics.remove_robot(i)
