@@ -37,6 +37,7 @@ behaviour at once so the arbiter can respond.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -367,5 +368,13 @@ def _sighting_is(s: DoorSighting, door: TrackedDoor, pose, agree_m: float = 0.06
 
 def _rear_sonar(readings: Readings) -> float:
     """The nearest reading of the sonar transducers facing backwards (:func:`~..sim.sensors.rear_transducers`)."""
-    idx = rear_transducers(readings.sonar.size)
+    idx = _rear(readings.sonar.size)
     return float(readings.sonar[idx].min()) if idx.size else math.inf
+
+
+@functools.lru_cache(maxsize=8)
+def _rear(count: int) -> np.ndarray:
+    """:func:`~..sim.sensors.rear_transducers` of a ring of ``count``, computed once per count (read-only)."""
+    idx = rear_transducers(count)
+    idx.flags.writeable = False
+    return idx
