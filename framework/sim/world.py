@@ -299,17 +299,14 @@ class World:
             self._circles,
             self._active_mask,
         )
-        names = self._element_names
-        rows = hits.tolist()
-        r, t_end = 0, self.time + T
+        names, robots, moved = self._element_names, self.robots, paths.tolist()
         for i in idx:
-            st = self.robots[i]
-            st.path_m += float(paths[i])
-            while r < len(rows) and rows[r][0] == i:  # its contacts, in the order met, per fraction tried
-                frac, kind, j, x, y = rows[r][1:]
-                self._touch(i, [(names[int(kind)][int(j)], x, y)], self.time + T * frac)
-                r += 1
-            if st._touching:
+            robots[i].path_m += moved[i]
+        for i, frac, kind, j, x, y in hits.tolist():  # each robot's contacts, in the order met, per fraction tried
+            self._touch(int(i), [(names[int(kind)][int(j)], x, y)], self.time + T * frac)
+        t_end = self.time + T
+        for i in idx:  # (a robot's contacts and release touch only its own state: robot by robot as before)
+            if robots[i]._touching:
                 self._release(i, t_end)
         self._stale.update(idx)
 
