@@ -318,10 +318,13 @@ def disc_overlaps(x, y, radius, boxes, circles, poses, active, skip, out):
             ux, uy = ((x - cx) / d, (y - cy) / d) if d > 0.0 else (1.0, 0.0)
             out[k, 0], out[k, 1], out[k, 2], out[k, 3] = 1.0, c, cx + cr * ux, cy + cr * uy
             k += 1
+    far2 = 4.0 * radius * radius * (1.0 + 1e-9)  # squared, with a margin far beyond hypot's rounding
     for j in range(poses.shape[0]):
         if j == skip or not active[j]:
             continue
         jx, jy = poses[j, 0], poses[j, 1]
+        if (x - jx) * (x - jx) + (y - jy) * (y - jy) >= far2:
+            continue  # apart: the exact test below would say so too
         d = math.hypot(x - jx, y - jy)
         if d < 2.0 * radius:
             ux, uy = ((x - jx) / d, (y - jy) / d) if d > 0.0 else (1.0, 0.0)
