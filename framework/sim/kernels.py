@@ -100,32 +100,6 @@ def _disc_hits(best, dxs, dys, fx, fy, r2):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _first_at_least(a, x):
-    """The first index of sorted ``a`` whose value is >= x (``np.searchsorted(a, x)``)."""
-    lo, hi = 0, a.shape[0]
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if a[mid] < x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _first_above(a, x):
-    """The first index of sorted ``a`` whose value is > x (``np.searchsorted(a, x, side="right")``)."""
-    lo, hi = 0, a.shape[0]
-    while lo < hi:
-        mid = (lo + hi) >> 1
-        if a[mid] <= x:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _bucket(x, lo0, scale, nb):
     """The bucket of ``x`` in :func:`_bucket_starts`' table: monotone in x, clipped to [0, nb]."""
     v = (x - lo0) * scale
@@ -176,10 +150,11 @@ def _atan2_approx(y, x):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _window_hits(out, i, bearing, half, fx, fy, dxs, dys, sorted_off, order, q, near, every, starts, lo0, scale):
-    """Shorten robot i's rays (directions ``dxs[i], dys[i]``) that enter the disc at offset (fx, fy) from its
-    centre (``q`` = |f|² − r²), testing the rays within ``half`` of ``bearing`` (relative to the heading; all of
-    them if ``every``). A ray already shorter than ``near`` (the disc's nearest point, less a margin far beyond
+def _window_hits(out, i, bearing, half, fx, fy, ch, sh, cos_off, sin_off, sorted_off, order, q, near, every,
+                 starts, lo0, scale):  # fmt: skip
+    """Shorten robot i's rays (heading cos ``ch``, sin ``sh``; each ray's direction made as :func:`cast_rays` makes
+    it) that enter the disc at offset (fx, fy) from its centre (``q`` = |f|² − r²), testing the rays within
+    ``half`` of ``bearing`` (relative to the heading; all of them if ``every``). A ray already shorter than ``near`` (the disc's nearest point, less a margin far beyond
     rounding) cannot be shortened by it and is passed over untested."""
     K = sorted_off.shape[0]
     two_pi = 2.0 * math.pi
@@ -206,7 +181,9 @@ def _window_hits(out, i, bearing, half, fx, fy, dxs, dys, sorted_off, order, q, 
             best = out[i, k]
             if best <= near:
                 continue
-            bb = dxs[i, k] * fx + dys[i, k] * fy
+            dx = ch * cos_off[k] - sh * sin_off[k]
+            dy = sh * cos_off[k] + ch * sin_off[k]
+            bb = dx * fx + dy * fy
             disc = bb * bb - q
             if disc >= 0.0:
                 t = -bb - math.sqrt(disc)
@@ -221,8 +198,9 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
 
     For each pair (i, j) within ``reach`` (the longest ray) of each other, only the rays whose angle lies within
     the disc's angular radius of the bearing (bounded above by r/√(d² − r²) = tan(asin(r/d)), plus 1 mrad, far
-    beyond rounding and the bearing's approximation, :func:`_atan2_approx`) can touch it; they are found by
-    binary search in ``sorted_off`` (the ray offsets in increasing order, ``order`` their indices). Every ray
+    beyond rounding and the bearing's approximation, :func:`_atan2_approx`) can touch it; they are found in
+    ``sorted_off`` (the ray offsets in increasing order, ``order`` their indices) from a table of buckets
+    (:func:`_bucket_starts`). Every ray
     tested meets the disc with the same operations as in :func:`cast_rays`, so a wider window tests more rays
     but changes no range. Each pair is set up once for both robots (j's offset from i is exactly minus i's from
     j, its bearing the opposite one). The cost is n²/2 squared-distance tests plus the rays that can hit.
@@ -232,12 +210,11 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
     far = reach + 1e-6 + robot_radius
     far2 = far * far * (1.0 + 1e-9)  # squared: a pair beyond it is beyond the exact test below too
     starts, lo0, scale = _bucket_starts(sorted_off, 2 * K)
-    dxs, dys = np.empty((n, K)), np.empty((n, K))  # each robot's ray directions, as cast_rays computes them
+    # Each ray's direction is made again where it is tested: (n, rays) tables of them were slower, the partner's
+    # rows falling out of the cache at 256 robots.
+    ch, sh = np.empty(n), np.empty(n)
     for i in range(n):
-        ch, sh = math.cos(poses[i, 2]), math.sin(poses[i, 2])
-        for k in range(K):
-            dxs[i, k] = ch * cos_off[k] - sh * sin_off[k]
-            dys[i, k] = sh * cos_off[k] + ch * sin_off[k]
+        ch[i], sh[i] = math.cos(poses[i, 2]), math.sin(poses[i, 2])
     for i in range(n):
         ox, oy = poses[i, 0], poses[i, 1]
         for j in range(i + 1, n):
@@ -255,10 +232,10 @@ def robots_block_rays(out, poses, cos_off, sin_off, sorted_off, order, robot_rad
                 half = robot_radius / math.sqrt(q - r2) + 1e-3
             qr = fx * fx + fy * fy - r2
             near = d - robot_radius - 1e-9  # a hit is never nearer than the disc's nearest point
-            _window_hits(out, i, theta - poses[i, 2], half, fx, fy, dxs, dys, sorted_off, order, qr, near, every,
-                         starts, lo0, scale)  # fmt: skip
-            _window_hits(out, j, theta + math.pi - poses[j, 2], half, -fx, -fy, dxs, dys, sorted_off, order, qr,
-                         near, every, starts, lo0, scale)  # fmt: skip
+            _window_hits(out, i, theta - poses[i, 2], half, fx, fy, ch[i], sh[i], cos_off, sin_off, sorted_off, order,
+                         qr, near, every, starts, lo0, scale)  # fmt: skip
+            _window_hits(out, j, theta + math.pi - poses[j, 2], half, -fx, -fy, ch[j], sh[j], cos_off, sin_off,
+                         sorted_off, order, qr, near, every, starts, lo0, scale)  # fmt: skip
     return out
 
 
