@@ -97,6 +97,8 @@ _ARCS = {
 }
 _NOT_PREEMPTIBLE = {Behaviour.REVERSE, *_TURNS}
 _BY_INDEX = tuple(Behaviour)  # behaviour by index, a tuple lookup (calling the enum costs ~30 times more)
+# The members the wheel commands compare with, read once (an attribute of the enum class costs ~0.1 µs a read).
+_REVERSE, _FORWARD, _REACH = Behaviour.REVERSE, Behaviour.FORWARD, Behaviour.REACH_TARGET
 
 
 @dataclass(frozen=True)
@@ -213,7 +215,7 @@ class BehaviourRunner:
         if b is None:
             return np.zeros(2)
         last = elapsed + self.control_dt  # the time this step's command has run for at its end
-        if b == Behaviour.REVERSE:
+        if b == _REVERSE:
             rear = _rear_sonar(ctx.readings) - self.spec.radius
             if rear < P.reverse_stop_m:
                 self.done = True
@@ -222,7 +224,7 @@ class BehaviourRunner:
             return np.full(2, -P.reverse_speed * vmax)
         if b in _TURNS:
             return self._turn_to(math.radians(_TURNS[b]), ctx, elapsed)
-        if b == Behaviour.FORWARD:
+        if b == _FORWARD:
             self.done = last >= P.forward_s - 1e-9
             return np.full(2, P.forward_speed * vmax)
         if b in _ARCS:
@@ -234,10 +236,10 @@ class BehaviourRunner:
                 rate = math.copysign(max(remaining, 0.0) / self.control_dt, ang)
             return self._unicycle(P.arc_speed_mps, rate)
         if self.behaviour_set == "primitive":
-            if b == Behaviour.REACH_TARGET:
+            if b == _REACH:
                 return self._reach_primitive(ctx)
             return self._search_primitive(ctx)
-        if b == Behaviour.REACH_TARGET and ctx.door is not None:
+        if b == _REACH and ctx.door is not None:
             return self._reach(ctx)
         return self._search(ctx, elapsed)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,27 @@ __all__ = [
     "FAIL_PENALTY_S",
     "COLLISION_PENALTY_S",
 ]
+
+#: :class:`Observation`'s fields in the order :meth:`Simulation._observe` passes them (checked at import).
+_OBSERVATION_FIELDS = (
+    "readings",
+    "antigens",
+    "door",
+    "sighting",
+    "odom",
+    "time",
+    "running",
+    "running_since",
+    "running_done",
+    "preemptible",
+    "in_contact",
+    "new_collision",
+    "collisions",
+    "stuck",
+    "door_width",
+)
+if tuple(f.name for f in fields(Observation)) != _OBSERVATION_FIELDS:  # pragma: no cover - a reordered Observation
+    raise ImportError("Observation's fields changed order: update _OBSERVATION_FIELDS and Simulation._observe")
 
 FAIL_PENALTY_S = 800.0  # paper §1.1: a failed cycle
 COLLISION_PENALTY_S = 500.0  # paper §1.1: per collision
@@ -511,22 +532,22 @@ class Simulation:
             st, runner = robots[i], brains[i].runner
             rd = readings[i]
             assert rd is not None  # an active robot's
-            out[i] = Observation(
-                readings=rd,
-                antigens=flags[a],
-                door=doors.door_of(i),
-                sighting=doors.sighting(i),
-                odom=st.odom.copy(),
-                time=t,
-                running=runner.current,
-                running_since=runner.started_at,
-                running_done=runner.done,
-                preemptible=runner.preemptible,
-                in_contact=st.in_contact,
-                new_collision=bool(new_collision[a]),
-                collisions=len(st.collisions),
-                stuck=bool(stuck[a]),
-                door_width=self._door_width,
+            out[i] = Observation(  # positional, in _OBSERVATION_FIELDS' order: a third of keywords' cost
+                rd,
+                flags[a],
+                doors.door_of(i),
+                doors.sighting(i),
+                st.odom.copy(),
+                t,
+                runner.current,
+                runner.started_at,
+                runner.done,
+                runner.preemptible,
+                st.in_contact,
+                bool(new_collision[a]),
+                len(st.collisions),
+                bool(stuck[a]),
+                self._door_width,
             )
 
     # ------------------------------------------------------------------ results
