@@ -180,7 +180,7 @@ class SensorLayout:
     def readings(self, out: np.ndarray, clearance: np.ndarray) -> list[Readings]:
         """Per-robot :class:`Readings` (views of the rows of ``out``: laser first, then sonar)."""
         nl, angles = self.laser.beams, self.laser_angles
-        return [Readings(las, son, angles, c) for las, son, c in zip(out[:, :nl], out[:, nl:], clearance.tolist())]
+        return [Readings(out[i, :nl], out[i, nl:], angles, c) for i, c in enumerate(clearance.tolist())]
 
     def cast_pybullet(self, client: int, poses: np.ndarray, height: float, start_radius: float) -> np.ndarray:
         """The same rays with PyBullet's ``rayTestBatch``; rays start just outside the body (``start_radius``)."""
