@@ -84,3 +84,69 @@ def test_batched_trackers_make_room_for_more_doors_passed():
     assert trackers.passed.shape[1] > room
     assert [p.cx for p in trackers.passed_doors(1)] == list(range(room))
     assert trackers.door_of(0) is None and trackers.sighting(0) is None
+
+
+class _ReferenceStuck:
+    """The stuck detector robot by robot in plain Python (:mod:`~immunav.framework.nav.antigens`' rule): in contact
+    for ``stuck_contact_s``, or driven for the whole window with the scan moving less than ``stuck_scan_m``."""
+
+    def __init__(self, params, control_hz: float) -> None:
+        from collections import deque
+
+        window = max(1, round(params.stuck_window_s * control_hz))
+        self.p, self.scans, self.speeds = params, deque(maxlen=window + 1), deque(maxlen=window)
+        self.speed_sum, self.since = 0.0, None
+
+    def commanded(self, left: float, right: float, wheel_radius: float) -> None:
+        v = abs(left + right) * 0.5 * wheel_radius
+        if len(self.speeds) == self.speeds.maxlen:
+            self.speed_sum -= self.speeds[0]
+        self.speeds.append(v)
+        self.speed_sum += v
+
+    def flag(self, laser: np.ndarray, in_contact: bool, t: float) -> bool:
+        self.since = (t if self.since is None else self.since) if in_contact else None
+        self.scans.append(laser.copy())
+        if self.since is not None and t - self.since >= self.p.stuck_contact_s:
+            return True
+        full = len(self.scans) == self.scans.maxlen and len(self.speeds) == self.speeds.maxlen
+        if not full or self.speed_sum / len(self.speeds) <= 0.05:
+            return False
+        return float(np.mean(np.abs(self.scans[-1] - self.scans[0]))) < self.p.stuck_scan_m
+
+
+@pytest.mark.parametrize("motion", ["kinematic", "dynamic"])
+def test_stuck_flags_equal_the_per_robot_rule(motion):
+    """Robots driven on fixed wheel speeds into walls and each other: the compiled stuck detector flags exactly
+    when the plain rule does, by contact and by a scan that stops moving, and counts the same time stuck."""
+    robots = 3
+    config = SimConfig(world=replace(WorldConfig(), motion=motion), protocol=Protocol(time_limit=30.0))
+    sim = Simulation(scenarios().create("one-door-v0"), robots, config)
+    refs = [_ReferenceStuck(config.antigens, config.world.control_hz) for _ in range(robots)]
+    rng = np.random.default_rng(4)
+    wr, top = config.world.robot.wheel_radius, config.world.robot.max_wheel_speed
+    stuck_steps, contact = [0] * robots, 0
+    sim.reset(1)
+    try:
+        while not sim.done():
+            for i in sim.active():
+                obs = sim.observation(i)
+                assert obs.stuck == refs[i].flag(obs.readings.laser, obs.in_contact, obs.time), (i, obs.time)
+                stuck_steps[i] += obs.stuck and obs.time > 0
+                contact += obs.in_contact
+            wheels = {}
+            for i in sim.active():  # mostly full ahead (into walls), now and then a spin or a stop
+                k = int(sim.world._steps // 15 + i) % 4
+                w = [(top, top), (top, top), (-top, top), (0.0, 0.0)][k] if rng.random() > 0.1 else (top, -top)
+                wheels[i] = np.array(w)
+                refs[i].commanded(*w, wr)
+            sim.step(wheels=wheels)
+        for i in sim.active():  # the last observation's
+            obs = sim.observation(i)
+            assert obs.stuck == refs[i].flag(obs.readings.laser, obs.in_contact, obs.time), (i, obs.time)
+            stuck_steps[i] += obs.stuck and obs.time > 0
+        for i in range(robots):
+            assert sim.metrics(i).stuck_s == pytest.approx(stuck_steps[i] * config.world.control_dt, abs=1e-9)
+    finally:
+        sim.close()
+    assert sum(stuck_steps) > 20 and contact > 20, (stuck_steps, contact)
