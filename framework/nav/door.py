@@ -302,10 +302,8 @@ class DoorTrackers:
     def update(self, idx: np.ndarray, lasers: np.ndarray, angles: np.ndarray, odoms: np.ndarray, t: float,
                new_collision: np.ndarray) -> None:  # fmt: skip
         """Feed robot ``i = idx[a]`` the scan ``lasers[a]`` taken at odometry ``odoms[i]``, for every a."""
-        if self.state[:, 3].max() >= self.passed.shape[1]:  # room for one more door passed by each robot
-            self.passed = np.concatenate([self.passed, np.zeros_like(self.passed)], axis=1)
-        _k.track_doors(idx, lasers, angles, odoms, t, new_collision, self.params, self.state, self.door, self.cand,
-                       self.passed, self.sight)  # fmt: skip
+        self.passed = _k.track_doors(idx, lasers, angles, odoms, t, new_collision, self.params, self.state,
+                                     self.door, self.cand, self.passed, self.sight)  # fmt: skip
 
     def door_of(self, i: int) -> TrackedDoor | None:
         """Robot i's recognised door, if any."""
