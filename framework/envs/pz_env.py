@@ -303,13 +303,17 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
 
     def _result(self, i: int, moved: bool, active_s: list[float], truncate: bool, over: bool) -> tuple:
         """Robot i's ``(observation, reward, terminated, truncated, info)`` after a decision."""
+        return (self._observe(i), *self._outcome(i, moved, active_s, truncate, over))
+
+    def _outcome(self, i: int, moved: bool, active_s: list[float], truncate: bool, over: bool) -> tuple:
+        """:meth:`_result` without the observation: ``(reward, terminated, truncated, info)``."""
         passed = self.sim.world.robots[i].passed_time is not None
         parts = self._reward_parts(i, active_s[i], truncate and not passed) if moved else {}
         info = self._info(i)
         info["reward_parts"] = parts
         term = passed and (over or self._remove)
         reward = float(sum(parts.values()))  # parts are in PARTS order: RewardFunction.total, faster
-        return self._observe(i), reward, term, truncate and not passed, info
+        return reward, term, truncate and not passed, info
 
     def _advance(self, chosen: dict[int, Any], moving: list[int]) -> list[float]:
         """Run one decision: ``action_repeat`` control periods with the chosen actions (fewer if the episode

@@ -43,7 +43,7 @@ from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 
-__all__ = ["ObservationEncoder", "flat_layout", "allowed_behaviours", "FLAT_LAYOUT", "OBS_TYPES", "DOOR_MAX_M"]
+__all__ = ["ObservationEncoder", "flat_layout", "allowed_behaviours", "allowed_many", "FLAT_LAYOUT", "OBS_TYPES", "DOOR_MAX_M"]
 
 DOOR_MAX_M = 10.0  # the door distance is clipped here
 OBS_TYPES = ("flat", "dict")
@@ -73,6 +73,16 @@ def allowed_behaviours(o: Observation | None) -> np.ndarray:
         return _ALL_ALLOWED.copy()
     mask = np.zeros(N_BEHAVIOURS, np.int8)
     mask[int(o.running)] = 1
+    return mask
+
+
+def allowed_many(observations: list[Observation | None]) -> np.ndarray:
+    """:func:`allowed_behaviours` of several observations, stacked (n, 12)."""
+    mask = np.ones((len(observations), N_BEHAVIOURS), np.int8)
+    for k, o in enumerate(observations):
+        if not (o is None or o.preemptible or o.new_collision or o.running is None):
+            mask[k] = 0
+            mask[k, int(o.running)] = 1
     return mask
 
 
@@ -157,6 +167,49 @@ class ObservationEncoder:
         if not self.action_mask:
             return inner
         return {"observation": inner, "action_mask": allowed_behaviours(o)}
+
+    def encode_many(self, observations: list[Observation | None]) -> Any:
+        """The observations of several robots stacked, as ``np.stack`` of :meth:`encode` each (for a dict space, a
+        dict of stacks) gives them, value for value; flat ones are built in a few array operations for all."""
+        if self.obs_type == "dict":
+            encoded = [self.encode(o) for o in observations]
+            if not self.action_mask:
+                return {k: np.stack([e[k] for e in encoded]) for k in encoded[0]}
+            inner = [e["observation"] for e in encoded]
+            return {
+                "observation": {k: np.stack([e[k] for e in inner]) for k in inner[0]},
+                "action_mask": np.stack([e["action_mask"] for e in encoded]),
+            }
+        n = len(observations)
+        out = np.zeros((n, self.size), np.float32)
+        rows = [k for k, o in enumerate(observations) if o is not None]
+        obs: list[Observation] = [o for o in observations if o is not None]
+        if obs:
+            lay, sc = self.layout, self.scales
+            laser = np.array([o.readings.laser for o in obs])
+            sonar = np.array([o.readings.sonar for o in obs])
+            if laser.shape[1] != self.n_laser or sonar.shape[1] != self.n_sonar:
+                raise ValueError(
+                    f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
+                    f"observations have {laser.shape[1]} and {sonar.shape[1]}"
+                )
+            if self.normalize:  # divided in float64, then rounded to float32 once, as :meth:`encode`
+                laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
+            out[rows, lay["laser"]] = laser
+            out[rows, lay["sonar"]] = sonar
+            out[rows, lay["antigens"]] = np.array([o.antigens for o in obs])
+            k0, c = self._door_at, lay["contact"].start
+            for k, o in zip(rows, obs):
+                if o.door is not None:
+                    bearing, dist = o.door.bearing_distance(o.odom.tolist())
+                    out[k, k0] = 1.0
+                    out[k, k0 + 1] = bearing / math.pi
+                    out[k, k0 + 2] = min(dist, DOOR_MAX_M) / self._door_scale
+                if o.in_contact:
+                    out[k, c] = 1.0
+        if not self.action_mask:
+            return out
+        return {"observation": out, "action_mask": allowed_many(observations)}
 
     def _encode(self, o: Observation) -> Any:
         laser, sonar = o.readings.laser, o.readings.sonar

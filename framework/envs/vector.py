@@ -34,7 +34,9 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .gym_wrapper import SingleRobotEnv
+from .pz_env import _behaviour, _wheels
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
 
@@ -78,6 +80,11 @@ class ImmunavVectorEnv(VectorEnv):
         self._elapsed = np.zeros(self.num_envs, np.int64)
         self._ended = np.zeros(self.num_envs, bool)  # the last step ended the sub-env's episode (NEXT_STEP)
         self._penalty = first.parallel.reward_fn.weights["truncation"]
+        # kinematic, planar sub-envs are stepped together (one compiled call per step for all); others one by one
+        self.lockstep_off = lockstep_unsupported([env.parallel.sim for env in self.envs])
+        self._lockstep_ok = self.lockstep_off is None
+        self._lockstep: LockstepArenas | None = None
+        self._encoder = first.parallel.encoder
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -95,6 +102,8 @@ class ImmunavVectorEnv(VectorEnv):
             infos.append(info)
         self._elapsed[:] = 0
         self._ended[:] = False
+        if self._lockstep is None and self._lockstep_ok:
+            self._lockstep = LockstepArenas([env.parallel.sim for env in self.envs])
         return self._batch_obs(obs), _batch_infos(infos, self.num_envs)
 
     def step(self, actions):
@@ -106,24 +115,97 @@ class ImmunavVectorEnv(VectorEnv):
         rewards = np.zeros(n, np.float64)
         terms, truncs = np.zeros(n, bool), np.zeros(n, bool)
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        stepping = []
         for k, env in enumerate(self.envs):
             if self._ended[k] and self.autoreset_mode == AutoresetMode.NEXT_STEP:
                 obs[k], infos[k] = env.reset()
                 self._elapsed[k] = 0
-                continue
-            o, r, term, trunc, info = env.step(acts[k])
+            else:
+                stepping.append(k)
+        if self._lockstep is not None:
+            results = self._step_together(stepping, acts)
+        else:
+            results = [(k, *self.envs[k].step(acts[k])) for k in stepping]
+        for k, o, r, term, trunc, info in results:
             self._elapsed[k] += 1
             if self.max_episode_steps is not None and self._elapsed[k] >= self.max_episode_steps and not trunc:
                 r, info = self._time_limit(term, r, info)
                 trunc = True
             if same_step and (term or trunc):
-                o_new, info_new = env.reset()
+                if o is None:  # stepped together: the observation is encoded with the others' below, or here
+                    o = self.envs[k].parallel._observe(0)
+                o_new, info_new = self.envs[k].reset()
                 self._elapsed[k] = 0
                 info_new = {**info_new, "final_obs": o, "final_info": info}
                 o, info = o_new, info_new
             obs[k], infos[k], rewards[k], terms[k], truncs[k] = o, info, r, term, trunc
         self._ended = terms | truncs
-        return self._batch_obs(obs), rewards, terms, truncs, _batch_infos(infos, n)
+        if self._lockstep is not None:  # every sub-env's observation now is its simulation's: encoded at once
+            batch = self._encoder.encode_many([env.parallel.sim.observations[0] for env in self.envs])
+        else:
+            batch = self._batch_obs(obs)
+        return batch, rewards, terms, truncs, _batch_infos(infos, n)
+
+    def _step_together(self, stepping: list[int], acts: list[Any]) -> list[tuple]:
+        """:meth:`SingleRobotEnv.step <.gym_wrapper.SingleRobotEnv.step>` of the sub-envs ``stepping``, their
+        simulations stepped together (:class:`~immunav.framework.runner.lockstep.LockstepArenas`); the same
+        results, sub-env by sub-env."""
+        pars = [self.envs[k].parallel for k in stepping]
+        for par in pars:
+            if not par.agents:
+                raise RuntimeError("step() called with no agents left: call reset()")
+        p0 = pars[0] if pars else None
+        if p0 is None:
+            return []
+        n, dt = self.num_envs, p0._dt
+        moving = [k for k, par in zip(stepping, pars) if par.sim.world._active]
+        agent = p0.possible_agents[0]
+        beh: list[int | None] | None = None
+        wheels = None
+        if p0._behaviours:
+            beh = [None] * n
+            for k in moving:
+                if acts[k] is not None:
+                    beh[k] = _behaviour(agent, acts[k])
+        else:
+            vmax = p0.sim.config.world.robot.max_wheel_speed
+            scale = vmax if p0.options.normalize_actions else 1.0
+            wheels = [None] * n
+            for k in moving:
+                if acts[k] is not None:
+                    wheels[k] = _wheels(agent, acts[k], vmax / scale) * scale
+        active_s = dict.fromkeys(stepping, 0.0)
+        lock = self._lockstep
+        assert lock is not None
+        if moving:
+            lock.step(moving, beh, wheels)
+            for k in moving:
+                active_s[k] += dt
+                par = self.envs[k].parallel
+                if beh is not None:
+                    b = beh[k]
+                    par._episode.applied = [b is not None and par.sim._brains[0].runner.current == b]
+                else:
+                    par._episode.applied = [wheels is not None and wheels[k] is not None]
+        live = moving
+        for _ in range(1, p0.action_repeat):
+            live = [k for k in live if self.envs[k].parallel.sim.world._active and not self.envs[k].parallel._truncate_now()]
+            if not live:
+                break
+            lock.step(live, beh, wheels)
+            for k in live:
+                active_s[k] += dt
+        out = []
+        for k, par in zip(stepping, pars):
+            par._cycles += 1
+            truncate = par._truncate_now()
+            over = truncate or not par.sim.world._active
+            r, term, trunc, info = par._outcome(0, k in moving, [active_s[k]], truncate, over)
+            if term or trunc:
+                par.agents = []
+                par._live = set()
+            out.append((k, None, r, term, trunc, info))
+        return out
 
     def _time_limit(self, term: bool, reward: float, info: dict[str, Any]) -> tuple[float, dict[str, Any]]:
         """The episode is cut by ``max_episode_steps``: the truncation part, as :class:`TruncationPenalty`."""

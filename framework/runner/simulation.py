@@ -24,6 +24,7 @@ from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
 from ..sim.lazy_kernels import kernels as _k
+from ..sim.sensors import Readings
 from ..sim.world import World, WorldConfig
 from ..validation import MAX_CYCLES, MAX_SIM_S, option
 from .limits import capped, count_run
@@ -470,16 +471,9 @@ class Simulation:
         cmds = np.zeros((self.n_robots, 2))
         world = self.world
         for i in self.active():
-            obs = self.observations[i]
-            assert obs is not None
-            brain = self._brains[i]
-            if i in wheels:
-                cmds[i] = np.asarray(wheels[i], dtype=float)
-                brain.runner.done = True
-            elif i in behaviours:
-                ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
-                brain.runner.select(behaviours[i], ctx)
-                cmds[i] = brain.runner.command(ctx)
+            c = self._command(i, behaviours.get(i), wheels.get(i))
+            if c is not None:
+                cmds[i] = c
         c = self._counts  # the stuck detector's window of speeds:
         _k.push_speeds(world.active_ids, cmds, self.config.world.robot.wheel_radius, self._speeds,
                        c[2], c[3], self._speed_sum)  # fmt: skip
@@ -488,6 +482,21 @@ class Simulation:
             if self.passed(i):
                 world.deactivate(i)
         self._observe()
+
+    def _command(self, i: int, behaviour: int | None, wheels: Any) -> np.ndarray | None:
+        """Robot i's wheel command for this step: ``wheels`` as given, else the command of ``behaviour`` under the
+        pre-emption rule; None (stand still) for neither."""
+        runner = self._brains[i].runner
+        if wheels is not None:
+            runner.done = True
+            return np.asarray(wheels, dtype=float)
+        if behaviour is None:
+            return None
+        obs = self.observations[i]
+        assert obs is not None
+        ctx = BehaviourContext(obs.readings, obs.odom, obs.door, obs.time, obs.new_collision, obs.sighting)
+        runner.select(behaviour, ctx)
+        return runner.command(ctx)
 
     def _observe(self) -> None:
         """Every active robot's :class:`Observation`: its door tracker and antigens stepped for all robots at once
@@ -498,7 +507,7 @@ class Simulation:
         idx = self.world.active_indices()
         if not idx:
             return
-        cfg, t, robots, brains, doors = self.config, self.world.time, self.world.robots, self._brains, self._doors
+        cfg, t, doors = self.config, self.world.time, self._doors
         w = self.world
         flags, stuck, new_collision, doors.passed = _k.observe_robots(
             w.active_ids,
@@ -529,26 +538,30 @@ class Simulation:
             cfg.antigens.avtol,
         )
         for a, i in enumerate(idx):
-            st, runner = robots[i], brains[i].runner
             rd = readings[i]
             assert rd is not None  # an active robot's
-            out[i] = Observation(  # positional, in _OBSERVATION_FIELDS' order: a third of keywords' cost
-                rd,
-                flags[a],
-                doors.door_of(i),
-                doors.sighting(i),
-                st.odom.copy(),
-                t,
-                runner.current,
-                runner.started_at,
-                runner.done,
-                runner.preemptible,
-                st.in_contact,
-                bool(new_collision[a]),
-                len(st.collisions),
-                bool(stuck[a]),
-                self._door_width,
-            )
+            out[i] = self._observation(i, rd, flags[a], bool(stuck[a]), bool(new_collision[a]), t)
+
+    def _observation(self, i: int, rd: Readings, flags: np.ndarray, stuck: bool, new_collision: bool, t: float):
+        """Robot i's :class:`Observation` from its readings and this step's pipeline flags."""
+        st, runner, doors = self.world.robots[i], self._brains[i].runner, self._doors
+        return Observation(  # positional, in _OBSERVATION_FIELDS' order: a third of keywords' cost
+            rd,
+            flags,
+            doors.door_of(i),
+            doors.sighting(i),
+            st.odom.copy(),
+            t,
+            runner.current,
+            runner.started_at,
+            runner.done,
+            runner.preemptible,
+            st.in_contact,
+            new_collision,
+            len(st.collisions),
+            stuck,
+            self._door_width,
+        )
 
     # ------------------------------------------------------------------ results
     def metrics(self, i: int) -> RobotMetrics:

@@ -509,3 +509,9 @@ def goals_reached(idx, poses, goal_index, goals, radius):
                 out[m] = i
                 m += 1
     return out[:m]
+
+
+# Many one-robot arenas at once, built on the kernels above (imported last: that module imports this one's names).
+from .arena_kernels import move_arenas, observe_arenas  # noqa: E402
+
+__all__ += ["move_arenas", "observe_arenas"]
