@@ -93,11 +93,15 @@ __all__ = [
     "FLAT_LAYOUT",
     "FINISHED",
     "RESET_OPTIONS",
+    "INFO_KEYS",
 ]
 
 _ANTIGEN_NAMES = antigen_names(np.ones(N_ANTIGENS))  # by index, as antigen_names gives them
 REWARD_SCALE_S = 1000.0  # the fitness reward: seconds of the paper's L_t + L_c divided by this
 RESET_OPTIONS = ("start_poses", "start")
+#: The keys of each agent's info, in order (the module docstring says what each holds); a step's info adds
+#: ``reward_parts``.
+INFO_KEYS = ("collisions", "antigens", "behaviour", "passed", "active", "action_applied", "time")
 
 
 def _sim_keywords() -> frozenset[str]:
@@ -307,13 +311,19 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
 
     def _outcome(self, i: int, moved: bool, active_s: list[float], truncate: bool, over: bool) -> tuple:
         """:meth:`_result` without the observation: ``(reward, terminated, truncated, info)``."""
-        passed = self.sim.world.robots[i].passed_time is not None
-        parts = self._reward_parts(i, active_s[i], truncate and not passed) if moved else {}
+        reward, term, trunc, parts = self._outcome_values(i, moved, active_s[i], truncate, over)
         info = self._info(i)
         info["reward_parts"] = parts
+        return reward, term, trunc, info
+
+    def _outcome_values(self, i: int, moved: bool, active_s: float, truncate: bool, over: bool) -> tuple:
+        """Robot i's ``(reward, terminated, truncated, reward parts)`` after a decision (``active_s``: its seconds
+        in the arena during it)."""
+        passed = self.sim.world.robots[i].passed_time is not None
+        parts = self._reward_parts(i, active_s, truncate and not passed) if moved else {}
         term = passed and (over or self._remove)
         reward = float(sum(parts.values()))  # parts are in PARTS order: RewardFunction.total, faster
-        return reward, term, truncate and not passed, info
+        return reward, term, truncate and not passed, parts
 
     def _advance(self, chosen: dict[int, Any], moving: list[int]) -> list[float]:
         """Run one decision: ``action_repeat`` control periods with the chosen actions (fewer if the episode
@@ -445,18 +455,22 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self.encoder.encode(self.sim.observations[i])
 
     def _info(self, i: int) -> dict[str, Any]:
+        return dict(zip(INFO_KEYS, self._info_values(i)))
+
+    def _info_values(self, i: int) -> tuple:
+        """Robot i's info values, in :data:`INFO_KEYS` order (the vector env batches them without the dict)."""
         st = self.sim.world.robots[i]
         o = self.sim.observations[i]
         running = self.sim._brains[i].runner.current
-        return {
-            "collisions": len(st.collisions),
-            "antigens": _names(o.antigens) if o is not None else [],
-            "behaviour": int(running) if running is not None else -1,
-            "passed": st.passed_time is not None,
-            "active": st.active,
-            "action_applied": self._episode.applied[i],
-            "time": self.sim.time,
-        }
+        return (
+            len(st.collisions),
+            _names(o.antigens) if o is not None else [],
+            int(running) if running is not None else -1,
+            st.passed_time is not None,
+            st.active,
+            self._episode.applied[i],
+            self.sim.world.time,
+        )
 
     def metrics(self, agent: str):
         """The paper's measures for one robot so far (:class:`~.simulation.RobotMetrics`)."""

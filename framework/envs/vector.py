@@ -27,6 +27,7 @@ does, and adds the reward's truncation part, as ``gymnasium.make(id, max_episode
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
@@ -36,9 +37,11 @@ from gymnasium.vector.utils import batch_space
 
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .gym_wrapper import SingleRobotEnv
-from .pz_env import _behaviour, _wheels
+from .pz_env import INFO_KEYS, _behaviour, _wheels
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
+
+_KEYS = (*INFO_KEYS, "reward_parts")  # a step's info, in order
 
 
 class ImmunavVectorEnv(VectorEnv):
@@ -112,39 +115,55 @@ class ImmunavVectorEnv(VectorEnv):
         acts = _unbatch_actions(actions, n, self.single_action_space)
         obs: list[Any] = [None] * n
         infos: list[dict[str, Any]] = [{}] * n
-        rewards = np.zeros(n, np.float64)
-        terms, truncs = np.zeros(n, bool), np.zeros(n, bool)
+        rewards, terms, truncs = [0.0] * n, [False] * n, [False] * n
         same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        ended, elapsed = self._ended.tolist(), self._elapsed.tolist()
         stepping = []
-        for k, env in enumerate(self.envs):
-            if self._ended[k] and self.autoreset_mode == AutoresetMode.NEXT_STEP:
-                obs[k], infos[k] = env.reset()
-                self._elapsed[k] = 0
+        for k in range(n):
+            if ended[k] and self.autoreset_mode == AutoresetMode.NEXT_STEP:
+                obs[k], infos[k] = self.envs[k].reset()
+                elapsed[k] = 0
             else:
                 stepping.append(k)
+        limit = self.max_episode_steps
         if self._lockstep is not None:
             results = self._step_together(stepping, acts)
+            if len(results) == n and not any(  # every sub-env goes on: its infos are batched from the values
+                r[3] or r[4] or (limit is not None and elapsed[r[0]] + 1 >= limit) for r in results
+            ):
+                self._elapsed += 1
+                self._ended[:] = False
+                batch = self._encoder.encode_many([env.parallel.sim.observations[0] for env in self.envs])
+                values = [r[5] for r in results]
+                batched = _batch_columns(_KEYS, list(zip(*values)), n)
+                if batched is None:  # values of mixed types: the general layout
+                    batched = _batch_infos([dict(zip(_KEYS, v)) for v in values], n)
+                rewards_a = np.array([r[2] for r in results], np.float64)
+                return batch, rewards_a, np.zeros(n, bool), np.zeros(n, bool), batched
+            results = [(k, o, r, te, tr, dict(zip(_KEYS, v))) for k, o, r, te, tr, v in results]
         else:
             results = [(k, *self.envs[k].step(acts[k])) for k in stepping]
         for k, o, r, term, trunc, info in results:
-            self._elapsed[k] += 1
-            if self.max_episode_steps is not None and self._elapsed[k] >= self.max_episode_steps and not trunc:
+            elapsed[k] += 1
+            if limit is not None and elapsed[k] >= limit and not trunc:
                 r, info = self._time_limit(term, r, info)
                 trunc = True
             if same_step and (term or trunc):
                 if o is None:  # stepped together: the observation is encoded with the others' below, or here
                     o = self.envs[k].parallel._observe(0)
                 o_new, info_new = self.envs[k].reset()
-                self._elapsed[k] = 0
+                elapsed[k] = 0
                 info_new = {**info_new, "final_obs": o, "final_info": info}
                 o, info = o_new, info_new
             obs[k], infos[k], rewards[k], terms[k], truncs[k] = o, info, r, term, trunc
-        self._ended = terms | truncs
+        self._elapsed[:] = elapsed
+        term_a, trunc_a = np.array(terms, bool), np.array(truncs, bool)
+        self._ended = term_a | trunc_a
         if self._lockstep is not None:  # every sub-env's observation now is its simulation's: encoded at once
             batch = self._encoder.encode_many([env.parallel.sim.observations[0] for env in self.envs])
         else:
             batch = self._batch_obs(obs)
-        return batch, rewards, terms, truncs, _batch_infos(infos, n)
+        return batch, np.array(rewards, np.float64), term_a, trunc_a, _batch_infos(infos, n)
 
     def _step_together(self, stepping: list[int], acts: list[Any]) -> list[tuple]:
         """:meth:`SingleRobotEnv.step <.gym_wrapper.SingleRobotEnv.step>` of the sub-envs ``stepping``, their
@@ -200,11 +219,11 @@ class ImmunavVectorEnv(VectorEnv):
             par._cycles += 1
             truncate = par._truncate_now()
             over = truncate or not par.sim.world._active
-            r, term, trunc, info = par._outcome(0, k in moving, [active_s[k]], truncate, over)
+            r, term, trunc, parts = par._outcome_values(0, k in moving, active_s[k], truncate, over)
             if term or trunc:
                 par.agents = []
                 par._live = set()
-            out.append((k, None, r, term, trunc, info))
+            out.append((k, None, r, term, trunc, (*par._info_values(0), parts)))  # the info's values, in _KEYS order
         return out
 
     def _time_limit(self, term: bool, reward: float, info: dict[str, Any]) -> tuple[float, dict[str, Any]]:
@@ -333,9 +352,14 @@ def _batch_same_keys(infos: list[dict[str, Any]], n: int) -> dict[str, Any] | No
     """:func:`_batch_infos` when every sub-env has the same keys (every step but those that end an episode):
     the same arrays, built from each key's values at once; None where a key's values differ in type or shape,
     which the general path handles."""
+    keys = list(infos[0])
+    return _batch_columns(keys, [[info[key] for info in infos] for key in keys], n)
+
+
+def _batch_columns(keys: Sequence[str], columns: Sequence[Sequence[Any]], n: int) -> dict[str, Any] | None:
+    """:func:`_batch_same_keys` of the infos whose values of ``keys[j]`` are ``columns[j]`` (one per sub-env)."""
     out: dict[str, Any] = {}
-    for key in infos[0]:
-        values = [info[key] for info in infos]
+    for key, values in zip(keys, columns):
         first = values[0]
         kind = type(first)
         if key == "final_obs":
@@ -343,7 +367,7 @@ def _batch_same_keys(infos: list[dict[str, Any]], n: int) -> dict[str, Any] | No
         if kind is dict:
             array: Any = _batch_infos(values, n)
         elif kind in (int, float, bool) or isinstance(first, np.number):
-            if not all(type(v) is kind for v in values):
+            if len(set(map(type, values))) != 1:
                 return None
             array = np.array(values, dtype=kind)
         elif kind is np.ndarray:
