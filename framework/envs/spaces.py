@@ -185,7 +185,7 @@ class ObservationEncoder:
         rows = [k for k, o in enumerate(observations) if o is not None]
         obs: list[Observation] = [o for o in observations if o is not None]
         if obs:
-            lay, sc = self.layout, self.scales
+            sc = self.scales
             laser = np.array([o.readings.laser for o in obs])
             sonar = np.array([o.readings.sonar for o in obs])
             if laser.shape[1] != self.n_laser or sonar.shape[1] != self.n_sonar:
@@ -195,18 +195,17 @@ class ObservationEncoder:
                 )
             if self.normalize:  # divided in float64, then rounded to float32 once, as :meth:`encode`
                 laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
-            out[rows, lay["laser"]] = laser
-            out[rows, lay["sonar"]] = sonar
-            out[rows, lay["antigens"]] = np.array([o.antigens for o in obs])
-            k0, c = self._door_at, lay["contact"].start
-            for k, o in zip(rows, obs):
+            door = np.zeros((len(obs), 3))  # float64 here, rounded to float32 once by the concatenation
+            for a, o in enumerate(obs):
                 if o.door is not None:
                     bearing, dist = o.door.bearing_distance(o.odom.tolist())
-                    out[k, k0] = 1.0
-                    out[k, k0 + 1] = bearing / math.pi
-                    out[k, k0 + 2] = min(dist, DOOR_MAX_M) / self._door_scale
-                if o.in_contact:
-                    out[k, c] = 1.0
+                    door[a] = 1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / self._door_scale
+            contact = np.array([[o.in_contact] for o in obs], np.float32)
+            parts = (laser, sonar, np.array([o.antigens for o in obs]), door, contact)
+            if len(obs) == n:
+                np.concatenate(parts, axis=1, out=out, casting="same_kind")
+            else:
+                out[rows] = np.concatenate(parts, axis=1, dtype=np.float32, casting="same_kind")
         if not self.action_mask:
             return out
         return {"observation": out, "action_mask": allowed_many(observations)}

@@ -35,6 +35,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..nav.behaviours import N_BEHAVIOURS
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .gym_wrapper import SingleRobotEnv
 from .pz_env import INFO_KEYS, _behaviour, _wheels
@@ -88,6 +89,7 @@ class ImmunavVectorEnv(VectorEnv):
         self._lockstep_ok = self.lockstep_off is None
         self._lockstep: LockstepArenas | None = None
         self._encoder = first.parallel.encoder
+        self._pars = [env.parallel for env in self.envs]
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -169,13 +171,14 @@ class ImmunavVectorEnv(VectorEnv):
         """:meth:`SingleRobotEnv.step <.gym_wrapper.SingleRobotEnv.step>` of the sub-envs ``stepping``, their
         simulations stepped together (:class:`~immunav.framework.runner.lockstep.LockstepArenas`); the same
         results, sub-env by sub-env."""
-        pars = [self.envs[k].parallel for k in stepping]
+        every = self._pars
+        pars = [every[k] for k in stepping]
         for par in pars:
             if not par.agents:
                 raise RuntimeError("step() called with no agents left: call reset()")
-        p0 = pars[0] if pars else None
-        if p0 is None:
+        if not pars:
             return []
+        p0 = pars[0]
         n, dt = self.num_envs, p0._dt
         moving = [k for k, par in zip(stepping, pars) if par.sim.world._active]
         agent = p0.possible_agents[0]
@@ -184,8 +187,9 @@ class ImmunavVectorEnv(VectorEnv):
         if p0._behaviours:
             beh = [None] * n
             for k in moving:
-                if acts[k] is not None:
-                    beh[k] = _behaviour(agent, acts[k])
+                a = acts[k]
+                if a is not None:
+                    beh[k] = a if type(a) is int and 0 <= a < N_BEHAVIOURS else _behaviour(agent, a)
         else:
             vmax = p0.sim.config.world.robot.max_wheel_speed
             scale = vmax if p0.options.normalize_actions else 1.0
@@ -193,14 +197,14 @@ class ImmunavVectorEnv(VectorEnv):
             for k in moving:
                 if acts[k] is not None:
                     wheels[k] = _wheels(agent, acts[k], vmax / scale) * scale
-        active_s = dict.fromkeys(stepping, 0.0)
+        active_s = [0.0] * n
         lock = self._lockstep
         assert lock is not None
         if moving:
             lock.step(moving, beh, wheels)
             for k in moving:
-                active_s[k] += dt
-                par = self.envs[k].parallel
+                active_s[k] = dt
+                par = every[k]
                 if beh is not None:
                     b = beh[k]
                     par._episode.applied = [b is not None and par.sim._brains[0].runner.current == b]
@@ -208,7 +212,7 @@ class ImmunavVectorEnv(VectorEnv):
                     par._episode.applied = [wheels is not None and wheels[k] is not None]
         live = moving
         for _ in range(1, p0.action_repeat):
-            live = [k for k in live if self.envs[k].parallel.sim.world._active and not self.envs[k].parallel._truncate_now()]
+            live = [k for k in live if every[k].sim.world._active and not every[k]._truncate_now()]
             if not live:
                 break
             lock.step(live, beh, wheels)
@@ -219,7 +223,7 @@ class ImmunavVectorEnv(VectorEnv):
             par._cycles += 1
             truncate = par._truncate_now()
             over = truncate or not par.sim.world._active
-            r, term, trunc, parts = par._outcome_values(0, k in moving, active_s[k], truncate, over)
+            r, term, trunc, parts = par._outcome_values(0, active_s[k] > 0.0, active_s[k], truncate, over)
             if term or trunc:
                 par.agents = []
                 par._live = set()
