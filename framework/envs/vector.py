@@ -56,8 +56,11 @@ class ImmunavVectorEnv(VectorEnv):
         *,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        lockstep: bool | None = None,
         **options: Any,
     ) -> None:
+        if lockstep not in (None, True, False):
+            raise ValueError(f"lockstep must be None (where it can), True or False, got {lockstep!r}")
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 4096:
             raise ValueError(f"num_envs must be a whole number in 1..4096, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -85,8 +88,13 @@ class ImmunavVectorEnv(VectorEnv):
         self._ended = np.zeros(self.num_envs, bool)  # the last step ended the sub-env's episode (NEXT_STEP)
         self._penalty = first.parallel.reward_fn.weights["truncation"]
         # kinematic, planar sub-envs are stepped together (one compiled call per step for all); others one by one
-        self.lockstep_off = lockstep_unsupported([env.parallel.sim for env in self.envs])
-        self._lockstep_ok = self.lockstep_off is None
+        why = "lockstep=False" if lockstep is False else lockstep_unsupported([env.parallel.sim for env in self.envs])
+        if lockstep and why is not None:
+            self.close()
+            raise ValueError(f"lockstep=True, but these sub-envs cannot be stepped together: {why}")
+        #: Why the sub-envs are stepped one by one (None: they are stepped together).
+        self.lockstep_off: str | None = why
+        self._lockstep_ok = why is None
         self._lockstep: LockstepArenas | None = None
         self._encoder = first.parallel.encoder
         self._pars = [env.parallel for env in self.envs]
