@@ -43,7 +43,15 @@ from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 
-__all__ = ["ObservationEncoder", "flat_layout", "allowed_behaviours", "allowed_many", "FLAT_LAYOUT", "OBS_TYPES", "DOOR_MAX_M"]
+__all__ = [
+    "ObservationEncoder",
+    "flat_layout",
+    "allowed_behaviours",
+    "allowed_many",
+    "FLAT_LAYOUT",
+    "OBS_TYPES",
+    "DOOR_MAX_M",
+]
 
 DOOR_MAX_M = 10.0  # the door distance is clipped here
 OBS_TYPES = ("flat", "dict")

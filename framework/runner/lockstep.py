@@ -126,15 +126,15 @@ class LockstepArenas:
     def _views(self, k: int) -> None:
         sim = self.sims[k]
         w, d, st = sim.world, sim._doors, sim.world.robots[0]
-        w._poses, w._odoms = self.poses[k : k + 1], self.odoms[k : k + 1]
+        r = slice(k, k + 1)  # row k, as a one-row array
         st.pose, st.odom = self.poses[k], self.odoms[k]
-        w._clear, w.collision_counts, w.in_contact = self.clear[k : k + 1], self.collisions[k : k + 1], self.in_contact[k : k + 1]
-        w._active_mask, w._goal_index = self.active[k : k + 1], self.goal_index[k : k + 1]
-        sim._speeds, sim._counts, sim._speed_sum = self.ring[k : k + 1], self.counts[:, k : k + 1], self.speed_sums[k : k + 1]
-        sim._scans, sim._contact_since, sim._stuck_s = self.scans[k : k + 1], self.since[k : k + 1], self.stuck_s[k : k + 1]
-        sim._seen_collisions = self.seen[k : k + 1]
-        d.params, d.state, d.door = self.door_params[k], self.door_state[k : k + 1], self.door[k : k + 1]
-        d.cand, d.passed, d.sight = self.cand[k : k + 1], self.passed[k : k + 1], self.sight[k : k + 1]
+        w._poses, w._odoms, w._clear, w._goal_index = self.poses[r], self.odoms[r], self.clear[r], self.goal_index[r]
+        w.collision_counts, w.in_contact, w._active_mask = self.collisions[r], self.in_contact[r], self.active[r]
+        sim._speeds, sim._counts, sim._speed_sum = self.ring[r], self.counts[:, r], self.speed_sums[r]
+        sim._scans, sim._contact_since, sim._stuck_s = self.scans[r], self.since[r], self.stuck_s[r]
+        sim._seen_collisions = self.seen[r]
+        d.params, d.state, d.door = self.door_params[k], self.door_state[r], self.door[r]
+        d.cand, d.passed, d.sight = self.cand[r], self.passed[r], self.sight[r]
         self._bound[k] = w._poses
 
     def _grow_passed(self, room: int) -> None:
