@@ -191,7 +191,7 @@ class ImmunavVectorEnv(VectorEnv):
         moving = [k for k, par in zip(stepping, pars) if par.sim.world._active]
         agent = p0.possible_agents[0]
         beh: list[int | None] | None = None
-        wheels = None
+        wheels: list[np.ndarray | None] | None = None
         if p0._behaviours:
             beh = [None] * n
             for k in moving:
@@ -371,13 +371,14 @@ def _batch_same_keys(infos: list[dict[str, Any]], n: int) -> dict[str, Any] | No
 def _batch_columns(keys: Sequence[str], columns: Sequence[Sequence[Any]], n: int) -> dict[str, Any] | None:
     """:func:`_batch_same_keys` of the infos whose values of ``keys[j]`` are ``columns[j]`` (one per sub-env)."""
     out: dict[str, Any] = {}
+    every = np.ones(n, bool)  # each key's mask is a copy of it (np.ones itself costs three copies)
     for key, values in zip(keys, columns):
         first = values[0]
         kind = type(first)
         if key == "final_obs":
             return None
         if kind is dict:
-            array: Any = _batch_infos(values, n)
+            array: Any = _batch_infos(list(values), n)
         elif kind in (int, float, bool) or isinstance(first, np.number):
             if len(set(map(type, values))) != 1:
                 return None
@@ -387,10 +388,8 @@ def _batch_columns(keys: Sequence[str], columns: Sequence[Sequence[Any]], n: int
                 return None
             array = np.stack(values)
         else:
-            array = np.empty(n, dtype=object)
-            for k, v in enumerate(values):
-                array[k] = v
-        out[key], out[f"_{key}"] = array, np.ones(n, bool)
+            array = np.fromiter(values, dtype=object, count=n)  # each value one object (a list stays a list)
+        out[key], out[f"_{key}"] = array, every.copy()
     return out
 
 
