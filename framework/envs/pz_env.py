@@ -81,7 +81,7 @@ from ..runner.simulation import SimConfig, Simulation, antigen_names
 from ..sim.render import check_render_size, top_down
 from .options import FINISHED, EnvOptions, action_repeat_for, sim_config
 from .rewards import RewardFunction
-from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours
+from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours, allowed_many
 from .starts import check_start, door_distance, draw_starts
 
 __all__ = [
@@ -288,10 +288,11 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         moving = self.sim.active()  # placeholders (finished="keep") are not
         chosen = {index[a]: act for a, act in actions.items() if act is not None and index[a] in moving}
         truncate, over, active_s = self._step_core(chosen, moving)
-        obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
+        rewards, terms, truncs, infos = {}, {}, {}, {}
         for a in self.agents:
             i = index[a]
-            obs[a], rewards[a], terms[a], truncs[a], infos[a] = self._result(i, i in moving, active_s, truncate, over)
+            rewards[a], terms[a], truncs[a], infos[a] = self._outcome(i, i in moving, active_s, truncate, over)
+        obs = dict(zip(self.agents, self._observe_many([index[a] for a in self.agents])))
         self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
         self._live = set(self.agents)
         if self.render_mode == "human":
@@ -375,15 +376,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         if self.reward_fn.needs_distance:
             d = 0.0 if st.passed_time is not None else self._door_distance(i)
             progress, ep.distance[i] = ep.distance[i] - d, d
-        return self.reward_fn.parts(
-            time_s=active_s,
-            collisions=new,
-            truncated=truncated,
-            progress_m=progress,
-            passed=st.passed_time is not None,
-            pass_time_s=st.passed_time,
-            time_limit_s=self._time_limit_s,
-        )
+        passed = st.passed_time is not None
+        return self.reward_fn.parts_of(active_s, new, truncated, progress, passed, st.passed_time, self._time_limit_s)
 
     def _door_distance(self, i: int) -> float:
         """Privileged: the true distance from robot i to the nearest door's centre (the progress reward's)."""
@@ -452,7 +446,24 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self.sim.observations[self._index[agent]]
 
     def _observe(self, i: int):
+        if self.obs_type == "flat":
+            return self._observe_many([i])[0]
         return self.encoder.encode(self.sim.observations[i])
+
+    def _observe_many(self, idx: list[int]) -> list[Any]:
+        """:meth:`_observe` of robots ``idx``: flat observations are made from the simulation's arrays in one
+        compiled call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array."""
+        if self.obs_type != "flat":
+            return [self._observe(i) for i in idx]
+        sim = self.sim
+        w, d = sim.world, sim._doors
+        robots = _ROBOT_0 if idx == [0] else np.array(idx, np.int64)
+        batch = self.encoder.encode_rows(robots, w.active_ids, w.sensed, sim._flags, d.state, d.door, w._odoms,
+                                         w.in_contact)  # fmt: skip
+        if not self.action_mask:
+            return list(batch)
+        masks = allowed_many([sim.observations[i] for i in idx])
+        return [{"observation": o, "action_mask": m} for o, m in zip(batch, masks)]
 
     def _info(self, i: int) -> dict[str, Any]:
         return dict(zip(INFO_KEYS, self._info_values(i)))
@@ -510,6 +521,7 @@ class _Episode:
         self.applied: list[bool | None] = [None] * n
 
 
+_ROBOT_0 = np.zeros(1, np.int64)  # encode_rows' robots of a one-robot env
 _NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at most 2**9 entries
 
 

@@ -90,6 +90,19 @@ class RewardFunction:
         time_limit_s: float,
     ) -> dict[str, float]:
         """The weighted parts with a non-zero weight; their sum is the reward."""
+        return self.parts_of(time_s, collisions, truncated, progress_m, passed, pass_time_s, time_limit_s)
+
+    def parts_of(
+        self,
+        time_s: float,
+        collisions: int,
+        truncated: bool,
+        progress_m: float,
+        passed: bool,
+        pass_time_s: float | None,
+        time_limit_s: float,
+    ) -> dict[str, float]:
+        """:meth:`parts` with its arguments in order (what the envs call at every step)."""
         w, out = self.weights, {}
         for k in self._used:  # + 0.0: no -0.0 parts
             if k == "time":

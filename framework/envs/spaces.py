@@ -42,6 +42,7 @@ from gymnasium import spaces
 from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
+from ..sim.lazy_kernels import kernels as _k
 
 __all__ = [
     "ObservationEncoder",
@@ -175,6 +176,26 @@ class ObservationEncoder:
         if not self.action_mask:
             return inner
         return {"observation": inner, "action_mask": allowed_behaviours(o)}
+
+    def encode_rows(self, robots: np.ndarray, sensed_ids: np.ndarray, block: np.ndarray, flags: np.ndarray,
+                    door_state: np.ndarray, door: np.ndarray, odoms: np.ndarray,
+                    in_contact: np.ndarray) -> np.ndarray:  # fmt: skip
+        """The flat observations of ``robots`` (n, size), made straight from a simulation's arrays in one compiled
+        call (:func:`~immunav.framework.sim.kernels.encode_flat`): robot i's readings and antigens are the rows of
+        ``block`` and ``flags`` where ``sensed_ids`` holds i (none: it has left, the zero observation), with its
+        door tracker's ``door_state``/``door`` rows, odometry and contact flag. Value for value what :meth:`encode`
+        makes of the same robot's :class:`~.arbiter.Observation`, without the action mask."""
+        if self.obs_type != "flat":
+            raise ValueError("encode_rows makes flat observations; this encoder's obs_type is 'dict'")
+        if block.shape[1] != self.n_laser + self.n_sonar:
+            raise ValueError(
+                f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
+                f"readings have {block.shape[1]} values per robot"
+            )
+        sc = self.scales
+        laser, sonar = (sc["laser"], sc["sonar"]) if self.normalize else (1.0, 1.0)
+        return _k.encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, self.n_laser,
+                              self.n_sonar, laser, sonar, self._door_scale, DOOR_MAX_M)  # fmt: skip
 
     def encode_many(self, observations: list[Observation | None]) -> Any:
         """The observations of several robots stacked, as ``np.stack`` of :meth:`encode` each (for a dict space, a

@@ -39,6 +39,7 @@ from ..nav.behaviours import N_BEHAVIOURS
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .gym_wrapper import SingleRobotEnv
 from .pz_env import INFO_KEYS, _behaviour, _wheels
+from .spaces import allowed_many
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
 
@@ -98,6 +99,7 @@ class ImmunavVectorEnv(VectorEnv):
         self._lockstep: LockstepArenas | None = None
         self._encoder = first.parallel.encoder
         self._pars = [env.parallel for env in self.envs]
+        self._every = np.arange(self.num_envs, dtype=np.int64)
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
@@ -143,7 +145,7 @@ class ImmunavVectorEnv(VectorEnv):
             ):
                 self._elapsed += 1
                 self._ended[:] = False
-                batch = self._encoder.encode_many([env.parallel.sim.observations[0] for env in self.envs])
+                batch = self._observe_together()
                 values = [r[5] for r in results]
                 batched = _batch_columns(_KEYS, list(zip(*values)), n)
                 if batched is None:  # values of mixed types: the general layout
@@ -237,6 +239,19 @@ class ImmunavVectorEnv(VectorEnv):
                 par._live = set()
             out.append((k, None, r, term, trunc, (*par._info_values(0), parts)))  # the info's values, in _KEYS order
         return out
+
+    def _observe_together(self) -> Any:
+        """Every sub-env's observation after a step in which all were stepped together and all go on: flat ones
+        straight from the lockstep's arrays (one compiled call), as each sub-env's encoder makes them."""
+        enc, lock = self._encoder, self._lockstep
+        assert lock is not None
+        observations = [par.sim.observations[0] for par in self._pars]
+        if enc.obs_type != "flat":
+            return enc.encode_many(observations)
+        every = self._every
+        batch = enc.encode_rows(every, every, lock.block, lock.flags, lock.door_state, lock.door, lock.odoms,
+                                lock.in_contact)  # fmt: skip
+        return {"observation": batch, "action_mask": allowed_many(observations)} if enc.action_mask else batch
 
     def _time_limit(self, term: bool, reward: float, info: dict[str, Any]) -> tuple[float, dict[str, Any]]:
         """The episode is cut by ``max_episode_steps``: the truncation part, as :class:`TruncationPenalty`."""

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..nav.antigens import N_ANTIGENS
 from ..sim.lazy_kernels import kernels as _k
 from ..sim.sensors import Readings
 from .simulation import Simulation
@@ -80,6 +81,8 @@ class LockstepArenas:
         self.door, self.cand = np.zeros((N, d0.door.shape[1])), np.zeros((N, d0.cand.shape[1]))
         self.passed = np.zeros((N, d0.passed.shape[1], d0.passed.shape[2]))
         self.sight = np.zeros((N, d0.sight.shape[1]))
+        self.block = np.zeros((N, lay._noise_std.size))  # the last step's readings and antigens, by arena
+        self.flags = np.zeros((N, N_ANTIGENS), bool)
         self._geometry: list[tuple[Any, ...]] = [()] * N  # each arena's (boxes, circles, goals) arrays
         self._stacked = False
         self._bound: list[Any] = [None] * N  # the poses array each simulation's world held when bound
@@ -238,11 +241,12 @@ class LockstepArenas:
         )  # fmt: skip
         if passed is not self.passed:
             self._set_passed(passed)
+        self.block, self.flags = block, flags  # the last readings and antigens, by arena (rows not sensed: zeros)
         clear, angles = self.clear.tolist(), lay.laser_angles
         stuck_l, new_l = stuck.tolist(), new_collision.tolist()
         for k in seeing:
             sim = sims[k]
             w = sim.world
-            w.sensed = block[k : k + 1]
+            w.sensed, sim._flags = block[k : k + 1], flags[k : k + 1]
             rd = Readings(block[k, :nl], block[k, nl:], angles, clear[k])
             sim.observations = [sim._observation(0, rd, flags[k], stuck_l[k], new_l[k], w.time)]

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..nav.antigens import Antigen, AntigenParams, make_sectors
+from ..nav.antigens import N_ANTIGENS, Antigen, AntigenParams, make_sectors
 from ..nav.behaviours import BEHAVIOUR_SETS, Behaviour, BehaviourContext, BehaviourParams, BehaviourRunner, BehaviourSet
 from ..nav.door import DOOR_BIAS_K, DOOR_TOL, DoorTrackers
 from ..plugins.arbiter import ArbiterContext, Observation
@@ -334,6 +334,7 @@ class Simulation:
         self.seed: int | None = None
         self.cycle = 0
         self._door_width = scenario.door_width
+        self._flags = np.zeros((0, N_ANTIGENS), dtype=bool)
         self._fresh_pipeline()
         ap = self.config.antigens
         left, centre, right, rear = self._sectors
@@ -537,6 +538,7 @@ class Simulation:
             cfg.world.robot.radius,
             cfg.antigens.avtol,
         )
+        self._flags = flags  # the antigens of the robots sensed, by row of world.sensed (for the envs' encoder)
         for a, i in enumerate(idx):
             rd = readings[i]
             assert rd is not None  # an active robot's

@@ -515,3 +515,45 @@ def goals_reached(idx, poses, goal_index, goals, radius):
 from .arena_kernels import move_arenas, observe_arenas  # noqa: E402
 
 __all__ += ["move_arenas", "observe_arenas"]
+
+
+@njit(cache=True, nogil=True)
+def encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, n_laser, n_sonar, laser_div,
+                sonar_div, door_div, door_max):  # fmt: skip
+    """The envs' flat observations of ``robots`` (float32, one row each; :mod:`~immunav.framework.envs.spaces`), as
+    :meth:`~immunav.framework.envs.spaces.ObservationEncoder.encode` makes each, value for value. Robot i's
+    readings and antigen flags are the rows of ``block`` and ``flags`` where ``sensed_ids`` holds i (a robot that
+    is not there has left: the zero row); the laser is divided by ``laser_div`` and the sonar by ``sonar_div`` in
+    float64 (1.0: as read); its recognised door (``door_state[i, 0]``, ``door[i]``) is seen from its odometry
+    ``odoms[i]`` (bearing / π, and the distance clipped at ``door_max`` over ``door_div``); then its contact flag."""
+    m = robots.shape[0]
+    na = flags.shape[1]
+    d0 = n_laser + n_sonar + na
+    out = np.zeros((m, d0 + 4), dtype=np.float32)
+    row = np.full(door_state.shape[0], -1, dtype=np.int64)
+    for r in range(sensed_ids.shape[0]):
+        row[sensed_ids[r]] = r
+    for a in range(m):
+        i = robots[a]
+        r = row[i]
+        if r < 0:
+            continue
+        for k in range(n_laser):
+            out[a, k] = block[r, k] / laser_div
+        for k in range(n_sonar):
+            out[a, n_laser + k] = block[r, n_laser + k] / sonar_div
+        for k in range(na):
+            out[a, n_laser + n_sonar + k] = 1.0 if flags[r, k] else 0.0
+        if door_state[i, 0] == 1:  # TrackedDoor.bearing_distance, the same operations
+            rx, ry = door[i, 0] - odoms[i, 0], door[i, 1] - odoms[i, 1]
+            b = math.atan2(ry, rx) - odoms[i, 2]
+            bearing = math.atan2(math.sin(b), math.cos(b))
+            out[a, d0] = 1.0
+            out[a, d0 + 1] = bearing / math.pi
+            out[a, d0 + 2] = min(hypot_py(rx, ry), door_max) / door_div
+        if in_contact[i]:
+            out[a, d0 + 3] = 1.0
+    return out
+
+
+__all__ += ["encode_flat"]
