@@ -219,3 +219,55 @@ def test_simulations_stepped_together_equal_each_stepped_alone(scenario):
     finally:
         for s in alone + together:
             s.close()
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"max_episode_s": 30.0},
+        {"action_type": "wheels", "normalize_actions": True, "max_episode_s": 3.0},
+        {"reward": "progress", "obs_type": "dict", "max_episode_s": 5.0},
+    ],
+)
+def test_the_single_env_step_equals_the_parallel_env_of_one_robot(options):
+    """``SingleRobotEnv.step``'s path for one robot and one period (``_step_one``) gives what the ParallelEnv's
+    own step gives its one agent: observations, rewards, ends and infos, actions None included."""
+    from immunav.framework.envs.gym_wrapper import SingleRobotEnv
+    from immunav.framework.envs.pz_env import ImmunavParallelEnv
+
+    kw = {"motion": "kinematic", **options}
+    single, par = SingleRobotEnv("one-door-v0", **kw), ImmunavParallelEnv("one-door-v0", 1, **kw)
+    try:
+        assert single.parallel._one_period
+        o1, i1 = single.reset(seed=21)
+        o2, i2 = par.reset(seed=21)
+        _same(o1, o2["robot_0"], "reset obs")
+        _same(i1, i2["robot_0"], "reset info")
+        rng = np.random.default_rng(3)
+        arb = arbiters().create("idiotypic")
+        arb.setup(par.sim.arbiter_context)
+        arb.reset(par.sim.arbiter_rng(0))
+        wheels = options.get("action_type") == "wheels"
+        ends = 0
+        for t in range(400):
+            if t % 17 == 5:
+                act = None
+            elif wheels:
+                act = rng.uniform(-1, 1, 2)
+            else:
+                act = int(arb.decide(par.observation_of("robot_0")))
+            a = single.step(act)
+            obs, rew, term, trunc, info = par.step({"robot_0": act})
+            b = (obs["robot_0"], rew["robot_0"], term["robot_0"], trunc["robot_0"], info["robot_0"])
+            for name, x, y in zip(("obs", "rew", "term", "trunc", "info"), a, b):
+                _same(x, y, f"step {t} {name}")
+            if a[2] or a[3]:
+                ends += 1
+                seed = 100 + t
+                single.reset(seed=seed)
+                par.reset(seed=seed)
+                arb.reset(par.sim.arbiter_rng(0))
+        assert ends >= 1
+    finally:
+        single.close()
+        par.close()

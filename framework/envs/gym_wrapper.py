@@ -90,6 +90,11 @@ class SingleRobotEnv(gymnasium.Env, EzPickle):
         env = self._env  # the parallel env's step for its one agent, without its per-agent dicts
         if not env.agents:
             raise RuntimeError("step() called with no agents left: call reset()")
+        if env._one_period:
+            out = env._step_one(action)
+            if env.render_mode == "human":
+                env.render()
+            return out
         moving = env.sim.active()
         chosen = {0: action} if action is not None and moving else {}
         truncate, over, active_s = env._step_core(chosen, moving)

@@ -213,6 +213,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         sim, o = self.sim, self.options
         self._dt = sim.config.world.control_dt
         self._behaviours = self.action_type == "behaviour"
+        self._agent0 = self.possible_agents[0]
+        self._one_period = sim.n_robots == 1 and self.action_repeat == 1  # SingleRobotEnv.step's _step_one
         self._remove = self.finished == "remove"
         self._live: set[str] = set()
         # the simulation's own limit and max_episode_s, as Simulation.truncated and the option compare them
@@ -305,6 +307,37 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._cycles += 1
         truncate = self._truncate_now()
         return truncate, truncate or not self.sim.active(), active_s
+
+    def _step_one(self, action: Any) -> tuple:
+        """One robot, one control period per decision (:meth:`~.gym_wrapper.SingleRobotEnv.step`'s common case):
+        what :meth:`_step_core` and :meth:`_result` do for robot 0, without their dicts and lists."""
+        sim = self.sim
+        moving = bool(sim.world._active)
+        if moving:
+            if action is None:
+                sim.step()
+                applied = False
+            elif self._behaviours:
+                b = _behaviour(self._agent0, action)
+                sim.step(behaviours={0: b})
+                applied = sim._brains[0].runner.current == b
+            else:
+                vmax = sim.config.world.robot.max_wheel_speed
+                scale = vmax if self.options.normalize_actions else 1.0
+                sim.step(wheels={0: _wheels(self._agent0, action, vmax / scale) * scale})
+                applied = True
+            self._episode.applied = [applied]
+        self._cycles += 1
+        truncate = self._truncate_now()
+        reward, term, trunc, parts = self._outcome_values(
+            0, moving, self._dt if moving else 0.0, truncate, truncate or not sim.world._active
+        )
+        info = self._info(0)
+        info["reward_parts"] = parts
+        if term or trunc:
+            self.agents = []
+            self._live = set()
+        return self._observe(0), reward, term, trunc, info
 
     def _result(self, i: int, moved: bool, active_s: list[float], truncate: bool, over: bool) -> tuple:
         """Robot i's ``(observation, reward, terminated, truncated, info)`` after a decision."""
@@ -446,18 +479,17 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self.sim.observations[self._index[agent]]
 
     def _observe(self, i: int):
-        if self.obs_type == "flat":
-            return self._observe_many([i])[0]
         return self.encoder.encode(self.sim.observations[i])
 
     def _observe_many(self, idx: list[int]) -> list[Any]:
-        """:meth:`_observe` of robots ``idx``: flat observations are made from the simulation's arrays in one
-        compiled call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array."""
-        if self.obs_type != "flat":
+        """:meth:`_observe` of robots ``idx``: several flat observations are made from the simulation's arrays in
+        one compiled call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array (for one, the
+        call's fixed cost is more than encoding it)."""
+        if self.obs_type != "flat" or len(idx) < 2:
             return [self._observe(i) for i in idx]
         sim = self.sim
         w, d = sim.world, sim._doors
-        robots = _ROBOT_0 if idx == [0] else np.array(idx, np.int64)
+        robots = np.array(idx, np.int64)
         batch = self.encoder.encode_rows(robots, w.active_ids, w.sensed, sim._flags, d.state, d.door, w._odoms,
                                          w.in_contact)  # fmt: skip
         if not self.action_mask:
@@ -521,7 +553,6 @@ class _Episode:
         self.applied: list[bool | None] = [None] * n
 
 
-_ROBOT_0 = np.zeros(1, np.int64)  # encode_rows' robots of a one-robot env
 _NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at most 2**9 entries
 
 
