@@ -8,9 +8,17 @@
 
 Every id's spec has this env as its ``vector_entry_point``, so it is also what ``gymnasium.make_vec(id, n)``
 gives by default (``vectorization_mode="sync"`` or ``"async"`` still give Gymnasium's wrappers). Each sub-env
-is a :class:`~.gym_wrapper.SingleRobotEnv` with its own PyBullet client; the vector env steps them in a loop
-without Gymnasium's per-env wrapper chain and batches observations, rewards, masks and infos once per step.
-Sub-env k with seed ``s + k`` plays exactly as ``gymnasium.make(id)`` reset with that seed (tested).
+is a :class:`~.gym_wrapper.SingleRobotEnv` with its own simulation, and sub-env k with seed ``s + k`` plays
+exactly as ``gymnasium.make(id)`` reset with that seed (tested).
+
+**Stepped together.** With kinematic motion and planar sensing (``lockstep=None``, the default, where it can;
+``lockstep=True`` insists and says why it cannot), the sub-envs' simulations are stepped together by
+:class:`~immunav.framework.runner.lockstep.LockstepArenas`: two compiled calls move, sense and observe every
+arena, each against its own walls and with its own noise stream, and a step in which every sub-env goes on
+encodes all flat observations in one more call and batches the infos from their values. Otherwise
+(``lockstep=False``, wheel dynamics, PyBullet ray casts, a GUI; :attr:`ImmunavVectorEnv.lockstep_off` says
+which) the sub-envs are stepped one after the other, without Gymnasium's per-env wrapper chain. Both give the
+same observations, rewards, infos and masks, value for value (tested).
 
 **Autoreset** (Gymnasium 1.x, ``metadata["autoreset_mode"]``): ``AutoresetMode.NEXT_STEP`` by default, as
 Gymnasium's own vector envs: the step that ends an episode returns its last observation; the next step resets

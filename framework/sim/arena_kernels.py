@@ -9,9 +9,12 @@ saved is the Python around them, paid once per step instead of once per arena.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numba import njit
 
+from . import kernels, nav_kernels
 from .kernels import goals_reached, kinematic_moves, sense_planar, wheel_commands
 from .nav_kernels import observe_robots, push_speeds
 
@@ -88,3 +91,20 @@ def observe_arenas(live, poses, cos_off, sin_off, ray_max, boxes, box_lo, box_hi
             grown[k] = p[0]
             passed = grown
     return out, flags, stuck, new_collision, passed
+
+
+def _drop_stale_machine_code(*dispatchers) -> None:
+    """Numba checks a cached kernel against its own source file only, but these kernels carry compiled copies of
+    kernels from :mod:`.kernels` and :mod:`.nav_kernels`: their cached machine code is dropped (compiled again on
+    first use) when either of those files is newer than it, as after editing one of them in place."""
+    try:
+        newest = max(os.stat(m.__file__).st_mtime for m in (kernels, nav_kernels) if m.__file__)
+        for d in dispatchers:
+            index = d._cache._cache_file._index_path
+            if os.path.exists(index) and os.stat(index).st_mtime < newest:
+                d._cache.flush()
+    except (AttributeError, OSError):  # numba's internals moved, or no cache: nothing to guard
+        pass
+
+
+_drop_stale_machine_code(move_arenas, observe_arenas)

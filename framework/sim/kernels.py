@@ -511,12 +511,6 @@ def goals_reached(idx, poses, goal_index, goals, radius):
     return out[:m]
 
 
-# Many one-robot arenas at once, built on the kernels above (imported last: that module imports this one's names).
-from .arena_kernels import move_arenas, observe_arenas  # noqa: E402
-
-__all__ += ["move_arenas", "observe_arenas"]
-
-
 @njit(cache=True, nogil=True)
 def encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, n_laser, n_sonar, laser_div,
                 sonar_div, door_div, door_max):  # fmt: skip

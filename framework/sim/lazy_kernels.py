@@ -1,4 +1,5 @@
-"""The compiled kernels (:mod:`.kernels`) loaded on first use, and their first compilation announced.
+"""The compiled kernels (:mod:`.kernels`, and :mod:`.arena_kernels` built on them) loaded on first use, and their
+first compilation announced.
 
 Importing :mod:`.kernels` imports numba (about half a second) and the first *call* of each kernel on a machine
 compiles it (tens of seconds in all; then numba's on-disk cache makes it a few milliseconds). Modules that run
@@ -39,6 +40,8 @@ class _Kernels:
             raise AttributeError(name)
         from . import kernels as module
 
+        if not hasattr(module, name):  # many one-robot arenas at once: built on kernels, so a module of its own
+            from . import arena_kernels as module  # type: ignore[no-redef]
         value = getattr(module, name)
         if hasattr(value, "py_func") and not _cached(value):
             value = self._announcing(name, value)
