@@ -196,12 +196,13 @@ class LockstepArenas:
             w = sims[int(k)].world
             w._touch(0, [(w._element_names[int(kind)][int(j)], x, y)], w.time + T * frac)
         moved, got, times = paths.tolist(), reached.tolist(), self.times.tolist()
+        cmd_rows = list(cmds)  # row views, made at once
         seeing = []
         for k in live:  # World.step's and Simulation.step's bookkeeping after the move, in their order
             sim = sims[k]
             w = sim.world
             st = w.robots[0]
-            st.wheel_cmd = cmds[k]
+            st.wheel_cmd = cmd_rows[k]
             st.path_m += moved[k]
             if st._touching:
                 w._release(0, w.time + T)
@@ -244,9 +245,12 @@ class LockstepArenas:
         self.block, self.flags = block, flags  # the last readings and antigens, by arena (rows not sensed: zeros)
         clear, angles = self.clear.tolist(), lay.laser_angles
         stuck_l, new_l = stuck.tolist(), new_collision.tolist()
+        # row views made at once (a slice each costs more): readings, their laser and sonar parts, antigens
+        sensed, lasers, sonars = list(block[:, None]), list(block[:, :nl]), list(block[:, nl:])
+        one_flags, flag_rows = list(flags[:, None]), list(flags)
         for k in seeing:
             sim = sims[k]
             w = sim.world
-            w.sensed, sim._flags = block[k : k + 1], flags[k : k + 1]
-            rd = Readings(block[k, :nl], block[k, nl:], angles, clear[k])
-            sim.observations = [sim._observation(0, rd, flags[k], stuck_l[k], new_l[k], w.time)]
+            w.sensed, sim._flags = sensed[k], one_flags[k]
+            rd = Readings(lasers[k], sonars[k], angles, clear[k])
+            sim.observations = [sim._observation(0, rd, flag_rows[k], stuck_l[k], new_l[k], w.time)]
