@@ -89,6 +89,7 @@ _TURNS = {
     Behaviour.TURN_RIGHT_45: -45,
     Behaviour.TURN_LEFT_45: 45,
 }
+_TURN_RAD = {b: math.radians(deg) for b, deg in _TURNS.items()}  # the same angles in radians, converted once
 _ARCS = {
     Behaviour.FORWARD_RIGHT_25: -25,
     Behaviour.FORWARD_LEFT_25: 25,
@@ -184,6 +185,9 @@ class BehaviourRunner:
         self._dir = 1.0
         self._last_yaw = 0.0
         self._goal_yaw = 0.0
+        # read at every turn's step: the spec's derived top turn rate and the tolerance in radians, once
+        self._top_turn = self.params.turn_speed * spec.max_turn_rate
+        self._turn_tol = math.radians(self.params.turn_tol_deg)
 
     @property
     def preemptible(self) -> bool:
@@ -223,7 +227,7 @@ class BehaviourRunner:
             self.done = last >= P.reverse_s - 1e-9
             return np.full(2, -P.reverse_speed * vmax)
         if b in _TURNS:
-            return self._turn_to(math.radians(_TURNS[b]), ctx, elapsed)
+            return self._turn_to(_TURN_RAD[b], ctx, elapsed)
         if b == _FORWARD:
             self.done = last >= P.forward_s - 1e-9
             return np.full(2, P.forward_speed * vmax)
@@ -259,13 +263,11 @@ class BehaviourRunner:
 
     def _turn_to(self, angle: float, ctx: BehaviourContext, elapsed: float) -> np.ndarray:
         """Turn in place by ``angle`` from the start heading, slowing near the goal so as not to overshoot."""
-        P = self.params
         remaining = _wrap(self._start_yaw + angle - ctx.odom[2])
-        if abs(remaining) <= math.radians(P.turn_tol_deg) or elapsed >= P.turn_timeout_s:
+        if abs(remaining) <= self._turn_tol or elapsed >= self.params.turn_timeout_s:
             self.done = True
             return np.zeros(2)
-        top = P.turn_speed * self.spec.max_turn_rate
-        rate = math.copysign(min(top, max(0.25, 4.0 * abs(remaining))), remaining)
+        rate = math.copysign(min(self._top_turn, max(0.25, 4.0 * abs(remaining))), remaining)
         return self._spin(rate)
 
     def _steer(self, heading_err: float, v: float, spin_above: float = math.radians(30)) -> np.ndarray:
