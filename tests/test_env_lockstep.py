@@ -271,3 +271,22 @@ def test_the_single_env_step_equals_the_parallel_env_of_one_robot(options):
     finally:
         single.close()
         par.close()
+
+
+@pytest.mark.parametrize("reward", ["fitness", "success", "progress"])
+def test_rewards_of_decisions_going_on_equal_each_decisions_parts(reward):
+    from immunav.framework.envs.rewards import RewardFunction
+
+    fn = RewardFunction(reward, {"collision": -0.25, "pass": 2.0})
+    rng = np.random.default_rng(0)
+    time_s = rng.choice([0.1, 0.2, 0.30000000000000004, 0.0], 64)
+    collisions = rng.integers(0, 3, 64)
+    got = fn.parts_going_on(time_s, collisions)
+    if reward == "progress":
+        assert got is None  # the distance to a door is per robot: each decision's own parts
+        return
+    for k in range(64):
+        want = fn.parts_of(float(time_s[k]), int(collisions[k]), False, 0.0, False, None, 100.0)
+        assert list(want) == list(got)
+        for key, v in want.items():
+            assert got[key][k] == v and np.signbit(got[key][k]) == np.signbit(v), (key, k)

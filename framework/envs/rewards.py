@@ -34,6 +34,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 __all__ = ["REWARDS", "PARTS", "DEFAULT_WEIGHTS", "RewardFunction", "reward_weights"]
 
 REWARDS = ("fitness", "progress", "success")
@@ -118,6 +120,19 @@ class RewardFunction:
             else:  # success
                 won = passed and pass_time_s is not None
                 v = 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0  # type: ignore[operator]
+            out[k] = w[k] * v + 0.0
+        return out
+
+    def parts_going_on(self, time_s: np.ndarray, collisions: np.ndarray) -> dict[str, np.ndarray] | None:
+        """:meth:`parts_of` of several decisions at once, each neither truncated nor passing, with ``time_s`` and
+        ``collisions`` per decision: the same values, as arrays (the native vector env's common step). None when
+        the progress part is weighted (it needs each robot's distance to a door)."""
+        if "progress" in self._used:
+            return None
+        w, out = self.weights, {}
+        zeros = np.zeros(len(time_s))
+        for k in self._used:  # + 0.0: no -0.0 parts, as parts_of
+            v = time_s if k == "time" else (collisions.astype(float) if k == "collision" else zeros)
             out[k] = w[k] * v + 0.0
         return out
 

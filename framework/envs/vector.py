@@ -46,7 +46,7 @@ from gymnasium.vector.utils import batch_space
 from ..nav.behaviours import N_BEHAVIOURS
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .gym_wrapper import SingleRobotEnv
-from .pz_env import INFO_KEYS, _behaviour, _wheels
+from .pz_env import INFO_KEYS, _behaviour, _names, _wheels
 from .spaces import allowed_many
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
@@ -147,7 +147,12 @@ class ImmunavVectorEnv(VectorEnv):
                 stepping.append(k)
         limit = self.max_episode_steps
         if self._lockstep is not None:
-            results = self._step_together(stepping, acts)
+            results = self._step_together(stepping, acts, elapsed)
+            if isinstance(results, tuple):  # every sub-env was stepped and goes on: batched at once
+                self._elapsed += 1
+                self._ended[:] = False
+                rewards_a, batched = results
+                return self._observe_together(), rewards_a, np.zeros(n, bool), np.zeros(n, bool), batched
             if len(results) == n and not any(  # every sub-env goes on: its infos are batched from the values
                 r[3] or r[4] or (limit is not None and elapsed[r[0]] + 1 >= limit) for r in results
             ):
@@ -185,10 +190,11 @@ class ImmunavVectorEnv(VectorEnv):
             batch = self._batch_obs(obs)
         return batch, np.array(rewards, np.float64), term_a, trunc_a, _batch_infos(infos, n)
 
-    def _step_together(self, stepping: list[int], acts: list[Any]) -> list[tuple]:
+    def _step_together(self, stepping: list[int], acts: list[Any], elapsed: list[int]) -> Any:
         """:meth:`SingleRobotEnv.step <.gym_wrapper.SingleRobotEnv.step>` of the sub-envs ``stepping``, their
         simulations stepped together (:class:`~immunav.framework.runner.lockstep.LockstepArenas`); the same
-        results, sub-env by sub-env."""
+        results, sub-env by sub-env, or, when every sub-env was stepped and goes on (:meth:`_going_on`), the
+        step's rewards and batched infos at once."""
         every = self._pars
         pars = [every[k] for k in stepping]
         for par in pars:
@@ -236,10 +242,22 @@ class ImmunavVectorEnv(VectorEnv):
             lock.step(live, beh, wheels)
             for k in live:
                 active_s[k] += dt
-        out = []
-        for k, par in zip(stepping, pars):
+        truncates = []
+        for par in pars:
             par._cycles += 1
-            truncate = par._truncate_now()
+            truncates.append(par._truncate_now())
+        limit = self.max_episode_steps
+        if (
+            len(moving) == n
+            and not any(truncates)
+            and lock.active.all()
+            and (limit is None or max(elapsed) + 1 < limit)
+        ):
+            going_on = self._going_on(active_s)
+            if going_on is not None:
+                return going_on
+        out = []
+        for k, par, truncate in zip(stepping, pars, truncates):
             over = truncate or not par.sim.world._active
             r, term, trunc, parts = par._outcome_values(0, active_s[k] > 0.0, active_s[k], truncate, over)
             if term or trunc:
@@ -247,6 +265,49 @@ class ImmunavVectorEnv(VectorEnv):
                 par._live = set()
             out.append((k, None, r, term, trunc, (*par._info_values(0), parts)))  # the info's values, in _KEYS order
         return out
+
+    def _going_on(self, active_s: list[float]) -> tuple[np.ndarray, dict[str, Any]] | None:
+        """The rewards and infos of a step in which every sub-env was stepped and none ended, from the lockstep's
+        arrays: the values :meth:`~.pz_env.ImmunavParallelEnv._outcome_values` and ``_info_values`` give each,
+        in the layout :func:`_batch_columns` makes of them. None where the reward needs more (progress)."""
+        lock, pars, n = self._lockstep, self._pars, self.num_envs
+        assert lock is not None
+        counts = lock.collisions.copy()
+        seen = np.array([par._episode.collisions[0] for par in pars], np.int64)
+        parts = pars[0].reward_fn.parts_going_on(np.array(active_s), counts - seen)
+        if parts is None:
+            return None
+        names, running, applied = [], [], []
+        flags = lock.flags
+        for k, par in enumerate(pars):
+            par._episode.collisions[0] = int(counts[k])  # what _reward_parts keeps
+            names.append(_names(flags[k]))
+            b = par.sim._brains[0].runner.current
+            running.append(-1 if b is None else int(b))
+            applied.append(par._episode.applied[0])
+        rewards = np.zeros(n)
+        for v in parts.values():  # in PARTS order, as float(sum(parts.values()))
+            rewards = rewards + v
+        every = np.ones(n, bool)
+        cols: dict[str, Any] = {
+            "collisions": counts,
+            "antigens": np.fromiter(names, dtype=object, count=n),
+            "behaviour": np.array(running, dtype=int),
+            "passed": np.zeros(n, bool),
+            "active": np.ones(n, bool),
+            "action_applied": np.array(applied, dtype=bool) if all(type(a) is bool for a in applied) else None,
+            "time": lock.times.copy(),
+        }
+        if cols["action_applied"] is None:
+            return None
+        infos: dict[str, Any] = {}
+        for key in INFO_KEYS:
+            infos[key], infos[f"_{key}"] = cols[key], every.copy()
+        infos["reward_parts"] = {}
+        for key, v in parts.items():
+            infos["reward_parts"][key], infos["reward_parts"][f"_{key}"] = v, every.copy()
+        infos["_reward_parts"] = every.copy()
+        return rewards, infos
 
     def _observe_together(self) -> Any:
         """Every sub-env's observation after a step in which all were stepped together and all go on: flat ones
