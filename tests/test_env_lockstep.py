@@ -290,3 +290,18 @@ def test_rewards_of_decisions_going_on_equal_each_decisions_parts(reward):
         assert list(want) == list(got)
         for key, v in want.items():
             assert got[key][k] == v and np.signbit(got[key][k]) == np.signbit(v), (key, k)
+
+
+def test_an_agents_info_has_the_documented_keys_in_order():
+    """The vector env batches infos by position (``INFO_KEYS``): each agent's info keeps that order."""
+    from immunav.framework.envs.pz_env import INFO_KEYS, ImmunavParallelEnv
+
+    env = ImmunavParallelEnv("one-door-v0", 2, motion="kinematic")
+    try:
+        _, infos = env.reset(seed=0)
+        assert all(tuple(info) == INFO_KEYS for info in infos.values())
+        _, _, _, _, infos = env.step({a: 3 for a in env.agents})
+        assert all(tuple(info) == (*INFO_KEYS, "reward_parts") for info in infos.values())
+        assert env._info_values(0) == tuple(env._info(0).values())
+    finally:
+        env.close()

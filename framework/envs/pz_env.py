@@ -214,6 +214,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._dt = sim.config.world.control_dt
         self._behaviours = self.action_type == "behaviour"
         self._agent0 = self.possible_agents[0]
+        self._needs_distance = self.reward_fn.needs_distance
         self._one_period = sim.n_robots == 1 and self.action_repeat == 1  # SingleRobotEnv.step's _step_one
         self._remove = self.finished == "remove"
         self._live: set[str] = set()
@@ -352,9 +353,24 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
 
     def _outcome_values(self, i: int, moved: bool, active_s: float, truncate: bool, over: bool) -> tuple:
         """Robot i's ``(reward, terminated, truncated, reward parts)`` after a decision (``active_s``: its seconds
-        in the arena during it)."""
-        passed = self.sim.world.robots[i].passed_time is not None
-        parts = self._reward_parts(i, active_s, truncate and not passed) if moved else {}
+        in the arena during it). The parts measure the decision: its time, its new collisions, a truncation
+        before passing, the true distance to the door gained (progress reward only), a pass."""
+        st = self.sim.world.robots[i]
+        passed = st.passed_time is not None
+        if moved:
+            ep = self._episode
+            count = len(st.collisions)
+            new = count - ep.collisions[i]
+            ep.collisions[i] = count
+            progress = 0.0
+            if self._needs_distance:
+                d = 0.0 if passed else self._door_distance(i)
+                progress, ep.distance[i] = ep.distance[i] - d, d
+            parts = self.reward_fn.parts_of(
+                active_s, new, truncate and not passed, progress, passed, st.passed_time, self._time_limit_s
+            )
+        else:
+            parts = {}
         term = passed and (over or self._remove)
         reward = float(sum(parts.values()))  # parts are in PARTS order: RewardFunction.total, faster
         return reward, term, truncate and not passed, parts
@@ -400,17 +416,6 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def _truncate_now(self) -> bool:
         t = self.sim.world.time
         return t >= self._limit_t or (self.max_cycles is not None and self._cycles >= self.max_cycles)
-
-    def _reward_parts(self, i: int, active_s: float, truncated: bool) -> dict[str, float]:
-        st, ep = self.sim.world.robots[i], self._episode
-        new = len(st.collisions) - ep.collisions[i]
-        ep.collisions[i] = len(st.collisions)
-        progress = 0.0
-        if self.reward_fn.needs_distance:
-            d = 0.0 if st.passed_time is not None else self._door_distance(i)
-            progress, ep.distance[i] = ep.distance[i] - d, d
-        passed = st.passed_time is not None
-        return self.reward_fn.parts_of(active_s, new, truncated, progress, passed, st.passed_time, self._time_limit_s)
 
     def _door_distance(self, i: int) -> float:
         """Privileged: the true distance from robot i to the nearest door's centre (the progress reward's)."""
@@ -498,22 +503,24 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return [{"observation": o, "action_mask": m} for o, m in zip(batch, masks)]
 
     def _info(self, i: int) -> dict[str, Any]:
-        return dict(zip(INFO_KEYS, self._info_values(i)))
+        """Robot i's info (its keys are :data:`INFO_KEYS`, in order)."""
+        sim = self.sim
+        st = sim.world.robots[i]
+        o = sim.observations[i]
+        running = sim._brains[i].runner.current
+        return {
+            "collisions": len(st.collisions),
+            "antigens": _names(o.antigens) if o is not None else [],
+            "behaviour": int(running) if running is not None else -1,
+            "passed": st.passed_time is not None,
+            "active": st.active,
+            "action_applied": self._episode.applied[i],
+            "time": sim.world.time,
+        }
 
     def _info_values(self, i: int) -> tuple:
-        """Robot i's info values, in :data:`INFO_KEYS` order (the vector env batches them without the dict)."""
-        st = self.sim.world.robots[i]
-        o = self.sim.observations[i]
-        running = self.sim._brains[i].runner.current
-        return (
-            len(st.collisions),
-            _names(o.antigens) if o is not None else [],
-            int(running) if running is not None else -1,
-            st.passed_time is not None,
-            st.active,
-            self._episode.applied[i],
-            self.sim.world.time,
-        )
+        """Robot i's info values, in :data:`INFO_KEYS` order (the vector env batches them)."""
+        return tuple(self._info(i).values())
 
     def metrics(self, agent: str):
         """The paper's measures for one robot so far (:class:`~.simulation.RobotMetrics`)."""

@@ -280,7 +280,7 @@ class ImmunavVectorEnv(VectorEnv):
         names, running, applied = [], [], []
         flags = lock.flags
         for k, par in enumerate(pars):
-            par._episode.collisions[0] = int(counts[k])  # what _reward_parts keeps
+            par._episode.collisions[0] = int(counts[k])  # what _outcome_values keeps
             names.append(_names(flags[k]))
             b = par.sim._brains[0].runner.current
             running.append(-1 if b is None else int(b))
