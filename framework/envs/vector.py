@@ -205,22 +205,7 @@ class ImmunavVectorEnv(VectorEnv):
         p0 = pars[0]
         n, dt = self.num_envs, p0._dt
         moving = [k for k, par in zip(stepping, pars) if par.sim.world._active]
-        agent = p0.possible_agents[0]
-        beh: list[int | None] | None = None
-        wheels: list[np.ndarray | None] | None = None
-        if p0._behaviours:
-            beh = [None] * n
-            for k in moving:
-                a = acts[k]
-                if a is not None:
-                    beh[k] = a if type(a) is int and 0 <= a < N_BEHAVIOURS else _behaviour(agent, a)
-        else:
-            vmax = p0.sim.config.world.robot.max_wheel_speed
-            scale = vmax if p0.options.normalize_actions else 1.0
-            wheels = [None] * n
-            for k in moving:
-                if acts[k] is not None:
-                    wheels[k] = _wheels(agent, acts[k], vmax / scale) * scale
+        beh, wheels = self._commands(moving, acts)
         active_s = [0.0] * n
         lock = self._lockstep
         assert lock is not None
@@ -265,6 +250,26 @@ class ImmunavVectorEnv(VectorEnv):
                 par._live = set()
             out.append((k, None, r, term, trunc, (*par._info_values(0), parts)))  # the info's values, in _KEYS order
         return out
+
+    def _commands(self, moving: list[int], acts: list[Any]) -> tuple[list[int | None] | None, list[Any] | None]:
+        """The sub-envs' actions as :meth:`~.pz_env.ImmunavParallelEnv._advance` checks them: behaviours (or
+        None) or wheel speeds (or None), one per sub-env, given for the sub-envs ``moving``."""
+        p0, n = self._pars[0], self.num_envs
+        agent = p0.possible_agents[0]
+        if p0._behaviours:
+            beh: list[int | None] = [None] * n
+            for k in moving:
+                a = acts[k]
+                if a is not None:
+                    beh[k] = a if type(a) is int and 0 <= a < N_BEHAVIOURS else _behaviour(agent, a)
+            return beh, None
+        vmax = p0.sim.config.world.robot.max_wheel_speed
+        scale = vmax if p0.options.normalize_actions else 1.0
+        wheels: list[Any] = [None] * n
+        for k in moving:
+            if acts[k] is not None:
+                wheels[k] = _wheels(agent, acts[k], vmax / scale) * scale
+        return None, wheels
 
     def _going_on(self, active_s: list[float]) -> tuple[np.ndarray, dict[str, Any]] | None:
         """The rewards and infos of a step in which every sub-env was stepped and none ended, from the lockstep's
