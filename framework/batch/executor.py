@@ -140,6 +140,9 @@ class ProcessExecutor(Executor):
             with contextlib.suppress(Exception):
                 p.join(timeout=max(0.1, deadline - time.monotonic()))
         dead = [p.exitcode for p in self._seen.values() if p.exitcode not in (None, -signal.SIGTERM)]
+        while not dead and time.monotonic() < deadline:  # the pool's own thread may be reaping the same process:
+            time.sleep(0.05)  # its exit code is set a moment after our join found it gone
+            dead = [p.exitcode for p in self._seen.values() if p.exitcode not in (None, -signal.SIGTERM)]
         dead = dead or [p.exitcode for p in self._seen.values() if p.exitcode is not None]
         self._seen.clear()
         self._shutdown(kill=True)
