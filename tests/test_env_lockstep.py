@@ -156,11 +156,14 @@ def test_what_cannot_be_stepped_together_says_why():
     with pytest.raises(ValueError, match="lockstep must be"):
         ImmunavVectorEnv(2, lockstep="yes")
     cfg = SimConfig(world=replace(WorldConfig(), motion="kinematic"))
-    sims = [Simulation(scenarios().create("one-door"), n, cfg) for n in (1, 2)]
+    sims = [Simulation(scenarios().create("one-door"), n, cfg) for n in (1, 2, 1)]
     try:
         assert "2 robots" in lockstep_unsupported(sims)
         with pytest.raises(ValueError, match="2 robots"):
             LockstepArenas(sims)
+        sims[0].reset(1)
+        with pytest.raises(ValueError, match="simulation 1 has not been reset"):
+            LockstepArenas([sims[0], sims[2]])
     finally:
         for s in sims:
             s.close()

@@ -51,6 +51,12 @@ def lockstep_unsupported(sims: Sequence[Simulation]) -> str | None:
     return None
 
 
+def _check_reset(sims: Sequence[Simulation]) -> None:
+    for k, s in enumerate(sims):
+        if s.arena is None:
+            raise ValueError(f"simulation {k} has not been reset: reset every simulation before stepping them together")
+
+
 class LockstepArenas:
     """``sims`` (one robot each, :func:`lockstep_unsupported` None) stepped together; see the module docstring.
 
@@ -61,6 +67,7 @@ class LockstepArenas:
         why = lockstep_unsupported(sims)
         if why is not None:
             raise ValueError(f"these simulations cannot be stepped together: {why}")
+        _check_reset(sims)
         self.sims = list(sims)
         N = len(self.sims)
         s0 = self.sims[0]
@@ -69,7 +76,7 @@ class LockstepArenas:
         nl = lay.laser.beams
         W = s0._speeds.shape[1]
         self.poses, self.odoms = np.zeros((N, 3)), np.zeros((N, 3))
-        self.clear, self.paths, self.times = np.zeros(N), np.zeros(N), np.zeros(N)
+        self.clear, self.times = np.zeros(N), np.zeros(N)
         self.collisions, self.seen = np.zeros(N, np.int64), np.zeros(N, np.int64)
         self.in_contact, self.active = np.zeros(N, bool), np.zeros(N, bool)
         self.goal_index = np.zeros(N, np.int64)
