@@ -12,8 +12,9 @@ Measured in one process, side by side, alternating episode by episode on the sam
 - **pz4**: the PettingZoo ``ParallelEnv`` with 4 robots against 4 robots through the internal loop, steps (one
   decision of every robot still in the arena) per second; ``pz4_ratio_kinematic``;
 - **vector**: ``gymnasium.make_vec("immunav/OneDoorFlat-v0", 16, vectorization_mode=...)``, ``"sync"`` against
-  ``"vector_entry_point"`` (:class:`~immunav.framework.envs.ImmunavVectorEnv`), kinematic, the same seeded random
-  behaviours in both, sub-env steps per second; ``vector_speedup_16``.
+  ``"vector_entry_point"`` (:class:`~immunav.framework.envs.ImmunavVectorEnv`, its kinematic sub-envs stepped
+  together), kinematic, the same seeded random behaviours in both, sub-env steps per second;
+  ``vector_speedup_16``.
 
 Each ratio is the median of the passes' own ratios (``--repeats``). Targets: ``env_ratio_kinematic``,
 ``env_ratio_dynamic`` and ``pz4_ratio_kinematic`` >= 0.8; ``vector_speedup_16`` >= 3.
