@@ -220,7 +220,7 @@ def test_after_a_signal_nothing_of_the_batch_is_left_and_no_pipe_is_held(tmp_pat
     assert proc.returncode == 128 + sig
     last = err.decode().strip().splitlines()[-1]
     assert last.startswith(f"immunav bench: stopped by {sig.name}: ") and "run the same command again" in last
-    assert "Traceback" not in err.decode()
+    assert "Traceback" not in err.decode(), err.decode()  # all of it: a rare thread's traceback, to be read whole
 
 
 @pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
