@@ -305,6 +305,5 @@ def test_an_agents_info_has_the_documented_keys_in_order():
         assert all(tuple(info) == INFO_KEYS for info in infos.values())
         _, _, _, _, infos = env.step({a: 3 for a in env.agents})
         assert all(tuple(info) == (*INFO_KEYS, "reward_parts") for info in infos.values())
-        assert env._info_values(0) == tuple(env._info(0).values())
     finally:
         env.close()

@@ -79,10 +79,11 @@ from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
 from ..runner.simulation import SimConfig, Simulation, antigen_names
 from ..sim.render import check_render_size, top_down
+from .actions import behaviour_action, wheel_action
 from .options import FINISHED, EnvOptions, action_repeat_for, sim_config
 from .rewards import RewardFunction
 from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours, allowed_many
-from .starts import check_start, door_distance, draw_starts
+from .starts import check_start, checked_poses, door_distance, draw_starts
 
 __all__ = [
     "ImmunavParallelEnv",
@@ -319,13 +320,13 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
                 sim.step()
                 applied = False
             elif self._behaviours:
-                b = _behaviour(self._agent0, action)
+                b = behaviour_action(self._agent0, action)
                 sim.step(behaviours={0: b})
                 applied = sim._brains[0].runner.current == b
             else:
                 vmax = sim.config.world.robot.max_wheel_speed
                 scale = vmax if self.options.normalize_actions else 1.0
-                sim.step(wheels={0: _wheels(self._agent0, action, vmax / scale) * scale})
+                sim.step(wheels={0: wheel_action(self._agent0, action, vmax / scale) * scale})
                 applied = True
             self._episode.applied = [applied]
         self._cycles += 1
@@ -382,12 +383,12 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         n, dt = sim.n_robots, self._dt
         active_s = [0.0] * n
         if self._behaviours:
-            beh = {i: _behaviour(self.possible_agents[i], act) for i, act in chosen.items()}
+            beh = {i: behaviour_action(self.possible_agents[i], act) for i, act in chosen.items()}
             cmd: dict[str, Any] = {"behaviours": beh}
         else:
             vmax = sim.config.world.robot.max_wheel_speed
             scale = vmax if self.options.normalize_actions else 1.0
-            wheels = {i: _wheels(self.possible_agents[i], act, vmax / scale) * scale for i, act in chosen.items()}
+            wheels = {i: wheel_action(self.possible_agents[i], act, vmax / scale) * scale for i, act in chosen.items()}
             cmd = {"wheels": wheels}
         if moving:  # the first period: every chosen robot is among the moving ones
             if self._behaviours:
@@ -441,42 +442,17 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         start = check_start(options["start"]) if "start" in options else self.options.start
         return options.get("start_poses"), start
 
+    def _checked_poses(self, poses: Any) -> np.ndarray:
+        """``start_poses`` as an (N, 3) array (:func:`~.starts.checked_poses`)."""
+        assert self.sim.arena is not None
+        return checked_poses(poses, self.possible_agents, self.sim.arena, self.sim.config.world.robot.radius)
+
     def _drawn_starts(self, start: Any, episode_seed: int) -> np.ndarray:
         """Start poses for a ``start`` option (:mod:`.starts`), from a stream of the episode's seed of its own."""
         assert self.sim.arena is not None
         rng = np.random.default_rng(np.random.SeedSequence(episode_seed, spawn_key=(2**20,)))
         radius = self.sim.config.world.robot.radius
         return draw_starts(self.sim.arena, start, rng, self.sim.n_robots, radius, self.scenario.start_clearance)
-
-    def _checked_poses(self, poses: Any) -> np.ndarray:
-        """``start_poses`` as an (N, 3) array, each robot inside the arena, clear of walls and of each other."""
-        n = self.sim.n_robots
-        if isinstance(poses, Mapping):
-            extra = sorted(set(poses) - set(self.possible_agents))
-            missing = [a for a in self.possible_agents if a not in poses]
-            if extra or missing:
-                raise ValueError(f"start_poses needs one pose per agent of {self.possible_agents}; got {sorted(poses)}")
-            poses = [poses[a] for a in self.possible_agents]
-        try:
-            arr = np.asarray(poses, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"start_poses must be {n} poses (x, y, yaw), got {poses!r}") from None
-        if n == 1 and arr.shape == (3,):
-            arr = arr[None]
-        if arr.shape != (n, 3) or not np.isfinite(arr).all():
-            raise ValueError(f"start_poses must be {n} finite poses (x, y, yaw), got {arr.tolist()!r}")
-        arena, radius = self.sim.arena, self.sim.config.world.robot.radius
-        assert arena is not None
-        b = arena.bounds
-        for k, (x, y, _yaw) in enumerate(arr):
-            if not (b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax):
-                raise ValueError(f"start_poses[{k}] = ({x}, {y}) is outside the arena's bounds {b}")
-            if arena.clearance(x, y) < radius:
-                raise ValueError(f"start_poses[{k}] = ({x}, {y}) overlaps a wall (the robot's radius is {radius} m)")
-            for j in range(k):
-                if math.hypot(x - arr[j, 0], y - arr[j, 1]) < 2 * radius:
-                    raise ValueError(f"start_poses[{k}] and start_poses[{j}] overlap (robots are {2 * radius} m wide)")
-        return arr
 
     # ------------------------------------------------------------------ observations
     def observation_of(self, agent: str) -> Observation | None:
@@ -517,10 +493,6 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             "action_applied": self._episode.applied[i],
             "time": sim.world.time,
         }
-
-    def _info_values(self, i: int) -> tuple:
-        """Robot i's info values, in :data:`INFO_KEYS` order (the vector env batches them)."""
-        return tuple(self._info(i).values())
 
     def metrics(self, agent: str):
         """The paper's measures for one robot so far (:class:`~.simulation.RobotMetrics`)."""
@@ -589,34 +561,6 @@ def _make_scenario(scenario: str | Scenario, scenario_options: dict[str, Any] | 
     if n > scen.max_robots:
         raise ScenarioError(f"{type(scen).__name__} holds at most {scen.max_robots} robot(s), asked for {n}")
     return scen
-
-
-def _behaviour(agent: str, act: Any) -> int:
-    """A behaviour action as an int in 0..11; anything that is not an integer is refused, not truncated."""
-    if type(act) is int and 0 <= act < N_BEHAVIOURS:  # the common case, at once (bool is not int here)
-        return act
-    arr = np.asarray(act) if not isinstance(act, (str, bytes)) else None
-    if arr is None or arr.dtype.kind not in "iu" or arr.size != 1 or arr.ndim > 1:
-        raise ValueError(
-            f"behaviour action of {agent} must be an integer 0..{N_BEHAVIOURS - 1}, got {act!r} ({type(act).__name__})"
-        )
-    b = int(arr.reshape(()))
-    if not 0 <= b < N_BEHAVIOURS:
-        raise ValueError(f"behaviour action of {agent} must be in 0..{N_BEHAVIOURS - 1}, got {b}")
-    return b
-
-
-def _wheels(agent: str, act: Any, vmax: float) -> np.ndarray:
-    """Two wheel speeds as floats within ±``vmax`` (±inf clipped like any value beyond); NaN is refused."""
-    try:
-        arr = np.asarray(act, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"wheel action of {agent} must be two numbers (left, right), got {act!r}") from None
-    if arr.shape != (2,):
-        raise ValueError(f"wheel action of {agent} must be two numbers (left, right), got shape {arr.shape}")
-    if np.isnan(arr).any():
-        raise ValueError(f"wheel action of {agent} must not be NaN, got {arr.tolist()}")
-    return np.clip(arr, -vmax, vmax)
 
 
 def parallel_env(

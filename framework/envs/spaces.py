@@ -49,6 +49,7 @@ __all__ = [
     "flat_layout",
     "allowed_behaviours",
     "allowed_many",
+    "stack_observations",
     "FLAT_LAYOUT",
     "OBS_TYPES",
     "DOOR_MAX_M",
@@ -83,6 +84,13 @@ def allowed_behaviours(o: Observation | None) -> np.ndarray:
     mask = np.zeros(N_BEHAVIOURS, np.int8)
     mask[int(o.running)] = 1
     return mask
+
+
+def stack_observations(encoded: list[Any]) -> Any:
+    """Encoded observations stacked along a first axis; dicts (masks, dict spaces) key by key."""
+    if isinstance(encoded[0], dict):
+        return {k: stack_observations([e[k] for e in encoded]) for k in encoded[0]}
+    return np.stack(encoded)
 
 
 def allowed_many(observations: list[Observation | None]) -> np.ndarray:
@@ -198,46 +206,9 @@ class ObservationEncoder:
                               self.n_sonar, laser, sonar, self._door_scale, DOOR_MAX_M)  # fmt: skip
 
     def encode_many(self, observations: list[Observation | None]) -> Any:
-        """The observations of several robots stacked, as ``np.stack`` of :meth:`encode` each (for a dict space, a
-        dict of stacks) gives them, value for value; flat ones are built in a few array operations for all."""
-        if self.obs_type == "dict":
-            encoded = [self.encode(o) for o in observations]
-            if not self.action_mask:
-                return {k: np.stack([e[k] for e in encoded]) for k in encoded[0]}
-            inner = [e["observation"] for e in encoded]
-            return {
-                "observation": {k: np.stack([e[k] for e in inner]) for k in inner[0]},
-                "action_mask": np.stack([e["action_mask"] for e in encoded]),
-            }
-        n = len(observations)
-        out = np.zeros((n, self.size), np.float32)
-        rows = [k for k, o in enumerate(observations) if o is not None]
-        obs: list[Observation] = [o for o in observations if o is not None]
-        if obs:
-            sc = self.scales
-            laser = np.array([o.readings.laser for o in obs])
-            sonar = np.array([o.readings.sonar for o in obs])
-            if laser.shape[1] != self.n_laser or sonar.shape[1] != self.n_sonar:
-                raise ValueError(
-                    f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
-                    f"observations have {laser.shape[1]} and {sonar.shape[1]}"
-                )
-            if self.normalize:  # divided in float64, then rounded to float32 once, as :meth:`encode`
-                laser, sonar = laser / sc["laser"], sonar / sc["sonar"]
-            door = np.zeros((len(obs), 3))  # float64 here, rounded to float32 once by the concatenation
-            for a, o in enumerate(obs):
-                if o.door is not None:
-                    bearing, dist = o.door.bearing_distance(o.odom.tolist())
-                    door[a] = 1.0, bearing / math.pi, min(dist, DOOR_MAX_M) / self._door_scale
-            contact = np.array([[o.in_contact] for o in obs], np.float32)
-            parts = (laser, sonar, np.array([o.antigens for o in obs]), door, contact)
-            if len(obs) == n:
-                np.concatenate(parts, axis=1, out=out, casting="same_kind")
-            else:
-                out[rows] = np.concatenate(parts, axis=1, dtype=np.float32, casting="same_kind")
-        if not self.action_mask:
-            return out
-        return {"observation": out, "action_mask": allowed_many(observations)}
+        """The observations of several robots stacked: ``np.stack`` of :meth:`encode` each (for a dict space, a
+        dict of stacks). Straight from a simulation's arrays, :meth:`encode_rows` makes flat ones at once."""
+        return stack_observations([self.encode(o) for o in observations])
 
     def _encode(self, o: Observation) -> Any:
         laser, sonar = o.readings.laser, o.readings.sonar

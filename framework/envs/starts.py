@@ -15,14 +15,14 @@ any heading. A range that no free point satisfies is an error after a bounded nu
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from ..sim.geometry import Arena
 
-__all__ = ["START_OPTIONS", "check_start", "draw_starts"]
+__all__ = ["START_OPTIONS", "check_start", "checked_poses", "draw_starts"]
 
 START_OPTIONS = ("scenario", "anywhere")
 _DRAWS = 20_000  # per robot, before a start option is declared impossible
@@ -72,3 +72,33 @@ def draw_starts(
         else:
             raise ValueError(f"no free start for robot {k} with start={start!r} after {_DRAWS} draws")
     return np.array(poses, dtype=float)
+
+
+def checked_poses(poses: Any, agents: Sequence[str], arena: Arena, radius: float) -> np.ndarray:
+    """``start_poses`` (one ``(x, y, yaw)`` per agent of ``agents``, in order, or a dict by agent) as an (N, 3)
+    array, each robot inside the arena, clear of walls and of each other; anything else is a ``ValueError``."""
+    n = len(agents)
+    if isinstance(poses, Mapping):
+        extra = sorted(set(poses) - set(agents))
+        missing = [a for a in agents if a not in poses]
+        if extra or missing:
+            raise ValueError(f"start_poses needs one pose per agent of {list(agents)}; got {sorted(poses)}")
+        poses = [poses[a] for a in agents]
+    try:
+        arr = np.asarray(poses, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"start_poses must be {n} poses (x, y, yaw), got {poses!r}") from None
+    if n == 1 and arr.shape == (3,):
+        arr = arr[None]
+    if arr.shape != (n, 3) or not np.isfinite(arr).all():
+        raise ValueError(f"start_poses must be {n} finite poses (x, y, yaw), got {arr.tolist()!r}")
+    b = arena.bounds
+    for k, (x, y, _yaw) in enumerate(arr):
+        if not (b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax):
+            raise ValueError(f"start_poses[{k}] = ({x}, {y}) is outside the arena's bounds {b}")
+        if arena.clearance(x, y) < radius:
+            raise ValueError(f"start_poses[{k}] = ({x}, {y}) overlaps a wall (the robot's radius is {radius} m)")
+        for j in range(k):
+            if math.hypot(x - arr[j, 0], y - arr[j, 1]) < 2 * radius:
+                raise ValueError(f"start_poses[{k}] and start_poses[{j}] overlap (robots are {2 * radius} m wide)")
+    return arr

@@ -35,7 +35,6 @@ does, and adds the reward's truncation part, as ``gymnasium.make(id, max_episode
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import gymnasium
@@ -45,13 +44,12 @@ from gymnasium.vector.utils import batch_space
 
 from ..nav.behaviours import N_BEHAVIOURS
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
+from .actions import behaviour_action, wheel_action
 from .gym_wrapper import SingleRobotEnv
-from .pz_env import INFO_KEYS, _behaviour, _names, _wheels
-from .spaces import allowed_many
+from .pz_env import INFO_KEYS, _names
+from .spaces import allowed_many, stack_observations
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
-
-_KEYS = (*INFO_KEYS, "reward_parts")  # a step's info, in order
 
 
 class ImmunavVectorEnv(VectorEnv):
@@ -92,7 +90,6 @@ class ImmunavVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
         self.render_mode = render_mode
-        self._dict_obs = isinstance(self.single_observation_space, gymnasium.spaces.Dict)
         self._elapsed = np.zeros(self.num_envs, np.int64)
         self._ended = np.zeros(self.num_envs, bool)  # the last step ended the sub-env's episode (NEXT_STEP)
         self._penalty = first.parallel.reward_fn.weights["truncation"]
@@ -153,19 +150,6 @@ class ImmunavVectorEnv(VectorEnv):
                 self._ended[:] = False
                 rewards_a, batched = results
                 return self._observe_together(), rewards_a, np.zeros(n, bool), np.zeros(n, bool), batched
-            if len(results) == n and not any(  # every sub-env goes on: its infos are batched from the values
-                r[3] or r[4] or (limit is not None and elapsed[r[0]] + 1 >= limit) for r in results
-            ):
-                self._elapsed += 1
-                self._ended[:] = False
-                batch = self._observe_together()
-                values = [r[5] for r in results]
-                batched = _batch_columns(_KEYS, list(zip(*values)), n)
-                if batched is None:  # values of mixed types: the general layout
-                    batched = _batch_infos([dict(zip(_KEYS, v)) for v in values], n)
-                rewards_a = np.array([r[2] for r in results], np.float64)
-                return batch, rewards_a, np.zeros(n, bool), np.zeros(n, bool), batched
-            results = [(k, o, r, te, tr, dict(zip(_KEYS, v))) for k, o, r, te, tr, v in results]
         else:
             results = [(k, *self.envs[k].step(acts[k])) for k in stepping]
         for k, o, r, term, trunc, info in results:
@@ -244,11 +228,11 @@ class ImmunavVectorEnv(VectorEnv):
         out = []
         for k, par, truncate in zip(stepping, pars, truncates):
             over = truncate or not par.sim.world._active
-            r, term, trunc, parts = par._outcome_values(0, active_s[k] > 0.0, active_s[k], truncate, over)
+            r, term, trunc, info = par._outcome(0, active_s[k] > 0.0, [active_s[k]], truncate, over)
             if term or trunc:
                 par.agents = []
                 par._live = set()
-            out.append((k, None, r, term, trunc, (*par._info_values(0), parts)))  # the info's values, in _KEYS order
+            out.append((k, None, r, term, trunc, info))
         return out
 
     def _commands(self, moving: list[int], acts: list[Any]) -> tuple[list[int | None] | None, list[Any] | None]:
@@ -261,20 +245,20 @@ class ImmunavVectorEnv(VectorEnv):
             for k in moving:
                 a = acts[k]
                 if a is not None:
-                    beh[k] = a if type(a) is int and 0 <= a < N_BEHAVIOURS else _behaviour(agent, a)
+                    beh[k] = a if type(a) is int and 0 <= a < N_BEHAVIOURS else behaviour_action(agent, a)
             return beh, None
         vmax = p0.sim.config.world.robot.max_wheel_speed
         scale = vmax if p0.options.normalize_actions else 1.0
         wheels: list[Any] = [None] * n
         for k in moving:
             if acts[k] is not None:
-                wheels[k] = _wheels(agent, acts[k], vmax / scale) * scale
+                wheels[k] = wheel_action(agent, acts[k], vmax / scale) * scale
         return None, wheels
 
     def _going_on(self, active_s: list[float]) -> tuple[np.ndarray, dict[str, Any]] | None:
         """The rewards and infos of a step in which every sub-env was stepped and none ended, from the lockstep's
-        arrays: the values :meth:`~.pz_env.ImmunavParallelEnv._outcome_values` and ``_info_values`` give each,
-        in the layout :func:`_batch_columns` makes of them. None where the reward needs more (progress)."""
+        arrays: the values :meth:`~.pz_env.ImmunavParallelEnv._outcome` gives each, in the layout
+        :func:`_batch_infos` makes of them. None where the reward needs more (progress)."""
         lock, pars, n = self._lockstep, self._pars, self.num_envs
         assert lock is not None
         counts = lock.collisions.copy()
@@ -390,14 +374,7 @@ class ImmunavVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ batching
     def _batch_obs(self, obs: list[Any]) -> Any:
-        if not self._dict_obs:
-            return np.stack(obs)
-        return _stack_dict(obs)
-
-
-def _stack_dict(obs: list[dict[str, Any]]) -> dict[str, Any]:
-    return {k: _stack_dict([o[k] for o in obs]) if isinstance(obs[0][k], dict) else np.stack([o[k] for o in obs])
-            for k in obs[0]}  # fmt: skip
+        return stack_observations(obs)
 
 
 def _unbatch_actions(actions: Any, n: int, space: gymnasium.spaces.Space) -> list[Any]:
@@ -453,21 +430,16 @@ def _batch_same_keys(infos: list[dict[str, Any]], n: int) -> dict[str, Any] | No
     """:func:`_batch_infos` when every sub-env has the same keys (every step but those that end an episode):
     the same arrays, built from each key's values at once; None where a key's values differ in type or shape,
     which the general path handles."""
-    keys = list(infos[0])
-    return _batch_columns(keys, [[info[key] for info in infos] for key in keys], n)
-
-
-def _batch_columns(keys: Sequence[str], columns: Sequence[Sequence[Any]], n: int) -> dict[str, Any] | None:
-    """:func:`_batch_same_keys` of the infos whose values of ``keys[j]`` are ``columns[j]`` (one per sub-env)."""
     out: dict[str, Any] = {}
     every = np.ones(n, bool)  # each key's mask is a copy of it (np.ones itself costs three copies)
-    for key, values in zip(keys, columns):
+    for key in infos[0]:
+        values = [info[key] for info in infos]
         first = values[0]
         kind = type(first)
         if key == "final_obs":
             return None
         if kind is dict:
-            array: Any = _batch_infos(list(values), n)
+            array: Any = _batch_infos(values, n)
         elif kind in (int, float, bool) or isinstance(first, np.number):
             if len(set(map(type, values))) != 1:
                 return None
