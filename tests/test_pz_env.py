@@ -208,3 +208,59 @@ def test_mixed_team_example_runs_every_robot_through_the_door() -> None:
     res = mod.run(seed=0, motion="kinematic")
     assert [m["arbiter"] for m in res.values()] == ["idiotypic", "idiotypic", "subsumption", "subsumption"]
     assert all(m["passed"] for m in res.values())
+
+
+def _general_path(env: ImmunavParallelEnv, active_s: list[float]):
+    """What ``ImmunavParallelEnv._going_on`` replaces: every agent's outcome by the general path."""
+    rewards, infos = {}, {}
+    for a in env.agents:
+        rewards[a], term, trunc, infos[a] = env._outcome(env._index[a], True, active_s, False, False)
+        assert not (term or trunc)
+    return rewards, infos
+
+
+@pytest.mark.parametrize(
+    ("scenario", "opts"),
+    [
+        ("cluttered-v0", {}),
+        ("one-door-v0", {"reward": "success", "obs_type": "dict"}),
+        ("one-door-v0", {"reward_weights": {"collision": -2.0, "truncation": -0.1}, "max_cycles": 120}),
+        ("one-door-v0", {"reward": "progress", "finished": "keep"}),
+    ],
+)
+def test_the_common_team_step_gives_what_the_general_path_gives(scenario, opts, monkeypatch) -> None:
+    """Steps in which every agent goes on take a shortcut for their rewards and infos; the same values, types
+    and keys as the robot-by-robot path, through collisions, passes and truncation."""
+
+    def run(shortcut: bool) -> list:
+        if not shortcut:
+            monkeypatch.setattr(ImmunavParallelEnv, "_going_on", _general_path)
+        env = parallel_env(scenario, n_robots=4, **KIN, **opts)
+        rng = np.random.default_rng(5)
+        env.reset(seed=3)
+        out, steps = [], 0
+        while env.agents and steps < 250:
+            step = env.step({a: int(rng.integers(12)) for a in env.agents})
+            out.append([{a: (repr(v), type(v)) for a, v in part.items()} for part in step[1:]])
+            steps += 1
+        env.close()
+        monkeypatch.undo()
+        return out
+
+    fast, general = run(True), run(False)
+    assert fast == general
+    infos = [r for step in general for r, _ in step[3].values()]
+    assert any("'collisions': 0" not in r for r in infos)  # the cases reach a collision
+
+
+def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
+    from immunav.framework.envs.rewards import REWARDS, RewardFunction
+
+    for name in REWARDS:
+        fn = RewardFunction(name, {"truncation": -0.3})
+        for dt in (0.1, 0.5, 0.1):
+            parts, reward = fn.quiet(dt)
+            want = fn.parts_of(dt, 0, False, 0.0, False, None, 1000.0)
+            assert parts == want and reward == sum(want.values())
+            parts["time"] = 99.0  # the caller's own dict
+            assert fn.quiet(dt)[0] == want

@@ -117,9 +117,27 @@ def test_compiled_network_rejects_non_finite_antigens():
     net = _random_network(np.random.default_rng(0), 1.0)
     y = np.zeros(9)
     y[4] = np.nan
-    for call in (lambda: net.advance(net.c, y), lambda: net.advance_pair(net.c, y)):
+    for call in (lambda: net.advance(net.c, y), lambda: net.advance_pair(net.c, y), lambda: net.decision(y)):
         with pytest.raises(ValueError, match="finite"):
             call()
+
+
+def test_one_call_decision_equals_the_pair_and_the_lookup_table_bit_for_bit():
+    """Network.decision (the arbiter's one compiled call) against advance_pair, argmax of the concentrations and
+    argmax(paratope @ y), from the same state: the same concentrations bit for bit and the same three winners."""
+    rng = np.random.default_rng(7)
+    for k in range(300):
+        net = _random_network(rng, (0.0, 0.5, 3.0)[k % 3])
+        net.c = rng.dirichlet(np.ones(12)) * net.dynamics.c_total
+        flags = rng.random(9) < 0.4
+        y = flags if k % 2 else flags.astype(float)  # the flags as they come, or as numbers
+        bias = None if k % 4 < 2 else -rng.uniform(0, 3, 12) * (rng.random(12) < 0.3)
+        c0 = net.c.copy()
+        want_c, want_alone = net.advance_pair(c0, flags.astype(float), bias)
+        winner, alone, plain = net.decision(y, bias)
+        assert np.array_equal(net.c, want_c) and not np.shares_memory(net.c, c0)
+        assert (winner, alone) == (int(np.argmax(want_c)), want_alone)
+        assert plain == int(np.argmax(net.paratope @ flags.astype(float)))
 
 
 def test_culled_robot_rays_equal_the_full_cast_bit_for_bit():

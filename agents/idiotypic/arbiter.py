@@ -185,17 +185,15 @@ class IdiotypicArbiter(Arbiter):
     def decide(self, obs: Observation) -> int:
         cfg, net = self.config, self.network
         bias = self._stall_bias(obs)  # first: the reinforcer may read the stall signal (it changes no affinity)
+        stalled = self._stall is not None and self._stall.stalled
         if self.reinforcer is not None:
-            stalled = self._stall is not None and self._stall.stalled
             self.reinforcer.update(obs, dominant(obs.antigens), stalled)
-        y = obs.antigens.astype(float)
         if not cfg.memory:
             net.reset()
-        changed = False
         s = self._counts
         if cfg.measure_influence and cfg.idiotope:
-            net.c, alone = net.advance_pair(net.c, y, bias)
-            winner = int(net.c.argmax())
+            # one compiled call: the winner, the winner without the idiotope terms and the lookup table's
+            winner, alone, plain = net.decision(obs.antigens, bias)
             changed = alone != winner
             s["decisions"] += 1
             s["changed"] += changed
@@ -207,16 +205,19 @@ class IdiotypicArbiter(Arbiter):
                 s["stuck"] += 1
                 s["changed_stuck"] += changed
         else:
-            net.c = net.advance(net.c, y, idiotope=cfg.idiotope, bias=bias)
+            changed = False
+            net.c = net.advance(net.c, obs.antigens, idiotope=cfg.idiotope, bias=bias)
             winner = int(net.c.argmax())
+            if cfg.measure_influence:
+                plain = int(np.argmax(net.paratope @ obs.antigens.astype(float)))
         if cfg.measure_influence:
             s["decided"] += 1
-            differs = winner != int(np.argmax(net.paratope @ y))  # against the plain lookup table
+            differs = winner != plain  # against the plain lookup table
             s["differs_argmax"] += differs
-            if self._stall is not None and self._stall.stalled:
+            if stalled:
                 s["stalled"] += 1
                 s["differs_argmax_stalled"] += differs
-        self._last = (winner, changed, y, net.c)
+        self._last = (winner, changed, obs.antigens, net.c)
         return winner
 
     def _stall_bias(self, obs: Observation) -> np.ndarray | None:
@@ -252,7 +253,7 @@ class IdiotypicArbiter(Arbiter):
             "dominant": ANTIGEN_NAMES[dominant(y)],
             "idiotope_changed_winner": changed,
         }
-        out.update({f"y_{n}": float(v) for n, v in zip(ANTIGEN_NAMES, y)})
+        out.update({f"y_{n}": float(v) for n, v in zip(ANTIGEN_NAMES, y)})  # the antigens' flags: 1.0 or 0.0
         out.update({f"c_{n}": round(float(v), 6) for n, v in zip(ANTIBODY_NAMES, c)})
         return out
 

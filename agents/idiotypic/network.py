@@ -102,6 +102,8 @@ class Network:
         self._floor = self.dynamics.c_min * self.n_antibodies
         self._free = self.dynamics.c_total - self._floor
         self._zeros = np.zeros(self.n_antibodies)
+        D = self.dynamics
+        self._prm = np.array([D.b, D.k2, D.h, D.c_min, D.c_total, self._floor, self._free])
 
     def reset(self) -> None:
         """Every antibody at the same concentration (no antibody favoured before the first antigen)."""
@@ -181,6 +183,21 @@ class Network:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
         return out, alone
 
+    def decision(self, y: np.ndarray, bias: np.ndarray | None = None) -> tuple[int, int, int]:
+        """One decision from the present concentrations, in one compiled call: :attr:`c` becomes
+        :meth:`advance_pair`'s concentrations, and the result is ``(winner, winner without the idiotope terms,
+        winner of the plain lookup table argmax(paratope @ y))``. ``y`` may be the antigens' flags as they come
+        (bool); ``bias`` as in :meth:`advance`."""
+        out = np.empty(self.n_antibodies)
+        extra = self._zeros if bias is None else self._check_bias(bias)
+        winner, alone, plain = _compiled.decision(
+            self.c, y, self.paratope, self._wb, self._prm, self.dynamics.substeps, out, extra
+        )
+        if winner < 0:
+            raise ValueError(f"antigen concentrations must be finite, got {y!r}")
+        self.c = out
+        return winner, alone, plain
+
     def advance_reference(
         self,
         c: np.ndarray,
@@ -226,7 +243,7 @@ class _Compiled:
     def __getattr__(self, name: str) -> Any:
         from . import _kernels
 
-        value = {"integrate": _kernels._integrate, "decide": _kernels._decide}[name]
+        value = {"integrate": _kernels._integrate, "decide": _kernels._decide, "decision": _kernels._decision}[name]
         setattr(self, name, value)
         return value
 

@@ -292,16 +292,41 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         moving = self.sim.active()  # placeholders (finished="keep") are not
         chosen = {index[a]: act for a, act in actions.items() if act is not None and index[a] in moving}
         truncate, over, active_s = self._step_core(chosen, moving)
-        rewards, terms, truncs, infos = {}, {}, {}, {}
-        for a in self.agents:
-            i = index[a]
-            rewards[a], terms[a], truncs[a], infos[a] = self._outcome(i, i in moving, active_s, truncate, over)
-        obs = dict(zip(self.agents, self._observe_many([index[a] for a in self.agents])))
-        self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
-        self._live = set(self.agents)
+        agents = self.agents
+        if not over and len(moving) == len(agents) == len(self.sim.world._active):
+            # the common step: every agent was in the arena and still is (none passed), no truncation
+            rewards, infos = self._going_on(active_s)
+            terms = dict.fromkeys(agents, False)
+            truncs = dict.fromkeys(agents, False)
+            obs = dict(zip(agents, self._observe_many([index[a] for a in agents])))
+        else:
+            rewards, terms, truncs, infos = {}, {}, {}, {}
+            for a in agents:
+                i = index[a]
+                rewards[a], terms[a], truncs[a], infos[a] = self._outcome(i, i in moving, active_s, truncate, over)
+            obs = dict(zip(agents, self._observe_many([index[a] for a in agents])))
+            self.agents = [a for a in agents if not (terms[a] or truncs[a])]
+            self._live = set(self.agents)
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
+
+    def _going_on(self, active_s: list[float]) -> tuple[dict[str, float], dict[str, dict]]:
+        """The rewards and infos of a step after which every agent is still in the arena and nothing is truncated:
+        :meth:`_outcome`'s values, with the memoised parts of a decision in which nothing happened
+        (:meth:`~.rewards.RewardFunction.quiet`) for each robot without a new collision."""
+        index, robots, seen = self._index, self.sim.world.robots, self._episode.collisions
+        quiet, far = self.reward_fn.quiet, not self._needs_distance
+        rewards, infos = {}, {}
+        for a in self.agents:
+            i = index[a]
+            if far and len(robots[i].collisions) == seen[i]:
+                parts, rewards[a] = quiet(active_s[i])
+                info = infos[a] = self._info(i)
+                info["reward_parts"] = parts
+            else:
+                rewards[a], _, _, infos[a] = self._outcome(i, True, active_s, False, False)
+        return rewards, infos
 
     def _step_core(self, chosen: dict[int, Any], moving: list[int]) -> tuple[bool, bool, list[float]]:
         """One decision for the robots ``moving`` (the active ones); ``(truncate, over, active_s)``."""
@@ -363,6 +388,9 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             count = len(st.collisions)
             new = count - ep.collisions[i]
             ep.collisions[i] = count
+            if not (new or passed or truncate or self._needs_distance):  # the common case: nothing happened
+                parts, reward = self.reward_fn.quiet(active_s)
+                return reward, False, False, parts
             progress = 0.0
             if self._needs_distance:
                 d = 0.0 if passed else self._door_distance(i)

@@ -74,6 +74,7 @@ class RewardFunction:
         self.name = reward
         self.weights = reward_weights(reward, weights)
         self._used = tuple(k for k in PARTS if self.weights[k] != 0.0)
+        self._quiet: dict[float, tuple[dict[str, float], float]] = {}
 
     @property
     def needs_distance(self) -> bool:
@@ -122,6 +123,18 @@ class RewardFunction:
                 v = 1.0 - 0.9 * min(pass_time_s / time_limit_s, 1.0) if won else 0.0  # type: ignore[operator]
             out[k] = w[k] * v + 0.0
         return out
+
+    def quiet(self, time_s: float) -> tuple[dict[str, float], float]:
+        """``(parts, reward)`` of a decision of ``time_s`` seconds in which nothing happened: no new collision, no
+        truncation, no pass, no progress measured. The values of :meth:`parts_of` and of their sum, memoised per
+        ``time_s`` (the envs' common step), the parts in a fresh dict each call."""
+        hit = self._quiet.get(time_s)
+        if hit is None:
+            if len(self._quiet) >= 64:  # a handful of decision lengths in practice; bounded all the same
+                self._quiet.clear()
+            parts = self.parts_of(time_s, 0, False, 0.0, False, None, math.inf)
+            hit = self._quiet[time_s] = (parts, float(sum(parts.values())))
+        return dict(hit[0]), hit[1]
 
     def parts_going_on(self, time_s: np.ndarray, collisions: np.ndarray) -> dict[str, np.ndarray] | None:
         """:meth:`parts_of` of several decisions at once, each neither truncated nor passing, with ``time_s`` and
