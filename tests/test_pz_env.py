@@ -210,47 +210,57 @@ def test_mixed_team_example_runs_every_robot_through_the_door() -> None:
     assert all(m["passed"] for m in res.values())
 
 
-def _general_path(env: ImmunavParallelEnv, active_s: list[float]):
-    """What ``ImmunavParallelEnv._going_on`` replaces: every agent's outcome by the general path."""
-    rewards, infos = {}, {}
-    for a in env.agents:
-        rewards[a], term, trunc, infos[a] = env._outcome(env._index[a], True, active_s, False, False)
-        assert not (term or trunc)
-    return rewards, infos
+def _exact(v):
+    """A value as compared bit for bit: arrays by dtype, shape and bytes, dicts key by key, else repr and type."""
+    if isinstance(v, np.ndarray):
+        return v.dtype.str, v.shape, v.tobytes()
+    if isinstance(v, dict):
+        return {k: _exact(x) for k, x in v.items()}
+    if isinstance(v, tuple):
+        return tuple(_exact(x) for x in v)
+    return repr(v), type(v)
 
 
 @pytest.mark.parametrize(
-    ("scenario", "opts"),
+    ("scenario", "opts", "policy"),
     [
-        ("cluttered-v0", {}),
-        ("one-door-v0", {"reward": "success", "obs_type": "dict"}),
-        ("one-door-v0", {"reward_weights": {"collision": -2.0, "truncation": -0.1}, "max_cycles": 120}),
-        ("one-door-v0", {"reward": "progress", "finished": "keep"}),
+        ("cluttered-v0", {}, "random"),
+        ("one-door-v0", {"reward": "success", "obs_type": "dict"}, "idiotypic"),
+        ("one-door-v0", {"reward_weights": {"collision": -2.0, "truncation": -0.1}, "max_cycles": 60}, "random"),
+        ("one-door-v0", {"reward": "progress", "finished": "keep"}, "idiotypic"),
+        ("two-door-v0", {"normalize_obs": True}, "idiotypic"),
     ],
 )
-def test_the_common_team_step_gives_what_the_general_path_gives(scenario, opts, monkeypatch) -> None:
-    """Steps in which every agent goes on take a shortcut for their rewards and infos; the same values, types
-    and keys as the robot-by-robot path, through collisions, passes and truncation."""
+def test_the_common_team_step_gives_what_the_general_path_gives(scenario, opts, policy) -> None:
+    """A team's step in which every agent is in the arena takes a shortcut (``_step_team``); the same
+    observations, rewards, ends and infos (values bit for bit, types and keys) as the general path, through
+    collisions, passes and truncation."""
+    from immunav.framework.envs.policies import ArbiterPolicy
 
     def run(shortcut: bool) -> list:
-        if not shortcut:
-            monkeypatch.setattr(ImmunavParallelEnv, "_going_on", _general_path)
         env = parallel_env(scenario, n_robots=4, **KIN, **opts)
+        env._team_quick = shortcut
         rng = np.random.default_rng(5)
-        env.reset(seed=3)
-        out, steps = [], 0
-        while env.agents and steps < 250:
-            step = env.step({a: int(rng.integers(12)) for a in env.agents})
-            out.append([{a: (repr(v), type(v)) for a, v in part.items()} for part in step[1:]])
-            steps += 1
+        pols = {a: ArbiterPolicy("idiotypic") for a in env.possible_agents}
+        out = [_exact(env.reset(seed=3))]
+        for a, pol in pols.items():
+            pol.reset(env, a)
+        while env.agents and len(out) < 600:
+            if policy == "random":
+                acts = {a: int(rng.integers(12)) for a in env.agents}
+            else:
+                acts = {a: pols[a].act(env, a) if env.observation_of(a) else None for a in env.agents}
+            out.append(_exact(env.step(acts)))
         env.close()
-        monkeypatch.undo()
         return out
 
     fast, general = run(True), run(False)
     assert fast == general
-    infos = [r for step in general for r, _ in step[3].values()]
-    assert any("'collisions': 0" not in r for r in infos)  # the cases reach a collision
+    infos = [info for _, _, _, _, infos in general[1:] for info in infos.values()]
+    if policy == "random":
+        assert any(info["collisions"] != _exact(0) for info in infos)  # the case reaches a collision
+    else:
+        assert sum(info["passed"] == _exact(True) for info in infos) >= 1  # and passes
 
 
 def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
@@ -264,3 +274,31 @@ def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
             assert parts == want and reward == sum(want.values())
             parts["time"] = 99.0  # the caller's own dict
             assert fn.quiet(dt)[0] == want
+
+
+@pytest.mark.parametrize(("n", "opts"), [(1, {}), (1, {"normalize_obs": True}), (3, {}), (4, {"action_mask": False})])
+def test_flat_observations_the_simulation_makes_equal_the_encoders(n, opts) -> None:
+    """Flat observations are made in the simulation's compiled pipeline call; bit for bit what the encoder makes of
+    each robot's Observation, through door sightings and passes, and the rows come from a fresh array each step."""
+    from immunav.framework.envs.policies import ArbiterPolicy
+
+    env = parallel_env("one-door-v0", n_robots=n, **KIN, **opts)
+    pols = {a: ArbiterPolicy("idiotypic") for a in env.possible_agents}
+    obs, _ = env.reset(seed=11)
+    for a, pol in pols.items():
+        pol.reset(env, a)
+    made, doors, steps, before = 0, 0, 0, None
+    while env.agents and steps < 800:
+        made += env.sim.encoded is not None and env.sim.encoded[0] is env.sim.observations
+        for a, o in obs.items():
+            want = env.encoder.encode(env.observation_of(a))
+            assert _exact(o) == _exact(want)
+            flat = o["observation"] if isinstance(o, dict) else o
+            doors += bool(flat[FLAT_LAYOUT["door"]][0])
+        if before is not None:
+            assert not np.shares_memory(before, flat)
+        before = flat
+        obs = env.step({a: pols[a].act(env, a) for a in env.agents})[0]
+        steps += 1
+    assert made >= steps - 1 and doors > 0 and not env.agents  # the simulation's rows, a door seen, all passed
+    env.close()

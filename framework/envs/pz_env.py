@@ -201,6 +201,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self.encoder = ObservationEncoder.for_layout(
             self.sim.world.layout, obs_type=o.obs_type, action_mask=self.action_mask, normalize=o.normalize_obs
         )
+        # flat observations are made by the simulation, in the compiled call of its pipeline (_observe reads them)
+        self.sim.encode_flat_with(self.encoder.flat_divisors() if o.obs_type == "flat" else None)
         vmax = 1.0 if o.normalize_actions else cfg.world.robot.max_wheel_speed
         act_space = (
             spaces.Discrete(N_BEHAVIOURS) if o.action_type == "behaviour" else spaces.Box(-vmax, vmax, (2,), np.float32)
@@ -217,6 +219,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._agent0 = self.possible_agents[0]
         self._needs_distance = self.reward_fn.needs_distance
         self._one_period = sim.n_robots == 1 and self.action_repeat == 1  # SingleRobotEnv.step's _step_one
+        self._team_quick = self._behaviours and self.action_repeat == 1  # step takes _step_team
         self._remove = self.finished == "remove"
         self._live: set[str] = set()
         # the simulation's own limit and max_episode_s, as Simulation.truncated and the option compare them
@@ -289,44 +292,68 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             if a not in self._live:
                 unknown = sorted(set(actions) - set(self.agents))
                 raise ValueError(f"actions for agents that are not active: {unknown}; active: {self.agents}")
-        moving = self.sim.active()  # placeholders (finished="keep") are not
-        chosen = {index[a]: act for a, act in actions.items() if act is not None and index[a] in moving}
-        truncate, over, active_s = self._step_core(chosen, moving)
-        agents = self.agents
-        if not over and len(moving) == len(agents) == len(self.sim.world._active):
-            # the common step: every agent was in the arena and still is (none passed), no truncation
-            rewards, infos = self._going_on(active_s)
-            terms = dict.fromkeys(agents, False)
-            truncs = dict.fromkeys(agents, False)
-            obs = dict(zip(agents, self._observe_many([index[a] for a in agents])))
+        if self._team_quick and len(self.agents) == len(self.sim.world._active):  # every agent in the arena
+            out = self._step_team(actions)
         else:
-            rewards, terms, truncs, infos = {}, {}, {}, {}
-            for a in agents:
-                i = index[a]
-                rewards[a], terms[a], truncs[a], infos[a] = self._outcome(i, i in moving, active_s, truncate, over)
-            obs = dict(zip(agents, self._observe_many([index[a] for a in agents])))
-            self.agents = [a for a in agents if not (terms[a] or truncs[a])]
-            self._live = set(self.agents)
+            moving = self.sim.active()  # placeholders (finished="keep") are not
+            chosen = {index[a]: act for a, act in actions.items() if act is not None and index[a] in moving}
+            out = self._results(moving, *self._step_core(chosen, moving))
         if self.render_mode == "human":
             self.render()
+        return out
+
+    def _results(self, moving: list[int], truncate: bool, over: bool, active_s: list[float]) -> tuple:
+        """Every agent's ``(obs, rewards, terms, truncs, infos)`` after a decision; agents that ended leave."""
+        index, agents = self._index, self.agents
+        rewards, terms, truncs, infos = {}, {}, {}, {}
+        for a in agents:
+            i = index[a]
+            rewards[a], terms[a], truncs[a], infos[a] = self._outcome(i, i in moving, active_s, truncate, over)
+        obs = dict(zip(agents, self._observe_many([index[a] for a in agents])))
+        self.agents = [a for a in agents if not (terms[a] or truncs[a])]
+        self._live = set(self.agents)
         return obs, rewards, terms, truncs, infos
 
-    def _going_on(self, active_s: list[float]) -> tuple[dict[str, float], dict[str, dict]]:
-        """The rewards and infos of a step after which every agent is still in the arena and nothing is truncated:
-        :meth:`_outcome`'s values, with the memoised parts of a decision in which nothing happened
-        (:meth:`~.rewards.RewardFunction.quiet`) for each robot without a new collision."""
-        index, robots, seen = self._index, self.sim.world.robots, self._episode.collisions
-        quiet, far = self.reward_fn.quiet, not self._needs_distance
-        rewards, infos = {}, {}
-        for a in self.agents:
+    def _step_team(self, actions: dict[str, Any]) -> tuple:
+        """:meth:`step` when every agent's robot is in the arena, behaviours are chosen and a decision is one
+        control period (``_team_quick``): the same step and results without filtering the actions, and, when every
+        agent goes on (none passed, no truncation), every agent's results in one pass, with the memoised parts of a
+        decision in which nothing happened (:meth:`~.rewards.RewardFunction.quiet`) and the simulation's own flat
+        observations (:meth:`~.simulation.Simulation.encode_flat_with`)."""
+        sim, index, agents = self.sim, self._index, self.agents
+        beh = {index[a]: behaviour_action(a, act) for a, act in actions.items() if act is not None}
+        moving = sim.active()
+        sim.step(behaviours=beh)
+        brains, dt, n, world = sim._brains, self._dt, sim.n_robots, sim.world
+        self._episode.applied = [i in beh and brains[i].runner.current == beh[i] for i in range(n)]
+        active_s = [0.0] * n
+        for i in moving:
+            active_s[i] = dt
+        self._cycles += 1
+        truncate = self._truncate_now()
+        over = truncate or not world._active
+        if over or len(world._active) != len(agents):  # someone passed, or the episode ends
+            return self._results(moving, truncate, over, active_s)
+        made, seen_obs = sim.encoded, sim.observations
+        rows = made[1] if made is not None and made[0] is seen_obs and made[2] == moving else None
+        listed = self._observe_many(moving) if rows is None else None
+        robots, seen = world.robots, self._episode.collisions
+        quiet, far, mask = self.reward_fn.quiet, not self._needs_distance, self.action_mask
+        obs, rewards, infos = {}, {}, {}
+        for k, a in enumerate(agents):  # agents and moving: the same robots, in the same order
             i = index[a]
             if far and len(robots[i].collisions) == seen[i]:
-                parts, rewards[a] = quiet(active_s[i])
+                parts, rewards[a] = quiet(dt)
                 info = infos[a] = self._info(i)
                 info["reward_parts"] = parts
             else:
                 rewards[a], _, _, infos[a] = self._outcome(i, True, active_s, False, False)
-        return rewards, infos
+            if rows is None:
+                obs[a] = listed[k]  # type: ignore[index]
+            else:
+                obs[a] = {"observation": rows[k], "action_mask": allowed_behaviours(seen_obs[i])} if mask else rows[k]
+        self.agents = list(agents)  # a new list at every step, as _results makes
+        return obs, rewards, dict.fromkeys(agents, False), dict.fromkeys(agents, False), infos
 
     def _step_core(self, chosen: dict[int, Any], moving: list[int]) -> tuple[bool, bool, list[float]]:
         """One decision for the robots ``moving`` (the active ones); ``(truncate, over, active_s)``."""
@@ -488,19 +515,32 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self.sim.observations[self._index[agent]]
 
     def _observe(self, i: int):
-        return self.encoder.encode(self.sim.observations[i])
+        sim = self.sim
+        made = sim.encoded
+        o = sim.observations[i]
+        if made is None or made[0] is not sim.observations or o is None:  # not made with the latest sensing
+            return self.encoder.encode(o)
+        row = made[1][made[2].index(i)]
+        return {"observation": row, "action_mask": allowed_behaviours(o)} if self.action_mask else row
 
     def _observe_many(self, idx: list[int]) -> list[Any]:
-        """:meth:`_observe` of robots ``idx``: several flat observations are made from the simulation's arrays in
-        one compiled call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array (for one, the
-        call's fixed cost is more than encoding it)."""
-        if self.obs_type != "flat" or len(idx) < 2:
+        """:meth:`_observe` of robots ``idx``. Flat ones are the rows the simulation made with its latest sensing
+        (:meth:`~.simulation.Simulation.encode_flat_with`), or, for several, made from its arrays in one compiled
+        call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array (for one, the call's fixed
+        cost is more than encoding it)."""
+        if self.obs_type != "flat":
             return [self._observe(i) for i in idx]
         sim = self.sim
-        w, d = sim.world, sim._doors
-        robots = np.array(idx, np.int64)
-        batch = self.encoder.encode_rows(robots, w.active_ids, w.sensed, sim._flags, d.state, d.door, w._odoms,
-                                         w.in_contact)  # fmt: skip
+        made = sim.encoded
+        if made is not None and made[0] is sim.observations and made[2] == idx:  # every robot asked for, in order
+            batch = made[1]
+        elif len(idx) < 2:
+            return [self._observe(i) for i in idx]
+        else:
+            w, d = sim.world, sim._doors
+            robots = np.array(idx, np.int64)
+            batch = self.encoder.encode_rows(robots, w.active_ids, w.sensed, sim._flags, d.state, d.door, w._odoms,
+                                             w.in_contact)  # fmt: skip
         if not self.action_mask:
             return list(batch)
         masks = allowed_many([sim.observations[i] for i in idx])

@@ -75,15 +75,21 @@ FLAT_LAYOUT = flat_layout(181, 8)
 _NO_DOOR = np.zeros(3, np.float32)
 _CONTACT = (np.zeros(1, np.float32), np.ones(1, np.float32))
 _ALL_ALLOWED = np.ones(N_BEHAVIOURS, np.int8)
+# Row b (< 12): only behaviour b allowed (its run cannot be replaced); row 12: every behaviour allowed.
+_MASKS = np.vstack([np.eye(N_BEHAVIOURS, dtype=np.int8), _ALL_ALLOWED])
+_MASKS.flags.writeable = False
+
+
+def _mask_row(o: Observation | None) -> int:
+    """The row of ``_MASKS`` that is ``o``'s action mask."""
+    if o is None or o.preemptible or o.new_collision or o.running is None:
+        return N_BEHAVIOURS
+    return int(o.running)
 
 
 def allowed_behaviours(o: Observation | None) -> np.ndarray:
     """The action mask (int8, one per behaviour) of an observation: 1 where choosing it will run it."""
-    if o is None or o.preemptible or o.new_collision or o.running is None:
-        return _ALL_ALLOWED.copy()
-    mask = np.zeros(N_BEHAVIOURS, np.int8)
-    mask[int(o.running)] = 1
-    return mask
+    return _MASKS[_mask_row(o)].copy()
 
 
 def stack_observations(encoded: list[Any]) -> Any:
@@ -95,12 +101,7 @@ def stack_observations(encoded: list[Any]) -> Any:
 
 def allowed_many(observations: list[Observation | None]) -> np.ndarray:
     """:func:`allowed_behaviours` of several observations, stacked (n, 12)."""
-    mask = np.ones((len(observations), N_BEHAVIOURS), np.int8)
-    for k, o in enumerate(observations):
-        if not (o is None or o.preemptible or o.new_collision or o.running is None):
-            mask[k] = 0
-            mask[k, int(o.running)] = 1
-    return mask
+    return _MASKS.take([_mask_row(o) for o in observations], axis=0)  # take: a third of fancy indexing's cost
 
 
 class ObservationEncoder:
@@ -200,10 +201,17 @@ class ObservationEncoder:
                 f"this encoder is for {self.n_laser} laser beams and {self.n_sonar} sonar transducers; the "
                 f"readings have {block.shape[1]} values per robot"
             )
+        laser, sonar, door_div, door_max = self.flat_divisors()
+        return _k.encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, self.n_laser,
+                              self.n_sonar, laser, sonar, door_div, door_max)  # fmt: skip
+
+    def flat_divisors(self) -> tuple[float, float, float, float]:
+        """What :meth:`encode_rows` divides by: ``(laser, sonar, door distance, door distance clip)``, for a
+        simulation that makes this encoder's flat observations itself
+        (:meth:`~immunav.framework.runner.simulation.Simulation.encode_flat_with`)."""
         sc = self.scales
         laser, sonar = (sc["laser"], sc["sonar"]) if self.normalize else (1.0, 1.0)
-        return _k.encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, self.n_laser,
-                              self.n_sonar, laser, sonar, self._door_scale, DOOR_MAX_M)  # fmt: skip
+        return laser, sonar, self._door_scale, DOOR_MAX_M
 
     def encode_many(self, observations: list[Observation | None]) -> Any:
         """The observations of several robots stacked: ``np.stack`` of :meth:`encode` each (for a dict space, a

@@ -335,6 +335,8 @@ class Simulation:
         self.cycle = 0
         self._door_width = scenario.door_width
         self._flags = np.zeros((0, N_ANTIGENS), dtype=bool)
+        self._flat_divisors: tuple[float, float, float, float] | None = None  # encode_flat_with
+        self.encoded: tuple[list, np.ndarray, list[int]] | None = None
         self._fresh_pipeline()
         ap = self.config.antigens
         left, centre, right, rear = self._sectors
@@ -415,6 +417,16 @@ class Simulation:
         self._fresh_pipeline()
         self._observe()
         return self.observations
+
+    def encode_flat_with(self, divisors: tuple[float, float, float, float] | None) -> None:
+        """Make the envs' flat observations at every sensing, in the compiled call that makes the antigens
+        (:func:`~immunav.framework.sim.arena_kernels.observe_encoded`); ``divisors`` are ``(laser, sonar, door
+        distance, door distance clip)`` (:meth:`~immunav.framework.envs.spaces.ObservationEncoder.flat_divisors`),
+        None: not. Each sensing then sets :attr:`encoded` to ``(observations, rows, robots)``: row a of ``rows``
+        (float32) is robot ``robots[a]``'s flat observation, made with the list ``observations`` (the
+        :attr:`observations` of that sensing: a reader compares it by identity to know the rows are the latest)."""
+        self._flat_divisors = None if divisors is None else tuple(float(d) for d in divisors)  # type: ignore[assignment]
+        self.encoded = None
 
     def observation(self, i: int) -> Observation:
         """What robot i senses now; an error for a robot that has left the world."""
@@ -510,7 +522,8 @@ class Simulation:
             return
         cfg, t, doors = self.config, self.world.time, self._doors
         w = self.world
-        flags, stuck, new_collision, doors.passed = _k.observe_robots(
+        enc = self._flat_divisors
+        args = (
             w.active_ids,
             w.sensed,
             w.layout.laser.beams,
@@ -538,6 +551,11 @@ class Simulation:
             cfg.world.robot.radius,
             cfg.antigens.avtol,
         )
+        if enc is None:
+            flags, stuck, new_collision, doors.passed = _k.observe_robots(*args)
+        else:
+            flags, stuck, new_collision, doors.passed, rows = _k.observe_encoded(*args, *enc)
+            self.encoded = (out, rows, idx)
         self._flags = flags  # the antigens of the robots sensed, by row of world.sensed (for the envs' encoder)
         for a, i in enumerate(idx):
             rd = readings[i]

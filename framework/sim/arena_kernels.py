@@ -1,5 +1,6 @@
-"""Compiled steps of many one-robot arenas at once (numba): the native vector env's engine
-(:class:`~immunav.framework.runner.lockstep.LockstepArenas`).
+"""Compiled steps built on the per-world kernels (numba): many one-robot arenas at once, the native vector env's
+engine (:class:`~immunav.framework.runner.lockstep.LockstepArenas`), and one world's per-robot pipeline with the
+envs' flat observations made in the same call (:func:`observe_encoded`).
 
 Arena ``k`` holds robot ``k`` and its own elements, rows ``lo[k]:hi[k]`` of the stacked ``boxes``, ``circles`` and
 ``goals``. Each kernel calls, arena by arena, the very kernels a one-robot world calls (:mod:`.kernels`,
@@ -15,10 +16,28 @@ import numpy as np
 from numba import njit
 
 from . import kernels, nav_kernels
-from .kernels import goals_reached, kinematic_moves, sense_planar, wheel_commands
+from .kernels import encode_flat, goals_reached, kinematic_moves, sense_planar, wheel_commands
 from .nav_kernels import observe_robots, push_speeds
 
-__all__ = ["move_arenas", "observe_arenas"]
+__all__ = ["move_arenas", "observe_arenas", "observe_encoded"]
+
+
+@njit(cache=True, nogil=True)
+def observe_encoded(idx, block, nl, angles, odoms, t, collisions, seen, in_contact, door_params, door_state, door,
+                    cand, passed, sight, stuck_params, since, scans, counts, speed_sums, stuck_s, sectors, rear, dmro,
+                    radius, avtol, laser_div, sonar_div, door_div, door_max):  # fmt: skip
+    """:func:`~.nav_kernels.observe_robots`, then the flat observations of the robots ``idx``
+    (:func:`~.kernels.encode_flat`, row a for robot ``idx[a]``) from the same step's readings, antigens, door
+    trackers, odometry and contacts: ``(flags, stuck, new_collision, passed, observations)``. For a simulation an env
+    drives (:meth:`~immunav.framework.runner.simulation.Simulation.encode_flat_with`): its observations are made
+    in the call that makes the antigens, instead of in one more."""
+    flags, stuck, new_collision, passed = observe_robots(
+        idx, block, nl, angles, odoms, t, collisions, seen, in_contact, door_params, door_state, door, cand, passed,
+        sight, stuck_params, since, scans, counts, speed_sums, stuck_s, sectors, rear, dmro, radius, avtol,
+    )  # fmt: skip
+    obs = encode_flat(idx, idx, block, flags, door_state, door, odoms, in_contact, nl, block.shape[1] - nl,
+                      laser_div, sonar_div, door_div, door_max)  # fmt: skip
+    return flags, stuck, new_collision, passed, obs
 
 
 @njit(cache=True, nogil=True)
@@ -107,4 +126,4 @@ def _drop_stale_machine_code(*dispatchers) -> None:
         pass
 
 
-_drop_stale_machine_code(move_arenas, observe_arenas)
+_drop_stale_machine_code(move_arenas, observe_arenas, observe_encoded)
