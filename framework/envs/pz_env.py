@@ -605,10 +605,14 @@ _NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at mos
 
 def _names(flags: np.ndarray) -> list[str]:
     """:func:`~.simulation.antigen_names` of ``flags`` (a fresh list), memoised on the flags' bytes."""
-    key = flags.tobytes()
+    return _names_of(flags.tobytes())
+
+
+def _names_of(key: bytes) -> list[str]:
+    """:func:`_names` of the flags whose bytes (bool: one per antigen) are ``key``."""
     names = _NAMES_SEEN.get(key)
     if names is None:
-        names = _NAMES_SEEN[key] = tuple(_ANTIGEN_NAMES[k] for k in np.flatnonzero(flags).tolist())
+        names = _NAMES_SEEN[key] = tuple(_ANTIGEN_NAMES[k] for k, b in enumerate(key) if b)
     return list(names)
 
 
