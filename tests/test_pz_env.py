@@ -274,6 +274,15 @@ def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
             assert parts == want and reward == sum(want.values())
             parts["time"] = 99.0  # the caller's own dict
             assert fn.quiet(dt)[0] == want
+        with pytest.raises(TypeError):  # read-only: a changed weight is a new RewardFunction
+            fn.weights["time"] = -1.0  # type: ignore[index]
+
+
+def test_antigen_names_of_any_flags() -> None:
+    from immunav.framework.runner.simulation import antigen_names
+
+    for flags in (np.array([0, 1, 0, 0, 1, 0, 0, 0, 1], bool), np.array([0.0, 1, 0, 0, 1, 0, 0, 0, 1])):
+        assert pz._names(flags) == antigen_names(flags) == ["target_known", "object_centre", "obstacle_behind"]
 
 
 @pytest.mark.parametrize(("n", "opts"), [(1, {}), (1, {"normalize_obs": True}), (3, {}), (4, {"action_mask": False})])

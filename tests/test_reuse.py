@@ -140,6 +140,25 @@ def test_one_call_decision_equals_the_pair_and_the_lookup_table_bit_for_bit():
         assert plain == int(np.argmax(net.paratope @ flags.astype(float)))
 
 
+def test_the_lookup_tables_winner_under_an_exact_tie_is_numpys_as_the_lookup_arbiter_ranks():
+    """Two antibodies whose affinity sums tie exactly: the rounding of the sum picks the winner, and the one
+    the network reports as the table's (its differs_argmax statistic) is the one numpy's product (and so the
+    ``lookup`` arbiter) picks, not a sequential sum's."""
+    from immunav.agents.idiotypic.network import Dynamics, Network
+
+    P = np.full((12, 9), -1.0)
+    P[4] = [-0.2, 0.8, -0.8, 0.6, 0.2, -0.2, 0.3, -0.5, 0.7]
+    P[8] = [-0.1, 0.3, 0.4, 0.5, -0.2, -0.4, 0.8, -0.9, 0.0]
+    y = np.array([0, 1, 1, 1, 1, 0, 1, 0, 1], bool)
+    loop = [sum(P[i, p] * float(y[p]) for p in range(9)) for i in (4, 8)]
+    numpy_sums = P @ y.astype(float)
+    assert loop[0] == loop[1]  # a sequential sum keeps the tie (numpy's product may not, by its rounding)
+    net = Network(P, np.zeros((12, 12)), Dynamics())
+    assert net.decision(y)[2] == int(np.argmax(numpy_sums))
+    with pytest.raises(ValueError, match="9 numbers"):
+        net.decision(np.ones(5, bool))
+
+
 def test_culled_robot_rays_equal_the_full_cast_bit_for_bit():
     """Robot-robot sensing culled by distance and angle reads exactly what testing every ray against every
     other robot reads, from sparse to touching crowds of up to 64."""

@@ -58,25 +58,20 @@ def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, ou
 
 @njit(cache=True, nogil=True)
 def _decision(c, y, paratope, wb, prm, steps, out, bias):  # pragma: no cover - compiled
-    """One whole decision of the arbiter: :func:`_decide` (``out`` gets the concentrations with the idiotope terms)
-    and both winners, in one call: ``(winner, winner without the idiotope, argmax of paratope @ y)``, all -1 when
-    ``y`` is not finite. ``prm`` is ``(b, k2, h, c_min, c_total, floor, free)``; ``y`` may be the antigens' flags
-    themselves (bool), read as 0.0 and 1.0. The lookup table's winner is taken from the same sums as the
-    antigen term (first of equals, as ``np.argmax``)."""
+    """:func:`_decide` in one call, both winners out: ``out`` gets the concentrations with the idiotope terms, and
+    the result is ``(winner, winner without the idiotope)``, both -1 when ``y`` is not finite. ``prm`` is ``(b, k2,
+    h, c_min, c_total, floor, free)``; ``y`` may be the antigens' flags themselves (bool), read as 0.0 and 1.0."""
     b, k2, h, c_min, c_total, floor, free = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
     n, m = paratope.shape
     base = np.empty(n)
-    plain, best = 0, -np.inf
     for i in range(n):
         acc = 0.0
         for p in range(m):
             v = y[p] + 0.0  # a bool flag or a number, as float
             if not math.isfinite(v):
-                return -1, -1, -1
+                return -1, -1
             acc += paratope[i, p] * v
         base[i] = b * acc - k2 + bias[i]
-        if acc > best:
-            plain, best = i, acc
     out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
     alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
-    return int(np.argmax(out)), int(np.argmax(alone)), plain
+    return int(np.argmax(out)), int(np.argmax(alone))

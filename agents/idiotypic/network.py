@@ -184,19 +184,22 @@ class Network:
         return out, alone
 
     def decision(self, y: np.ndarray, bias: np.ndarray | None = None) -> tuple[int, int, int]:
-        """One decision from the present concentrations, in one compiled call: :attr:`c` becomes
-        :meth:`advance_pair`'s concentrations, and the result is ``(winner, winner without the idiotope terms,
-        winner of the plain lookup table argmax(paratope @ y))``. ``y`` may be the antigens' flags as they come
-        (bool); ``bias`` as in :meth:`advance`."""
+        """One decision from the present concentrations: :attr:`c` becomes :meth:`advance_pair`'s concentrations
+        (one compiled call), and the result is ``(winner, winner without the idiotope terms, winner of the plain
+        lookup table)``. The table's winner is ``argmax(paratope @ y)`` with numpy's product, as the ``lookup``
+        arbiter ranks behaviours (its rounding decides exact ties). ``y``: one value per antigen, or the
+        antigens' flags as they come (bool); ``bias`` as in :meth:`advance`."""
+        if np.shape(y) != (self.n_antigens,):
+            raise ValueError(f"antigen concentrations must be {self.n_antigens} numbers, got shape {np.shape(y)}")
         out = np.empty(self.n_antibodies)
         extra = self._zeros if bias is None else self._check_bias(bias)
-        winner, alone, plain = _compiled.decision(
+        winner, alone = _compiled.decision(
             self.c, y, self.paratope, self._wb, self._prm, self.dynamics.substeps, out, extra
         )
         if winner < 0:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
         self.c = out
-        return winner, alone, plain
+        return winner, alone, int(np.argmax(self.paratope @ np.asarray(y, dtype=float)))
 
     def advance_reference(
         self,

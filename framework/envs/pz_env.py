@@ -605,11 +605,11 @@ _NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at mos
 
 def _names(flags: np.ndarray) -> list[str]:
     """:func:`~.simulation.antigen_names` of ``flags`` (a fresh list), memoised on the flags' bytes."""
-    return _names_of(flags.tobytes())
+    return _names_of(np.asarray(flags, dtype=bool).tobytes())
 
 
 def _names_of(key: bytes) -> list[str]:
-    """:func:`_names` of the flags whose bytes (bool: one per antigen) are ``key``."""
+    """:func:`_names` of bool flags whose bytes (one per antigen) are ``key``."""
     names = _NAMES_SEEN.get(key)
     if names is None:
         names = _NAMES_SEEN[key] = tuple(_ANTIGEN_NAMES[k] for k, b in enumerate(key) if b)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -72,7 +73,9 @@ class RewardFunction:
 
     def __init__(self, reward: str = "fitness", weights: Mapping[str, Any] | None = None) -> None:
         self.name = reward
-        self.weights = reward_weights(reward, weights)
+        # read-only: the parts used, the memo of quiet decisions and the envs' truncation penalty are read from them
+        # once (a changed weight is a new RewardFunction)
+        self.weights: Mapping[str, float] = MappingProxyType(reward_weights(reward, weights))
         self._used = tuple(k for k in PARTS if self.weights[k] != 0.0)
         self._quiet: dict[float, tuple[dict[str, float], float]] = {}
 

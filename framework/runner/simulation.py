@@ -422,7 +422,8 @@ class Simulation:
         """Make the envs' flat observations at every sensing, in the compiled call that makes the antigens
         (:func:`~immunav.framework.sim.arena_kernels.observe_encoded`); ``divisors`` are ``(laser, sonar, door
         distance, door distance clip)`` (:meth:`~immunav.framework.envs.spaces.ObservationEncoder.flat_divisors`),
-        None: not. Each sensing then sets :attr:`encoded` to ``(observations, rows, robots)``: row a of ``rows``
+        None: not. Each sensing of robots in the world then sets :attr:`encoded` to ``(observations, rows, robots)``
+        (one with none left leaves it as it was, no longer the latest): row a of ``rows``
         (float32) is robot ``robots[a]``'s flat observation, made with the list ``observations`` (the
         :attr:`observations` of that sensing: a reader compares it by identity to know the rows are the latest)."""
         self._flat_divisors = None if divisors is None else tuple(float(d) for d in divisors)  # type: ignore[assignment]
