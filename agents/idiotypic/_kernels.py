@@ -58,20 +58,37 @@ def _decide(c, y, paratope, b, k2, wb, h, steps, c_min, c_total, floor, free, ou
 
 @njit(cache=True, nogil=True)
 def _decision(c, y, paratope, wb, prm, steps, out, bias):  # pragma: no cover - compiled
-    """:func:`_decide` in one call, both winners out: ``out`` gets the concentrations with the idiotope terms, and
-    the result is ``(winner, winner without the idiotope)``, both -1 when ``y`` is not finite. ``prm`` is ``(b, k2,
-    h, c_min, c_total, floor, free)``; ``y`` may be the antigens' flags themselves (bool), read as 0.0 and 1.0."""
+    """:func:`_decide` in one call, every winner out: ``out`` gets the concentrations with the idiotope terms, and
+    the result is ``(winner, winner without the idiotope, winner of the plain lookup table)``, all -1 when ``y`` is
+    not finite. ``prm`` is ``(b, k2, h, c_min, c_total, floor, free)``; ``y`` may be the antigens' flags themselves
+    (bool), read as 0.0 and 1.0.
+
+    The table's winner is the argmax of the same sums as the antigen term, which any order of summation ranks
+    alike unless the two highest are closer than summation's rounding can move them apart (a tie or near-tie):
+    then it is -2, and the caller ranks with numpy's product, as the ``lookup`` arbiter does."""
     b, k2, h, c_min, c_total, floor, free = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
     n, m = paratope.shape
     base = np.empty(n)
+    plain, best, second, scale = 0, -np.inf, -np.inf, 0.0
     for i in range(n):
         acc = 0.0
+        mag = 0.0
         for p in range(m):
             v = y[p] + 0.0  # a bool flag or a number, as float
             if not math.isfinite(v):
-                return -1, -1
-            acc += paratope[i, p] * v
+                return -1, -1, -1
+            t = paratope[i, p] * v
+            acc += t
+            mag += abs(t)
         base[i] = b * acc - k2 + bias[i]
+        scale = max(scale, mag)
+        if acc > best:
+            plain, best, second = i, acc, best
+        elif acc > second:
+            second = acc
+    # two orders of summing m products differ by at most ~2(m+1) units in the last place of the magnitudes' sum
+    if best - second <= 4.0 * (m + 1) * 2.0**-52 * scale:
+        plain = -2
     out[:] = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, True)
     alone = _integrate(c, base, wb, h, steps, c_min, c_total, floor, free, False)
-    return int(np.argmax(out)), int(np.argmax(alone))
+    return int(np.argmax(out)), int(np.argmax(alone)), plain

@@ -186,20 +186,24 @@ class Network:
     def decision(self, y: np.ndarray, bias: np.ndarray | None = None) -> tuple[int, int, int]:
         """One decision from the present concentrations: :attr:`c` becomes :meth:`advance_pair`'s concentrations
         (one compiled call), and the result is ``(winner, winner without the idiotope terms, winner of the plain
-        lookup table)``. The table's winner is ``argmax(paratope @ y)`` with numpy's product, as the ``lookup``
-        arbiter ranks behaviours (its rounding decides exact ties). ``y``: one value per antigen, or the
+        lookup table)``. The table's winner is ``argmax(paratope @ y)`` as numpy's product gives it, as the ``lookup``
+        arbiter ranks behaviours: the compiled sums decide it unless the two highest are within their rounding of
+        each other, and numpy's product then (its rounding decides exact ties). ``y``: one value per antigen, or the
         antigens' flags as they come (bool); ``bias`` as in :meth:`advance`."""
-        if np.shape(y) != (self.n_antigens,):
-            raise ValueError(f"antigen concentrations must be {self.n_antigens} numbers, got shape {np.shape(y)}")
+        y = y if isinstance(y, np.ndarray) else np.asarray(y)
+        if y.shape != (self.n_antigens,):
+            raise ValueError(f"antigen concentrations must be {self.n_antigens} numbers, got shape {y.shape}")
         out = np.empty(self.n_antibodies)
         extra = self._zeros if bias is None else self._check_bias(bias)
-        winner, alone = _compiled.decision(
+        winner, alone, plain = _compiled.decision(
             self.c, y, self.paratope, self._wb, self._prm, self.dynamics.substeps, out, extra
         )
         if winner < 0:
             raise ValueError(f"antigen concentrations must be finite, got {y!r}")
         self.c = out
-        return winner, alone, int(np.argmax(self.paratope @ np.asarray(y, dtype=float)))
+        if plain == -2:  # the two highest sums (near-)tie: ranked as numpy's product ranks them
+            plain = int((self.paratope @ y.astype(float)).argmax())
+        return winner, alone, plain
 
     def advance_reference(
         self,
