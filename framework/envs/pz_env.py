@@ -321,7 +321,11 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         decision in which nothing happened (:meth:`~.rewards.RewardFunction.quiet`) and the simulation's own flat
         observations (:meth:`~.simulation.Simulation.encode_flat_with`)."""
         sim, index, agents = self.sim, self._index, self.agents
-        beh = {index[a]: behaviour_action(a, act) for a, act in actions.items() if act is not None}
+        beh = {  # an int in range at once, as behaviour_action takes it; anything else checked by it
+            index[a]: act if type(act) is int and 0 <= act < N_BEHAVIOURS else behaviour_action(a, act)
+            for a, act in actions.items()
+            if act is not None
+        }
         moving = sim.active()
         sim.step(behaviours=beh)
         brains, dt, n, world = sim._brains, self._dt, sim.n_robots, sim.world
@@ -600,19 +604,30 @@ class _Episode:
         self.applied: list[bool | None] = [None] * n
 
 
-_NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags -> names: at most 2**9 entries
+_NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags' bytes -> names (bounded: _remember)
 
 
 def _names(flags: np.ndarray) -> list[str]:
     """:func:`~.simulation.antigen_names` of ``flags`` (a fresh list), memoised on the flags' bytes."""
-    return _names_of(np.asarray(flags, dtype=bool).tobytes())
+    key = flags.tobytes()
+    names = _NAMES_SEEN.get(key)
+    if names is None:
+        names = tuple(_ANTIGEN_NAMES[k] for k in np.flatnonzero(flags).tolist())
+        _remember(key, names)
+    return list(names)
+
+
+def _remember(key: bytes, names: tuple[str, ...]) -> None:
+    if len(_NAMES_SEEN) < 4096:  # bool flags have 2**9 patterns; flags of other values are not kept past this
+        _NAMES_SEEN[key] = names
 
 
 def _names_of(key: bytes) -> list[str]:
     """:func:`_names` of bool flags whose bytes (one per antigen) are ``key``."""
     names = _NAMES_SEEN.get(key)
     if names is None:
-        names = _NAMES_SEEN[key] = tuple(_ANTIGEN_NAMES[k] for k, b in enumerate(key) if b)
+        names = tuple(_ANTIGEN_NAMES[k] for k, b in enumerate(key) if b)
+        _remember(key, names)
     return list(names)
 
 
