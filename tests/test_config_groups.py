@@ -16,7 +16,7 @@ from immunav.framework import SimConfig, WorldConfig
 from immunav.framework.batch import Job, ResultStore, plan_jobs
 from immunav.framework.cli import build_parser, commands, main
 from immunav.framework.errors import InputError
-from immunav.framework.runner import simulation
+from immunav.framework.runner import config
 from immunav.framework.runner.sim_options import sim_config, sim_options
 from immunav.framework.runner.simulation import DoorParams, Protocol
 
@@ -27,7 +27,7 @@ OLD_ARGS += ["--cycles", "2", "--workers", "1", "--no-progress"]
 
 
 def test_the_flat_names_of_before_still_build_and_read_with_one_warning_each(monkeypatch):
-    monkeypatch.setattr(simulation, "_WARNED", set())
+    monkeypatch.setattr(config, "_WARNED", set())
     with pytest.warns(DeprecationWarning, match="protocol.time_limit"):
         cfg = SimConfig(time_limit=40.0, cycles=3, door_confirm=5)
     assert cfg.protocol == Protocol(time_limit=40.0, cycles=3) and cfg.door == DoorParams(confirm=5)

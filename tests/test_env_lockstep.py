@@ -289,7 +289,8 @@ def test_rewards_of_decisions_going_on_equal_each_decisions_parts(reward):
         assert got is None  # the distance to a door is per robot: each decision's own parts
         return
     for k in range(64):
-        want = fn.parts_of(float(time_s[k]), int(collisions[k]), False, 0.0, False, None, 100.0)
+        want = fn.parts(time_s=float(time_s[k]), collisions=int(collisions[k]), truncated=False, progress_m=0.0,
+                        passed=False, pass_time_s=None, time_limit_s=100.0)  # fmt: skip
         assert list(want) == list(got)
         for key, v in want.items():
             assert got[key][k] == v and np.signbit(got[key][k]) == np.signbit(v), (key, k)

@@ -263,14 +263,15 @@ def test_the_common_team_step_gives_what_the_general_path_gives(scenario, opts, 
         assert sum(info["passed"] == _exact(True) for info in infos) >= 1  # and passes
 
 
-def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
+def test_a_quiet_decisions_parts_are_its_parts_and_fresh() -> None:
     from immunav.framework.envs.rewards import REWARDS, RewardFunction
 
     for name in REWARDS:
         fn = RewardFunction(name, {"truncation": -0.3})
         for dt in (0.1, 0.5, 0.1):
             parts, reward = fn.quiet(dt)
-            want = fn.parts_of(dt, 0, False, 0.0, False, None, 1000.0)
+            want = fn.parts(time_s=dt, collisions=0, truncated=False, progress_m=0.0, passed=False, pass_time_s=None,
+                           time_limit_s=1000.0)  # fmt: skip
             assert parts == want and reward == sum(want.values())
             parts["time"] = 99.0  # the caller's own dict
             assert fn.quiet(dt)[0] == want
@@ -279,10 +280,11 @@ def test_a_quiet_decisions_parts_are_parts_of_and_fresh() -> None:
 
 
 def test_antigen_names_of_any_flags() -> None:
+    from immunav.framework.envs.infos import antigen_names_of
     from immunav.framework.runner.simulation import antigen_names
 
     for flags in (np.array([0, 1, 0, 0, 1, 0, 0, 0, 1], bool), np.array([0.0, 1, 0, 0, 1, 0, 0, 0, 1])):
-        assert pz._names(flags) == antigen_names(flags) == ["target_known", "object_centre", "obstacle_behind"]
+        assert antigen_names_of(flags) == antigen_names(flags) == ["target_known", "object_centre", "obstacle_behind"]
 
 
 @pytest.mark.parametrize(("n", "opts"), [(1, {}), (1, {"normalize_obs": True}), (3, {}), (4, {"action_mask": False})])

@@ -114,3 +114,38 @@ def action_repeat_for(opts: EnvOptions, control_hz: float) -> int:
             f"got {opts.decision_hz:g} (e.g. {', '.join(f'{control_hz / n:g}' for n in (1, 2, 5, 10))})"
         )
     return k
+
+
+def sim_keywords() -> frozenset[str]:
+    """The simulation's named settings an env takes as keywords (``laser_noise=0.02``, ``time_limit=40``, ...):
+    the command line's flags, from the fields' own metadata (:func:`~immunav.framework.runner.sim_options.
+    sim_options`), less the run protocol (``cycles``, ``budget_s``: an env's episodes are set by ``max_cycles``
+    and ``max_episode_s``) and ``motion`` (a keyword of its own)."""
+    from ..runner.sim_options import sim_options
+
+    return frozenset(o.keyword for o in sim_options()) - {"cycles", "budget_s", "motion"}
+
+
+def with_settings(cfg: SimConfig, settings: dict[str, Any]) -> SimConfig:
+    """``cfg`` with the named settings, each checked against its bounds (a bad one is a ``ValueError`` naming it)."""
+    if not settings:
+        return cfg
+    from ..errors import InputError
+    from ..runner.sim_options import sim_config as named
+
+    try:
+        return named(cfg, **settings)
+    except InputError as exc:
+        raise ValueError(str(exc)) from None
+
+
+def env_options(options: dict[str, Any]) -> EnvOptions:
+    """The learner's keyword options as :class:`EnvOptions`; an unknown one is an error listing all."""
+    valid = [f for f in EnvOptions.__dataclass_fields__ if f != "weights"]
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise TypeError(
+            f"unknown env option(s) {unknown}; valid: scenario_options, config, motion, render_size, {', '.join(valid)}"
+            f"; the simulation's settings {', '.join(sorted(sim_keywords()))}"
+        )
+    return EnvOptions(**options)

@@ -72,17 +72,17 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import wrappers
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
-from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 from ..plugins.registry import scenarios as _scenarios
 from ..plugins.scenario import Scenario, ScenarioError
-from ..runner.simulation import SimConfig, Simulation, antigen_names
+from ..runner.simulation import SimConfig, Simulation
 from ..sim.render import check_render_size, top_down
 from .actions import behaviour_action, wheel_action
-from .options import FINISHED, EnvOptions, action_repeat_for, sim_config
+from .infos import INFO_KEYS, Episode, antigen_names_of
+from .options import FINISHED, action_repeat_for, env_options, sim_config, sim_keywords, with_settings
 from .rewards import RewardFunction
-from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours, allowed_many
+from .spaces import FLAT_LAYOUT, ObservationEncoder, allowed_behaviours
 from .starts import check_start, checked_poses, door_distance, draw_starts
 
 __all__ = [
@@ -97,35 +97,8 @@ __all__ = [
     "INFO_KEYS",
 ]
 
-_ANTIGEN_NAMES = antigen_names(np.ones(N_ANTIGENS))  # by index, as antigen_names gives them
 REWARD_SCALE_S = 1000.0  # the fitness reward: seconds of the paper's L_t + L_c divided by this
 RESET_OPTIONS = ("start_poses", "start")
-#: The keys of each agent's info, in order (the module docstring says what each holds); a step's info adds
-#: ``reward_parts``.
-INFO_KEYS = ("collisions", "antigens", "behaviour", "passed", "active", "action_applied", "time")
-
-
-def _sim_keywords() -> frozenset[str]:
-    """The simulation's named settings an env takes as keywords (``laser_noise=0.02``, ``time_limit=40``, ...):
-    the command line's flags, from the fields' own metadata (:func:`~immunav.framework.runner.sim_options.
-    sim_options`), less the run protocol (``cycles``, ``budget_s``: an env's episodes are set by ``max_cycles``
-    and ``max_episode_s``) and ``motion`` (a keyword of its own)."""
-    from ..runner.sim_options import sim_options
-
-    return frozenset(o.keyword for o in sim_options()) - {"cycles", "budget_s", "motion"}
-
-
-def _with_settings(cfg: SimConfig, settings: dict[str, Any]) -> SimConfig:
-    """``cfg`` with the named settings, each checked against its bounds (a bad one is a ``ValueError`` naming it)."""
-    if not settings:
-        return cfg
-    from ..errors import InputError
-    from ..runner.sim_options import sim_config as named
-
-    try:
-        return named(cfg, **settings)
-    except InputError as exc:
-        raise ValueError(str(exc)) from None
 
 
 class ImmunavParallelEnv(ParallelEnv, EzPickle):
@@ -165,10 +138,10 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             raise ValueError(f"render_mode must be None, 'rgb_array' or 'human', got {render_mode!r}")
         if isinstance(n_robots, bool) or not isinstance(n_robots, (int, np.integer)) or n_robots < 1:
             raise ValueError(f"n_robots must be a whole number >= 1, got {n_robots!r}")
-        settings = {k: options.pop(k) for k in list(options) if k in _sim_keywords()}
-        self.options = _env_options(options)
+        settings = {k: options.pop(k) for k in list(options) if k in sim_keywords()}
+        self.options = env_options(options)
         self.scenario = _make_scenario(scenario, scenario_options, int(n_robots))
-        cfg = _with_settings(sim_config(config, motion, gui=render_mode == "human"), settings)
+        cfg = with_settings(sim_config(config, motion, gui=render_mode == "human"), settings)
         self.action_repeat = action_repeat_for(self.options, cfg.world.control_hz)
         hz = cfg.world.control_hz / self.action_repeat
         self.metadata = {
@@ -194,7 +167,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self._seed_rng = np.random.default_rng()
         self.episode_seed: int | None = None  # the seed of the current episode (drawn from the stream, or given)
         self._cycles = 0
-        self._episode: _Episode = _Episode(int(n_robots))
+        self._episode: Episode = Episode(int(n_robots))
 
     def _build_spaces(self) -> None:
         o, cfg = self.options, self.sim.config
@@ -277,7 +250,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         self.agents = list(self.possible_agents)
         self._live = set(self.agents)
         self._cycles = 0
-        self._episode = _Episode(self.sim.n_robots)
+        self._episode = Episode(self.sim.n_robots)
         if self.reward_fn.needs_distance:
             self._episode.distance = [self._door_distance(i) for i in range(self.sim.n_robots)]
         obs = {a: self._observe(self._index[a]) for a in self.agents}
@@ -318,8 +291,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         """:meth:`step` when every agent's robot is in the arena, behaviours are chosen and a decision is one
         control period (``_team_quick``): the same step and results without filtering the actions, and, when every
         agent goes on (none passed, no truncation), every agent's results in one pass, with the memoised parts of a
-        decision in which nothing happened (:meth:`~.rewards.RewardFunction.quiet`) and the simulation's own flat
-        observations (:meth:`~.simulation.Simulation.encode_flat_with`)."""
+        decision in which nothing happened (:meth:`~.rewards.RewardFunction.quiet`) and the flat observations the
+        simulation made (:meth:`~.simulation.Simulation.encode_flat_with`) handed out row by row."""
         sim, index, agents = self.sim, self._index, self.agents
         beh = {  # an int in range at once, as behaviour_action takes it; anything else checked by it
             index[a]: act if type(act) is int and 0 <= act < N_BEHAVIOURS else behaviour_action(a, act)
@@ -338,16 +311,16 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         over = truncate or not world._active
         if over or len(world._active) != len(agents):  # someone passed, or the episode ends
             return self._results(moving, truncate, over, active_s)
-        made, seen_obs = sim.encoded, sim.observations
-        rows = made[1] if made is not None and made[0] is seen_obs and made[2] == moving else None
+        made, seen_obs = sim.encoded_now(), sim.observations
+        rows = made[0] if made is not None and made[1] == moving else None
         listed = self._observe_many(moving) if rows is None else None
         robots, seen = world.robots, self._episode.collisions
         quiet, far, mask = self.reward_fn.quiet, not self._needs_distance, self.action_mask
         obs, rewards, infos = {}, {}, {}
         for k, a in enumerate(agents):  # agents and moving: the same robots, in the same order
             i = index[a]
-            if far and len(robots[i].collisions) == seen[i]:
-                parts, rewards[a] = quiet(dt)
+            if far and len(robots[i].collisions) == seen[i]:  # _outcome_values' quiet case, without its two calls
+                parts, rewards[a] = quiet(dt)  # (~2 µs a step of 4 robots in the loop: pz4_ratio 0.80 -> 0.81)
                 info = infos[a] = self._info(i)
                 info["reward_parts"] = parts
             else:
@@ -426,8 +399,14 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
             if self._needs_distance:
                 d = 0.0 if passed else self._door_distance(i)
                 progress, ep.distance[i] = ep.distance[i] - d, d
-            parts = self.reward_fn.parts_of(
-                active_s, new, truncate and not passed, progress, passed, st.passed_time, self._time_limit_s
+            parts = self.reward_fn.parts(
+                time_s=active_s,
+                collisions=new,
+                truncated=truncate and not passed,
+                progress_m=progress,
+                passed=passed,
+                pass_time_s=st.passed_time,
+                time_limit_s=self._time_limit_s,
             )
         else:
             parts = {}
@@ -519,36 +498,10 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         return self.sim.observations[self._index[agent]]
 
     def _observe(self, i: int):
-        sim = self.sim
-        made = sim.encoded
-        o = sim.observations[i]
-        if made is None or made[0] is not sim.observations or o is None:  # not made with the latest sensing
-            return self.encoder.encode(o)
-        row = made[1][made[2].index(i)]
-        return {"observation": row, "action_mask": allowed_behaviours(o)} if self.action_mask else row
+        return self.encoder.observe(self.sim, i)
 
     def _observe_many(self, idx: list[int]) -> list[Any]:
-        """:meth:`_observe` of robots ``idx``. Flat ones are the rows the simulation made with its latest sensing
-        (:meth:`~.simulation.Simulation.encode_flat_with`), or, for several, made from its arrays in one compiled
-        call (:meth:`~.spaces.ObservationEncoder.encode_rows`), each a row of one array (for one, the call's fixed
-        cost is more than encoding it)."""
-        if self.obs_type != "flat":
-            return [self._observe(i) for i in idx]
-        sim = self.sim
-        made = sim.encoded
-        if made is not None and made[0] is sim.observations and made[2] == idx:  # every robot asked for, in order
-            batch = made[1]
-        elif len(idx) < 2:
-            return [self._observe(i) for i in idx]
-        else:
-            w, d = sim.world, sim._doors
-            robots = np.array(idx, np.int64)
-            batch = self.encoder.encode_rows(robots, w.active_ids, w.sensed, sim._flags, d.state, d.door, w._odoms,
-                                             w.in_contact)  # fmt: skip
-        if not self.action_mask:
-            return list(batch)
-        masks = allowed_many([sim.observations[i] for i in idx])
-        return [{"observation": o, "action_mask": m} for o, m in zip(batch, masks)]
+        return self.encoder.observe_many(self.sim, idx)
 
     def _info(self, i: int) -> dict[str, Any]:
         """Robot i's info (its keys are :data:`INFO_KEYS`, in order)."""
@@ -558,7 +511,7 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         running = sim._brains[i].runner.current
         return {
             "collisions": len(st.collisions),
-            "antigens": _names(o.antigens) if o is not None else [],
+            "antigens": antigen_names_of(o.antigens) if o is not None else [],
             "behaviour": int(running) if running is not None else -1,
             "passed": st.passed_time is not None,
             "active": st.active,
@@ -592,55 +545,6 @@ def render_modes() -> list[str]:
     Linux, ``DISPLAY`` set), so a checker that renders in every listed mode passes headless."""
     headless = sys.platform.startswith("linux") and not os.environ.get("DISPLAY")
     return ["rgb_array"] if headless else ["rgb_array", "human"]
-
-
-class _Episode:
-    """What the env tracks per robot within an episode: collisions already rewarded, the true door distance
-    (progress reward only), whether the last action ran."""
-
-    def __init__(self, n: int) -> None:
-        self.collisions = [0] * n
-        self.distance = [0.0] * n
-        self.applied: list[bool | None] = [None] * n
-
-
-_NAMES_SEEN: dict[bytes, tuple[str, ...]] = {}  # antigen flags' bytes -> names (bounded: _remember)
-
-
-def _names(flags: np.ndarray) -> list[str]:
-    """:func:`~.simulation.antigen_names` of ``flags`` (a fresh list), memoised on the flags' bytes."""
-    key = flags.tobytes()
-    names = _NAMES_SEEN.get(key)
-    if names is None:
-        names = tuple(_ANTIGEN_NAMES[k] for k in np.flatnonzero(flags).tolist())
-        _remember(key, names)
-    return list(names)
-
-
-def _remember(key: bytes, names: tuple[str, ...]) -> None:
-    if len(_NAMES_SEEN) < 4096:  # bool flags have 2**9 patterns; flags of other values are not kept past this
-        _NAMES_SEEN[key] = names
-
-
-def _names_of(key: bytes) -> list[str]:
-    """:func:`_names` of bool flags whose bytes (one per antigen) are ``key``."""
-    names = _NAMES_SEEN.get(key)
-    if names is None:
-        names = tuple(_ANTIGEN_NAMES[k] for k, b in enumerate(key) if b)
-        _remember(key, names)
-    return list(names)
-
-
-def _env_options(options: dict[str, Any]) -> EnvOptions:
-    """The learner's keyword options as :class:`~.options.EnvOptions`; an unknown one is an error listing all."""
-    valid = [f for f in EnvOptions.__dataclass_fields__ if f != "weights"]
-    unknown = sorted(set(options) - set(valid))
-    if unknown:
-        raise TypeError(
-            f"unknown env option(s) {unknown}; valid: scenario_options, config, motion, render_size, {', '.join(valid)}"
-            f"; the simulation's settings {', '.join(sorted(_sim_keywords()))}"
-        )
-    return EnvOptions(**options)
 
 
 def _make_scenario(scenario: str | Scenario, scenario_options: dict[str, Any] | None, n: int) -> Scenario:

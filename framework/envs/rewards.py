@@ -96,19 +96,6 @@ class RewardFunction:
         time_limit_s: float,
     ) -> dict[str, float]:
         """The weighted parts with a non-zero weight; their sum is the reward."""
-        return self.parts_of(time_s, collisions, truncated, progress_m, passed, pass_time_s, time_limit_s)
-
-    def parts_of(
-        self,
-        time_s: float,
-        collisions: int,
-        truncated: bool,
-        progress_m: float,
-        passed: bool,
-        pass_time_s: float | None,
-        time_limit_s: float,
-    ) -> dict[str, float]:
-        """:meth:`parts` with its arguments in order (what the envs call at every step)."""
         w, out = self.weights, {}
         for k in self._used:  # + 0.0: no -0.0 parts
             if k == "time":
@@ -129,25 +116,33 @@ class RewardFunction:
 
     def quiet(self, time_s: float) -> tuple[dict[str, float], float]:
         """``(parts, reward)`` of a decision of ``time_s`` seconds in which nothing happened: no new collision, no
-        truncation, no pass, no progress measured. The values of :meth:`parts_of` and of their sum, memoised per
+        truncation, no pass, no progress measured. The values of :meth:`parts` and of their sum, memoised per
         ``time_s`` (the envs' common step), the parts in a fresh dict each call."""
         hit = self._quiet.get(time_s)
         if hit is None:
             if len(self._quiet) >= 64:  # a handful of decision lengths in practice; bounded all the same
                 self._quiet.clear()
-            parts = self.parts_of(time_s, 0, False, 0.0, False, None, math.inf)
+            parts = self.parts(
+                time_s=time_s,
+                collisions=0,
+                truncated=False,
+                progress_m=0.0,
+                passed=False,
+                pass_time_s=None,
+                time_limit_s=math.inf,
+            )
             hit = self._quiet[time_s] = (parts, float(sum(parts.values())))
         return dict(hit[0]), hit[1]
 
     def parts_going_on(self, time_s: np.ndarray, collisions: np.ndarray) -> dict[str, np.ndarray] | None:
-        """:meth:`parts_of` of several decisions at once, each neither truncated nor passing, with ``time_s`` and
+        """:meth:`parts` of several decisions at once, each neither truncated nor passing, with ``time_s`` and
         ``collisions`` per decision: the same values, as arrays (the native vector env's common step). None when
         the progress part is weighted (it needs each robot's distance to a door)."""
         if "progress" in self._used:
             return None
         w, out = self.weights, {}
         zeros = np.zeros(len(time_s))
-        for k in self._used:  # + 0.0: no -0.0 parts, as parts_of
+        for k in self._used:  # + 0.0: no -0.0 parts, as parts
             v = time_s if k == "time" else (collisions.astype(float) if k == "collision" else zeros)
             out[k] = w[k] * v + 0.0
         return out

@@ -34,7 +34,7 @@ zero observation and every action allowed (its action is ignored).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
@@ -43,6 +43,9 @@ from ..nav.antigens import N_ANTIGENS
 from ..nav.behaviours import N_BEHAVIOURS
 from ..plugins.arbiter import Observation
 from ..sim.lazy_kernels import kernels as _k
+
+if TYPE_CHECKING:
+    from ..runner.simulation import Simulation
 
 __all__ = [
     "ObservationEncoder",
@@ -204,6 +207,37 @@ class ObservationEncoder:
         laser, sonar, door_div, door_max = self.flat_divisors()
         return _k.encode_flat(robots, sensed_ids, block, flags, door_state, door, odoms, in_contact, self.n_laser,
                               self.n_sonar, laser, sonar, door_div, door_max)  # fmt: skip
+
+    def observe(self, sim: Simulation, i: int) -> Any:
+        """Robot i's observation of ``sim`` now: its row of the flat observations the simulation made with its
+        latest sensing (:meth:`~immunav.framework.runner.simulation.Simulation.encode_flat_with`), else
+        :meth:`encode` of its :class:`Observation`; with the action mask when this encoder has one."""
+        made = sim.encoded_now()
+        o = sim.observations[i]
+        if made is None or o is None:
+            return self.encode(o)
+        row = made[0][made[1].index(i)]
+        return {"observation": row, "action_mask": allowed_behaviours(o)} if self.action_mask else row
+
+    def observe_many(self, sim: Simulation, idx: list[int]) -> list[Any]:
+        """:meth:`observe` of robots ``idx``. Flat ones are the rows the simulation made with its latest sensing,
+        or, for several, made from its arrays in one compiled call (:meth:`encode_rows`), each a row of one array
+        (for one, the call's fixed cost is more than encoding it)."""
+        if self.obs_type != "flat":
+            return [self.observe(sim, i) for i in idx]
+        made = sim.encoded_now()
+        if made is not None and made[1] == idx:  # every robot asked for, in order
+            batch = made[0]
+        elif len(idx) < 2:
+            return [self.observe(sim, i) for i in idx]
+        else:
+            w, d = sim.world, sim._doors
+            batch = self.encode_rows(np.array(idx, np.int64), w.active_ids, w.sensed, sim._flags, d.state, d.door,
+                                     w._odoms, w.in_contact)  # fmt: skip
+        if not self.action_mask:
+            return list(batch)
+        masks = allowed_many([sim.observations[i] for i in idx])
+        return [{"observation": o, "action_mask": m} for o, m in zip(batch, masks)]
 
     def flat_divisors(self) -> tuple[float, float, float, float]:
         """What :meth:`encode_rows` divides by: ``(laser, sonar, door distance, door distance clip)``, for a

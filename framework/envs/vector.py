@@ -46,7 +46,7 @@ from ..nav.behaviours import N_BEHAVIOURS
 from ..runner.lockstep import LockstepArenas, lockstep_unsupported
 from .actions import behaviour_action, wheel_action
 from .gym_wrapper import SingleRobotEnv
-from .pz_env import INFO_KEYS, _names_of
+from .infos import INFO_KEYS, antigen_names_of_bytes
 from .spaces import allowed_many, stack_observations
 
 __all__ = ["ImmunavVectorEnv", "make_vector_env"]
@@ -271,7 +271,7 @@ class ImmunavVectorEnv(VectorEnv):
         keys, w = flags.tobytes(), flags.shape[1]  # bool flags: arena k's are bytes k*w .. k*w + w
         for k, (par, count) in enumerate(zip(pars, counts.tolist())):
             par._episode.collisions[0] = count  # what _outcome_values keeps
-            names.append(_names_of(keys[k * w : k * w + w]))
+            names.append(antigen_names_of_bytes(keys[k * w : k * w + w]))
             b = par.sim._brains[0].runner.current
             running.append(-1 if b is None else int(b))
             applied.append(par._episode.applied[0])
