@@ -232,10 +232,13 @@ class World:
     def _step_dynamic(self, idx: list[int], cmd: np.ndarray) -> None:
         cfg, cid = self.config, self.client
         force = self._force
+        if len(idx) == 1 and self._clear[idx[0]] >= self._reach_m:
+            self._step_dynamic_free(idx[0], cmd[idx[0]].tolist())
+            return
         for i in idx:
             p.setJointMotorControlArray(
                 self._bodies[i],
-                [0, 1],
+                _WHEELS,
                 p.VELOCITY_CONTROL,
                 targetVelocities=cmd[i].tolist(),
                 forces=force,
@@ -268,10 +271,28 @@ class World:
         for i in idx:
             bid = self._bodies[i]
             pos, q = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
-            js = p.getJointStates(bid, [0, 1], physicsClientId=cid)
+            js = p.getJointStates(bid, _WHEELS, physicsClientId=cid)
             self._advance(
                 self.robots[i], pos[0], pos[1], p.getEulerFromQuaternion(q)[2], r * (js[0][1] + js[1][1]) * 0.5
             )
+
+    def _step_dynamic_free(self, i: int, cmd: list[float]) -> None:
+        """:meth:`_step_dynamic` for one robot that no contact can reach this period (its exact planar clearance
+        at the last sensing is beyond :meth:`_reach`): the command, the physics steps and the read-back, without
+        the contact bookkeeping of the general loop (the same calls in the same order, ~3 µs less a step)."""
+        cfg, cid, bid = self.config, self.physics.id, self._bodies[i]
+        p.setJointMotorControlArray(
+            bid, _WHEELS, p.VELOCITY_CONTROL, targetVelocities=cmd, forces=self._force, physicsClientId=cid
+        )
+        for _ in range(cfg.substeps):
+            p.stepSimulation(physicsClientId=cid)
+        st = self.robots[i]
+        if st._touching:
+            self._release(i, self.time + cfg.control_dt)
+        pos, q = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
+        js = p.getJointStates(bid, _WHEELS, physicsClientId=cid)
+        v_enc = cfg.robot.wheel_radius * (js[0][1] + js[1][1]) * 0.5
+        self._advance(st, pos[0], pos[1], p.getEulerFromQuaternion(q)[2], v_enc)
 
     def _step_kinematic(self, idx: list[int], cmd: np.ndarray) -> None:
         """Unicycle motion, every robot in one compiled call (:func:`~.kernels.kinematic_moves`). A move is
@@ -369,4 +390,5 @@ class World:
             self.physics.remove_robot(i)
 
 
+_WHEELS = [0, 1]  # the wheels' joint indices (left, right)
 _CONTACT_SLOP = 0.002  # m: planar gaps above this cannot be a contact (PyBullet's margins are smaller)
