@@ -16,6 +16,10 @@ Measured in one process, side by side, alternating episode by episode on the sam
   together), kinematic, the same seeded random behaviours in both, sub-env steps per second;
   ``vector_speedup_16``.
 
+Beside each ratio: ``internal_us_<case>``, the internal loop's step; ``overhead_us_<case>``, what the env adds to
+it; ``slack_us_<case>``, how many us the step both share (simulation, behaviours, arbiter) could lose before the
+ratio fell under its target, since a faster shared step with the same overhead is a lower ratio.
+
 Each ratio is the median of the passes' own ratios (``--repeats``). Targets: ``env_ratio_kinematic``,
 ``env_ratio_dynamic`` and ``pz4_ratio_kinematic`` >= 0.8; ``vector_speedup_16`` >= 3.
 
@@ -113,6 +117,18 @@ def _pair(seeds: list[int], repeats: int, internal, other) -> dict[str, float]:
     return {"internal": statistics.median(ra), "env": statistics.median(rb), "ratio": statistics.median(ratios)}
 
 
+def _budget(r: dict[str, float], target: float, suffix: str) -> dict[str, float]:
+    """The env's overhead per step (us) beside the internal loop's step, and the slack: how many us the step both
+    share (simulation, behaviours, arbiter) could lose before the ratio, overhead over the internal loop, fell
+    under ``target``: T - O * target / (1 - target), with T the internal step and O the overhead."""
+    step, over = 1e6 / r["internal"], 1e6 / r["env"] - 1e6 / r["internal"]
+    return {
+        f"internal_us{suffix}": round(step, 1),
+        f"overhead_us{suffix}": round(over, 1),
+        f"slack_us{suffix}": round(step - over * target / (1 - target), 1),
+    }
+
+
 def _vector(n_envs: int, steps: int, repeats: int, block: int = 50) -> dict[str, float]:
     """Sub-env steps/s of Gymnasium's sync wrapper and of the native vector env, alternating blocks of steps."""
     kw = {"motion": "kinematic"}
@@ -164,6 +180,7 @@ def run(seeds: int = 10, repeats: int = 3, vector_steps: int = 300, n_envs: int 
         out[f"internal_decisions_per_s_{motion}"] = round(r["internal"], 1)
         out[f"env_steps_per_s_{motion}"] = round(r["env"], 1)
         out[f"env_ratio_{motion}"] = round(r["ratio"], 3)
+        out.update(_budget(r, TARGETS[f"env_ratio_{motion}"], f"_{motion}"))
     sim4 = Simulation(scenario, 4, _config("kinematic"))
     par = pz_env.parallel_env("one-door-v0", 4, motion="kinematic")
     try:
@@ -174,6 +191,7 @@ def run(seeds: int = 10, repeats: int = 3, vector_steps: int = 300, n_envs: int 
     out["internal4_steps_per_s_kinematic"] = round(r["internal"], 1)
     out["pz4_steps_per_s_kinematic"] = round(r["env"], 1)
     out["pz4_ratio_kinematic"] = round(r["ratio"], 3)
+    out.update(_budget(r, TARGETS["pz4_ratio_kinematic"], "_pz4_kinematic"))
     if vector_steps:
         v = _vector(n_envs, vector_steps, repeats)
         out[f"sync_steps_per_s_{n_envs}"] = round(v["sync"], 1)
@@ -195,6 +213,15 @@ def _table(res: dict) -> str:
         if k in res:
             ok = "ok" if res[k] >= TARGETS[k] else "MISS"
             lines.append(f"| {name} | {res[a]:,.0f} | {res[b]:,.0f} | {res[k]:.3f} | >= {TARGETS[k]} {ok} |")
+    lines += ["", "| case | internal step, us | env overhead, us | slack, us |", "|---|---|---|---|"]
+    for name, suffix in (("1 robot, kinematic", "_kinematic"), ("1 robot, dynamic", "_dynamic"),
+                         ("4 robots, kinematic (PettingZoo)", "_pz4_kinematic")):  # fmt: skip
+        if f"slack_us{suffix}" in res:
+            lines.append(f"| {name} | {res[f'internal_us{suffix}']:.1f} | {res[f'overhead_us{suffix}']:.1f} | "
+                         f"{res[f'slack_us{suffix}']:.1f} |")  # fmt: skip
+    lines.append(
+        "(slack: how much faster the step the env and the internal loop share may get with the ratio on target)"
+    )
     return "\n".join(lines)
 
 

@@ -24,7 +24,7 @@ Measured in one process, one worker, side by side:
 Each rate is the median over ``--repeats`` passes over the same seeds. Within a pass each workload episode is
 followed at once by its replay, and each ratio is the median of the passes' own ratios, so that a machine whose
 speed drifts (a shared VM) slows both sides of a ratio alike. Targets (2-core machine):
-``ratio_to_bare_dynamic >= 0.65``, kinematic episodes/s >= 3× dynamic, ``world_setup_ms <= 2``,
+``ratio_to_bare_dynamic >= 0.75``, kinematic episodes/s >= 3× dynamic, ``world_setup_ms <= 2``,
 ``decision_us <= 10``, memory growth <= 20 MB.
 
     python benchmarks/episodes.py [--seeds 100] [--repeats 3] [--cycles 10] [--memory-episodes 10000] [--json]
@@ -49,7 +49,7 @@ from immunav.framework.sim.quiet import pybullet as p  # PyBullet without its ba
 BLOCK = 1  # seeds per block of workload followed by its bare replay: each episode, then its replay
 
 TARGETS = {
-    "ratio_to_bare_dynamic": (">=", 0.65),
+    "ratio_to_bare_dynamic": (">=", 0.75),
     "kinematic_over_dynamic": (">=", 3.0),
     "world_setup_ms": ("<=", 2.0),
     "decision_us": ("<=", 10.0),
@@ -232,6 +232,8 @@ def run(
         for s in (dyn, kin, dyn_c, kin_c):
             s.close()
     med = {k: statistics.median(v) for k, v in rates.items()}
+    per_step = 1e6 * dyn.config.world.control_dt  # simulated us of one control step
+    step_us, bare_us = per_step / med["dyn_rtf"], per_step / med["bare"]
     out = {
         "episodes_per_s_dynamic": round(med["dyn"], 2),
         "episodes_per_s_kinematic": round(med["kin"], 2),
@@ -242,6 +244,10 @@ def run(
         "rtf_stepping_only": round(med["stepping"], 1),
         "ratio_to_stepping_only": round(med["ratio_stepping"], 3),
         "ratio_to_bare_dynamic_passes": [round(r, 3) for r in rates["ratio_bare"]],
+        "us_per_step_dynamic": round(step_us, 1),
+        "us_per_step_bare": round(bare_us, 1),
+        "overhead_us_per_step": round(step_us - bare_us, 1),
+        "overhead_allowed_us_per_step": round(bare_us / TARGETS["ratio_to_bare_dynamic"][1] - bare_us, 1),
         "world_setup_ms": round(world_ms, 3),
         "setup_ms": round(setup_ms, 3),
         "decision_us": round(decision, 2),
@@ -266,6 +272,10 @@ def format_result(res: dict) -> str:
         ("real-time factor, dynamic workload", "rtf_dynamic", "x"),
         ("real-time factor, bare physics replay", "rtf_bare_dynamic", "x"),
         ("workload / bare physics (dynamic)", "ratio_to_bare_dynamic", ""),
+        ("wall time of a control step, workload", "us_per_step_dynamic", " us"),
+        ("wall time of a control step, bare replay", "us_per_step_bare", " us"),
+        ("beyond the bare replay", "overhead_us_per_step", " us"),
+        ("beyond it, allowed by the ratio's target", "overhead_allowed_us_per_step", " us"),
         ("real-time factor, stepping alone", "rtf_stepping_only", "x"),
         ("workload / stepping alone", "ratio_to_stepping_only", ""),
         ("world setup per episode", "world_setup_ms", " ms"),

@@ -163,6 +163,12 @@ def test_episodes_benchmark_reports_its_figures_and_targets():
     )
     assert res["ratio_to_bare_dynamic"] == pytest.approx(res["rtf_dynamic"] / res["rtf_bare_dynamic"], rel=0.01)
     assert res["ratio_to_stepping_only"] <= res["ratio_to_bare_dynamic"] + 1e-9  # stepping alone is the faster bound
+    step, bare = res["us_per_step_dynamic"], res["us_per_step_bare"]
+    assert step == pytest.approx(1e5 / res["rtf_dynamic"], abs=0.1) and bare > 0  # a control step: 0.1 s
+    assert res["overhead_us_per_step"] == pytest.approx(step - bare, abs=0.15)
+    assert res["overhead_allowed_us_per_step"] == pytest.approx(
+        bare / mod.TARGETS["ratio_to_bare_dynamic"][1] - bare, abs=0.1
+    )
     assert res["world_setup_ms"] > 0 and res["setup_ms"] > 0 and res["decision_us"] > 0
     assert res["memory_episodes"] == 4 and "memory_growth_mb" in res
     assert set(res["meets_targets"]) == set(mod.TARGETS)
