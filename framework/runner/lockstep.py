@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..nav.antigens import N_ANTIGENS
+from ..nav.door import TrackedDoor, _sighting
 from ..sim.lazy_kernels import kernels as _k
 from ..sim.sensors import Readings
 from .simulation import Simulation
@@ -252,12 +253,19 @@ class LockstepArenas:
         self.block, self.flags = block, flags  # the last readings and antigens, by arena (rows not sensed: zeros)
         clear, angles = self.clear.tolist(), lay.laser_angles
         stuck_l, new_l = stuck.tolist(), new_collision.tolist()
-        # row views made at once (a slice each costs more): readings, their laser and sonar parts, antigens
+        # row views made at once (a slice each costs more): readings, their laser and sonar parts, antigens; the
+        # door trackers' rows and the odometry (each observation's own copy: rows of one fresh array) at once too
         sensed, lasers, sonars = list(block[:, None]), list(block[:, :nl]), list(block[:, nl:])
         one_flags, flag_rows = list(flags[:, None]), list(flags)
+        state, door_rows, sight_rows = self.door_state.tolist(), self.door.tolist(), self.sight.tolist()
+        odoms = list(self.odoms.copy())
         for k in seeing:
             sim = sims[k]
             w = sim.world
             w.sensed, sim._flags = sensed[k], one_flags[k]
             rd = Readings(lasers[k], sonars[k], angles, clear[k])
-            sim.observations = [sim._observation(0, rd, flag_rows[k], stuck_l[k], new_l[k], w.time)]
+            has = state[k]  # what DoorTracker.door_of and .sighting read of row k: has a door, has a sighting
+            door = TrackedDoor(*door_rows[k]) if has[0] else None
+            seen = _sighting(sight_rows[k]) if has[4] else None
+            obs = sim._observation_of(0, rd, flag_rows[k], door, seen, odoms[k], stuck_l[k], new_l[k], w.time)
+            sim.observations = [obs]

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..nav.antigens import N_ANTIGENS, Antigen, make_sectors
 from ..nav.behaviours import Behaviour, BehaviourContext, BehaviourRunner
-from ..nav.door import DoorTrackers
+from ..nav.door import DoorSighting, DoorTrackers, TrackedDoor
 from ..plugins.arbiter import ArbiterContext, Observation
 from ..plugins.scenario import Scenario, ScenarioError, impassable
 from ..sim.geometry import Arena
@@ -374,13 +374,22 @@ class Simulation:
 
     def _observation(self, i: int, rd: Readings, flags: np.ndarray, stuck: bool, new_collision: bool, t: float):
         """Robot i's :class:`Observation` from its readings and this step's pipeline flags."""
-        st, runner, doors = self.world.robots[i], self._brains[i].runner, self._doors
+        doors = self._doors
+        odom = self.world.robots[i].odom.copy()
+        return self._observation_of(i, rd, flags, doors.door_of(i), doors.sighting(i), odom, stuck, new_collision, t)
+
+    def _observation_of(self, i: int, rd: Readings, flags: np.ndarray, door: TrackedDoor | None,
+                        sighting: DoorSighting | None, odom: np.ndarray, stuck: bool, new_collision: bool,
+                        t: float) -> Observation:  # fmt: skip
+        """:meth:`_observation` with robot i's door, sighting and odometry (a copy) given: taken for many
+        simulations at once by :class:`~.lockstep.LockstepArenas`."""
+        st, runner = self.world.robots[i], self._brains[i].runner
         return Observation(  # positional, in _OBSERVATION_FIELDS' order: a third of keywords' cost
             rd,
             flags,
-            doors.door_of(i),
-            doors.sighting(i),
-            st.odom.copy(),
+            door,
+            sighting,
+            odom,
             t,
             runner.current,
             runner.started_at,
