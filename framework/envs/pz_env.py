@@ -302,7 +302,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         moving = sim.active()
         sim.step(behaviours=beh)
         brains, dt, n, world = sim._brains, self._dt, sim.n_robots, sim.world
-        self._episode.applied = [i in beh and brains[i].runner.current == beh[i] for i in range(n)]
+        running = [b.runner.current for b in brains]
+        applied = self._episode.applied = [i in beh and running[i] == beh[i] for i in range(n)]
         active_s = [0.0] * n
         for i in moving:
             active_s[i] = dt
@@ -316,12 +317,13 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
         listed = self._observe_many(moving) if rows is None else None
         robots, seen = world.robots, self._episode.collisions
         quiet, far, mask = self.reward_fn.quiet, not self._needs_distance, self.action_mask
-        obs, rewards, infos = {}, {}, {}
+        obs, rewards, infos, t = {}, {}, {}, world.time
         for k, a in enumerate(agents):  # agents and moving: the same robots, in the same order
             i = index[a]
-            if far and len(robots[i].collisions) == seen[i]:  # _outcome_values' quiet case, without its two calls
+            st = robots[i]
+            if far and len(st.collisions) == seen[i]:  # _outcome_values' quiet case, without its two calls
                 parts, rewards[a] = quiet(dt)  # (~2 µs a step of 4 robots in the loop: pz4_ratio 0.80 -> 0.81)
-                info = infos[a] = self._info(i)
+                info = infos[a] = _info_of(st, seen_obs[i], running[i], applied[i], t)  # _info's, read once
                 info["reward_parts"] = parts
             else:
                 rewards[a], _, _, infos[a] = self._outcome(i, True, active_s, False, False)
@@ -506,18 +508,8 @@ class ImmunavParallelEnv(ParallelEnv, EzPickle):
     def _info(self, i: int) -> dict[str, Any]:
         """Robot i's info (its keys are :data:`INFO_KEYS`, in order)."""
         sim = self.sim
-        st = sim.world.robots[i]
-        o = sim.observations[i]
         running = sim._brains[i].runner.current
-        return {
-            "collisions": len(st.collisions),
-            "antigens": antigen_names_of(o.antigens) if o is not None else [],
-            "behaviour": int(running) if running is not None else -1,
-            "passed": st.passed_time is not None,
-            "active": st.active,
-            "action_applied": self._episode.applied[i],
-            "time": sim.world.time,
-        }
+        return _info_of(sim.world.robots[i], sim.observations[i], running, self._episode.applied[i], sim.world.time)
 
     def metrics(self, agent: str):
         """The paper's measures for one robot so far (:class:`~.simulation.RobotMetrics`)."""
@@ -584,3 +576,16 @@ def env(scenario: str | Scenario = "one-door-v0", n_robots: int = 4, render_mode
     else:
         aec = wrappers.ClipOutOfBoundsWrapper(aec)
     return wrappers.OrderEnforcingWrapper(aec)
+
+
+def _info_of(st: Any, o: Observation | None, running: Any, applied: bool | None, t: float) -> dict[str, Any]:
+    """An agent's info from its robot's state, observation, running behaviour and whether its action ran."""
+    return {
+        "collisions": len(st.collisions),
+        "antigens": antigen_names_of(o.antigens) if o is not None else [],
+        "behaviour": int(running) if running is not None else -1,
+        "passed": st.passed_time is not None,
+        "active": st.active,
+        "action_applied": applied,
+        "time": t,
+    }
