@@ -12,6 +12,9 @@ Measured in one process, one worker, side by side:
   no arena drawing, start sampling or sensing) and its wheel commands (recorded in the dynamic pass) applied with
   ``stepSimulation``, nothing else. ``ratio_to_bare_dynamic`` = (simulated s per wall s of the full workload) /
   (that of the replay). ``ratio_to_stepping_only`` is the stricter ratio to the stepping alone;
+- **without decisions**: the same episodes through the whole simulation with their recorded wheel commands given
+  (no arbiter, no behaviours), ``ratio_without_decisions`` to the bare replay: what the workload's ratio could
+  reach if deciding cost nothing;
 - **setup**: ``world_setup_ms``, the world's reset to a new start (:meth:`~immunav.framework.World.reset`), and
   ``setup_ms``, everything an episode does before its first decision (arbiter built and set up, simulation reset
   and first sensing);
@@ -113,6 +116,22 @@ def _bare(sim: Simulation, recorded: list[list]) -> tuple[float, float, float]:
     return sim_s, wall, stepping
 
 
+def _without_decisions(sim: Simulation, seeds: list[int], recorded: list[list]) -> tuple[float, float]:
+    """The recorded episodes through the whole simulation with their wheel commands given (no arbiter, no
+    behaviours: ``Simulation.step(wheels=...)``), each from its seed's reset; (simulated s, wall s). The commands
+    recorded are the noisy ones and the world draws its noise on top again, so paths differ slightly: what is
+    measured is what a step of the simulation costs when deciding costs nothing."""
+    sim_s, t0 = 0.0, time.perf_counter()
+    for seed, (_, *cmds) in zip(seeds, recorded):
+        sim.reset(seed)
+        for c in cmds:
+            if sim.done():
+                break
+            sim.step(wheels={0: c})
+        sim_s += sim.world.time
+    return sim_s, time.perf_counter() - t0
+
+
 def _setup_ms(sim: Simulation, seeds: list[int]) -> tuple[float, float]:
     """(world reset, everything before the first decision), mean ms per episode."""
     reg = arbiters()
@@ -192,10 +211,10 @@ def run(
     kin = Simulation(scenario, 1, _config("kinematic"))
     dyn_c = Simulation(scenario, 1, _config("dynamic", cycles))
     kin_c = Simulation(scenario, 1, _config("kinematic", cycles))
-    rates: dict[str, list[float]] = {
-        k: []
-        for k in ("dyn", "kin", "bare", "stepping", "dyn_rtf", "runs_dyn", "runs_kin", "ratio_bare", "ratio_stepping")
-    }
+    keys = (
+        "dyn kin bare stepping dyn_rtf runs_dyn runs_kin ratio_bare ratio_stepping no_decisions_rtf ratio_no_decisions"
+    )
+    rates: dict[str, list[float]] = {k: [] for k in keys.split()}
     observations: list = []
     try:
         _episodes(kin, ids[:2])  # warm-up: numba kernels compiled (or loaded from the disk cache)
@@ -203,18 +222,22 @@ def run(
         for rep in range(repeats):
             # The workload and its bare replay alternate in blocks of BLOCK seeds, so that a machine whose speed
             # drifts (a shared VM) slows both alike; the ratios are taken per pass, then their median.
-            s = w = bs = bw = step_w = 0.0
+            s = w = bs = bw = step_w = ns = nw = 0.0
             for k in range(0, seeds, BLOCK):
                 recorded: list = []
                 s_k, w_k = _episodes(dyn, ids[k : k + BLOCK], recorded, observations if rep == 0 else None)
                 b_k, bw_k, st_k = _bare(dyn, recorded)
+                n_k, nw_k = _without_decisions(dyn, ids[k : k + BLOCK], recorded)
                 s, w, bs, bw, step_w = s + s_k, w + w_k, bs + b_k, bw + bw_k, step_w + st_k
+                ns, nw = ns + n_k, nw + nw_k
             rates["dyn"].append(seeds / w)
             rates["dyn_rtf"].append(s / w)
             rates["bare"].append(bs / bw)
             rates["stepping"].append(bs / step_w)
             rates["ratio_bare"].append((s / w) / (bs / bw))
             rates["ratio_stepping"].append((s / w) / (bs / step_w))
+            rates["no_decisions_rtf"].append(ns / nw)
+            rates["ratio_no_decisions"].append((ns / nw) / (bs / bw))
             _, w = _episodes(kin, ids)
             rates["kin"].append(seeds / w)
             n_runs = max(1, seeds // cycles)
@@ -248,6 +271,8 @@ def run(
         "us_per_step_bare": round(bare_us, 1),
         "overhead_us_per_step": round(step_us - bare_us, 1),
         "overhead_allowed_us_per_step": round(bare_us / TARGETS["ratio_to_bare_dynamic"][1] - bare_us, 1),
+        "us_per_step_without_decisions": round(per_step / med["no_decisions_rtf"], 1),
+        "ratio_without_decisions": round(med["ratio_no_decisions"], 3),
         "world_setup_ms": round(world_ms, 3),
         "setup_ms": round(setup_ms, 3),
         "decision_us": round(decision, 2),
@@ -276,6 +301,8 @@ def format_result(res: dict) -> str:
         ("wall time of a control step, bare replay", "us_per_step_bare", " us"),
         ("beyond the bare replay", "overhead_us_per_step", " us"),
         ("beyond it, allowed by the ratio's target", "overhead_allowed_us_per_step", " us"),
+        ("control step, wheel commands given", "us_per_step_without_decisions", " us"),
+        ("  its ratio to the bare replay", "ratio_without_decisions", ""),
         ("real-time factor, stepping alone", "rtf_stepping_only", "x"),
         ("workload / stepping alone", "ratio_to_stepping_only", ""),
         ("world setup per episode", "world_setup_ms", " ms"),

@@ -169,6 +169,8 @@ def test_episodes_benchmark_reports_its_figures_and_targets():
     assert res["overhead_allowed_us_per_step"] == pytest.approx(
         bare / mod.TARGETS["ratio_to_bare_dynamic"][1] - bare, abs=0.1
     )
+    free = res["us_per_step_without_decisions"]  # one pass: the ratio of its rates
+    assert free == pytest.approx(1e5 / (res["ratio_without_decisions"] * res["rtf_bare_dynamic"]), rel=0.01)
     assert res["world_setup_ms"] > 0 and res["setup_ms"] > 0 and res["decision_us"] > 0
     assert res["memory_episodes"] == 4 and "memory_growth_mb" in res
     assert set(res["meets_targets"]) == set(mod.TARGETS)
