@@ -120,8 +120,10 @@ def _pair(seeds: list[int], repeats: int, internal, other) -> dict[str, float]:
 def _budget(r: dict[str, float], target: float, suffix: str) -> dict[str, float]:
     """The env's overhead per step (us) beside the internal loop's step, and the slack: how many us the step both
     share (simulation, behaviours, arbiter) could lose before the ratio, overhead over the internal loop, fell
-    under ``target``: T - O * target / (1 - target), with T the internal step and O the overhead."""
-    step, over = 1e6 / r["internal"], 1e6 / r["env"] - 1e6 / r["internal"]
+    under ``target``: T - O * target / (1 - target), with T the internal step (its median rate's) and O the
+    overhead the reported ratio r implies, T * (1 - r) / r; so the slack is >= 0 exactly when r >= target."""
+    step = 1e6 / r["internal"]
+    over = step * (1 - r["ratio"]) / r["ratio"]
     return {
         f"internal_us{suffix}": round(step, 1),
         f"overhead_us{suffix}": round(over, 1),

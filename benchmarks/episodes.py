@@ -269,7 +269,7 @@ def run(
         "ratio_to_bare_dynamic_passes": [round(r, 3) for r in rates["ratio_bare"]],
         "us_per_step_dynamic": round(step_us, 1),
         "us_per_step_bare": round(bare_us, 1),
-        "overhead_us_per_step": round(step_us - bare_us, 1),
+        "overhead_us_per_step": round(bare_us / med["ratio_bare"] - bare_us, 1),  # as the reported ratio says
         "overhead_allowed_us_per_step": round(bare_us / TARGETS["ratio_to_bare_dynamic"][1] - bare_us, 1),
         "us_per_step_without_decisions": round(per_step / med["no_decisions_rtf"], 1),
         "ratio_without_decisions": round(med["ratio_no_decisions"], 3),

@@ -164,11 +164,14 @@ def test_episodes_benchmark_reports_its_figures_and_targets():
     assert res["ratio_to_bare_dynamic"] == pytest.approx(res["rtf_dynamic"] / res["rtf_bare_dynamic"], rel=0.01)
     assert res["ratio_to_stepping_only"] <= res["ratio_to_bare_dynamic"] + 1e-9  # stepping alone is the faster bound
     step, bare = res["us_per_step_dynamic"], res["us_per_step_bare"]
-    assert step == pytest.approx(1e5 / res["rtf_dynamic"], abs=0.1) and bare > 0  # a control step: 0.1 s
-    assert res["overhead_us_per_step"] == pytest.approx(step - bare, abs=0.15)
-    assert res["overhead_allowed_us_per_step"] == pytest.approx(
-        bare / mod.TARGETS["ratio_to_bare_dynamic"][1] - bare, abs=0.1
-    )
+    # (each figure rounded to 0.1 or 0.001: tolerances a little over their rounding's worst case)
+    assert step == pytest.approx(1e5 / res["rtf_dynamic"], rel=2e-3) and bare > 0  # a control step: 0.1 s
+    assert res["overhead_us_per_step"] == pytest.approx(bare / res["ratio_to_bare_dynamic"] - bare, abs=0.5)
+    assert res["overhead_us_per_step"] == pytest.approx(step - bare, abs=1.0)  # one pass: the same thing
+    allowed = res["overhead_allowed_us_per_step"]
+    assert allowed == pytest.approx(bare / mod.TARGETS["ratio_to_bare_dynamic"][1] - bare, abs=0.2)
+    if abs(res["ratio_to_bare_dynamic"] - 0.75) > 3e-3:  # (not within the rounding of the target)
+        assert (res["overhead_us_per_step"] <= allowed) == (res["ratio_to_bare_dynamic"] >= 0.75)
     free = res["us_per_step_without_decisions"]  # one pass: the ratio of its rates
     assert free == pytest.approx(1e5 / (res["ratio_without_decisions"] * res["rtf_bare_dynamic"]), rel=0.01)
     assert res["world_setup_ms"] > 0 and res["setup_ms"] > 0 and res["decision_us"] > 0

@@ -204,14 +204,16 @@ def test_envs_benchmark_reports_its_figures():
     res = mod.run(seeds=1, repeats=1, vector_steps=4, n_envs=2)
     for key in ("env_ratio_kinematic", "env_ratio_dynamic", "pz4_ratio_kinematic", "vector_speedup_2"):
         assert res[key] > 0
+    table = mod._table(res)
     for suffix, steps, ratio in (("_kinematic", "env_steps_per_s_kinematic", "env_ratio_kinematic"),
+                                 ("_dynamic", "env_steps_per_s_dynamic", "env_ratio_dynamic"),
                                  ("_pz4_kinematic", "pz4_steps_per_s_kinematic", "pz4_ratio_kinematic")):  # fmt: skip
-        step, over = res[f"internal_us{suffix}"], res[f"overhead_us{suffix}"]
+        step, over, slack = res[f"internal_us{suffix}"], res[f"overhead_us{suffix}"], res[f"slack_us{suffix}"]
         assert step + over == pytest.approx(1e6 / res[steps], rel=0.01)  # the env's step: the internal one and more
-        assert res[f"slack_us{suffix}"] == pytest.approx(step - 4 * over, abs=0.3)  # 0.8 / (1 - 0.8) = 4
+        assert slack == pytest.approx(step - 4 * over, abs=0.6)  # 0.8 / (1 - 0.8) = 4 (each rounded to 0.1)
         if abs(res[ratio] - 0.8) > 3e-3:  # (not within the rounding of the target)
-            assert (res[f"slack_us{suffix}"] >= 0) == (res[ratio] >= 0.8)  # no slack: the ratio is off target
-    assert "slack, us" in mod._table(res)
+            assert (slack >= 0) == (res[ratio] >= 0.8)  # no slack: the ratio is off target
+        assert f"| {step:.1f} | {over:.1f} | {slack:.1f} |" in table  # in the table's columns, in that order
 
 
 def _same_batch(a: dict, b: dict) -> None:

@@ -50,12 +50,12 @@ def test_one_seed_gives_an_identical_trajectory_at_every_step(motion) -> None:
     assert runs[0].metrics == runs[1].metrics
 
 
-def test_a_robot_out_of_contacts_reach_steps_as_the_general_loop_does() -> None:
+def test_a_robot_out_of_contacts_reach_steps_as_the_general_loop_does(monkeypatch) -> None:
     """The one-robot shortcut of a dynamic step (no contact can reach it this period) gives the general loop's
     physics bit for bit: with the reach made infinite every step takes the general loop, contacts checked."""
 
     def episode(everything_near: bool):
-        world = WorldConfig(motion="dynamic", contact_release_s=1.0)
+        world = WorldConfig(motion="dynamic", contact_release_s=1.02)  # ends between two checks of contacts
         sim = Simulation(scenarios().create("one-door-v0"), 1, SimConfig(world=world))
         try:
             arb = arbiters().create("random")
@@ -64,23 +64,30 @@ def test_a_robot_out_of_contacts_reach_steps_as_the_general_loop_does() -> None:
             arb.reset(sim.arbiter_rng(0))
             if everything_near:
                 sim.world._reach_m = math.inf
-            far, steps = 0, []
+            shortcut, steps = sim.world._step_dynamic_free, []
+            taken = []
+
+            def counted(*a):  # each time the shortcut is taken: whether the robot is still touching something
+                taken.append(bool(sim.world.robots[0]._touching))
+                return shortcut(*a)
+
+            monkeypatch.setattr(sim.world, "_step_dynamic_free", counted)
             sim.place(np.array([(0.3, -0.2, 0.0)]))  # into the east wall, then backing off while a contact
-            for b in [Behaviour.FORWARD] * 12 + [Behaviour.REVERSE] * 15:  # lasts (1 s): out of reach, touching
+            for b in [Behaviour.FORWARD] * 12 + [Behaviour.REVERSE] * 15:  # lasts (~1 s): out of reach, touching
                 sim.step(behaviours={0: b})
                 st = sim.world.robots[0]
                 steps.append((*st.pose, st.in_contact, *st._touching.values()))
             while not sim.done() and len(steps) < 400:
-                far += sim.world._clear[0] >= sim.world._reach_m
                 sim.step(behaviours={0: arb.decide(sim.observations[0])})
                 st = sim.world.robots[0]
                 steps.append((*st.pose, st.in_contact, *st._touching.values()))
-            return steps, sim.metrics(0), far
+            return steps, sim.metrics(0), taken
         finally:
             sim.close()
 
     (a, ma, far), (b, mb, none) = episode(False), episode(True)
-    assert far > 100 and none == 0  # the shortcut taken at most steps in one run, never in the other
+    assert len(far) > 100 and not none  # the shortcut taken at most steps in one run, never in the other,
+    assert any(far)  # and taken while a contact lasted (the release it then makes)
     assert ma.collisions > 0  # and the run went near walls, where the general loop checks contacts
     assert a == b and ma == mb  # poses, contact state and what is touched, at every step
 
