@@ -313,6 +313,12 @@ class DoorTrackers:
         """The nearest door robot i saw in its last scan, if any (:attr:`DoorTracker.last_sighting`)."""
         return _sighting(self.sight[i].tolist()) if self.state[i, 4] else None
 
+    @staticmethod
+    def door_and_sighting(state: list[int], door: list[float], sight: list[float]) -> tuple:
+        """:meth:`door_of` and :meth:`sighting` of a robot whose rows of :attr:`state`, :attr:`door` and
+        :attr:`sight` are these lists (for many robots' rows read at once)."""
+        return (TrackedDoor(*door) if state[0] else None), (_sighting(sight) if state[4] else None)
+
     def passed_doors(self, i: int) -> list[TrackedDoor]:
         """The doors robot i has gone through, in order (:attr:`DoorTracker.passed`)."""
         return [TrackedDoor(*row) for row in self.passed[i, : self.state[i, 3]].tolist()]

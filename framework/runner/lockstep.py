@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..nav.antigens import N_ANTIGENS
-from ..nav.door import TrackedDoor, _sighting
+from ..nav.door import DoorTrackers
 from ..sim.lazy_kernels import kernels as _k
 from ..sim.sensors import Readings
 from .simulation import Simulation
@@ -264,8 +264,6 @@ class LockstepArenas:
             w = sim.world
             w.sensed, sim._flags = sensed[k], one_flags[k]
             rd = Readings(lasers[k], sonars[k], angles, clear[k])
-            has = state[k]  # what DoorTracker.door_of and .sighting read of row k: has a door, has a sighting
-            door = TrackedDoor(*door_rows[k]) if has[0] else None
-            seen = _sighting(sight_rows[k]) if has[4] else None
+            door, seen = DoorTrackers.door_and_sighting(state[k], door_rows[k], sight_rows[k])
             obs = sim._observation_of(0, rd, flag_rows[k], door, seen, odoms[k], stuck_l[k], new_l[k], w.time)
             sim.observations = [obs]
