@@ -136,6 +136,7 @@ def test_offline_budget_trains_each_budget_and_judges_it_held_out(monkeypatch):
     assert "two timescales" in text and "naive, 4 candidates" in text
 
 
+@pytest.mark.slow  # a benchmark's smoke run (~5 s)
 def test_throughput_benchmark_reports_its_ratios_from_its_own_figures():
     res = _load("throughput").run(episodes=1, repeats=1, time_limit=5.0)
     for key in ("rtf_full", "rtf_bare", "rtf_kinematic", "rtf_full_361_beams"):

@@ -105,6 +105,7 @@ def test_learning_changes_the_mapping_and_it_reloads(scen, tmp_path):
     assert np.abs(Mapping.load(path).paratope).max() <= arb.config.affinity_limit
 
 
+@pytest.mark.slow  # a benchmark's smoke run (~7 s); test_bench_benchmarks keeps a shorter one in the default run
 def test_compare_benchmark_runs_small():
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "compare.py"
     spec = importlib.util.spec_from_file_location("compare", path)

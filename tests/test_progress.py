@@ -70,6 +70,7 @@ def test_importing_immunav_prints_nothing(module) -> None:
     assert r.returncode == 0 and (r.stdout, r.stderr) == ("", "")
 
 
+@pytest.mark.slow  # a bench and a benchmark, each a subprocess: ~7 s
 def test_bench_and_a_benchmark_draw_no_bar_with_json(tmp_path) -> None:
     db = tmp_path / "b.sqlite"
     bench = [*CLI, "bench", "--arbiters", "random", "--seeds", "2", "--time-limit", "1", "--motion", "kinematic"]

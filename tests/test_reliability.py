@@ -74,6 +74,7 @@ def test_a_task_waiting_without_computing_is_stopped_by_the_wall_clock_backstop(
     assert outs[("hard", 3)].error.endswith("its worker was killed")  # it blocks SIGALRM: only the parent stops it
 
 
+@pytest.mark.slow  # two CPU hogs on purpose for ~6 s: the other tests beside it would run at half speed
 def test_spawning_importing_and_a_busy_machine_never_count_against_a_task():
     """Each worker takes 2.5 s to import the task's module, beside two CPU hogs: the task's 1 s limit (and the
     parent's 0.5 s grace) counts from when its worker starts it, so none of these innocent tasks fails."""
@@ -105,7 +106,8 @@ def _failed_lines(text: str) -> list[str]:
 
 
 @pytest.mark.xdist_group("ray")  # one Ray at a time: several on 2 cores starve each other
-@pytest.mark.parametrize("backend", ["process", pytest.param("ray", marks=pytest.mark.slow)])
+@pytest.mark.slow  # waits out a hung run (~16 s) through a whole bench; the executor tests above check each failure quickly
+@pytest.mark.parametrize("backend", ["process", "ray"])
 def test_a_dying_and_a_hung_run_fail_alone_are_recorded_and_the_batch_goes_on(tmp_path, backend):
     if backend == "ray" and not _have_ray():
         pytest.skip("Ray is not installed")
