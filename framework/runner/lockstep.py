@@ -81,7 +81,9 @@ class LockstepArenas:
         self.collisions, self.seen = np.zeros(N, np.int64), np.zeros(N, np.int64)
         self.in_contact, self.active = np.zeros(N, bool), np.zeros(N, bool)
         self.goal_index = np.zeros(N, np.int64)
-        self.ring, self.counts, self.speed_sums = np.zeros((N, W)), np.zeros((4, N), np.int64), np.zeros(N)
+        # counts as (N, 4, 1): row k is a C-ordered (4, 1), of the very type a one-robot simulation's counts have, so
+        # the kernels' machine code compiled for one simulation serves each arena too (no second compile)
+        self.ring, self.counts, self.speed_sums = np.zeros((N, W)), np.zeros((N, 4, 1), np.int64), np.zeros(N)
         self.scans, self.since, self.stuck_s = np.zeros((N, W + 1, nl)), np.zeros(N), np.zeros(N)
         d0 = s0._doors
         self.door_params = np.zeros((N, d0.params.size))
@@ -119,7 +121,7 @@ class LockstepArenas:
         self.poses[k], self.odoms[k] = w._poses[0], w._odoms[0]
         self.clear[k], self.collisions[k], self.in_contact[k] = w._clear[0], w.collision_counts[0], w.in_contact[0]
         self.active[k], self.goal_index[k], self.times[k] = w._active_mask[0], w._goal_index[0], w.time
-        self.ring[k], self.counts[:, k], self.speed_sums[k] = sim._speeds[0], sim._counts[:, 0], sim._speed_sum[0]
+        self.ring[k], self.counts[k], self.speed_sums[k] = sim._speeds[0], sim._counts, sim._speed_sum[0]
         self.scans[k], self.since[k], self.stuck_s[k] = sim._scans[0], sim._contact_since[0], sim._stuck_s[0]
         self.seen[k] = sim._seen_collisions[0]
         self.door_params[k], self.door_state[k], self.door[k] = d.params, d.state[0], d.door[0]
@@ -141,7 +143,7 @@ class LockstepArenas:
         st.pose, st.odom = self.poses[k], self.odoms[k]
         w._poses, w._odoms, w._clear, w._goal_index = self.poses[r], self.odoms[r], self.clear[r], self.goal_index[r]
         w.collision_counts, w.in_contact, w._active_mask = self.collisions[r], self.in_contact[r], self.active[r]
-        sim._speeds, sim._counts, sim._speed_sum = self.ring[r], self.counts[:, r], self.speed_sums[r]
+        sim._speeds, sim._counts, sim._speed_sum = self.ring[r], self.counts[k], self.speed_sums[r]
         sim._scans, sim._contact_since, sim._stuck_s = self.scans[r], self.since[r], self.stuck_s[r]
         sim._seen_collisions = self.seen[r]
         d.params, d.state, d.door = self.door_params[k], self.door_state[r], self.door[r]

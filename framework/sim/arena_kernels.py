@@ -57,7 +57,7 @@ def move_arenas(live, cmd, z, vmax, noise, wheel_radius, ring, counts, speed_sum
     reached = np.zeros(cmd.shape[0], dtype=np.bool_)
     for k in live:
         c = cmd[k : k + 1]
-        push_speeds(one, c, wheel_radius, ring[k : k + 1], counts[2, k : k + 1], counts[3, k : k + 1],
+        push_speeds(one, c, wheel_radius, ring[k : k + 1], counts[k, 2], counts[k, 3],
                     speed_sums[k : k + 1])  # fmt: skip
         wheel_commands(c, vmax, noise, z[k : k + 1])
         h = kinematic_moves(one, poses[k : k + 1], odoms[k : k + 1], paths[k : k + 1], c, clear[k : k + 1], reach,
@@ -100,7 +100,7 @@ def observe_arenas(live, poses, cos_off, sin_off, ray_max, boxes, box_lo, box_hi
                                      odoms[k : k + 1], times[k], collisions[k : k + 1], seen[k : k + 1],
                                      in_contact[k : k + 1], door_params[k], door_state[k : k + 1], door[k : k + 1],
                                      cand[k : k + 1], passed[k : k + 1], sight[k : k + 1], stuck_params,
-                                     since[k : k + 1], scans[k : k + 1], counts[:, k : k + 1],
+                                     since[k : k + 1], scans[k : k + 1], counts[k],
                                      speed_sums[k : k + 1], stuck_s[k : k + 1], sectors, rear, dmro, radius,
                                      avtol)  # fmt: skip
         flags[k], stuck[k], new_collision[k] = f[0], s[0], nc[0]
