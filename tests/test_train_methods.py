@@ -209,6 +209,7 @@ def test_a_distribution_adds_a_train_method_that_is_listed_and_runs(tmp_path, ca
     assert "--scaled-steps is an option of --method scaled" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # a training stopped and resumed (~6 s); PPO's stop and resume stays in the default run
 def test_a_cma_run_stopped_and_resumed_gives_the_same_mapping(tmp_path, monkeypatch):
     """The fast twin of test_train.py's kill -9 test (slow): stopped as by Ctrl-C after its first generation."""
     from test_train import TINY
