@@ -9,11 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("stable_baselines3", reason="Stable-Baselines3 is not installed (pip install 'immunav[rl]')")
-pytest.importorskip("supersuit", reason="SuperSuit is not installed (pip install 'immunav[rl]')")
-
 from immunav.agents.policy import MlpPolicy, PolicyArbiter, PolicyConfig
 from immunav.framework import SimConfig, WorldConfig, parallel_env, run_episode, scenarios
+
+# found, not imported: importing them imports torch (~3 s), which every xdist worker would pay at collection
+for _name, _dist in (("stable_baselines3", "Stable-Baselines3"), ("supersuit", "SuperSuit")):
+    if importlib.util.find_spec(_name) is None:
+        pytest.skip(f"{_dist} is not installed (pip install 'immunav[rl]')", allow_module_level=True)
 
 PATH = Path(__file__).resolve().parents[1] / "examples" / "train_ppo.py"
 SHORT = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}  # a few seconds of training, not a useful policy
