@@ -22,3 +22,20 @@ def _own_ray_folder(monkeypatch):
     monkeypatch.setenv("RAY_TMPDIR", folder)
     yield
     shutil.rmtree(folder, ignore_errors=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests that share a module- or session-scoped fixture run in one xdist worker (``--dist loadgroup``), so
+    that fixture is built once, not once in each worker (a bench's results database, a fresh interpreter's
+    registry: ~2 s each). A test that names its own ``xdist_group`` keeps it."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None or item.get_closest_marker("xdist_group") is not None:
+            continue
+        shared = any(
+            defs and defs[-1].scope in ("module", "session") and defs[-1].baseid.startswith("tests")
+            for name in info.names_closure
+            for defs in [info.name2fixturedefs.get(name)]
+        )
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(f"shared-fixture:{item.module.__name__}"))
