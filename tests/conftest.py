@@ -32,10 +32,7 @@ def pytest_collection_modifyitems(config, items):
         info = getattr(item, "_fixtureinfo", None)
         if info is None or item.get_closest_marker("xdist_group") is not None:
             continue
-        shared = any(
-            defs and defs[-1].scope in ("module", "session") and defs[-1].baseid.startswith("tests")
-            for name in info.names_closure
-            for defs in [info.name2fixturedefs.get(name)]
-        )
+        chains = map(info.name2fixturedefs.get, info.names_closure)  # each name's definitions, the one used last
+        shared = any(d and d[-1].scope in ("module", "session") and d[-1].baseid.startswith("tests") for d in chains)
         if shared:
             item.add_marker(pytest.mark.xdist_group(f"shared-fixture:{item.module.__name__}"))
